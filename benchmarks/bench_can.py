@@ -16,7 +16,7 @@ tick, each read the three frames and answer one command frame:
   law, one cffi call) = update; command_frame + send = write.
 
 Prints medians per tick (us) and the I/O (read + write) ratios against raw.
-Goal (issue 4): the node's I/O within 5x of raw (plain python-can with cantools: about 25x).
+Goal: the node's I/O within 5x of raw (plain python-can with cantools: about 25x).
 """
 from __future__ import annotations
 
@@ -33,8 +33,8 @@ import cantools
 from lander_rt import bus as canbus
 from lander_rt import config
 from lander_rt.core import Controller
-from lander_rt.node import STATE_KINDS, ControllerNode, NodeSettings
-from lander_rt.protocol.codec import DBC_PATH, default_protocol
+from lander_rt.node import ControllerNode, NodeSettings
+from lander_rt.protocol.codec import DBC_PATH, STATE_FRAMES, default_protocol
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 FRAME = struct.Struct("=IB3x8s")
@@ -64,7 +64,7 @@ def main() -> None:
     node_bus = canbus.open_bus("socketcan", args.channel)
     node_io = canbus.frame_io(node_bus)
     assert type(node_io).__name__ == "SocketcanFrameIO"
-    ids = [proto[n].frame_id for n in STATE_KINDS]
+    ids = [proto[n].frame_id for n in STATE_FRAMES]
     cmd_id = proto["TorqueCommand"].frame_id
     cmd_msg = db.get_message_by_frame_id(cmd_id)
     results = {"raw": [], "python-can + cantools": [], "node": []}

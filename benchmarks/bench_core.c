@@ -30,10 +30,12 @@ int main(int argc, char **argv)
     const long n = argc > 1 ? atol(argv[1]) : 1000000;
     const int repeats = argc > 2 ? atoi(argv[2]) : 7;
     lrt_controller c = {
-        {30.0, 10.0, 5.0, 1.0, 0.5, 10.0, 10.0, 0.001},
-        {10.0, 10.0, 1000.0, 1000.0, 8.0, 8.0},
-        {0.7068583470577035, 0.7068583470577035},
-        {1e4, 1e4}, {-1.6, 0.0}, {1.6, 2.6}, 0.05, LRT_FORCE_COMPRESS_UNDER_LOAD};
+        .leg = {.body_mass = 30.0, .mass_1 = 10.0, .length_1 = 1.0, .inertia_1 = 10.0,
+                .mass_2 = 5.0, .length_2 = 0.5, .inertia_2 = 10.0, .gravity = 0.001},
+        .gains = {.m_fx = 10.0, .m_fy = 10.0, .b_fx = 1000.0, .b_fy = 1000.0, .k_fx = 8.0, .k_fy = 8.0},
+        .q_ref = {0.7068583470577035, 0.7068583470577035},
+        .torque_limit = {1e4, 1e4}, .joint_min = {-1.6, 0.0}, .joint_max = {1.6, 2.6},
+        .singular_sin_min = 0.05, .force_convention = LRT_FORCE_COMPRESS_UNDER_LOAD};
     volatile double sink = 0.0;
     double *times = malloc(sizeof(double) * (size_t)repeats);
     int r;
@@ -46,7 +48,7 @@ int main(int argc, char **argv)
         const double t0 = now_ns();
         for (i = 0; i < n; ++i) {
             s.q[0] += 1e-9;
-            f.normal += 1e-6;
+            f.f_imp += 1e-6;
             lrt_impedance_torque(&c, &s, &f, &out);
             sink += out.tau[0] + out.tau[1];
         }

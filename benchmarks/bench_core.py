@@ -5,7 +5,7 @@
 
 All three are measured in this one run, medians over repeats, and printed side by
 side with their ratios (the machine is shared and noisy: compare ratios, not runs).
-Goals (issue 2): < 1 us in C, < 3 us per Python call, cffi >= 30x the numpy reference.
+Goals: < 1 us in C, < 3 us per Python call, cffi >= 30x the numpy reference.
 """
 from __future__ import annotations
 

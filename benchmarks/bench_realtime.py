@@ -8,7 +8,7 @@ two threads, --seconds of it). Then, alternating in rounds so that both see the 
 runs (a) the node in real time fed by that recording (ReplayFrameIO: frames released at their
 recorded pace; no plant loop in the process) and (b) an empty PeriodicLoop with the same
 period, and prints the wake-up lateness p50/p99/max of each and the ratio of the p99s.
-Goal (issue 4): the node's p99 within 1.2x of the empty loop's.
+Goal: the node's p99 within 1.2x of the empty loop's.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from firmware_sim.emulator import PlantEmulator
+from firmware_sim.emulator import PlantEmulator, PlantSettings
 from firmware_sim.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
@@ -39,7 +39,7 @@ def record(sc, path: pathlib.Path) -> None:
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), proto, SETTINGS, armed=True)
         io = canbus.frame_io(b1, record=str(path))
-        plant = PlantEmulator(sc, canbus.frame_io(b2), proto, watchdog_s=0.5)
+        plant = PlantEmulator(sc, canbus.frame_io(b2), proto, PlantSettings(watchdog_s=0.5))
         done = threading.Event()
         th = threading.Thread(target=run_realtime, args=(node, io), kwargs={"stop": done.is_set}, daemon=True)
         th.start()

@@ -6,7 +6,7 @@
 Medians over repeats, all measured in this run: the C tick loop alone (with logging),
 the whole ``simulate()`` (configuration, loop, summary), and, once, the command's
 report (CSV and four figures), which is not part of the simulation speed.
-Goal (issue 3): at least 100x real time.
+Goal: at least 100x real time.
 """
 from __future__ import annotations
 
@@ -19,18 +19,19 @@ import time
 import numpy as np
 
 from firmware_sim import report
-from firmware_sim._plant import ffi, lib
-from firmware_sim.scenario import TICK_S, load_scenario
-from firmware_sim.simulate import N_COLUMNS, simulate, start_run
+from firmware_sim.landing import N_COLUMNS
+from firmware_sim.scenario import load_scenario
+from firmware_sim.simulate import LockstepRun, simulate
+from lander_rt.loop import PERIOD_S
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
 def c_loop_seconds(sc) -> float:
-    cfg, state, n = start_run(sc)
-    log = np.empty((n, N_COLUMNS))
+    run = LockstepRun(sc)
+    log = np.empty((run.n_ticks, N_COLUMNS))
     t0 = time.perf_counter()
-    lib.lrt_sim_run(cfg, state, n, ffi.cast("double *", ffi.from_buffer(log)))
+    run.run(run.n_ticks, log)
     return time.perf_counter() - t0
 
 
@@ -41,7 +42,7 @@ def main() -> None:
     args = ap.parse_args()
     sc = load_scenario(args.scenario)
     sim_s = sc.scenario.duration_s
-    ticks = int(round(sim_s / TICK_S))
+    ticks = int(round(sim_s / PERIOD_S))
 
     loop = statistics.median(c_loop_seconds(sc) for _ in range(args.repeats))
     whole = []

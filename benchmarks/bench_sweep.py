@@ -7,7 +7,7 @@ Each landing is Case A touching down at a descent velocity between -0.4 and -1.4
 integrated for the full 20 s after touchdown (early verdicts off, so every landing costs
 the same: about 20 000 ticks at the default 2 substeps), through the sweep's own code path
 (run_sweep: workers, chunks, the table). Medians over repeats, both measured in this run.
-Goals (issue 5): at least 20 landings per second per core; at least 1.8x on 2 cores.
+Goals: at least 20 landings per second per core; at least 1.8x on 2 cores.
 """
 from __future__ import annotations
 

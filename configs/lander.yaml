@@ -14,11 +14,11 @@ leg:
 
 controller:
   # q10 = q20 = 40.5 deg: the foot 0.8386 m below the body CoM, which with
-  # y_b0 = 10.85 m and -0.4 m/s gives the paper's 24.29 s touchdown (NOTES.md 6).
+  # y_b0 = 10.85 m and -0.4 m/s gives the paper's 24.29 s touchdown (docs/model.md §8).
   reference_pose:
     hip_rad: 0.7068583470577035
     knee_rad: 0.7068583470577035
-  # NOTES.md item 4: the filter is driven by +f_ex,y (the leg compresses under
+  # docs/model.md §5: the filter is driven by +f_ex,y (the leg compresses under
   # load). This is what reproduces the paper's Case A and Case B; the paper's
   # printed sign is available as `paper_literal`.
   force_convention: compress_under_load

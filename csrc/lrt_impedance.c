@@ -6,47 +6,40 @@
 #include <math.h>
 #include <stdbool.h>
 
-double lrt_filter_drive_force(int32_t force_convention, double normal_force)
+#include "lrt_bounds.h"
+
+/* lrt_gains_crc32 reads the gains as an array of doubles: no other member, no padding. */
+typedef char lrt_gains_are_doubles[sizeof(lrt_impedance_gains) % sizeof(double) == 0 ? 1 : -1];
+
+double lrt_filter_drive_force(int32_t force_convention, double f_imp)
 {
-    return force_convention == LRT_FORCE_PAPER_LITERAL ? -normal_force : normal_force;
+    return force_convention == LRT_FORCE_PAPER_LITERAL ? -f_imp : f_imp;
 }
 
-static bool is_positive(double v) { return isfinite(v) && v > 0.0; }
-static bool is_nonnegative(double v) { return isfinite(v) && v >= 0.0; }
+/* v inside [lo, hi], each end open or closed; false for NaN. */
+static bool within(double v, double lo, bool lo_closed, double hi, bool hi_closed)
+{
+    return (lo_closed ? v >= lo : v > lo) && (hi_closed ? v <= hi : v < hi);
+}
 
 int32_t lrt_controller_check(const lrt_controller *ctl)
 {
-    const lrt_leg_params *p = &ctl->leg;
-    const lrt_impedance_gains *g = &ctl->gains;
     int i;
 
-    if (!(is_positive(p->body_mass) && is_positive(p->mass_1) && is_positive(p->mass_2)
-          && is_positive(p->length_1) && is_positive(p->length_2)
-          && is_nonnegative(p->inertia_1) && is_nonnegative(p->inertia_2)
-          && is_nonnegative(p->gravity))) {
-        return LRT_CONFIG_BAD_LEG;
-    }
-    if (!(is_positive(g->m_fx) && is_positive(g->m_fy) && is_nonnegative(g->b_fx)
-          && is_nonnegative(g->b_fy) && is_nonnegative(g->k_fx) && is_nonnegative(g->k_fy))) {
-        return LRT_CONFIG_BAD_GAINS;
+    /* Every field against the schema's bounds, in the order of LRT_CONTROLLER_BOUNDS. */
+#define LRT_CHECK_BOUND(field, code, lo, lo_closed, hi, hi_closed) \
+    if (!within(ctl->field, lo, lo_closed, hi, hi_closed)) return code;
+    LRT_CONTROLLER_BOUNDS(LRT_CHECK_BOUND)
+#undef LRT_CHECK_BOUND
+
+    /* The rules between fields (the schema's model validators). */
+    for (i = 0; i < 2; ++i) {
+        if (!(ctl->joint_min[i] < ctl->joint_max[i])) return LRT_CONFIG_BAD_JOINT_LIMIT;
     }
     for (i = 0; i < 2; ++i) {
-        if (!(isfinite(ctl->joint_min[i]) && isfinite(ctl->joint_max[i])
-              && ctl->joint_min[i] < ctl->joint_max[i])) {
-            return LRT_CONFIG_BAD_JOINT_LIMIT;
-        }
-    }
-    for (i = 0; i < 2; ++i) {
-        if (!(isfinite(ctl->q_ref[i]) && ctl->q_ref[i] >= ctl->joint_min[i]
-              && ctl->q_ref[i] <= ctl->joint_max[i])) {
+        if (!(ctl->q_ref[i] >= ctl->joint_min[i] && ctl->q_ref[i] <= ctl->joint_max[i])) {
             return LRT_CONFIG_BAD_REFERENCE;
         }
-    }
-    if (!(is_positive(ctl->torque_limit[0]) && is_positive(ctl->torque_limit[1]))) {
-        return LRT_CONFIG_BAD_TORQUE_LIMIT;
-    }
-    if (!(is_positive(ctl->singular_sin_min) && ctl->singular_sin_min < 1.0)) {
-        return LRT_CONFIG_BAD_SINGULAR_GUARD;
     }
     if (ctl->force_convention != LRT_FORCE_PAPER_LITERAL
         && ctl->force_convention != LRT_FORCE_COMPRESS_UNDER_LOAD) {
@@ -66,20 +59,76 @@ static void zero_output(lrt_impedance_output *out, uint32_t status)
     out->status = status;
 }
 
+/* Eq. (13): the desired joint accelerations q''_d = A^-1 rhs, A = diag(m_fx, m_fy) a.
+ * Returns LRT_STATUS_NEAR_SINGULAR where the knee guard held the determinant. */
+static uint32_t desired_joint_acceleration(const lrt_controller *ctl, const lrt_foot_kinematics *fk,
+                                           double f_imp, double sin_q2, double qdd[2])
+{
+    const lrt_impedance_gains *g = &ctl->gains;
+    const double a[4] = {g->m_fx * fk->a[0], g->m_fx * fk->a[1], g->m_fy * fk->a[2], g->m_fy * fk->a[3]};
+    const double rhs[2] = {
+        -g->b_fx * fk->dx_rel - g->k_fx * fk->x_rel - g->m_fx * fk->n[0],
+        lrt_filter_drive_force(ctl->force_convention, f_imp) - g->b_fy * fk->dy_rel - g->k_fy * fk->y_rel
+            - g->m_fy * fk->n[1]};
+    uint32_t status = LRT_STATUS_OK;
+    double det;
+
+    /* det A = -m_fx m_fy l1 l2 sin q2 (docs/model.md §6). Near the straight or
+     * folded knee the determinant is held at the guard threshold, keeping the
+     * sign of sin q2 (+ at exactly zero), so q''_d stays bounded. */
+    if (fabs(sin_q2) < ctl->singular_sin_min) {
+        const double held = sin_q2 < 0.0 ? -ctl->singular_sin_min : ctl->singular_sin_min;
+        det = -g->m_fx * g->m_fy * ctl->leg.length_1 * ctl->leg.length_2 * held;
+        status = LRT_STATUS_NEAR_SINGULAR;
+    } else {
+        det = a[0] * a[3] - a[1] * a[2];
+    }
+    qdd[0] = (a[3] * rhs[0] - a[1] * rhs[1]) / det;
+    qdd[1] = (a[0] * rhs[1] - a[2] * rhs[0]) / det;
+    return status;
+}
+
+/* Eq. (14): tau_d = -J_g^T f_ex + M_g q''_d + C_g. */
+static void joint_torque_demand(const lrt_generalized_dynamics *gd, const lrt_foot_force *force,
+                                const double qdd[2], double tau_demand[2])
+{
+    int i;
+    for (i = 0; i < 2; ++i) {
+        tau_demand[i] = -(gd->jacobian_t[2 * i] * force->f_imp + gd->jacobian_t[2 * i + 1] * force->f_f)
+                        + gd->mass[2 * i] * qdd[0] + gd->mass[2 * i + 1] * qdd[1] + gd->bias[i];
+    }
+}
+
+/* The command: each demand clamped to its torque limit. Returns TORQUE_SATURATED if one was. */
+static uint32_t saturate(const double limit[2], const double tau_demand[2], double tau[2])
+{
+    uint32_t status = LRT_STATUS_OK;
+    int i;
+    for (i = 0; i < 2; ++i) {
+        tau[i] = tau_demand[i];
+        if (tau[i] > limit[i]) {
+            tau[i] = limit[i];
+            status = LRT_STATUS_TORQUE_SATURATED;
+        } else if (tau[i] < -limit[i]) {
+            tau[i] = -limit[i];
+            status = LRT_STATUS_TORQUE_SATURATED;
+        }
+    }
+    return status;
+}
+
 uint32_t lrt_impedance_torque(const lrt_controller *ctl,
                               const lrt_joint_state *state,
                               const lrt_foot_force *force,
                               lrt_impedance_output *out)
 {
-    const lrt_impedance_gains *g = &ctl->gains;
     lrt_foot_kinematics fk;
     lrt_generalized_dynamics gd;
-    double a[4], rhs[2], det, sin_q2;
     uint32_t status = LRT_STATUS_OK;
     int i;
 
     if (!(isfinite(state->q[0]) && isfinite(state->q[1]) && isfinite(state->dq[0])
-          && isfinite(state->dq[1]) && isfinite(force->normal) && isfinite(force->friction))) {
+          && isfinite(state->dq[1]) && isfinite(force->f_imp) && isfinite(force->f_f))) {
         zero_output(out, LRT_STATUS_NONFINITE_INPUT);
         return out->status;
     }
@@ -89,58 +138,16 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
         }
     }
 
-    lrt_foot_kinematics_eval(&ctl->leg, ctl->q_ref, state, &fk);
-    lrt_generalized_dynamics_eval(&ctl->leg, state, &gd);
-
-    /* Eq. (13): A q''_d = rhs, A = diag(m_fx, m_fy) a. */
-    a[0] = g->m_fx * fk.a[0];
-    a[1] = g->m_fx * fk.a[1];
-    a[2] = g->m_fy * fk.a[2];
-    a[3] = g->m_fy * fk.a[3];
-    rhs[0] = -g->b_fx * fk.dx_rel - g->k_fx * fk.x_rel - g->m_fx * fk.n[0];
-    rhs[1] = lrt_filter_drive_force(ctl->force_convention, force->normal)
-             - g->b_fy * fk.dy_rel - g->k_fy * fk.y_rel - g->m_fy * fk.n[1];
-
-    /* det A = -m_fx m_fy l1 l2 sin q2 (NOTES.md item 10). Near the straight or
-     * folded knee the determinant is held at the guard threshold, keeping the
-     * sign of sin q2 (+ at exactly zero), so q''_d stays bounded. */
-    sin_q2 = sin(state->q[1]);
-    if (fabs(sin_q2) < ctl->singular_sin_min) {
-        const double held = sin_q2 < 0.0 ? -ctl->singular_sin_min : ctl->singular_sin_min;
-        det = -g->m_fx * g->m_fy * ctl->leg.length_1 * ctl->leg.length_2 * held;
-        status |= LRT_STATUS_NEAR_SINGULAR;
-    } else {
-        det = a[0] * a[3] - a[1] * a[2];
-    }
-    out->qdd_desired[0] = (a[3] * rhs[0] - a[1] * rhs[1]) / det;
-    out->qdd_desired[1] = (a[0] * rhs[1] - a[2] * rhs[0]) / det;
-
-    /* Eq. (14): tau_d = -J_g^T f_ex + M_g q''_d + C_g. */
-    for (i = 0; i < 2; ++i) {
-        out->tau_demand[i] = -(gd.jacobian_t[2 * i] * force->normal
-                               + gd.jacobian_t[2 * i + 1] * force->friction)
-                             + gd.mass[2 * i] * out->qdd_desired[0]
-                             + gd.mass[2 * i + 1] * out->qdd_desired[1]
-                             + gd.bias[i];
-    }
+    lrt_foot_kinematics_eval(&ctl->leg, ctl->q_ref, state, &fk);  /* Eqs. (10)-(12) */
+    lrt_generalized_dynamics_eval(&ctl->leg, state, &gd);         /* Eq. (6) */
+    status |= desired_joint_acceleration(ctl, &fk, force->f_imp, sin(state->q[1]), out->qdd_desired);
+    joint_torque_demand(&gd, force, out->qdd_desired, out->tau_demand);
     if (!(isfinite(out->tau_demand[0]) && isfinite(out->tau_demand[1])
           && isfinite(out->qdd_desired[0]) && isfinite(out->qdd_desired[1]))) {
         zero_output(out, status | LRT_STATUS_NONFINITE_OUTPUT);
         return out->status;
     }
-
-    for (i = 0; i < 2; ++i) {
-        const double limit = ctl->torque_limit[i];
-        double tau = out->tau_demand[i];
-        if (tau > limit) {
-            tau = limit;
-            status |= LRT_STATUS_TORQUE_SATURATED;
-        } else if (tau < -limit) {
-            tau = -limit;
-            status |= LRT_STATUS_TORQUE_SATURATED;
-        }
-        out->tau[i] = tau;
-    }
+    status |= saturate(ctl->torque_limit, out->tau_demand, out->tau);
     out->status = status;
     return status;
 }
@@ -161,18 +168,18 @@ uint32_t lrt_crc32(uint32_t crc, const uint8_t *data, size_t len)
 
 uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains)
 {
-    const double table[6] = {gains->m_fx, gains->m_fy, gains->b_fx,
-                             gains->b_fy, gains->k_fx, gains->k_fy};
-    uint8_t bytes[48];
-    int i, b;
-    for (i = 0; i < 6; ++i) {
-        /* Type-punning through a union is defined in C99 (TC3); the bytes are
-         * written little-endian whatever the target's byte order. */
-        union { double d; uint64_t u; } pun;
-        pun.d = table[i];
-        for (b = 0; b < 8; ++b) {
-            bytes[8 * i + b] = (uint8_t)(pun.u >> (8 * b));
-        }
+    /* The struct's object representation, a double at a time (reading any object as
+     * unsigned char is defined in C99); each is fed little-endian whatever the
+     * target's byte order, so host and flight computer agree. */
+    const unsigned char *bytes = (const unsigned char *)gains;
+    uint32_t crc = 0u;
+    size_t at, b;
+    for (at = 0; at < sizeof *gains; at += sizeof(double)) {
+        union { double d; uint64_t u; unsigned char c[sizeof(double)]; } pun;
+        uint8_t le[sizeof(double)];
+        for (b = 0; b < sizeof(double); ++b) pun.c[b] = bytes[at + b];
+        for (b = 0; b < sizeof(double); ++b) le[b] = (uint8_t)(pun.u >> (8 * b));
+        crc = lrt_crc32(crc, le, sizeof le);
     }
-    return lrt_crc32(0u, bytes, sizeof bytes);
+    return crc;
 }

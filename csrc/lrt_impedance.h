@@ -14,8 +14,8 @@
 
 #include "lrt_model.h"
 
-/* Sign of the normal force driving the vertical impedance filter, Eq. (9)
- * and (13) (NOTES.md item 4). The paper writes -f_ex,y; with f_ex,y the ground
+/* Sign of the normal force driving the vertical impedance filter, Eqs. (9)
+ * and (13) (docs/model.md §5). The paper writes -f_ex,y; with f_ex,y the ground
  * reaction on the foot that makes the leg extend under load. The convention
  * that reproduces the paper's Figures 4-5 drives the filter with +f_ex,y, so
  * that the leg compresses under load. Everywhere else (Eq. 14) f_ex stays the
@@ -35,19 +35,23 @@ enum {
     LRT_STATUS_NONFINITE_OUTPUT = 16   /* the law overflowed: zero torque */
 };
 
-/* Result of lrt_controller_check(): the first group of fields found invalid. */
+/* Result of lrt_controller_check(): the first group of fields found invalid.
+ * Each field's bounds are the configuration schema's (lrt_bounds.h). */
 enum {
     LRT_CONFIG_OK = 0,
-    LRT_CONFIG_BAD_LEG = 1,            /* masses, lengths > 0; inertias, g >= 0 */
-    LRT_CONFIG_BAD_GAINS = 2,          /* m_f > 0; b_f, k_f >= 0 */
-    LRT_CONFIG_BAD_REFERENCE = 3,      /* reference pose finite, inside joint limits */
-    LRT_CONFIG_BAD_TORQUE_LIMIT = 4,   /* torque limits > 0 */
-    LRT_CONFIG_BAD_JOINT_LIMIT = 5,    /* joint_min < joint_max */
-    LRT_CONFIG_BAD_SINGULAR_GUARD = 6, /* 0 < singular_sin_min < 1 */
+    LRT_CONFIG_BAD_LEG = 1,            /* a leg parameter outside its bounds */
+    LRT_CONFIG_BAD_GAINS = 2,          /* an impedance gain outside its bounds */
+    LRT_CONFIG_BAD_REFERENCE = 3,      /* reference pose outside its bounds or the joint limits */
+    LRT_CONFIG_BAD_TORQUE_LIMIT = 4,   /* a torque limit outside its bounds */
+    LRT_CONFIG_BAD_JOINT_LIMIT = 5,    /* a joint limit outside its bounds, or joint_min >= joint_max */
+    LRT_CONFIG_BAD_SINGULAR_GUARD = 6, /* singular_sin_min outside its bounds */
     LRT_CONFIG_BAD_FORCE_CONVENTION = 7
 };
 
-/* Impedance filter parameters of Eq. (9), Table 2 of the paper. */
+/* Impedance filter parameters of Eq. (9), Table 2 of the paper. Every field is
+ * a double (lrt_gains_crc32 reads the struct as an array of them); its schema
+ * key is the field's name with the unit appended (k_fy <-> k_fy_npm,
+ * lander_rt/cfields.py). Adding a gain: a field here, a key in GainsConfig. */
 typedef struct {
     double m_fx;   /* kg */
     double m_fy;   /* kg */
@@ -77,9 +81,9 @@ typedef struct {
     uint32_t status;        /* LRT_STATUS_* bits */
 } lrt_impedance_output;
 
-/* The one place where the force-sign convention of NOTES.md item 4 is applied:
+/* The one place where the force-sign convention of docs/model.md §5 is applied:
  * the force term driving the vertical filter of Eqs. (9) and (13), N. */
-double lrt_filter_drive_force(int32_t force_convention, double normal_force);
+double lrt_filter_drive_force(int32_t force_convention, double f_imp);
 
 /* Validate a controller once, at configure time. Returns LRT_CONFIG_*. */
 int32_t lrt_controller_check(const lrt_controller *ctl);
@@ -95,8 +99,8 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
  * bytes, continuing from crc (0 to start). */
 uint32_t lrt_crc32(uint32_t crc, const uint8_t *data, size_t len);
 
-/* CRC-32 of the gain table: m_fx, m_fy, b_fx, b_fy, k_fx, k_fy as IEEE-754
- * binary64, little-endian, 48 bytes. Matches `lander-rt export-gains`. */
+/* CRC-32 of the gain table: every field of lrt_impedance_gains in struct order
+ * as IEEE-754 binary64, little-endian. Matches `lander-rt export-gains`. */
 uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains);
 
 #endif /* LRT_IMPEDANCE_H */

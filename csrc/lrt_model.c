@@ -1,7 +1,7 @@
 /*
  * lrt_model.c -- the Appendix's M, C, J^T; Eq. (6); Eqs. (10)-(12).
  *
- * Appendix typos read as in NOTES.md item 1: a_c2 is l_c2, q11/q12 are q1/q2.
+ * Appendix typos read as in docs/model.md §2: a_c2 is l_c2, q11/q12 are q1/q2.
  * l_ci = l_i / 2 (segment CoMs at mid-length).
  */
 #include "lrt_model.h"
@@ -90,7 +90,7 @@ void lrt_generalized_dynamics_eval(const lrt_leg_params *p,
     lrt_bias_vector(p, q, dq, c);
     lrt_contact_jacobian_t(p, q, jt);
 
-    /* Eq. (6): r = M~21 / M~11, a column divided by a scalar (NOTES.md 3). */
+    /* Eq. (6): r = M~21 / M~11, a column divided by a scalar (docs/model.md §4). */
     r[0] = m[3] / m[0];
     r[1] = m[6] / m[0];
     for (i = 0; i < 2; ++i) {

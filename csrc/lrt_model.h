@@ -14,7 +14,7 @@
  *         x_f = x_b - l1 sin q1 - l2 sin(q1 + q2)
  *         y_f = y_b - l1 cos q1 - l2 cos(q1 + q2).
  *   - The external force on the foot is f_ex = [f_imp, f_f] (N): the normal
- *     ground reaction along +y first, friction along +x second (NOTES.md 2).
+ *     ground reaction along +y first, friction along +x second (docs/model.md §3).
  *
  * Matrices are row-major flat arrays owned by the caller:
  *   3x3 -> double[9], 3x2 -> double[6], 2x2 -> double[4].
@@ -26,14 +26,18 @@
 
 #include <stdint.h>
 
-/* Leg and body parameters, SI units (Section 5 of the paper). */
+/* Leg and body parameters, SI units (Section 5 of the paper). The fields are
+ * the schema's keys of configs/lander.yaml, in the same order, by the rule of
+ * lander_rt/cfields.py: body_mass = leg.body_mass_kg, <quantity>_1 and
+ * <quantity>_2 = leg.hip_segment / leg.knee_segment.<quantity>_<unit>,
+ * gravity = leg.gravity_mps2. */
 typedef struct {
     double body_mass;    /* m_b, kg: the share of the lander seen by one leg */
     double mass_1;       /* m_1, kg: hip (upper) segment */
-    double mass_2;       /* m_2, kg: knee (lower) segment */
     double length_1;     /* l_1, m */
-    double length_2;     /* l_2, m */
     double inertia_1;    /* I_1, kg m^2, about the segment CoM */
+    double mass_2;       /* m_2, kg: knee (lower) segment */
+    double length_2;     /* l_2, m */
     double inertia_2;    /* I_2, kg m^2, about the segment CoM */
     double gravity;      /* g, m/s^2, acting along -y */
 } lrt_leg_params;
@@ -46,8 +50,8 @@ typedef struct {
 
 /* Measured external force on the foot, f_ex of Eq. (4). */
 typedef struct {
-    double normal;       /* f_imp, N, along +y (ground pushing the foot up > 0) */
-    double friction;     /* f_f, N, along +x */
+    double f_imp;        /* N: the normal force, along +y (the ground pushing the foot up > 0) */
+    double f_f;          /* N: friction, along +x */
 } lrt_foot_force;
 
 /* Generalized joint-space dynamics of Eqs. (5)-(6). */

@@ -1,19 +1,33 @@
-"""The Python face of the C plant: the true lander, its ground contact, one tick at a time.
+"""The ground side's one door to its C, and the true lander one tick at a time.
 
-The in-process simulation runs whole scenarios in C (``firmware_sim.simulate``); this
-class is for callers that step the plant themselves (the plant-emulator process, tests).
-State: q = [y_b, q1, q2] (m, rad, rad), dq; x_b = 0; ground at y = 0.
+This is the only module that imports the compiled ``firmware_sim._plant`` (the plant, the
+sensors and the lockstep loop of ``firmware_sim/csrc/``, built with the core's sources);
+the ground side's other wrappers of C structs (``sensors``, ``landing``, ``simulate``) take
+``ffi`` and ``lib`` from here, and everything else uses those wrappers.
+
+:class:`Plant` is for callers that step the plant themselves (the plant-emulator process,
+tests); whole scenarios run in C (``firmware_sim.simulate``). State: q = [y_b, q1, q2]
+(m, rad, rad), dq; x_b = 0; ground at y = 0.
 """
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from typing import TYPE_CHECKING, NamedTuple, Sequence
 
 import numpy as np
 
-from firmware_sim._plant import ffi, lib
+from firmware_sim import _plant
 from lander_rt import config
-from firmware_sim.scenario import DEFAULT_SUBSTEPS, TICK_S
-from lander_rt.core import leg_param_values
+from lander_rt.core import leg_struct_values
+from lander_rt.loop import PERIOD_S
+
+if TYPE_CHECKING:
+    from firmware_sim.scenario import LoadedScenario
+
+ffi = _plant.ffi
+lib = _plant.lib
+
+# Chosen by the convergence study (docs/convergence.md, tools/convergence_study.py).
+DEFAULT_SUBSTEPS = 2
 
 CONTACT_LAWS = {
     "kelvin_voigt": lib.LRT_CONTACT_KELVIN_VOIGT,
@@ -21,11 +35,11 @@ CONTACT_LAWS = {
 }
 
 
-def plant_params(leg: config.Leg, ground: config.GroundConfig, contact_law: str, substeps: int = DEFAULT_SUBSTEPS,
-                 tick_s: float = TICK_S):
-    """An lrt_plant_params struct (cffi) for the true leg on the given ground."""
-    return ffi.new("lrt_plant_params *", {
-        "leg": leg_param_values(leg),
+def plant_struct_values(leg: config.Leg, ground: config.GroundConfig, contact_law: str,
+                        substeps: int = DEFAULT_SUBSTEPS, tick_s: float = PERIOD_S) -> dict:
+    """An lrt_plant_params initializer for the true leg on the given ground."""
+    return {
+        "leg": leg_struct_values(leg),
         "contact_stiffness": ground.contact.stiffness_npm,
         "contact_damping": ground.contact.damping_nspm,
         "friction_coefficient": ground.friction.coefficient,
@@ -34,12 +48,12 @@ def plant_params(leg: config.Leg, ground: config.GroundConfig, contact_law: str,
         "contact_law": CONTACT_LAWS[contact_law],
         "tick_s": tick_s,
         "substeps": substeps,
-    })
+    }
 
 
 class ContactForce(NamedTuple):
-    normal: float       # N, f_imp along +y
-    friction: float     # N, f_f along +x
+    f_imp: float        # N, the normal force along +y
+    f_f: float          # N, friction along +x
     penetration: float  # m, > 0 with the foot in the ground
 
 
@@ -47,46 +61,88 @@ class Plant:
     """The true lander, advanced one control tick at a time with the torques held."""
 
     def __init__(self, leg: config.Leg, ground: config.GroundConfig, contact_law: str = "kelvin_voigt",
-                 substeps: int = DEFAULT_SUBSTEPS, tick_s: float = TICK_S):
-        self.params = plant_params(leg, ground, contact_law, substeps, tick_s)
-        self.state = ffi.new("lrt_plant_state *")
+                 substeps: int = DEFAULT_SUBSTEPS, tick_s: float = PERIOD_S):
+        self._params = ffi.new("lrt_plant_params *", plant_struct_values(leg, ground, contact_law, substeps, tick_s))
+        self._state = ffi.new("lrt_plant_state *")
         self._tau = ffi.new("double[2]")
         self._force = ffi.new("lrt_foot_force *")
         self._pen = ffi.new("double *")
+        self._force_tick = -1
+        self._truth = ffi.new("double[6]")
+        self.tick_s = tick_s
         self.ticks = 0
 
+    @classmethod
+    def released(cls, sc: "LoadedScenario") -> "Plant":
+        """The scenario's true lander on its ground, at its release state."""
+        s = sc.scenario
+        plant = cls(sc.true_leg(), sc.ground, s.contact_law, s.substeps_per_tick)
+        plant.reset(s.initial.body_height_m, s.initial.descent_velocity_mps, (s.initial.hip_rad, s.initial.knee_rad))
+        return plant
+
     def reset(self, y_b: float, dy_b: float, q_joint: Sequence[float], dq_joint: Sequence[float] = (0.0, 0.0)) -> None:
-        lib.lrt_plant_init(self.state, y_b, dy_b, ffi.new("double[2]", list(q_joint)))
-        self.state.dq[1], self.state.dq[2] = dq_joint
+        lib.lrt_plant_init(self._state, y_b, dy_b, ffi.new("double[2]", list(q_joint)))
+        self._state.dq[1], self._state.dq[2] = dq_joint
         self.ticks = 0
+        self._force_tick = -1
 
     def advance(self, tau_hip: float, tau_knee: float) -> None:
         """One tick (tick_s) with the joint torques (N m) held."""
         self._tau[0] = tau_hip
         self._tau[1] = tau_knee
-        lib.lrt_plant_advance(self.params, self.state, self._tau)
+        lib.lrt_plant_advance(self._params, self._state, self._tau)
         self.ticks += 1
 
     @property
     def time_s(self) -> float:
-        return self.ticks * self.params.tick_s
+        return self.ticks * self.tick_s
 
     @property
     def q(self) -> np.ndarray:
-        return np.array([self.state.q[0], self.state.q[1], self.state.q[2]])
+        return np.array([self._state.q[0], self._state.q[1], self._state.q[2]])
 
     @property
     def dq(self) -> np.ndarray:
-        return np.array([self.state.dq[0], self.state.dq[1], self.state.dq[2]])
+        return np.array([self._state.dq[0], self._state.dq[1], self._state.dq[2]])
+
+    @property
+    def in_contact(self) -> bool:
+        """The foot was in the ground at the last substep boundary."""
+        return bool(self._state.in_contact)
+
+    @property
+    def anchor_x(self) -> float:
+        """m: the rest point of the friction spring while in contact."""
+        return self._state.anchor_x
+
+    def _contact(self):
+        """The C force at this tick's state, computed once per tick (sensors and log both need it)."""
+        if self._force_tick != self.ticks:
+            lib.lrt_plant_contact_force(self._params, self._state, self._force, self._pen)
+            self._force_tick = self.ticks
+        return self._force
 
     def contact_force(self) -> ContactForce:
-        lib.lrt_plant_contact_force(self.params, self.state, self._force, self._pen)
-        return ContactForce(self._force.normal, self._force.friction, self._pen[0])
+        f = self._contact()
+        return ContactForce(f.f_imp, f.f_f, self._pen[0])
+
+    def sensor_truth(self):
+        """What the sensors sense at this tick: [q1, q2, dq1, dq2, f_imp, f_f] (a C double[6])."""
+        f, st, t = self._contact(), self._state, self._truth
+        t[0], t[1], t[2], t[3], t[4], t[5] = st.q[1], st.q[2], st.dq[1], st.dq[2], f.f_imp, f.f_f
+        return t
+
+    def log_row(self, tau_hip: float, tau_knee: float, status: int, row: np.ndarray) -> None:
+        """Write this tick's log row (firmware_sim.landing.COLUMNS) with the torques held over it."""
+        self._tau[0] = tau_hip
+        self._tau[1] = tau_knee
+        lib.lrt_sim_log_row(self._params, self._state, self._contact(), self._tau, status, self.time_s,
+                            ffi.cast("double *", ffi.from_buffer(row)))
 
     def energy(self) -> float:
         """T + V (J), without the contact springs."""
-        return lib.lrt_plant_energy(self.params, self.state)
+        return lib.lrt_plant_energy(self._params, self._state)
 
     def com_velocity(self) -> float:
         """Vertical velocity of the whole system's centre of mass (m/s)."""
-        return lib.lrt_plant_com_velocity(self.params, self.state)
+        return lib.lrt_plant_com_velocity(self._params, self._state)

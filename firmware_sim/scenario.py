@@ -14,12 +14,10 @@ from typing import Literal
 
 from pydantic import Field
 
+from firmware_sim.plant import DEFAULT_SUBSTEPS
+from firmware_sim.sensors import SensorSettings
 from lander_rt import config
 from lander_rt.config import Schema, quantity
-
-# Chosen by the convergence study (docs/convergence.md, tools/convergence_study.py).
-DEFAULT_SUBSTEPS = 2
-TICK_S = 1e-3  # the controller's fixed 1 kHz period
 
 
 class InitialState(Schema):
@@ -39,22 +37,8 @@ class PlantMismatch(Schema):
     inertia_scale: float = quantity("1", "true I_i / model I_i, both segments", default=1.0, ge=0.0, le=100.0)
 
 
-class SensorSettings(Schema):
-    """The flight computer's view of the plant; zero everywhere is ideal."""
-
-    angle_resolution_rad: float = quantity("rad", "encoder angle resolution (0: exact)", default=0.0, ge=0.0, le=0.1)
-    rate_resolution_radps: float = quantity("rad/s", "joint rate resolution (0: exact)", default=0.0, ge=0.0, le=1.0)
-    force_resolution_n: float = quantity("N", "force sensor resolution (0: exact)", default=0.0, ge=0.0, le=100.0)
-    normal_bias_n: float = quantity("N", "force sensor bias on f_imp", default=0.0, ge=-1e4, le=1e4)
-    friction_bias_n: float = quantity("N", "force sensor bias on f_f", default=0.0, ge=-1e4, le=1e4)
-    normal_noise_std_n: float = quantity("N", "Gaussian noise on f_imp, standard deviation", default=0.0, ge=0.0, le=1e4)
-    friction_noise_std_n: float = quantity("N", "Gaussian noise on f_f, standard deviation", default=0.0, ge=0.0, le=1e4)
-    delay_ticks: int = quantity("tick", "sensor delay in control ticks", default=0, ge=0, le=64)
-    seed: int = quantity("1", "noise generator seed", default=1, ge=0, le=2**63 - 1)
-
-
 class VerdictSettings(Schema):
-    """Thresholds of the verdicts soft / bounce / escape (docs/paper-comparison.md)."""
+    """Thresholds of the verdicts soft / bounce / escape (firmware_sim/landing.py, docs/model.md §11)."""
 
     max_foot_lift_m: float = quantity("m", "soft: the foot never lifts higher after touchdown", default=0.05, gt=0.0, le=100.0)
     max_body_rise_m: float = quantity("m", "soft: the body never rises more above its touchdown height",
@@ -77,7 +61,7 @@ class Scenario(Schema):
     initial: InitialState
     duration_s: float = quantity("s", "simulated time", gt=0.0, le=1e5)
     contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
-        ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (NOTES.md 5)")
+        ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
     arm_delay_ticks: int = quantity("tick", "zero torque for this many ticks before the law is applied", default=0,
                                     ge=0, le=10**7)
     torque_resolution_nm: float = quantity("N m", "command resolution (0: exact)", default=0.0, ge=0.0, le=100.0)

@@ -1,16 +1,17 @@
 """The Section 4 parameter search: admissible impedance gains against descent velocity.
 
-A sweep (configs/sweeps/*.yaml) names a base scenario (lander, ground, gravity, contact
-law, pose), the impedance parameters to explore (fixed, grid, random or Latin hypercube),
-the descent velocities, and the admissibility criteria. Each landing is released just
-above contact with the velocity that reaches the descent velocity at touchdown (the
-paper's Gazebo drop), and runs in the same C loop as ``lander-rt simulate``, without a log
-and with early verdicts: at a liftoff the whole system's CoM is ballistic, so escape
-follows from its velocity then, a bounce is certain once a threshold is passed, and a
-landing settled for a hold time
-ends. (Escape is decided at liftoff from the ballistic CoM, exactly as the verdict defines it;
-a bounce as soon as the foot lift or body rise passes its threshold.) Landings run in chunks on all cores (or on a Dask cluster), are appended to a table
-as they finish, and an interrupted sweep resumes where it stopped.
+A sweep (configs/sweeps/*.yaml) names a base scenario (lander, gains, ground, gravity,
+contact law, pose), the impedance parameters to explore (any gain of the schema: fixed, or a
+range sampled on a grid, at random or by Latin hypercube; a gain not named keeps the base
+scenario's value), the descent velocities, and the admissibility criteria.
+
+Each landing is released just above contact with the velocity that reaches the descent
+velocity at touchdown (the paper's Gazebo drop) and runs in the same C loop as ``lander-rt
+simulate``, without a log and with early verdicts, each exact: at a liftoff the whole
+system's CoM is ballistic, so escape follows from its velocity then; in a flight below
+escape a bounce is certain once the foot lift or body rise passes its threshold; a landing
+settled for a hold time ends. Landings run in chunks on all cores (or on a Dask cluster),
+are appended to a table as they finish, and an interrupted sweep resumes where it stopped.
 """
 from __future__ import annotations
 
@@ -26,13 +27,13 @@ from typing import Iterable, Iterator, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from firmware_sim._plant import ffi, lib
-from firmware_sim.scenario import TICK_S, LoadedScenario, load_scenario
-from firmware_sim.simulate import _metrics_dict, sim_config, summarize
+from firmware_sim.scenario import LoadedScenario, load_scenario
+from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
 from lander_rt.config import Schema, quantity
+from lander_rt.loop import PERIOD_S
 
-GAIN_KEYS = ("m_fx_kg", "m_fy_kg", "b_fx_nspm", "b_fy_nspm", "k_fx_npm", "k_fy_npm")
+GAIN_KEYS = tuple(config.GainsConfig.model_fields)  # every impedance parameter, in the schema's order
 
 
 class ParameterRange(Schema):
@@ -76,7 +77,9 @@ class SweepConfig(Schema):
     mode: Literal["grid", "random", "latin_hypercube"] = Field("grid", description="how gains are chosen")
     samples: int = quantity("1", "gain sets drawn (random, latin_hypercube)", default=100, ge=1, le=10**7)
     seed: int = quantity("1", "random seed of the sampling", default=0, ge=0, le=2**32 - 1)
-    gains: dict[str, float | ParameterRange] = Field(..., description="each of m_fx_kg ... k_fy_npm: a value or a range")
+    gains: dict[str, float | ParameterRange] = Field(
+        default_factory=dict, description=f"any of {', '.join(GAIN_KEYS)}: a value or a range "
+        "(a gain not named keeps the base scenario's value)")
     descent_velocities: VelocityRange | list[float] = Field(..., description="velocities at touchdown, m/s")
     release_gap_m: float = quantity("m", "released this far above contact", default=0.01, gt=0.0, le=100.0)
     fall_height_m: float = quantity("m", "H of the escape velocity sqrt(2 g H): the fall the release stands for",
@@ -87,12 +90,10 @@ class SweepConfig(Schema):
     criteria: Criteria = Field(default_factory=Criteria, description="admissibility")
 
     @model_validator(mode="after")
-    def _all_gains(self) -> "SweepConfig":
-        missing = [k for k in GAIN_KEYS if k not in self.gains]
+    def _known_gains(self) -> "SweepConfig":
         unknown = [k for k in self.gains if k not in GAIN_KEYS]
-        if missing or unknown:
-            raise ValueError(f"gains: missing {missing or 'none'}, unknown {unknown or 'none'}; "
-                             f"allowed: {', '.join(GAIN_KEYS)}")
+        if unknown:
+            raise ValueError(f"gains: unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(GAIN_KEYS)}")
         return self
 
 
@@ -111,8 +112,10 @@ class Sweep:
         return [round(v.start_mps + sign * i * v.step_mps, 12) for i in range(n)]
 
     def gain_sets(self) -> list[dict[str, float]]:
+        """Every gain set of the sweep: each a value for every key of GAIN_KEYS."""
         c = self.config
-        fixed = {k: float(v) for k, v in c.gains.items() if not isinstance(v, ParameterRange)}
+        fixed = {**self.base.gains.model_dump(),
+                 **{k: float(v) for k, v in c.gains.items() if not isinstance(v, ParameterRange)}}
         ranges = {k: v for k, v in c.gains.items() if isinstance(v, ParameterRange)}
         if not ranges:
             return [dict(fixed)]
@@ -152,10 +155,15 @@ def _from_unit(r: ParameterRange, u: float) -> float:
 
 
 def load_sweep(path: str | pathlib.Path) -> Sweep:
+    """A sweep file and its base scenario, validated: every gain the sweep can reach (each
+    fixed value, each range's ends) within the schema's bounds (ConfigError naming the key)."""
     path = pathlib.Path(path)
     cfg = config.load(SweepConfig, path)
     base = load_scenario((path.parent / cfg.scenario) if not pathlib.Path(cfg.scenario).is_absolute()
                          else pathlib.Path(cfg.scenario))
+    for end in ("min", "max"):
+        reached = {k: getattr(v, end) if isinstance(v, ParameterRange) else v for k, v in cfg.gains.items()}
+        config.parse(config.GainsConfig, {**base.gains.model_dump(), **reached}, f"{path} (gains, each range at its {end})")
     return Sweep(path, cfg, base)
 
 
@@ -174,7 +182,7 @@ def landing_scenario(sweep: Sweep, v_td: float, gains: dict[str, float]) -> Load
         raise ValueError(f"descent velocity {v_td} m/s cannot be reached from {c.release_gap_m} m above contact")
     v_release = -math.sqrt(v2)
     t_gap = (abs(v_td) - abs(v_release)) / g if g > 0 else c.release_gap_m / abs(v_td)
-    duration = math.ceil((t_gap + c.after_touchdown_s) / TICK_S) * TICK_S
+    duration = math.ceil((t_gap + c.after_touchdown_s) / PERIOD_S) * PERIOD_S
     return base.with_overrides(
         gains=config.GainsConfig(**gains),
         initial={"body_height_m": reach + c.release_gap_m, "descent_velocity_mps": v_release},
@@ -184,16 +192,13 @@ def landing_scenario(sweep: Sweep, v_td: float, gains: dict[str, float]) -> Load
     )
 
 
+# The table's public column names (landings.csv).
 RESULT_COLUMNS = (
     "index", "descent_velocity_mps", *GAIN_KEYS, "verdict", "admissible", "touchdown_time_s",
     "touchdown_velocity_mps", "max_body_rebound_m", "max_foot_lift_m", "peak_tau_hip_nm", "peak_tau_knee_nm",
     "settle_time_s", "max_airborne_com_velocity_mps", "escape_velocity_mps", "predicted_rise_m", "stop",
     "simulated_s",
 )
-STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_STOP_BOUNCE: "bounce",
-         lib.LRT_STOP_SETTLED: "settled"}
-
-
 def admissible(summary: dict, criteria: Criteria) -> bool:
     settle = summary["settle_time_s"]
     return (summary["verdict"] == "soft" and summary["peak_tau_hip_nm"] <= criteria.max_tau_hip_nm
@@ -208,23 +213,11 @@ def run_landing(sweep: Sweep, index: int, v_td: float, gains: dict[str, float],
     """One landing of the sweep, in the C loop, without a log: its table row."""
     c = sweep.config
     sc = landing_scenario(sweep, v_td, gains)
-    cfg = sim_config(sc)
-    cfg.early_verdict = int(c.early_verdict if early_verdict is None else early_verdict)
-    cfg.release_height = sc.scenario.initial.body_height_m
-    cfg.fall_height = c.fall_height_m
-    cfg.escape_velocity = math.nan
-    cfg.max_foot_lift = c.criteria.max_foot_lift_m
-    cfg.max_body_rise = c.criteria.max_body_rise_m
-    cfg.settle_hold_s = c.settle_hold_s
-    state = ffi.new("lrt_sim_state *")
-    s = sc.scenario
-    lib.lrt_sim_init(cfg, state, s.initial.body_height_m, s.initial.descent_velocity_mps,
-                     ffi.new("double[2]", [s.initial.hip_rad, s.initial.knee_rad]))
-    n = int(round(s.duration_s / TICK_S))
-    ran = lib.lrt_sim_run(cfg, state, n, ffi.NULL)
-    metrics = _metrics_dict(state.metrics)
-    last = np.frombuffer(ffi.buffer(state.metrics.previous), dtype=np.float64).copy()
-    summary = summarize(sc, metrics, last)  # the last row: metrics.previous
+    early = c.early_verdict if early_verdict is None else early_verdict
+    run = LockstepRun(sc, EarlyVerdict(c.fall_height_m, c.criteria.max_foot_lift_m, c.criteria.max_body_rise_m,
+                                       c.settle_hold_s) if early else None)
+    run.run(run.n_ticks)
+    summary = run.summary()
     return {
         "index": index, "descent_velocity_mps": v_td, **gains,
         "verdict": summary["verdict"], "admissible": admissible(summary, c.criteria),
@@ -233,8 +226,8 @@ def run_landing(sweep: Sweep, index: int, v_td: float, gains: dict[str, float],
         "peak_tau_hip_nm": summary["peak_tau_hip_nm"], "peak_tau_knee_nm": summary["peak_tau_knee_nm"],
         "settle_time_s": summary["settle_time_s"],
         "max_airborne_com_velocity_mps": summary["max_airborne_com_velocity_mps"],
-        "escape_velocity_mps": summary["escape_velocity_mps"], "predicted_rise_m": state.predicted_rise,
-        "stop": STOPS[state.stop_reason], "simulated_s": ran * TICK_S,
+        "escape_velocity_mps": summary["escape_velocity_mps"], "predicted_rise_m": run.predicted_rise_m,
+        "stop": run.stop, "simulated_s": run.ticks * PERIOD_S,
     }
 
 
@@ -347,6 +340,18 @@ def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None
 
 
 # ---------------------------------------------------------------------- queries
+def sweep_summary(sweep: Sweep, rows: list[dict], wall_s: float) -> dict:
+    """A sweep's summary.json: landings, verdicts, admissible count and velocities, criteria."""
+    verdicts: dict[str, int] = {}
+    for r in rows:
+        verdicts[r["verdict"]] = verdicts.get(r["verdict"], 0) + 1
+    return {
+        "sweep": str(sweep.path), "landings": len(rows), "admissible": sum(r["admissible"] for r in rows),
+        "verdicts": verdicts, "criteria": sweep.config.criteria.model_dump(), "wall_s": wall_s,
+        "admissible_velocities": velocity_set_text(soft_velocities(rows), sweep.velocities()),
+    }
+
+
 def soft_velocities(rows: list[dict]) -> list[float]:
     return sorted({r["descent_velocity_mps"] for r in rows if r["admissible"]})
 

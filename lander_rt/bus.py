@@ -1,11 +1,18 @@
-"""CAN transport: open a python-can bus, and move raw frames (id, 8 data bytes) over it.
+"""CAN transport: open a python-can bus, and move raw frames (id, data bytes) over it.
 
-python-can opens, configures and filters every bus; ``FrameIO`` sends and receives
-through ``BusABC.send``/``recv`` (any interface). On SocketCAN, ``SocketcanFrameIO``
-reads and writes the bus's own socket with a precompiled ``struct`` (python-can's
-``SocketcanBus`` exposes it), the hot path at 1 kHz. Either can record the traffic with
-python-can's writers (candump .log, .blf, .asc, ...: ``can.Logger`` picks by extension).
-Frames here are bytes: the codec (lander_rt.protocol.codec) gives them meaning.
+python-can opens, configures and filters every bus. The frame transports follow python-can's
+own shape (``BusABC.recv`` over ``_recv_internal``): :class:`FrameIO` does the generic work
+(recording, and the acceptance rule that only classic data frames with an 11-bit ID get
+their ID through) and each transport fills two private hooks:
+
+- :class:`BusFrameIO`: ``BusABC.send``/``recv``, any interface;
+- :class:`SocketcanFrameIO`: the SocketCAN fast path, the bus's own raw socket and a
+  precompiled ``struct`` (python-can's ``SocketcanBus`` exposes it), the hot path at 1 kHz;
+- :class:`ReplayFrameIO`: frames from a recording (any python-can reader), at their pace.
+
+Transports are context managers; recording uses python-can's writers (candump .log, .blf,
+.asc, ...: ``can.Logger`` picks by extension). Frames here are bytes: the codec
+(lander_rt.protocol.codec) gives them meaning.
 """
 from __future__ import annotations
 
@@ -17,9 +24,12 @@ from typing import NamedTuple
 
 import can
 
+REJECTED_ID = -1  # the frame_id of a frame that is not a classic 11-bit data frame
+EXTENDED, REMOTE, ERROR = 1, 2, 4  # what else a received frame may be
+
 
 class Frame(NamedTuple):
-    frame_id: int
+    frame_id: int     # the 11-bit ID, or REJECTED_ID
     data: bytes
     timestamp: float  # s, the receiver's clock (wall time, as python-can's timestamps)
 
@@ -30,37 +40,67 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", **kwargs) -> 
 
 
 class FrameIO:
+    """Frames in and out, recorded if asked. Subclasses fill _send_internal and _recv_internal."""
+
+    records_received = True  # a recording holds both directions (a replay's input is one already)
+
+    def __init__(self, record: str | None = None):
+        self._logger = can.Logger(record) if record else None
+
+    def _send_internal(self, frame_id: int, data: bytes) -> None:
+        raise NotImplementedError
+
+    def _recv_internal(self, timeout: float | None) -> tuple[int, bytes, float, int] | None:
+        """(arbitration ID, data, timestamp, EXTENDED | REMOTE | ERROR flags) or None on timeout."""
+        raise NotImplementedError
+
+    def send(self, frame_id: int, data: bytes) -> None:
+        self._send_internal(frame_id, data)
+        if self._logger is not None:
+            self._record(frame_id, data, time.time(), 0)
+
+    def recv(self, timeout: float | None) -> Frame | None:
+        """The next frame within timeout s (None: wait; 0: do not), or None."""
+        got = self._recv_internal(timeout)
+        if got is None:
+            return None
+        can_id, data, timestamp, flags = got
+        if self._logger is not None and self.records_received:
+            self._record(can_id, data, timestamp, flags)
+        return Frame(REJECTED_ID if flags else can_id, data, timestamp)
+
+    def _record(self, can_id: int, data: bytes, timestamp: float, flags: int) -> None:
+        self._logger.on_message_received(can.Message(
+            timestamp=timestamp, arbitration_id=can_id, data=data, is_extended_id=bool(flags & EXTENDED),
+            is_remote_frame=bool(flags & REMOTE), is_error_frame=bool(flags & ERROR)))
+
+    def close(self) -> None:
+        if self._logger is not None:
+            self._logger.stop()
+            self._logger = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class BusFrameIO(FrameIO):
     """Frames over any python-can bus."""
 
     def __init__(self, bus: can.BusABC, record: str | None = None):
+        super().__init__(record)
         self.bus = bus
-        self.logger = can.Logger(record) if record else None
-        self.sent = 0
-        self.received = 0
 
-    def send(self, frame_id: int, data: bytes) -> None:
-        msg = can.Message(arbitration_id=frame_id, data=data, is_extended_id=False)
-        self.bus.send(msg)
-        self.sent += 1
-        if self.logger is not None:
-            msg.timestamp = time.time()
-            self.logger.on_message_received(msg)
+    def _send_internal(self, frame_id: int, data: bytes) -> None:
+        self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
 
-    def recv(self, timeout: float | None) -> Frame | None:
+    def _recv_internal(self, timeout):
         msg = self.bus.recv(timeout)
         if msg is None:
             return None
-        self.received += 1
-        if self.logger is not None:
-            self.logger.on_message_received(msg)
-        if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame:
-            return Frame(-1, bytes(msg.data), msg.timestamp)
-        return Frame(msg.arbitration_id, bytes(msg.data), msg.timestamp)
-
-    def close(self) -> None:
-        if self.logger is not None:
-            self.logger.stop()
-            self.logger = None
+        return msg.arbitration_id, bytes(msg.data), msg.timestamp, _flags(msg)
 
 
 _CAN_FRAME = struct.Struct("=IB3x8s")  # struct can_frame: id, dlc, pad, data
@@ -71,19 +111,16 @@ class SocketcanFrameIO(FrameIO):
     """The SocketCAN fast path: the bus's own raw socket, struct-packed frames."""
 
     def __init__(self, bus: can.BusABC, record: str | None = None):
-        super().__init__(bus, record)
+        super().__init__(record)
+        self.bus = bus
         self.sock: socket.socket = bus.socket
         self._poll = select.poll()
         self._poll.register(self.sock, select.POLLIN)
 
-    def send(self, frame_id: int, data: bytes) -> None:
+    def _send_internal(self, frame_id: int, data: bytes) -> None:
         self.sock.send(_CAN_FRAME.pack(frame_id, len(data), data))
-        self.sent += 1
-        if self.logger is not None:
-            self.logger.on_message_received(can.Message(timestamp=time.time(), arbitration_id=frame_id,
-                                                        data=data, is_extended_id=False))
 
-    def recv(self, timeout: float | None) -> Frame | None:
+    def _recv_internal(self, timeout):
         # A frame already queued is read without a poll (one syscall on the 1 kHz drain);
         # poll only to wait.
         try:
@@ -92,37 +129,38 @@ class SocketcanFrameIO(FrameIO):
             if timeout == 0.0 or not self._poll.poll(-1 if timeout is None else max(1, int(timeout * 1000))):
                 return None
             raw = self.sock.recv(16)
-        now = time.time()
         can_id, dlc, data = _CAN_FRAME.unpack(raw)
-        self.received += 1
-        data = data[:dlc]
-        if self.logger is not None:
-            self.logger.on_message_received(can.Message(timestamp=now, arbitration_id=can_id & 0x1FFFFFFF,
-                                                        data=data, is_extended_id=bool(can_id & _CAN_EFF_FLAG)))
+        flags = 0
         if can_id & (_CAN_EFF_FLAG | _CAN_RTR_FLAG | _CAN_ERR_FLAG):
-            return Frame(-1, data, now)
-        return Frame(can_id, data, now)
+            flags = ((EXTENDED if can_id & _CAN_EFF_FLAG else 0) | (REMOTE if can_id & _CAN_RTR_FLAG else 0)
+                     | (ERROR if can_id & _CAN_ERR_FLAG else 0))
+        return can_id & 0x1FFFFFFF, data[:dlc], time.time(), flags
+
+
+def _flags(msg: can.Message) -> int:
+    return ((EXTENDED if msg.is_extended_id else 0) | (REMOTE if msg.is_remote_frame else 0)
+            | (ERROR if msg.is_error_frame else 0))
 
 
 def frame_io(bus: can.BusABC, record: str | None = None, fast: bool = True) -> FrameIO:
     """The fastest FrameIO for a bus: the raw socket on SocketCAN, the generic path elsewhere."""
     if fast and getattr(bus, "socket", None) is not None and type(bus).__name__ == "SocketcanBus":
         return SocketcanFrameIO(bus, record)
-    return FrameIO(bus, record)
+    return BusFrameIO(bus, record)
 
 
 class ReplayFrameIO(FrameIO):
     """Frames from a recording (any python-can reader), released at their recorded pace.
 
     recv() returns the next recorded frame once its time offset has elapsed on the
-    monotonic clock; send() counts and drops (or records) the node's answers.
+    monotonic clock (at once with realtime=False); send() drops the node's answers
+    (recording them if asked: the recording of a replay holds the answers only).
     """
 
+    records_received = False
+
     def __init__(self, path: str, record: str | None = None, realtime: bool = True):
-        self.bus = None
-        self.logger = can.Logger(record) if record else None
-        self.sent = 0
-        self.received = 0
+        super().__init__(record)
         self._messages = [m for m in can.LogReader(path) if not m.is_error_frame]
         self._next = 0
         self._realtime = realtime
@@ -133,21 +171,17 @@ class ReplayFrameIO(FrameIO):
     def exhausted(self) -> bool:
         return self._next >= len(self._messages)
 
-    def send(self, frame_id: int, data: bytes) -> None:
-        self.sent += 1
-        if self.logger is not None:
-            self.logger.on_message_received(can.Message(timestamp=time.time(), arbitration_id=frame_id,
-                                                        data=data, is_extended_id=False))
+    def _send_internal(self, frame_id: int, data: bytes) -> None:
+        pass
 
-    def recv(self, timeout: float | None) -> Frame | None:
+    def _recv_internal(self, timeout):
         if self.exhausted:
             if timeout:
                 time.sleep(timeout)
             return None
         msg = self._messages[self._next]
-        due = msg.timestamp - self._t0_rec
         if self._realtime:
-            wait = due - (time.monotonic() - self._t0)
+            wait = msg.timestamp - self._t0_rec - (time.monotonic() - self._t0)
             if wait > 0:
                 if timeout is not None and wait > timeout:
                     if timeout:
@@ -155,5 +189,4 @@ class ReplayFrameIO(FrameIO):
                     return None
                 time.sleep(wait)
         self._next += 1
-        self.received += 1
-        return Frame(msg.arbitration_id, bytes(msg.data), time.time())
+        return msg.arbitration_id, bytes(msg.data), time.time(), _flags(msg)

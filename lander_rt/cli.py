@@ -1,37 +1,51 @@
 """``lander-rt``: the command line.
 
-Subcommands
+The flight side's subcommands are here:
+
   node          the controller node on a CAN bus (real time at 1 kHz, or lockstep)
-  plant         the plant emulator on a CAN bus (ground side: firmware_sim)
-  demo          start plant and node together on a bus
   bus-load      worst-case bus load of the DBC's cyclic frames
-  simulate      run a landing scenario in lockstep (ground side: firmware_sim)
-  sweep         the Section 4 parameter search (ground side)
-  sweep-query   gains admissible across a descent-velocity interval, from a sweep's table
   torque        evaluate the impedance law at one joint state and foot force
   export-gains  write a gains YAML file as a C header for a flight build
   check         validate configuration files against the schema
   schema        list every configuration key with its unit, range and meaning
 
-Configuration errors print one line per problem and exit with status 2; no
-output file is created or changed then.
+The ground side's (simulate, sweep, sweep-query, plant, demo: ``firmware_sim/cli.py``)
+join them through the ``lander_rt.commands`` entry-point group, so this module never
+imports ``firmware_sim``: an installation without the ground side offers the flight
+subcommands alone, and names what is missing when a ground subcommand is asked for.
+
+Configuration and other user errors print one line per problem and exit with status 2;
+no output file is created or changed then.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import pathlib
+import signal
 import sys
 import tempfile
-import time
+from importlib.metadata import entry_points
 
 from lander_rt import config
 
 EXIT_CONFIG = 2
+COMMANDS_GROUP = "lander_rt.commands"
+DEFAULT_LANDER = pathlib.Path("configs/lander.yaml")
+DEFAULT_GAINS = pathlib.Path("configs/gains/case_a.yaml")
 
 
-def _write_atomically(path: pathlib.Path, text: str) -> None:
+class CommandError(Exception):
+    """A user error a subcommand reports in one line (exit status 2)."""
+
+
+def say(*parts) -> None:
+    print(*parts, flush=True)
+
+
+def write_atomically(path: pathlib.Path, text: str) -> None:
     """Replace ``path`` only once the whole text is written (an old file survives any failure)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -44,12 +58,62 @@ def _write_atomically(path: pathlib.Path, text: str) -> None:
         raise
 
 
+def stop_on_sigterm() -> list:
+    """A list that SIGTERM appends to: a loop's stop condition is that it is not empty."""
+    stopping: list = []
+    signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
+    return stopping
+
+
+# ---------------------------------------------------------------------- shared arguments
+def add_settings_arguments(parser: argparse.ArgumentParser, settings_class) -> None:
+    """One option per field of a settings dataclass that declares one (lander_rt.config.setting),
+    with the dataclass's default: the defaults are defined there, once."""
+    for f in dataclasses.fields(settings_class):
+        if "option" in f.metadata:
+            parser.add_argument(f.metadata["option"], dest=f.name, type=type(f.default), default=f.default,
+                                help=f"{f.metadata['help']} (default {f.default})")
+
+
+def settings_from(settings_class, args: argparse.Namespace):
+    """The settings dataclass from the options add_settings_arguments added."""
+    return settings_class(**{f.name: getattr(args, f.name) for f in dataclasses.fields(settings_class)
+                             if "option" in f.metadata})
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
+    parser.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
+    parser.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time")
+    parser.add_argument("--record", default=None, help="record the traffic (.log candump, .blf, .asc, ...)")
+    parser.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN")
+
+
+def add_controller_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lander", default=DEFAULT_LANDER, type=pathlib.Path,
+                        help=f"the lander file (default {DEFAULT_LANDER})")
+    parser.add_argument("--gains", default=DEFAULT_GAINS, type=pathlib.Path,
+                        help=f"the gains file (default {DEFAULT_GAINS})")
+
+
+# ---------------------------------------------------------------------- torque
+def register_torque(sub) -> None:
+    p = sub.add_parser("torque", help="evaluate the impedance law at one state")
+    add_controller_arguments(p)
+    p.add_argument("--q1", type=float, default=None, help="hip angle, rad (default: the reference pose)")
+    p.add_argument("--q2", type=float, default=None, help="knee angle, rad (default: the reference pose)")
+    p.add_argument("--dq1", type=float, default=0.0, help="hip rate, rad/s")
+    p.add_argument("--dq2", type=float, default=0.0, help="knee rate, rad/s")
+    p.add_argument("--normal", type=float, default=0.0, help="normal force f_imp on the foot along +y, N")
+    p.add_argument("--friction", type=float, default=0.0, help="friction f_f on the foot along +x, N")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_torque)
+
+
 def cmd_torque(args: argparse.Namespace) -> int:
     from lander_rt.core import Controller, Status
 
-    lander = config.load_lander(args.lander)
-    gains = config.load_gains(args.gains)
-    ctl = Controller(lander, gains)
+    ctl = Controller(config.load_lander(args.lander), config.load_gains(args.gains))
     q1 = ctl.reference_pose[0] if args.q1 is None else args.q1
     q2 = ctl.reference_pose[1] if args.q2 is None else args.q2
     out = ctl.evaluate((q1, q2), (args.dq1, args.dq2), (args.normal, args.friction))
@@ -66,193 +130,102 @@ def cmd_torque(args: argparse.Namespace) -> int:
     }
     if args.json:
         print(json.dumps(result, indent=2))
-    else:
-        print(f"gains            {args.gains}")
-        print(f"joint state      q1 = {q1:.6f} rad, q2 = {q2:.6f} rad, "
-              f"dq1 = {args.dq1:g} rad/s, dq2 = {args.dq2:g} rad/s")
-        print(f"foot force       normal = {args.normal:g} N, friction = {args.friction:g} N")
-        print(f"torque (Eq. 14)  hip = {result['tau_hip_nm']:.3f} N m, knee = {result['tau_knee_nm']:.3f} N m")
-        print(f"q''_d (Eq. 13)   [{out['qdd_desired'][0]:.4f}, {out['qdd_desired'][1]:.4f}] rad/s^2")
-        print(f"status           {' | '.join(result['status'])}")
+        return 0
+    print(f"gains            {args.gains}")
+    print(f"joint state      q1 = {q1:.6f} rad, q2 = {q2:.6f} rad, "
+          f"dq1 = {args.dq1:g} rad/s, dq2 = {args.dq2:g} rad/s")
+    print(f"foot force       f_imp = {args.normal:g} N, f_f = {args.friction:g} N")
+    print(f"torque (Eq. 14)  hip = {result['tau_hip_nm']:.3f} N m, knee = {result['tau_knee_nm']:.3f} N m")
+    print(f"q''_d (Eq. 13)   [{out['qdd_desired'][0]:.4f}, {out['qdd_desired'][1]:.4f}] rad/s^2")
+    print(f"status           {' | '.join(result['status'])}")
     return 0
 
 
-def _ground_side():
-    """The ground-side package, imported here only: the flight side never depends on it."""
-    try:
-        import firmware_sim  # noqa: F401
-    except ImportError as err:  # pragma: no cover - exercised with firmware_sim absent
-        raise SystemExit(f"lander-rt: this subcommand needs the ground side (firmware_sim): {err}") from None
-
-
-def cmd_simulate(args: argparse.Namespace) -> int:
-    _ground_side()
-    import time
-
-    from firmware_sim import report
-    from firmware_sim.scenario import load_scenario
-    from firmware_sim.simulate import simulate
-
-    sc = load_scenario(args.scenario)
-    outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
-    t0 = time.perf_counter()
-    landing = simulate(sc, progress=not args.no_progress)
-    wall = time.perf_counter() - t0
-    paths = report.write_all(landing, outdir, figures=not args.no_figures)
-    print(report.summary_text(landing))
-    print(f"simulated {sc.scenario.duration_s:g} s in {wall:.2f} s of wall clock "
-          f"({sc.scenario.duration_s / wall:.0f}x real time)")
-    print(f"wrote {', '.join(str(p) for p in paths.values())}")
-    return 0
-
-
-def _say(*parts) -> None:
-    print(*parts, flush=True)
-
-
-def _node_settings(args):
+# ---------------------------------------------------------------------- node
+def register_node(sub) -> None:
     from lander_rt.node import NodeSettings
 
-    return NodeSettings(watchdog_s=args.watchdog, lockstep_gap_s=args.lockstep_gap,
-                        stale_budget_ticks=args.stale_budget, arm_fresh_ticks=args.arm_fresh)
+    p = sub.add_parser("node", help="the controller node on a CAN bus")
+    add_bus_arguments(p)
+    add_settings_arguments(p, NodeSettings)
+    add_controller_arguments(p)
+    p.add_argument("--arm", action="store_true", help="request arming at start")
+    p.add_argument("--ticks", type=int, default=None, help="stop after this many ticks")
+    p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report (JSON)")
+    p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording")
+    p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall")
+    p.add_argument("--bitrate", type=int, default=1_000_000, help="the bus's bit rate, bit/s (for the load check)")
+    p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT")
+    p.set_defaults(func=cmd_node)
+
+
+def _node_transitions_printer(node):
+    """A stop condition that also prints each new lifecycle transition."""
+    printed = [len(node.report.transitions)]
+
+    def print_new() -> None:
+        while len(node.report.transitions) > printed[0]:
+            tick, state, fault = node.report.transitions[printed[0]]
+            say(f"node: tick {tick}: {state} {fault}")
+            printed[0] += 1
+
+    return print_new
 
 
 def cmd_node(args: argparse.Namespace) -> int:
-    import json
-    import signal
-
     from lander_rt import bus as canbus
     from lander_rt.core import Controller
     from lander_rt.loop import request_realtime
-    from lander_rt.node import ControllerNode, NodeState, run_lockstep, run_realtime
+    from lander_rt.node import ControllerNode, NodeSettings, NodeState, run_lockstep, run_realtime
     from lander_rt.protocol.busload import check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
     protocol = default_protocol()
     check_bus_load(protocol, args.bitrate)
     node = ControllerNode(Controller(config.load_lander(args.lander), config.load_gains(args.gains)), protocol,
-                          _node_settings(args), armed=args.arm)
-    stopping = []
-    signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
-    stop = lambda: bool(stopping)  # noqa: E731
+                          settings_from(NodeSettings, args), armed=args.arm)
+    stopping = stop_on_sigterm()
     if not args.lockstep and not args.no_rt:
         node.report.realtime_notes = request_realtime()
         for note in node.report.realtime_notes:
-            _say(f"node: {note}")
-    last = [len(node.report.transitions)]
+            say(f"node: {note}")
+    print_new = _node_transitions_printer(node)
 
-    def watch():
-        while len(node.report.transitions) > last[0]:
-            tick, state, fault = node.report.transitions[last[0]]
-            _say(f"node: tick {tick}: {state} {fault}")
-            last[0] += 1
-        return stop()
+    def stop() -> bool:
+        print_new()
+        return bool(stopping) or (args.replay is not None and io.exhausted)
 
-    if args.replay:
-        io = canbus.ReplayFrameIO(str(args.replay), record=args.record)
-        bus = None
-    else:
-        bus = canbus.open_bus(args.interface, args.channel)
-        io = canbus.frame_io(bus, record=args.record, fast=not args.generic_io)
-    n_ticks = args.ticks
-    _say(f"node: ready on {'replay ' + str(args.replay) if args.replay else args.interface + ' ' + args.channel}"
-         f" ({'lockstep' if args.lockstep else 'real time'}, {'armed' if args.arm else 'not armed'})")
+    bus = None if args.replay else canbus.open_bus(args.interface, args.channel)
+    io = (canbus.ReplayFrameIO(str(args.replay), record=args.record) if args.replay
+          else canbus.frame_io(bus, record=args.record, fast=not args.generic_io))
+    where = f"replay {args.replay}" if args.replay else f"{args.interface} {args.channel}"
+    say(f"node: ready on {where} ({'lockstep' if args.lockstep else 'real time'}, "
+        f"{'armed' if args.arm else 'not armed'})")
     try:
-        if args.lockstep:
-            report = run_lockstep(node, io, n_ticks if n_ticks is not None else 10**12, stop=watch)
-        else:
-            report = run_realtime(node, io, n_ticks, stop=lambda: watch() or (args.replay and io.exhausted))
-        watch()
+        with io:
+            if args.lockstep:
+                report = run_lockstep(node, io, args.ticks if args.ticks is not None else 10**12, stop=stop)
+            else:
+                report = run_realtime(node, io, args.ticks, stop=stop)
+            print_new()
     finally:
-        io.close()
         if bus is not None:
             bus.shutdown()
-    result = report.as_dict()
-    result["final_state"] = node.state.name
-    result["final_fault"] = node.fault.name
+    result = {**report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
     if args.stats:
         args.stats.write_text(json.dumps(result, indent=2) + "\n")
     timing = report.timing or {}
-    _say(f"node: {report.ticks} ticks, {timing.get('misses', 0)} missed, final {node.state.name} "
-         f"{node.fault.name}, rejected {report.rejected_by_reason() or 'none'}")
+    say(f"node: {report.ticks} ticks, {timing.get('misses', 0)} missed, final {node.state.name} "
+        f"{node.fault.name}, rejected {report.rejected.by_reason() or 'none'}")
     return 0 if node.state != NodeState.FAULT or args.allow_fault else 3
 
 
-def cmd_plant(args: argparse.Namespace) -> int:
-    _ground_side()
-    import json
-    import signal
-
-    from firmware_sim import report as sim_report
-    from firmware_sim.emulator import PlantEmulator
-    from firmware_sim.scenario import load_scenario
-    from lander_rt import bus as canbus
-    from lander_rt.protocol.codec import default_protocol
-
-    sc = load_scenario(args.scenario)
-    stopping = []
-    signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
-    bus = canbus.open_bus(args.interface, args.channel)
-    io = canbus.frame_io(bus, record=args.record, fast=not args.generic_io)
-    emulator = PlantEmulator(sc, io, default_protocol(), watchdog_s=args.watchdog, resend_s=args.resend)
-    _say(f"plant: ready on {args.interface} {args.channel} ({'lockstep' if args.lockstep else 'real time'}), "
-         f"{emulator.n_ticks} ticks")
-    last = [0]
-
-    def watch():
-        if emulator.report.command_timeouts > last[0]:
-            last[0] = emulator.report.command_timeouts
-            _say(f"plant: tick {emulator.report.ticks}: command timeout, zero torque")
-        return bool(stopping)
-
-    try:
-        rep = emulator.run_lockstep(stop=watch) if args.lockstep else emulator.run_realtime(stop=watch)
-        watch()
-    finally:
-        io.close()
-        bus.shutdown()
-    landing = emulator.landing()
-    out = {"plant": rep.as_dict(), "summary": landing.summary}
-    if args.output:
-        args.output.mkdir(parents=True, exist_ok=True)
-        sim_report.write_series_csv(landing, args.output / "series.csv")
-        import numpy as np
-
-        np.save(args.output / "log.npy", emulator.log[: rep.ticks])  # exact, for comparisons
-        (args.output / "plant.json").write_text(json.dumps(out, indent=2, default=str) + "\n")
-    _say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
-         f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
-    return 0
-
-
-def cmd_demo(args: argparse.Namespace) -> int:
-    import subprocess
-    import sys
-
-    import shutil
-
-    # The installed entry point: `python -m` from a source checkout would import the tree.
-    exe = [shutil.which("lander-rt") or str(pathlib.Path(sys.executable).parent / "lander-rt")]
-    common = ["--interface", args.interface, "--channel", args.channel]
-    mode = ["--lockstep"] if args.lockstep else []
-    out = args.output or pathlib.Path("out") / "demo"
-    out.mkdir(parents=True, exist_ok=True)
-    node = subprocess.Popen([*exe, "node", *common, *mode, "--arm",
-                             "--lander", str(args.lander), "--gains", str(args.gains), "--allow-fault",
-                             "--stats", str(out / "node.json")], stdout=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + args.start_timeout
-    for line in node.stdout:  # start the plant once the node listens
-        print(line, end="", flush=True)
-        if "node: ready" in line or time.monotonic() > deadline:
-            break
-    import threading
-
-    threading.Thread(target=lambda: [print(line, end="", flush=True) for line in node.stdout], daemon=True).start()
-    plant = subprocess.run([*exe, "plant", str(args.scenario), *common, *mode, "--output", str(out)])
-    node.terminate()
-    node.wait(timeout=60)
-    _say(f"demo: wrote {out}/series.csv, plant.json, node.json")
-    return plant.returncode
+# ---------------------------------------------------------------------- bus-load
+def register_bus_load(sub) -> None:
+    p = sub.add_parser("bus-load", help="worst-case bus load of the DBC")
+    p.add_argument("--bitrate", type=int, default=1_000_000, help="bit/s")
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz")
+    p.set_defaults(func=cmd_bus_load)
 
 
 def cmd_bus_load(args: argparse.Namespace) -> int:
@@ -269,66 +242,32 @@ def cmd_bus_load(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    _ground_side()
-    import json
-
-    from firmware_sim import report, sweep as sw
-
-    sweep = sw.load_sweep(args.sweep)
-    outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
-    points = sweep.points()
-    _say(f"sweep {sweep.path.name}: {len(sweep.gain_sets())} gain sets x {len(sweep.velocities())} velocities = "
-         f"{len(points)} landings -> {outdir}")
-    t0 = time.perf_counter()
-    rows = sw.run_sweep(sweep, outdir, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.no_progress)
-    wall = time.perf_counter() - t0
-    verdicts: dict[str, int] = {}
-    for r in rows:
-        verdicts[r["verdict"]] = verdicts.get(r["verdict"], 0) + 1
-    soft = sw.soft_velocities(rows)
-    summary = {
-        "sweep": str(sweep.path), "landings": len(rows), "admissible": sum(r["admissible"] for r in rows),
-        "verdicts": verdicts, "criteria": sweep.config.criteria.model_dump(), "wall_s": wall,
-        "admissible_velocities": sw.velocity_set_text(soft, sweep.velocities()),
-    }
-    (outdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if not args.no_figures:
-        report.write_sweep_figures(rows, outdir, sweep.path.stem)
-    _say(f"{len(rows)} landings in {wall:.1f} s: {verdicts}; {summary['admissible']} admissible")
-    _say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
-    _say(f"wrote {outdir}/landings.csv, summary.json" + ("" if args.no_figures else
-                                                         ", figure2.png, figure3.png, verdicts.png"))
-    return 0
-
-
-def cmd_sweep_query(args: argparse.Namespace) -> int:
-    _ground_side()
-    from firmware_sim import sweep as sw
-
-    rows = sw.read_table(args.table)
-    found = sw.robust_gains(rows, args.v_min, args.v_max, args.tau_hip_max, args.tau_knee_max)
-    lo, hi = sorted((args.v_min, args.v_max))
-    _say(f"gain sets admissible at every swept velocity in [{lo:g}, {hi:g}] m/s"
-         + (f", hip <= {args.tau_hip_max:g} N m" if args.tau_hip_max else "")
-         + (f", knee <= {args.tau_knee_max:g} N m" if args.tau_knee_max else "") + f": {len(found)}")
-    for g in found[: args.top]:
-        _say("  " + ", ".join(f"{k} {g[k]:.4g}" for k in sw.GAIN_KEYS)
-             + f" | {g['velocities']} velocities, worst hip {g['worst_tau_hip_nm']:.0f} N m,"
-               f" knee {g['worst_tau_knee_nm']:.0f} N m, settle {g['worst_settle_time_s']:.1f} s")
-    return 0 if found else 1
+# ---------------------------------------------------------------------- export-gains, check, schema
+def register_export_gains(sub) -> None:
+    p = sub.add_parser("export-gains", help="write a gains file as a C header")
+    p.add_argument("gains", type=pathlib.Path, help="a gains YAML file (configs/gains/*.yaml)")
+    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="header path (default: stdout)")
+    p.set_defaults(func=cmd_export_gains)
 
 
 def cmd_export_gains(args: argparse.Namespace) -> int:
+    from lander_rt import c_headers
+
     gains = config.load_gains(args.gains)
-    header = config.gains_c_header(gains, str(args.gains))
+    header = c_headers.gains_header(gains, str(args.gains))
     if args.output is None:
         sys.stdout.write(header)
     else:
-        _write_atomically(pathlib.Path(args.output), header)
-        print(f"wrote {args.output} (CRC-32 0x{config.gain_table_crc32(gains):08X})", file=sys.stderr)
+        write_atomically(args.output, header)
+        print(f"wrote {args.output} (CRC-32 0x{c_headers.gains_crc32(gains):08X})", file=sys.stderr)
     return 0
+
+
+def register_check(sub) -> None:
+    p = sub.add_parser("check", help="validate configuration files")
+    p.add_argument("kind", choices=list(config.SCHEMAS))
+    p.add_argument("files", nargs="+", type=pathlib.Path)
+    p.set_defaults(func=cmd_check)
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -338,9 +277,14 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def register_schema(sub) -> None:
+    p = sub.add_parser("schema", help="list configuration keys")
+    p.add_argument("kind", nargs="?", choices=list(config.SCHEMAS))
+    p.set_defaults(func=cmd_schema)
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
-    kinds = [args.kind] if args.kind else list(config.SCHEMAS)
-    for kind in kinds:
+    for kind in [args.kind] if args.kind else list(config.SCHEMAS):
         print(f"# {kind}")
         rows = list(config.schema_rows(config.SCHEMAS[kind]))
         width = max(len(r[0]) for r in rows)
@@ -350,107 +294,33 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------- the parser
+FLIGHT_COMMANDS = (register_node, register_bus_load, register_torque, register_export_gains, register_check,
+                   register_schema)
+
+
+def _register_unavailable(sub, name: str, err: Exception) -> None:
+    """A ground subcommand whose module cannot be imported: it says so, in one line."""
+    p = sub.add_parser(name, help="(ground side: not installed)", add_help=False)
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+
+    def unavailable(_args) -> int:
+        raise CommandError(f"needs the ground side (firmware_sim), which cannot be imported: {err}")
+
+    p.set_defaults(func=unavailable)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lander-rt", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-
-    def bus_args(p, watchdog: float):
-        p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
-        p.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
-        p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time")
-        p.add_argument("--watchdog", type=float, default=watchdog, help=f"dead-peer timeout, s (default {watchdog})")
-        p.add_argument("--record", default=None, help="record the traffic (.log candump, .blf, .asc, ...)")
-        p.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN")
-
-    p = sub.add_parser("node", help="the controller node on a CAN bus")
-    bus_args(p, 0.1)
-    p.add_argument("--lander", default="configs/lander.yaml", type=pathlib.Path)
-    p.add_argument("--gains", default="configs/gains/case_a.yaml", type=pathlib.Path)
-    p.add_argument("--arm", action="store_true", help="request arming at start")
-    p.add_argument("--ticks", type=int, default=None, help="stop after this many ticks")
-    p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report (JSON)")
-    p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording")
-    p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall")
-    p.add_argument("--stale-budget", type=int, default=3, help="ticks before a frame kind is stale")
-    p.add_argument("--arm-fresh", type=int, default=10, help="fresh ticks before arming takes effect")
-    p.add_argument("--lockstep-gap", type=float, default=0.05, help="lockstep: wait for a frame set, s")
-    p.add_argument("--bitrate", type=int, default=1_000_000)
-    p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT")
-    p.set_defaults(func=cmd_node)
-
-    p = sub.add_parser("plant", help="the plant emulator on a CAN bus (ground side)")
-    p.add_argument("scenario", type=pathlib.Path)
-    bus_args(p, 0.1)
-    p.add_argument("--resend", type=float, default=0.5, help="lockstep: repeat tick 0 until a command, s")
-    p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv and plant.json here")
-    p.set_defaults(func=cmd_plant)
-
-    p = sub.add_parser("demo", help="plant and node together on a bus")
-    p.add_argument("scenario", type=pathlib.Path)
-    p.add_argument("--interface", default="socketcan")
-    p.add_argument("--channel", default="vcan0")
-    p.add_argument("--lockstep", action="store_true")
-    p.add_argument("--lander", default="configs/lander.yaml", type=pathlib.Path)
-    p.add_argument("--gains", default="configs/gains/case_a.yaml", type=pathlib.Path)
-    p.add_argument("--output", type=pathlib.Path, default=None)
-    p.add_argument("--start-timeout", type=float, default=60.0, help="s to wait for the node to be ready")
-    p.set_defaults(func=cmd_demo)
-
-    p = sub.add_parser("bus-load", help="worst-case bus load of the DBC")
-    p.add_argument("--bitrate", type=int, default=1_000_000)
-    p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz")
-    p.set_defaults(func=cmd_bus_load)
-
-    p = sub.add_parser("simulate", help="run a landing scenario in lockstep, with figures")
-    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default: out/SCENARIO)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_simulate)
-
-    p = sub.add_parser("sweep", help="the Section 4 parameter search, with Figures 2-3")
-    p.add_argument("sweep", type=pathlib.Path, help="a sweep YAML file (configs/sweeps/*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/sweeps/NAME)")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
-    p.add_argument("--no-figures", action="store_true")
-    p.add_argument("--no-progress", action="store_true")
-    p.set_defaults(func=cmd_sweep)
-
-    p = sub.add_parser("sweep-query", help="gains that land softly across a velocity interval")
-    p.add_argument("table", type=pathlib.Path, help="a sweep's landings.csv")
-    p.add_argument("--v-min", type=float, required=True, help="descent velocity, m/s (e.g. -1.0)")
-    p.add_argument("--v-max", type=float, required=True, help="descent velocity, m/s (e.g. -0.5)")
-    p.add_argument("--tau-hip-max", type=float, default=None, help="hip torque limit, N m")
-    p.add_argument("--tau-knee-max", type=float, default=None, help="knee torque limit, N m")
-    p.add_argument("--top", type=int, default=10)
-    p.set_defaults(func=cmd_sweep_query)
-
-    p = sub.add_parser("torque", help="evaluate the impedance law at one state")
-    p.add_argument("--lander", default="configs/lander.yaml", type=pathlib.Path)
-    p.add_argument("--gains", default="configs/gains/case_a.yaml", type=pathlib.Path)
-    p.add_argument("--q1", type=float, default=None, help="hip angle, rad (default: the reference pose)")
-    p.add_argument("--q2", type=float, default=None, help="knee angle, rad (default: the reference pose)")
-    p.add_argument("--dq1", type=float, default=0.0, help="hip rate, rad/s")
-    p.add_argument("--dq2", type=float, default=0.0, help="knee rate, rad/s")
-    p.add_argument("--normal", type=float, default=0.0, help="ground reaction on the foot along +y, N")
-    p.add_argument("--friction", type=float, default=0.0, help="friction on the foot along +x, N")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_torque)
-
-    p = sub.add_parser("export-gains", help="write a gains file as a C header")
-    p.add_argument("gains", type=pathlib.Path, help="a gains YAML file (configs/gains/*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="header path (default: stdout)")
-    p.set_defaults(func=cmd_export_gains)
-
-    p = sub.add_parser("check", help="validate configuration files")
-    p.add_argument("kind", choices=list(config.SCHEMAS))
-    p.add_argument("files", nargs="+", type=pathlib.Path)
-    p.set_defaults(func=cmd_check)
-
-    p = sub.add_parser("schema", help="list configuration keys")
-    p.add_argument("kind", nargs="?", choices=list(config.SCHEMAS))
-    p.set_defaults(func=cmd_schema)
+    parser = argparse.ArgumentParser(prog="lander-rt", description="Impedance-controlled landing gear: "
+                                     "the controller node, its configuration, and (ground side) simulations.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for register in FLIGHT_COMMANDS:
+        register(sub)
+    for ep in entry_points(group=COMMANDS_GROUP):
+        try:
+            ep.load()(sub)
+        except ImportError as err:
+            _register_unavailable(sub, ep.name, err)
     return parser
 
 
@@ -460,6 +330,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except config.ConfigError as err:
         print(err, file=sys.stderr)
+        return EXIT_CONFIG
+    except CommandError as err:
+        print(f"lander-rt {args.command}: {err}", file=sys.stderr)
         return EXIT_CONFIG
 
 

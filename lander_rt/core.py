@@ -13,6 +13,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from lander_rt import _core
+from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, struct_values
 from lander_rt.config import GainsConfig, LanderConfig, Leg
 
 ffi = _core.ffi
@@ -27,9 +28,22 @@ __all__ = [
     "LegModel",
     "Controller",
     "gains_crc32",
-    "leg_param_values",
+    "leg_struct_values",
     "FORCE_CONVENTIONS",
 ]
+
+
+def _check_struct_fields() -> None:
+    """The compiled structs and the schema's field lists agree (lander_rt/cfields.py)."""
+    for ctype, fields in (("lrt_impedance_gains", GAIN_FIELDS), ("lrt_leg_params", LEG_FIELDS)):
+        compiled = [name for name, _ in ffi.typeof(ctype).fields]
+        declared = [f.c_name for f in fields]
+        if compiled != declared:
+            raise ImportError(f"{ctype} has fields {compiled} but the schema declares {declared}: "
+                              "add the field to both (lander_rt/cfields.py states the rule)")
+
+
+_check_struct_fields()
 
 
 class Status(enum.IntFlag):
@@ -94,30 +108,17 @@ _impedance_torque = lib.lrt_impedance_torque
 _new_tuple = tuple.__new__
 
 
-def leg_param_values(leg: Leg) -> dict[str, float]:
+def leg_struct_values(leg: Leg) -> dict[str, float]:
     """The fields of lrt_leg_params for a leg config (an initializer for any cffi module)."""
-    return {
-        "body_mass": leg.body_mass_kg,
-        "mass_1": leg.hip_segment.mass_kg,
-        "mass_2": leg.knee_segment.mass_kg,
-        "length_1": leg.hip_segment.length_m,
-        "length_2": leg.knee_segment.length_m,
-        "inertia_1": leg.hip_segment.inertia_kgm2,
-        "inertia_2": leg.knee_segment.inertia_kgm2,
-        "gravity": leg.gravity_mps2,
-    }
+    return struct_values(LEG_FIELDS, leg)
 
 
 def _leg_params(leg: Leg):
-    return ffi.new("lrt_leg_params *", leg_param_values(leg))
+    return ffi.new("lrt_leg_params *", leg_struct_values(leg))
 
 
 def _impedance_gains(gains: GainsConfig):
-    g = ffi.new("lrt_impedance_gains *")
-    g.m_fx, g.m_fy = gains.m_fx_kg, gains.m_fy_kg
-    g.b_fx, g.b_fy = gains.b_fx_nspm, gains.b_fy_nspm
-    g.k_fx, g.k_fy = gains.k_fx_npm, gains.k_fy_npm
-    return g
+    return ffi.new("lrt_impedance_gains *", struct_values(GAIN_FIELDS, gains))
 
 
 def _vec(values: Sequence[float], n: int, name: str):
@@ -196,17 +197,12 @@ class Controller:
     def __init__(self, lander: LanderConfig, gains: GainsConfig):
         self.lander = lander
         self.gains = gains
-        c = ffi.new("lrt_controller *")
-        c.leg = _leg_params(lander.leg)[0]
-        c.gains = _impedance_gains(gains)[0]
-        ref = lander.controller.reference_pose
-        c.q_ref[0], c.q_ref[1] = ref.hip_rad, ref.knee_rad
-        c.torque_limit[0], c.torque_limit[1] = lander.torque_limits.hip_nm, lander.torque_limits.knee_nm
-        lim = lander.joint_limits
-        c.joint_min[0], c.joint_max[0] = lim.hip_min_rad, lim.hip_max_rad
-        c.joint_min[1], c.joint_max[1] = lim.knee_min_rad, lim.knee_max_rad
-        c.singular_sin_min = lander.controller.singular_sin_min
-        c.force_convention = FORCE_CONVENTIONS[lander.controller.force_convention]
+        c = ffi.new("lrt_controller *", {
+            "leg": leg_struct_values(lander.leg),
+            "gains": struct_values(GAIN_FIELDS, gains),
+            **struct_values(JOINT_FIELDS, lander),
+            "force_convention": FORCE_CONVENTIONS[lander.controller.force_convention],
+        })
         code = lib.lrt_controller_check(c)
         if code != lib.LRT_CONFIG_OK:
             raise ConfigRejected(f"the C core rejected the controller's {_CONFIG_ERRORS.get(code, code)}")
@@ -221,7 +217,6 @@ class Controller:
         self._force = ffi.cast("lrt_foot_force *", self._inputs + 4)
         self._out = ffi.new("lrt_impedance_output *")
         self._tau = ffi.cast("double *", self._out)
-        self.model = LegModel(lander.leg)
 
     def struct_bytes(self) -> bytes:
         """The configured lrt_controller as bytes, for another cffi module built from the same
@@ -233,14 +228,12 @@ class Controller:
         """[q10, q20] in rad."""
         return (self._c.q_ref[0], self._c.q_ref[1])
 
-    def torque(
-        self, q1: float, q2: float, dq1: float, dq2: float, f_normal: float, f_friction: float
-    ) -> TorqueResult:
+    def torque(self, q1: float, q2: float, dq1: float, dq2: float, f_imp: float, f_f: float) -> TorqueResult:
         """Eq. (14) torques (N m) from joint angles (rad), rates (rad/s) and the foot force (N).
 
-        ``f_normal`` is the ground reaction on the foot along +y, ``f_friction`` along +x.
+        ``f_imp`` is the normal ground reaction on the foot along +y, ``f_f`` the friction along +x.
         """
-        self._inputs[0:6] = (q1, q2, dq1, dq2, f_normal, f_friction)
+        self._inputs[0:6] = (q1, q2, dq1, dq2, f_imp, f_f)
         status = _impedance_torque(self._c, self._state, self._force, self._out)
         tau = self._tau
         # tuple.__new__ skips NamedTuple's Python-level __new__ (about 0.7 us a tick).

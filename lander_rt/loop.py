@@ -19,6 +19,9 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+PERIOD_S = 1e-3            # the control period: 1 kHz (lander.dbc's 1 ms frames follow it)
+STATUS_EVERY_TICKS = 100   # status frames every 100 ticks: 10 Hz (lander.dbc's 100 ms frames)
+
 CLOCK_MONOTONIC = time.CLOCK_MONOTONIC
 TIMER_ABSTIME = 1
 MCL_CURRENT, MCL_FUTURE = 1, 2
@@ -120,7 +123,7 @@ class TimingStats:
 class PeriodicLoop:
     """Run read -> update -> write every period on absolute deadlines."""
 
-    def __init__(self, period_s: float = 1e-3, capacity: int = STATS_CAPACITY):
+    def __init__(self, period_s: float = PERIOD_S, capacity: int = STATS_CAPACITY):
         self.period_ns = int(round(period_s * 1e9))
         self.stats = TimingStats(capacity)
 

@@ -14,21 +14,21 @@ when its newest valid frame is older than ``stale_budget_ticks`` ticks (by alive
 lockstep, by receive time against the tick deadline in real time); stale input, once the
 kind has been seen, latches FAULT. So does a dead peer (no valid frame for ``watchdog_s``
 of wall clock, in both modes) and a non-finite output of the law. Every rejected frame is
-counted by reason: length, crc, range, repeated, sequence, late, unknown_id.
+counted by frame and reason (``lander_rt.protocol.acceptance.Rejection``), and the frames
+lost in sequence (skipped alive counters) by frame kind.
 """
 from __future__ import annotations
 
 import enum
 import time
-from collections import Counter
 from dataclasses import dataclass, field
 
+from lander_rt.config import setting
 from lander_rt.core import Controller, Status
-from lander_rt.loop import STATS_CAPACITY, PeriodicLoop, TimingStats, monotonic_ns
+from lander_rt.loop import PERIOD_S, STATS_CAPACITY, STATUS_EVERY_TICKS, PeriodicLoop, TimingStats, monotonic_ns
 from lander_rt.protocol import e2e
-from lander_rt.protocol.codec import FrameError, Protocol
-
-STATE_KINDS = ("HipState", "KneeState", "FootForce")
+from lander_rt.protocol.acceptance import UNKNOWN_FRAME, Rejection, RejectionCounts
+from lander_rt.protocol.codec import STATE_FRAMES, FrameError, Protocol
 
 
 class NodeState(enum.IntEnum):
@@ -54,12 +54,14 @@ class Request(enum.IntEnum):
 
 @dataclass(frozen=True)
 class NodeSettings:
-    period_s: float = 1e-3          # control period
-    stale_budget_ticks: int = 3     # a kind older than this is stale
-    arm_fresh_ticks: int = 10       # all kinds fresh this long before INACTIVE -> ACTIVE
-    watchdog_s: float = 0.1         # dead peer: no valid frame for this long (wall clock)
-    lockstep_gap_s: float = 0.05    # lockstep: give up waiting for a frame set after this
-    status_every_ticks: int = 100   # ControllerStatus at 10 Hz
+    """The node's settings; the command line's options and their defaults come from here."""
+
+    stale_budget_ticks: int = setting(3, "--stale-budget", "ticks before a frame kind is stale")
+    arm_fresh_ticks: int = setting(10, "--arm-fresh", "all kinds fresh this many ticks before arming takes effect")
+    watchdog_s: float = setting(0.1, "--watchdog", "dead peer: no valid frame for this long, s (wall clock)")
+    lockstep_gap_s: float = setting(0.05, "--lockstep-gap", "lockstep: give up waiting for a frame set after this, s")
+    period_s: float = PERIOD_S                      # control period
+    status_every_ticks: int = STATUS_EVERY_TICKS    # ControllerStatus at 10 Hz
 
     def __post_init__(self):
         if not (0 < self.period_s <= 1.0 and 1 <= self.stale_budget_ticks <= 13 and self.arm_fresh_ticks >= 1
@@ -82,18 +84,13 @@ class NodeReport:
     """What a run leaves: lifecycle events, rejections, timing. Written to the run's log."""
 
     transitions: list = field(default_factory=list)   # (tick, state name, fault name)
-    rejected: Counter = field(default_factory=Counter)   # "FrameName:reason" -> count
+    rejected: RejectionCounts = field(default_factory=RejectionCounts)
+    lost: dict = field(default_factory=dict)          # frame kind -> frames lost in sequence
     activation_tick: int | None = None
     ticks: int = 0
     commands_sent: int = 0
     timing: dict | None = None
     realtime_notes: list = field(default_factory=list)
-
-    def rejected_by_reason(self) -> dict[str, int]:
-        out: Counter = Counter()
-        for key, n in self.rejected.items():
-            out[key.split(":")[1]] += n
-        return dict(out)
 
     def as_dict(self) -> dict:
         return {
@@ -101,8 +98,9 @@ class NodeReport:
             "commands_sent": self.commands_sent,
             "activation_tick": self.activation_tick,
             "transitions": self.transitions,
-            "rejected": dict(self.rejected),
-            "rejected_by_reason": self.rejected_by_reason(),
+            "rejected": self.rejected.by_frame(),
+            "rejected_by_reason": self.rejected.by_reason(),
+            "lost": dict(self.lost),
             "timing": self.timing,
             "realtime_notes": self.realtime_notes,
         }
@@ -120,8 +118,8 @@ class ControllerNode:
         self.fault = Fault.NONE
         self.arm_requested = armed
         self.kinds = {name: _Kind(e2e.CounterCheck(max_delta=settings.stale_budget_ticks + 1))
-                      for name in STATE_KINDS}
-        self._state_ids = {protocol[name].frame_id: name for name in STATE_KINDS}
+                      for name in STATE_FRAMES}
+        self._state_ids = {protocol[name].frame_id: name for name in STATE_FRAMES}
         self._command_codec = protocol["TorqueCommand"]
         self._status_codec = protocol["ControllerStatus"]
         self._node_command = protocol["NodeCommand"]
@@ -146,23 +144,25 @@ class ControllerNode:
             if frame_id == self._node_command.frame_id:
                 self._ingest_request(data)
             elif frame_id not in self.protocol.by_id or frame_id < 0:
-                self.report.rejected["unknown:unknown_id"] += 1
+                self.report.rejected.count(UNKNOWN_FRAME, Rejection.UNKNOWN_ID)
             return None
         codec = self.protocol[name]
         try:
             counter, values = codec.decode(data)
         except FrameError as err:
-            self.report.rejected[f"{name}:{err.kind}"] += 1
+            self.report.rejected.count(name, err.reason)
             return None
         if rx_wall_s is not None and deadline_wall_s is not None:
             if deadline_wall_s - rx_wall_s > self.settings.stale_budget_ticks * self.settings.period_s:
-                self.report.rejected[f"{name}:late"] += 1
+                self.report.rejected.count(name, Rejection.LATE)
                 return None
         kind = self.kinds[name]
-        verdict = kind.counter_check.accept(counter)
-        if verdict != "ok":
-            self.report.rejected[f"{name}:{verdict}"] += 1
+        rejection = kind.counter_check.accept(counter)
+        if rejection:
+            self.report.rejected.count(name, rejection)
             return None
+        if kind.counter_check.lost:
+            self.report.lost[name] = kind.counter_check.lost
         kind.values = values
         kind.fresh_tick = tick
         kind.seen = True
@@ -173,10 +173,11 @@ class ControllerNode:
         try:
             counter, (request,) = self._node_command.decode(data)
         except FrameError as err:
-            self.report.rejected[f"NodeCommand:{err.kind}"] += 1
+            self.report.rejected.count("NodeCommand", err.reason)
             return
-        if self._request_check.accept(counter) != "ok":
-            self.report.rejected["NodeCommand:repeated"] += 1
+        rejection = self._request_check.accept(counter)
+        if rejection:
+            self.report.rejected.count("NodeCommand", rejection)
             return
         self.request(Request(int(request)))
 
@@ -227,8 +228,8 @@ class ControllerNode:
                     self.report.activation_tick = tick
             else:
                 return 0.0, 0.0
-        (q1, dq1), (q2, dq2), (fn, ff) = (kinds[n].values for n in STATE_KINDS)
-        r = self.controller.torque(q1, q2, dq1, dq2, fn, ff)
+        (q1, dq1), (q2, dq2), (f_imp, f_f) = (kinds[n].values for n in STATE_FRAMES)
+        r = self.controller.torque(q1, q2, dq1, dq2, f_imp, f_f)
         if r.status & (Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT):
             self._enter(NodeState.FAULT, Fault.CORE_OUTPUT, tick)
             return 0.0, 0.0
@@ -246,7 +247,7 @@ class ControllerNode:
         return frame
 
     def status_frame(self, misses: int = 0) -> bytes:
-        rejected = min(sum(self.report.rejected.values()), 65535)
+        rejected = min(self.report.rejected.total, 65535)
         frame = self._status_codec.encode((int(self.state), int(self.fault), rejected, min(misses, 65535)),
                                           self._status_counter)
         self._status_counter = (self._status_counter + 1) % e2e.COUNTER_MODULO
@@ -287,7 +288,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False) -> 
     stats = TimingStats(min(n_ticks, STATS_CAPACITY))
     cmd_id = node.protocol["TorqueCommand"].frame_id
     status_id = node.protocol["ControllerStatus"].frame_id
-    state_ids = {node.protocol[n].frame_id for n in STATE_KINDS}
+    state_ids = {node.protocol[n].frame_id for n in STATE_FRAMES}
     settings = node.settings
     tick = 0
     while tick < n_ticks and not stop():

@@ -6,6 +6,7 @@ import math
 from hypothesis import strategies as st
 
 from lander_rt import config
+from lander_rt.cfields import GAIN_FIELDS
 
 
 def positive(lo: float, hi: float):
@@ -22,13 +23,14 @@ def legs(draw) -> config.Leg:
                       knee_segment=segment(), gravity_mps2=draw(positive(0.0, 25.0)))
 
 
+# Test ranges of the gains by unit: physically sensible, inside the schema's bounds.
+GAIN_RANGES = {"kg": (0.5, 100.0), "N s/m": (0.0, 5000.0), "N/m": (0.0, 5000.0)}
+
+
 @st.composite
 def gains(draw) -> config.GainsConfig:
-    return config.GainsConfig(
-        m_fx_kg=draw(positive(0.5, 100.0)), m_fy_kg=draw(positive(0.5, 100.0)),
-        b_fx_nspm=draw(positive(0.0, 5000.0)), b_fy_nspm=draw(positive(0.0, 5000.0)),
-        k_fx_npm=draw(positive(0.0, 5000.0)), k_fy_npm=draw(positive(0.0, 5000.0)),
-    )
+    """Every gain of the schema, each drawn over its unit's test range."""
+    return config.GainsConfig(**{f.key: draw(positive(*GAIN_RANGES[f.unit])) for f in GAIN_FIELDS})
 
 
 angles = positive(-math.pi, math.pi)

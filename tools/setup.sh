@@ -2,7 +2,7 @@
 # Set up lander_rt on a fresh machine: system packages, a virtual environment,
 # and the package itself (pip install ., which compiles the C core with cffi).
 #
-#   tools/setup.sh          what the main job needs
+#   tools/setup.sh          what the main job needs: both sides (pip install '.[sim]')
 #   tools/setup.sh --test   also the test dependencies and the flight cross toolchain
 #
 # Idempotent. System packages are installed with apt-get when missing (as root,
@@ -37,7 +37,7 @@ if [[ ! -x .venv/bin/python ]]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-extras=""
-(( want_test )) && extras="[test]"
+extras="[sim]"
+(( want_test )) && extras="[sim,test]"
 echo "setup: pip install .${extras} (compiles the C core)"
 .venv/bin/python -m pip install -q ".${extras}"

@@ -1,6 +1,6 @@
 description: >-
   Table 2 Case A, the paper's soft landing (Figures 5-8): released at 10.85 m with
-  -0.4 m/s under 1 mm/s^2, touching down at 24.29 s (NOTES.md item 6).
+  -0.4 m/s under 1 mm/s^2, touching down at 24.29 s (docs/model.md §8).
 lander: ../lander.yaml
 gains: ../gains/case_a.yaml
 ground: ../ground.yaml
@@ -11,5 +11,5 @@ initial:
   hip_rad: 0.7068583470577035
   knee_rad: 0.7068583470577035
 duration_s: 90.0
-# The paper's Figures 5-6 need Eq. (7) as written (NOTES.md item 5).
+# The paper's Figures 5-6 need Eq. (7) as written (docs/model.md §7).
 contact_law: kelvin_voigt

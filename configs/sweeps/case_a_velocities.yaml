@@ -18,7 +18,7 @@ descent_velocities:
 release_gap_m: 0.01
 fall_height_m: 10.0
 after_touchdown_s: 30.0
-# Criteria (NOTES.md item 9: the paper's tau < 100 N m and y_b < 0.8 m do not fit its own
+# Criteria (docs/model.md §11: the paper's tau < 100 N m and y_b < 0.8 m do not fit its own
 # Case A): the soft verdict's 50 mm bounds, settled within 30 s, torques within the limits.
 criteria:
   max_tau_hip_nm: 10000.0

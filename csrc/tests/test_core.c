@@ -99,14 +99,14 @@ static void test_closed_loop_identity(void)
     lrt_contact_jacobian_t(&c.leg, q, jt);
     for (i = 0; i < 3; ++i) {
         CHECK(m[3 * i + (i + 1) % 3] == m[3 * ((i + 1) % 3) + i]); /* symmetric */
-        rhs[i] = (i == 0 ? 0.0 : out.tau[i - 1]) + jt[2 * i] * f.normal + jt[2 * i + 1] * f.friction - cb[i];
+        rhs[i] = (i == 0 ? 0.0 : out.tau[i - 1]) + jt[2 * i] * f.f_imp + jt[2 * i + 1] * f.f_f - cb[i];
     }
     solve3(m, rhs, qdd); /* Eq. (1) */
     lrt_foot_kinematics_eval(&c.leg, c.q_ref, &s, &fk);
     xdd = fk.a[0] * qdd[1] + fk.a[1] * qdd[2] + fk.n[0];
     ydd = fk.a[2] * qdd[1] + fk.a[3] * qdd[2] + fk.n[1];
     res_x = c.gains.m_fx * xdd + c.gains.b_fx * fk.dx_rel + c.gains.k_fx * fk.x_rel;
-    res_y = c.gains.m_fy * ydd + c.gains.b_fy * fk.dy_rel + c.gains.k_fy * fk.y_rel - f.normal;
+    res_y = c.gains.m_fy * ydd + c.gains.b_fy * fk.dy_rel + c.gains.k_fy * fk.y_rel - f.f_imp;
     CHECK(fabs(res_x) < 1e-8);
     CHECK(fabs(res_y) < 1e-8);
 }

@@ -12,33 +12,33 @@ static void foot_velocity(const double jt[6], const double dq[3], double v[2])
     v[1] = jt[1] * dq[0] + jt[3] * dq[1] + jt[5] * dq[2];
 }
 
-/* Eq. (7): the normal force at penetration pen (m) and foot velocity dy_f (m/s). */
+/* Eq. (7): the normal force f_imp (N) at penetration pen (m) and foot velocity dy_f (m/s). */
 static double normal_force(const lrt_plant_params *p, double pen, double dy_f)
 {
-    double fn = p->contact_stiffness * pen - p->contact_damping * dy_f;
-    if (p->contact_law == LRT_CONTACT_KELVIN_VOIGT_CLIPPED && fn < 0.0) {
-        fn = 0.0;
+    double f_imp = p->contact_stiffness * pen - p->contact_damping * dy_f;
+    if (p->contact_law == LRT_CONTACT_KELVIN_VOIGT_CLIPPED && f_imp < 0.0) {
+        f_imp = 0.0;
     }
-    return fn;
+    return f_imp;
 }
 
 /* Eq. (8): the tangential spring-damper force, clamped to the cone mu |f_imp|.
  * While the literal Kelvin-Voigt law pulls (f_imp < 0) the bound is mu |f_imp|:
  * the adhesive contact holds tangentially as it holds normally. */
-static double friction_force(const lrt_plant_params *p, double stretch, double dx_f, double fn,
+static double friction_force(const lrt_plant_params *p, double stretch, double dx_f, double f_imp,
                              int *slipping)
 {
-    const double bound = p->friction_coefficient * fabs(fn);
-    double ft = -p->friction_stiffness * stretch - p->friction_damping * dx_f;
+    const double bound = p->friction_coefficient * fabs(f_imp);
+    double f_f = -p->friction_stiffness * stretch - p->friction_damping * dx_f;
     *slipping = 0;
-    if (ft > bound) {
-        ft = bound;
+    if (f_f > bound) {
+        f_f = bound;
         *slipping = 1;
-    } else if (ft < -bound) {
-        ft = -bound;
+    } else if (f_f < -bound) {
+        f_f = -bound;
         *slipping = 1;
     }
-    return ft;
+    return f_f;
 }
 
 /* The contact force in a given mode. In contact the laws of Eqs. (7)-(8) apply
@@ -51,14 +51,14 @@ static void contact(const lrt_plant_params *p, const double q[3], const double d
     double foot[2], v[2];
     int slipping;
     if (!in_contact) {
-        f->normal = 0.0;
-        f->friction = 0.0;
+        f->f_imp = 0.0;
+        f->f_f = 0.0;
         return;
     }
     lrt_foot_position(&p->leg, q, 0.0, foot);
     foot_velocity(jt, dq, v);
-    f->normal = normal_force(p, -foot[1], v[0]);
-    f->friction = friction_force(p, foot[0] - anchor_x, v[1], f->normal, &slipping);
+    f->f_imp = normal_force(p, -foot[1], v[0]);
+    f->f_f = friction_force(p, foot[0] - anchor_x, v[1], f->f_imp, &slipping);
 }
 
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
@@ -99,7 +99,7 @@ static void acceleration(const lrt_plant_params *p, const double q[3], const dou
     lrt_contact_jacobian_t(&p->leg, q, jt);
     contact(p, q, dq, in_contact, anchor_x, jt, &f);
     for (i = 0; i < 3; ++i) {
-        rhs[i] = (i == 0 ? 0.0 : tau[i - 1]) + jt[2 * i] * f.normal + jt[2 * i + 1] * f.friction - c[i];
+        rhs[i] = (i == 0 ? 0.0 : tau[i - 1]) + jt[2 * i] * f.f_imp + jt[2 * i + 1] * f.f_f - c[i];
     }
     solve_spd3(m, rhs, ddq);
 }
@@ -170,20 +170,57 @@ static void drag_anchor(const lrt_plant_params *p, lrt_plant_state *s)
     lrt_contact_jacobian_t(&p->leg, s->q, jt);
     foot_velocity(jt, s->dq, v);
     {
-        const double fn = normal_force(p, -foot[1], v[0]);
-        const double ft = friction_force(p, foot[0] - s->anchor_x, v[1], fn, &slipping);
-        if (slipping) s->anchor_x = foot[0] + (ft + p->friction_damping * v[1]) / p->friction_stiffness;
+        const double f_imp = normal_force(p, -foot[1], v[0]);
+        const double f_f = friction_force(p, foot[0] - s->anchor_x, v[1], f_imp, &slipping);
+        if (slipping) s->anchor_x = foot[0] + (f_f + p->friction_damping * v[1]) / p->friction_stiffness;
     }
 }
 
 enum { MAX_EVENTS_PER_SUBSTEP = 4, EVENT_ITERATIONS = 20 };
 #define EVENT_TOLERANCE_M 1e-12 /* |y_f| at a located touchdown or liftoff */
 
+/* A step of length h from s takes the foot from height y0 to y1 (m), across y_f = 0: locate
+ * the crossing inside the step (Illinois regula falsi on the step fraction). Returns the
+ * fraction theta in (0, 1] at which the step ends, its end state in q_out, dq_out. */
+static double locate_event(const lrt_plant_params *p, const lrt_plant_state *s, const double tau[2],
+                           double h, double y0, double y1, double q_out[3], double dq_out[3])
+{
+    double lo = 0.0, ylo = y0, hi = 1.0, yhi = y1, theta = 1.0;
+    int it, side = 0;
+    for (it = 0; it < EVENT_ITERATIONS; ++it) {
+        double y;
+        theta = lo + (hi - lo) * ylo / (ylo - yhi);
+        rk4_step(p, s, tau, theta * h, q_out, dq_out);
+        y = foot_height(p, q_out);
+        if (fabs(y) < EVENT_TOLERANCE_M) break;
+        if (leaves_mode(s->in_contact, y)) {
+            hi = theta;
+            yhi = y;
+            if (side == 1) ylo *= 0.5;
+            side = 1;
+        } else {
+            lo = theta;
+            ylo = y;
+            if (side == -1) yhi *= 0.5;
+            side = -1;
+        }
+    }
+    return theta;
+}
+
+static void set_state(lrt_plant_state *s, const double q[3], const double dq[3])
+{
+    int i;
+    for (i = 0; i < 3; ++i) {
+        s->q[i] = q[i];
+        s->dq[i] = dq[i];
+    }
+}
+
 void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const double tau[2])
 {
     const double h = p->tick_s / (double)p->substeps;
     int32_t n;
-    int i;
     for (n = 0; n < p->substeps; ++n) {
         double remaining = h;
         int events = 0;
@@ -192,50 +229,25 @@ void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const doub
         while (remaining > 0.0) {
             double q1[3], dq1[3];
             const double y0 = foot_height(p, s->q);
+            double y1;
             rk4_step(p, s, tau, remaining, q1, dq1);
-            {
-                double y1 = foot_height(p, q1);
-                if (events < MAX_EVENTS_PER_SUBSTEP && leaves_mode(s->in_contact, y1)) {
-                    /* Locate the crossing y_f = 0 inside the step (Illinois regula falsi on
-                     * the step fraction), then stop there and change mode. */
-                    double lo = 0.0, ylo = y0, hi = 1.0, yhi = y1, theta = 1.0;
-                    int it, side = 0;
-                    for (it = 0; it < EVENT_ITERATIONS; ++it) {
-                        theta = lo + (hi - lo) * ylo / (ylo - yhi);
-                        rk4_step(p, s, tau, theta * remaining, q1, dq1);
-                        y1 = foot_height(p, q1);
-                        if (fabs(y1) < EVENT_TOLERANCE_M) break;
-                        if (leaves_mode(s->in_contact, y1)) {
-                            hi = theta;
-                            yhi = y1;
-                            if (side == 1) ylo *= 0.5;
-                            side = 1;
-                        } else {
-                            lo = theta;
-                            ylo = y1;
-                            if (side == -1) yhi *= 0.5;
-                            side = -1;
-                        }
-                    }
-                    for (i = 0; i < 3; ++i) {
-                        s->q[i] = q1[i];
-                        s->dq[i] = dq1[i];
-                    }
-                    remaining -= theta * remaining;
-                    switch_mode(p, s);
-                    ++events;
-                    continue;
-                }
+            y1 = foot_height(p, q1);
+            if (events < MAX_EVENTS_PER_SUBSTEP && leaves_mode(s->in_contact, y1)) {
+                /* Stop at the touchdown or liftoff, change mode, integrate the rest. */
+                const double theta = locate_event(p, s, tau, remaining, y0, y1, q1, dq1);
+                set_state(s, q1, dq1);
+                remaining -= theta * remaining;
+                switch_mode(p, s);
+                ++events;
+            } else {
+                set_state(s, q1, dq1);
+                remaining = 0.0;
             }
-            for (i = 0; i < 3; ++i) {
-                s->q[i] = q1[i];
-                s->dq[i] = dq1[i];
-            }
-            remaining = 0.0;
         }
         drag_anchor(p, s);
     }
 }
+
 double lrt_plant_energy(const lrt_plant_params *p, const lrt_plant_state *s)
 {
     const lrt_leg_params *l = &p->leg;

@@ -17,7 +17,7 @@
 
 #include "lrt_model.h"
 
-/* Normal contact laws (NOTES.md item 5). */
+/* Normal contact laws (docs/model.md §7). */
 enum {
     /* Eq. (7) as written: f = k_i y_g + b_i dy_g while the foot penetrates;
      * it may pull (f < 0) as the foot rises out of the ground. */

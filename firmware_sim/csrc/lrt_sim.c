@@ -75,9 +75,9 @@ void lrt_sim_metrics_reset(lrt_sim_metrics *m)
     m->max_foot_lift = m->max_body_rise = m->max_slip = 0.0;
     m->peak_torque[0] = m->peak_torque[1] = 0.0;
     m->peak_torque_time[0] = m->peak_torque_time[1] = NAN;
-    m->peak_normal_force = 0.0;
-    m->peak_normal_force_time = NAN;
-    m->min_normal_force = 0.0;
+    m->peak_f_imp = 0.0;
+    m->peak_f_imp_time = NAN;
+    m->min_f_imp = 0.0;
     m->liftoffs = 0;
     m->airborne = 0;
     m->first_liftoff_time = m->last_touchdown_time = NAN;
@@ -178,11 +178,11 @@ void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const doubl
             m->peak_torque_time[i] = t;
         }
     }
-    if (row[LRT_LOG_F_NORMAL] > m->peak_normal_force) {
-        m->peak_normal_force = row[LRT_LOG_F_NORMAL];
-        m->peak_normal_force_time = t;
+    if (row[LRT_LOG_F_IMP] > m->peak_f_imp) {
+        m->peak_f_imp = row[LRT_LOG_F_IMP];
+        m->peak_f_imp_time = t;
     }
-    if (row[LRT_LOG_F_NORMAL] < m->min_normal_force) m->min_normal_force = row[LRT_LOG_F_NORMAL];
+    if (row[LRT_LOG_F_IMP] < m->min_f_imp) m->min_f_imp = row[LRT_LOG_F_IMP];
     m->status_union |= status;
     if (status & LRT_STATUS_TORQUE_SATURATED) ++m->saturated_ticks;
     for (i = 0; i < LRT_LOG_COLUMNS; ++i) m->previous[i] = row[i];
@@ -202,8 +202,8 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
     row[LRT_LOG_DQ2] = s->dq[2];
     row[LRT_LOG_X_F] = foot[0];
     row[LRT_LOG_Y_F] = foot[1];
-    row[LRT_LOG_F_NORMAL] = f->normal;
-    row[LRT_LOG_F_FRICTION] = f->friction;
+    row[LRT_LOG_F_IMP] = f->f_imp;
+    row[LRT_LOG_F_F] = f->f_f;
     row[LRT_LOG_TAU_HIP] = tau[0];
     row[LRT_LOG_TAU_KNEE] = tau[1];
     row[LRT_LOG_COM_VELOCITY] = lrt_plant_com_velocity(p, s);
@@ -228,8 +228,8 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
         truth[1] = ps->q[2];
         truth[2] = ps->dq[1];
         truth[3] = ps->dq[2];
-        truth[4] = f.normal;
-        truth[5] = f.friction;
+        truth[4] = f.f_imp;
+        truth[5] = f.f_f;
         lrt_sensors_sample(&cfg->sensors, &st->sensors, truth, meas);
 
         if (st->tick >= cfg->arm_tick) {

@@ -53,8 +53,8 @@ enum {
     LRT_LOG_DQ2,              /* rad/s */
     LRT_LOG_X_F,              /* m */
     LRT_LOG_Y_F,              /* m */
-    LRT_LOG_F_NORMAL,         /* N: true contact force on the foot, +y */
-    LRT_LOG_F_FRICTION,       /* N: +x */
+    LRT_LOG_F_IMP,            /* N: true normal force on the foot, +y */
+    LRT_LOG_F_F,              /* N: true friction on the foot, +x */
     LRT_LOG_TAU_HIP,          /* N m: command held over the tick */
     LRT_LOG_TAU_KNEE,         /* N m */
     LRT_LOG_COM_VELOCITY,     /* m/s: whole system, vertical */
@@ -106,9 +106,9 @@ typedef struct {
     double max_slip;                /* m: largest |x_f - touchdown_foot_x| after touchdown */
     double peak_torque[2];          /* N m, |tau| */
     double peak_torque_time[2];
-    double peak_normal_force;       /* N */
-    double peak_normal_force_time;
-    double min_normal_force;        /* N: most negative (pulling) contact force */
+    double peak_f_imp;              /* N */
+    double peak_f_imp_time;
+    double min_f_imp;               /* N: most negative (pulling) normal force */
     int32_t liftoffs;               /* foot ground -> air transitions after touchdown */
     int32_t airborne;               /* the foot is out of the ground after touchdown */
     double first_liftoff_time;

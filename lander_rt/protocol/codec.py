@@ -4,7 +4,7 @@ cantools reads the DBC once; each message becomes a ``MessageCodec`` whose hot p
 plain integer arithmetic (one int.from_bytes, a shift and mask per signal) and the E2E
 Profile 1 CRC from a precomputed start. Encoding refuses values outside a signal's DBC
 range; decoding rejects wrong length, wrong CRC and out-of-range values with
-``FrameError``, whose ``kind`` names the counter that the receiver increments.
+``FrameError``, whose ``reason`` (a :class:`Rejection`) the receiver counts.
 Pure functions of bytes: no bus here.
 """
 from __future__ import annotations
@@ -15,16 +15,19 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from lander_rt.protocol import e2e
+from lander_rt.protocol.acceptance import Rejection
 
 DBC_PATH = pathlib.Path(__file__).resolve().parent / "lander.dbc"
 E2E_SIGNALS = ("Crc", "Counter")
+# The plant's sensor frames of one tick, in the order they are sent (one alive counter for the three).
+STATE_FRAMES = ("HipState", "KneeState", "FootForce")
 
 
 class FrameError(ValueError):
-    """A received frame that must not be acted on. kind: length | crc | range."""
+    """A received frame that must not be acted on; ``reason``: LENGTH, CRC or RANGE."""
 
-    def __init__(self, kind: str, message: str):
-        self.kind = kind
+    def __init__(self, reason: Rejection, message: str):
+        self.reason = reason
         super().__init__(message)
 
 
@@ -95,10 +98,10 @@ class MessageCodec:
     def decode(self, data: bytes) -> tuple[int, tuple[float, ...]]:
         """(counter, physical values) of a received frame; FrameError if it must be rejected."""
         if len(data) != self.length:
-            raise FrameError("length", f"{self.name}: {len(data)} bytes, expected {self.length}")
+            raise FrameError(Rejection.LENGTH, f"{self.name}: {len(data)} bytes, expected {self.length}")
         if (e2e.p01_crc(data, self._crc_start) if self.length == 8 else e2e.p01_crc_any(data, self._crc_start)) \
                 != data[0]:
-            raise FrameError("crc", f"{self.name}: CRC mismatch")
+            raise FrameError(Rejection.CRC, f"{self.name}: CRC mismatch")
         raw = int.from_bytes(data, "little")
         out = []
         for start, mask, sign, span, scale, offset, lo, hi in self._fields:
@@ -107,7 +110,7 @@ class MessageCodec:
                 v -= span
             phys = v * scale + offset
             if not lo <= phys <= hi:
-                raise FrameError("range", f"{self.name}: {phys!r} outside [{lo:g}, {hi:g}]")
+                raise FrameError(Rejection.RANGE, f"{self.name}: {phys!r} outside [{lo:g}, {hi:g}]")
             out.append(phys)
         return data[1] & 0x0F, tuple(out)
 

@@ -6,6 +6,8 @@ counter (0..14), data ID = the frame's CAN ID, both of its bytes in the CRC
 """
 from __future__ import annotations
 
+from lander_rt.protocol.acceptance import Rejection
+
 COUNTER_MODULO = 15  # Profile 1 counters run 0..14; 15 is invalid
 
 
@@ -61,19 +63,14 @@ def p01_crc_any(data: bytes, start: int) -> int:
     return crc
 
 
-def protect(frame: bytearray, start: int, counter: int) -> None:
-    """Write the counter into byte 1's low nibble, then the CRC into byte 0."""
-    frame[1] = (frame[1] & 0xF0) | (counter % COUNTER_MODULO)
-    frame[0] = p01_crc(frame, start) if len(frame) == 8 else p01_crc_any(frame, start)
-
-
 class CounterCheck:
     """The receiving side of the alive counter, one per frame kind.
 
-    accept(counter) -> "ok", "repeated" (same counter again: a replay or a duplicate),
-    or "sequence" (a jump of more than max_delta: old or reordered frames). After a
-    rejected jump, a frame that follows the rejected one in sequence resynchronises
-    (as Profile 1's sync counter does), so one replayed frame costs one rejection.
+    accept(counter) -> Rejection.NONE (accepted), REPEATED (same counter again: a replay or
+    a duplicate), or SEQUENCE (a jump of more than max_delta: old or reordered frames). After
+    a rejected jump, a frame that follows the rejected one in sequence resynchronises (as
+    Profile 1's sync counter does), so one replayed frame costs one rejection. ``lost``
+    counts the frames skipped by accepted jumps (lost in sequence), which receivers publish.
     """
 
     def __init__(self, max_delta: int = 4):
@@ -84,24 +81,24 @@ class CounterCheck:
         self._candidate: int | None = None
         self.lost = 0
 
-    def accept(self, counter: int) -> str:
+    def accept(self, counter: int) -> Rejection:
         if self.last is None:
             self.last = counter
-            return "ok"
+            return Rejection.NONE
         delta = (counter - self.last) % COUNTER_MODULO
         if delta == 0:
-            return "repeated"
+            return Rejection.REPEATED
         if delta <= self.max_delta:
             self.lost += delta - 1
             self.last = counter
             self._candidate = None
-            return "ok"
+            return Rejection.NONE
         if self._candidate is not None and (counter - self._candidate) % COUNTER_MODULO == 1:
             self.last = counter
             self._candidate = None
-            return "ok"
+            return Rejection.NONE
         self._candidate = counter
-        return "sequence"
+        return Rejection.SEQUENCE
 
     def reset(self) -> None:
         self.last = None

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from firmware_sim.emulator import PlantEmulator
+from firmware_sim.emulator import PlantEmulator, PlantSettings
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import ControllerNode, NodeSettings, run_lockstep
@@ -123,13 +123,13 @@ class VirtualTransport(Transport):
         return {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
 
     def run_lockstep_landing(self, sc, tmp: pathlib.Path):
-        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), watchdog_s=WATCHDOG_S)
+        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(watchdog_s=WATCHDOG_S))
         handle = self.start_node(sc, emulator.n_ticks, tmp)
         emulator.run_lockstep()
         return emulator.log[: emulator.report.ticks], self.node_report(handle)
 
     def kill_plant_during_landing(self, sc, tmp):
-        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), watchdog_s=WATCHDOG_S)
+        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(watchdog_s=WATCHDOG_S))
         handle = self.start_node(sc, 10**9, tmp)
         emulator.run_lockstep(stop=lambda: emulator.report.ticks >= 200)  # then the plant is gone
         deadline = time.monotonic() + WAIT_S
@@ -140,7 +140,7 @@ class VirtualTransport(Transport):
         return self.node_report(handle)
 
     def kill_node_during_landing(self, sc, tmp):
-        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), watchdog_s=WATCHDOG_S)
+        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(watchdog_s=WATCHDOG_S))
         handle = self.start_node(sc, 10**9, tmp)
         t = threading.Thread(target=emulator.run_lockstep,
                              kwargs={"stop": lambda: emulator.report.command_timeouts > 0}, daemon=True)

@@ -7,13 +7,14 @@ import time
 import numpy as np
 import pytest
 
+from firmware_sim.fault_injection import protect
+from firmware_sim.landing import COLUMNS
 from firmware_sim.scenario import load_scenario
 from firmware_sim.simulate import simulate
 from harness import IN_VM, WAIT_S
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import NodeSettings
-from lander_rt.protocol import e2e
 from lander_rt.protocol.codec import default_protocol
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -36,8 +37,6 @@ def test_lockstep_landing_follows_in_process_simulation_exactly(transport, tmp_p
     assert node["activation_tick"] == 9  # arm_fresh_ticks = 10 fresh ticks, from tick 0
     assert node["rejected"] == {}
     ref = simulate(dbc_quantized(sc, node["activation_tick"])).series
-    from firmware_sim.simulate import COLUMNS
-
     assert log.shape[0] == len(ref["t_s"])
     for name, col in COLUMNS:
         if name != "status":  # the plant does not see the law's status bits
@@ -124,7 +123,7 @@ def test_corrupt_replayed_out_of_range_and_stale_frames_are_rejected(transport, 
     commands.append(peer.command())
     raw = (round(8300.0 / 0.001) & 0xFFFFFF) << 16 | (round(3.0 / 0.001) & 0xFFFFFF) << 40
     out_of_range = bytearray(raw.to_bytes(8, "little"))
-    e2e.protect(out_of_range, e2e.data_id_start(p["FootForce"].frame_id), 17)
+    protect(out_of_range, p["FootForce"].frame_id, 17)
     peer.send_set((q[0], rates[0]), (q[1], rates[1]), None, force_frame=bytes(out_of_range))
     commands.append(peer.command())
     for c in commands[15:18]:

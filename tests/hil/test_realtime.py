@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from firmware_sim.emulator import PlantEmulator
+from firmware_sim.emulator import PlantEmulator, PlantSettings
 from firmware_sim.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
@@ -50,7 +50,7 @@ def test_realtime_short_drop_lands_softly_on_virtual_bus(tmp_path):
     node_bus, plant_bus = canbus.open_bus("virtual", "rt"), canbus.open_bus("virtual", "rt")
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), proto, SETTINGS, armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), proto, watchdog_s=0.5)
+        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), proto, PlantSettings(watchdog_s=0.5))
         done = threading.Event()
         th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
                               kwargs={"stop": done.is_set}, daemon=True)

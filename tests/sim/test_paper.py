@@ -18,7 +18,7 @@ def test_case_a_lands_softly(landing):
     assert s["verdict"] == "soft"
     assert s["touchdown_time_s"] == pytest.approx(PAPER_TOUCHDOWN_S, abs=0.01)
     # Paper: the main mass is not lifted; the foot rebounds "some millimetres" and stays down
-    # (our literal Kelvin-Voigt contact: a few centimetres, NOTES.md item 5).
+    # (our literal Kelvin-Voigt contact: a few centimetres, docs/model.md §7).
     assert s["max_body_rebound_m"] < 0.05
     assert 0.001 < s["max_foot_lift_m"] < 0.05
     assert s["liftoffs"] == 1
@@ -42,7 +42,7 @@ def test_case_a_peak_torques_beside_the_papers(landing):
     assert s["peak_tau_hip_nm"] == pytest.approx(PAPER_PEAK_HIP_NM, rel=0.10)
     assert s["peak_tau_knee_nm"] == pytest.approx(PAPER_PEAK_KNEE_NM, rel=0.10)
     # The Kelvin-Voigt force jumps to b_i v at contact, so the peaks are at the touchdown tick,
-    # not ~1 s later as in the paper (NOTES.md item 5; docs/paper-comparison.md).
+    # not ~1 s later as in the paper (docs/model.md §7; docs/paper-comparison.md).
     assert s["peak_tau_hip_time_s"] == s["touchdown_tick_time_s"]
     assert s["peak_tau_knee_time_s"] == s["touchdown_tick_time_s"]
     assert s["saturated_ticks"] == 0  # the default limits do not bind
@@ -77,7 +77,7 @@ def test_short_drop_case_b_escapes(scenario):
 
 
 def test_paper_literal_sign_does_not_land_case_a(scenario):
-    """NOTES.md item 4: with the printed -f_ex,y the Case A leg extends under load."""
+    """docs/model.md §5: with the printed -f_ex,y the Case A leg extends under load."""
     from firmware_sim.simulate import simulate
     from lander_rt import config
 

@@ -21,7 +21,7 @@ def leg_with_gravity(lander, g: float) -> config.Leg:
 
 def contact_energy(plant: Plant, k: float) -> float:
     f = plant.contact_force()
-    return plant.energy() + (0.5 * k * f.penetration**2 if plant.state.in_contact else 0.0)
+    return plant.energy() + (0.5 * k * f.penetration**2 if plant.in_contact else 0.0)
 
 
 @pytest.mark.parametrize("substeps", [1, 2, 8])
@@ -33,7 +33,7 @@ def test_unforced_free_flight_and_swing_conserve_energy(lander, substeps):
     for _ in range(2000):  # 2 s of tumbling legs, falling 20 m, never touching
         plant.advance(0.0, 0.0)
         energies.append(plant.energy())
-    assert plant.q[0] > 50.0 and not plant.state.in_contact
+    assert plant.q[0] > 50.0 and not plant.in_contact
     assert np.max(np.abs(np.array(energies) - e0)) < 1e-9 * abs(e0) + 1e-9
 
 
@@ -49,7 +49,7 @@ def test_conservative_contact_conserves_energy_through_bounces(lander):
     for _ in range(3000):
         plant.advance(0.0, 0.0)
         drift = max(drift, abs(contact_energy(plant, k) - e0))
-        now = bool(plant.state.in_contact)
+        now = bool(plant.in_contact)
         contacts += now and not was
         was = now
     assert contacts >= 1
@@ -83,7 +83,7 @@ def test_friction_stays_inside_the_cone(landing):
 
 
 def test_kelvin_voigt_pulls_and_clipped_law_does_not(scenario, landing):
-    """NOTES.md item 5: the literal law pulls as the foot rises; clipped, the foot goes ~10x higher."""
+    """docs/model.md §7: the literal law pulls as the foot rises; clipped, the foot goes ~10x higher."""
     literal = landing("short_drop_case_a")
     clipped = simulate(scenario("short_drop_case_a").with_overrides(contact_law="kelvin_voigt_clipped"))
     assert literal.summary["min_normal_force_n"] < -1.0
@@ -98,10 +98,10 @@ def test_foot_sticks_with_high_friction_and_slides_without(lander):
         plant = Plant(leg_with_gravity(lander, 9.81), ground(mu=mu))
         plant.reset(0.8386 - 0.004, 0.0, (0.7068583470577035, 0.7068583470577035))
         plant.advance(0.0, 0.0)
-        x0 = plant.state.anchor_x
+        x0 = plant.anchor_x
         for _ in range(300):
             plant.advance(60.0, -60.0)
-        slides[mu] = abs(plant.state.anchor_x - x0)
+        slides[mu] = abs(plant.anchor_x - x0)
     assert slides[5.0] < 1e-9
     assert slides[0.01] > 1e-3
 
@@ -128,7 +128,7 @@ def test_com_velocity_is_the_derivative_of_the_com_height(lander):
 
 
 def test_python_stepping_reproduces_the_c_loop_exactly(scenario, landing):
-    """The plant and controller stepped from Python (as the emulator will) give the C loop's run."""
+    """The plant and controller stepped from Python (as the plant emulator does) give the C loop's run."""
     sc = scenario("short_drop_case_a")
     ref = landing("short_drop_case_a").series
     plant = Plant(sc.true_leg(), sc.ground, sc.scenario.contact_law, sc.scenario.substeps_per_tick)
@@ -138,9 +138,9 @@ def test_python_stepping_reproduces_the_c_loop_exactly(scenario, landing):
     for k in range(1500):
         f = plant.contact_force()
         q, dq = plant.q, plant.dq
-        assert (q[0], q[1], dq[0], f.normal) == (ref["y_b_m"][k], ref["q1_rad"][k], ref["dy_b_mps"][k],
+        assert (q[0], q[1], dq[0], f.f_imp) == (ref["y_b_m"][k], ref["q1_rad"][k], ref["dy_b_mps"][k],
                                                  ref["f_normal_n"][k])
-        r = ctl.torque(q[1], q[2], dq[1], dq[2], f.normal, f.friction)
+        r = ctl.torque(q[1], q[2], dq[1], dq[2], f.f_imp, f.f_f)
         assert (r.tau_hip, r.tau_knee) == (ref["tau_hip_nm"][k], ref["tau_knee_nm"][k])
         plant.advance(r.tau_hip, r.tau_knee)
 

@@ -4,38 +4,33 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from firmware_sim._plant import ffi, lib
+from firmware_sim.sensors import Sensors, SensorSettings
 from firmware_sim.simulate import simulate
 
 
-def sensors(**fields):
-    p = ffi.new("lrt_sensor_params *", fields)
-    s = ffi.new("lrt_sensor_state *")
-    lib.lrt_sensors_init(p, s)
-    return p, s
+def sensors(**settings) -> Sensors:
+    return Sensors(SensorSettings(**settings))
 
 
-def sample(p, s, truth):
-    out = ffi.new("double[6]")
-    lib.lrt_sensors_sample(p, s, ffi.new("double[6]", list(truth)), out)
-    return list(out)
+def sample(s: Sensors, truth) -> list[float]:
+    return list(s.sample(truth))
 
 
 def test_ideal_sensors_are_exact():
-    p, s = sensors()
+    s = sensors()
     truth = [0.123456789, -1.5, 2.25, -0.001, 424.3, -3.3]
-    assert sample(p, s, truth) == truth
+    assert sample(s, truth) == truth
 
 
 def test_resolution_quantizes_each_channel():
-    p, s = sensors(angle_resolution=1e-5, rate_resolution=1e-3, force_resolution=0.1)
-    out = sample(p, s, [0.1234567, -0.1234567, 0.98765, -0.98765, 424.3456, -3.36])
+    s = sensors(angle_resolution_rad=1e-5, rate_resolution_radps=1e-3, force_resolution_n=0.1)
+    out = sample(s, [0.1234567, -0.1234567, 0.98765, -0.98765, 424.3456, -3.36])
     assert out == pytest.approx([0.12346, -0.12346, 0.988, -0.988, 424.3, -3.4], abs=1e-12)
 
 
 def test_bias_and_noise_statistics():
-    p, s = sensors(normal_bias=2.0, friction_bias=-1.0, normal_noise_std=5.0, friction_noise_std=0.5, seed=7)
-    data = np.array([sample(p, s, [0, 0, 0, 0, 100.0, 0.0]) for _ in range(20000)])
+    s = sensors(normal_bias_n=2.0, friction_bias_n=-1.0, normal_noise_std_n=5.0, friction_noise_std_n=0.5, seed=7)
+    data = np.array([sample(s, [0, 0, 0, 0, 100.0, 0.0]) for _ in range(20000)])
     assert data[:, 4].mean() == pytest.approx(102.0, abs=0.15)
     assert data[:, 4].std() == pytest.approx(5.0, rel=0.03)
     assert data[:, 5].mean() == pytest.approx(-1.0, abs=0.015)
@@ -45,8 +40,8 @@ def test_bias_and_noise_statistics():
 
 def test_noise_is_reproducible_by_seed():
     def sequence(seed):
-        p, s = sensors(normal_noise_std=1.0, seed=seed)
-        return [sample(p, s, [0.0] * 6)[4] for _ in range(5)]
+        s = sensors(normal_noise_std_n=1.0, seed=seed)
+        return [sample(s, [0.0] * 6)[4] for _ in range(5)]
 
     assert sequence(3) == sequence(3)
     assert sequence(3) != sequence(4)
@@ -54,8 +49,8 @@ def test_noise_is_reproducible_by_seed():
 
 @pytest.mark.parametrize("delay", [0, 1, 5, 64])
 def test_delay_delivers_the_sample_of_k_minus_d(delay):
-    p, s = sensors(delay_ticks=delay)
-    outs = [sample(p, s, [k, 0, 0, 0, 0, 0])[0] for k in range(100)]
+    s = sensors(delay_ticks=delay)
+    outs = [sample(s, [k, 0, 0, 0, 0, 0])[0] for k in range(100)]
     assert outs == [max(0, k - delay) for k in range(100)]
 
 

@@ -10,11 +10,12 @@ import yaml
 
 from firmware_sim import sweep as sw
 from firmware_sim.simulate import simulate
-from lander_rt import cli
+from lander_rt import cli, config
 
-SWEEPS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "sweeps"
-CASE_A = dict(m_fx_kg=10.0, m_fy_kg=10.0, b_fx_nspm=1000.0, b_fy_nspm=1000.0, k_fx_npm=8.0, k_fy_npm=8.0)
-CASE_B = dict(m_fx_kg=10.0, m_fy_kg=10.0, b_fx_nspm=8.0, b_fy_nspm=8.0, k_fx_npm=1000.0, k_fy_npm=1000.0)
+CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
+SWEEPS = CONFIGS / "sweeps"
+CASE_A = config.load_gains(CONFIGS / "gains" / "case_a.yaml").model_dump()
+CASE_B = config.load_gains(CONFIGS / "gains" / "case_b.yaml").model_dump()
 
 
 @pytest.fixture(scope="module")
@@ -83,14 +84,25 @@ def test_grid_random_and_latin_hypercube_sampling(tmp_path):
     assert rnd.gain_sets() != sw.load_sweep(tiny_sweep(tmp_path, mode="random", samples=40, seed=4)).gain_sets()
 
 
-def test_bad_sweep_file_names_the_key(tmp_path):
-    from lander_rt.config import ConfigError
+def test_sweep_gains_are_the_schemas_and_default_to_the_base_scenarios(tmp_path):
+    assert sw.GAIN_KEYS == tuple(config.GainsConfig.model_fields)
+    data = yaml.safe_load(tiny_sweep(tmp_path).read_text())
+    del data["gains"]["k_fy_npm"]  # not swept: the base scenario's Case A value
+    p = tmp_path / "partial.yaml"
+    p.write_text(yaml.safe_dump(data))
+    sets = sw.load_sweep(p).gain_sets()
+    assert all(list(s) == list(sw.GAIN_KEYS) and s["k_fy_npm"] == CASE_A["k_fy_npm"] for s in sets)
 
-    with pytest.raises(ConfigError, match="k_fy_npm"):
-        data = yaml.safe_load(tiny_sweep(tmp_path).read_text())
-        del data["gains"]["k_fy_npm"]
-        p = tmp_path / "bad.yaml"
-        p.write_text(yaml.safe_dump(data))
+
+@pytest.mark.parametrize("gains, named", [({"k_fz_npm": 1.0}, "k_fz_npm"),
+                                          ({"k_fy_npm": -1.0}, "k_fy_npm"),
+                                          ({"b_fx_nspm": {"min": 1.0, "max": 2e9}}, "b_fx_nspm")])
+def test_bad_sweep_gain_names_the_key(tmp_path, gains, named):
+    data = yaml.safe_load(tiny_sweep(tmp_path).read_text())
+    data["gains"].update(gains)
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(data))
+    with pytest.raises(config.ConfigError, match=named):
         sw.load_sweep(p)
 
 

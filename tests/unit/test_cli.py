@@ -11,6 +11,7 @@ import zlib
 import pytest
 
 from lander_rt import cli, config
+from lander_rt.cfields import GAIN_FIELDS
 from lander_rt.core import Controller, gains_crc32
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -20,11 +21,11 @@ def test_export_gains_header_values_and_crc(tmp_path, case_a):
     out = tmp_path / "lrt_gains.h"
     assert cli.main(["export-gains", str(CONFIGS / "gains" / "case_a.yaml"), "-o", str(out)]) == 0
     text = out.read_text()
-    values = [float(v) for v in re.findall(r"\.\w+ = ([0-9.eE+-]+)", text)]
-    assert values == [case_a.m_fx_kg, case_a.m_fy_kg, case_a.b_fx_nspm, case_a.b_fy_nspm,
-                      case_a.k_fx_npm, case_a.k_fy_npm]
+    fields = dict(re.findall(r"\.(\w+) = ([0-9.eE+-]+)", text))
+    assert fields == {f.c_name: repr(f.value(case_a)) for f in GAIN_FIELDS}  # every gain, by its C name
+    values = [float(v) for v in fields.values()]
     crc = int(re.search(r"LRT_GAINS_CRC32 0x([0-9A-F]{8})u", text).group(1), 16)
-    assert crc == zlib.crc32(struct.pack("<6d", *values))  # independent of both implementations
+    assert crc == zlib.crc32(struct.pack(f"<{len(values)}d", *values))  # independent of both implementations
     assert crc == gains_crc32(case_a)                      # the C core's lrt_gains_crc32
 
 

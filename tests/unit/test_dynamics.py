@@ -23,7 +23,7 @@ rate3 = st.tuples(positive(-3.0, 3.0), rates, rates)
 
 
 def test_mass_bias_jacobian_equal_lagrangian_at_200_random_states(lander):
-    """NOTES.md item 1: the Appendix (a_c2 read as l_c2) equals a Lagrangian derivation."""
+    """docs/model.md §2: the Appendix (a_c2 read as l_c2) equals a Lagrangian derivation."""
     rng = np.random.default_rng(20261214)
     leg = reference.Leg.from_config(lander.leg)
     model = LegModel(lander.leg)
@@ -54,7 +54,7 @@ def test_foot_position_is_eq_11_and_matches_lagrangian_geometry(lander):
     model = LegModel(lander.leg)
     q = np.array([10.85, 0.7068583470577035, 0.7068583470577035])
     x_f, y_f = model.foot_position(q, x_b=0.0)
-    # NOTES.md item 6: at q10 = q20 = 40.5 deg the foot is 0.8386 m below the body CoM.
+    # docs/model.md §8: at q10 = q20 = 40.5 deg the foot is 0.8386 m below the body CoM.
     assert y_f == pytest.approx(10.85 - 0.8386, abs=1e-4)
     np.testing.assert_allclose([x_f, y_f], symbolic.evaluate("foot", leg.as_tuple(), q).ravel(), atol=1e-14)
     assert model.foot_position(q, x_b=2.0)[0] == pytest.approx(x_f + 2.0)
@@ -139,7 +139,7 @@ def test_reference_pose_gives_zero_relative_position(lander):
 
 
 def test_determinant_of_eq13_is_proportional_to_sin_q2(lander):
-    """NOTES.md item 10: det a = -l1 l2 sin q2."""
+    """docs/model.md §6: det a = -l1 l2 sin q2."""
     model = LegModel(lander.leg)
     for q2 in np.linspace(-3.0, 3.0, 25):
         a = model.foot_kinematics((0.7, 0.7), (0.3, q2), (0.0, 0.0)).a

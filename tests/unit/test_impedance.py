@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 import reference
 from lander_rt import config
+from lander_rt.cfields import GAIN_FIELDS
 from lander_rt.core import ConfigRejected, Controller, LegModel, Status
 from strategies import angles, forces, gains, knee_regular, legs, positive, rates
 
@@ -33,8 +34,8 @@ def lander_with(lander, *, leg=None, torque_nm=BIG, sin_min=0.05, convention=Non
 
 
 def gains_dict(g: config.GainsConfig) -> dict:
-    return {"m_fx": g.m_fx_kg, "m_fy": g.m_fy_kg, "b_fx": g.b_fx_nspm, "b_fy": g.b_fy_nspm,
-            "k_fx": g.k_fx_npm, "k_fy": g.k_fy_npm}
+    """The gains by their C names, as the numpy reference takes them."""
+    return {f.c_name: f.value(g) for f in GAIN_FIELDS}
 
 
 SIGN = {"compress_under_load": 1.0, "paper_literal": -1.0}
@@ -90,13 +91,13 @@ def test_touchdown_torques_of_case_a_near_paper_peak(lander, case_a):
     r = ctl.torque(*ctl.reference_pose, 0.0, 0.0, 424.3, 0.0)
     assert r.status == Status.OK
     # Paper, Figure 7: peaks 486 N m (hip) and 875.5 N m (knee); the law alone, before the
-    # leg moves, gives values of that size. Issue 3's simulation compares the real peaks.
+    # leg moves, gives values of that size; tests/sim/test_paper.py compares the simulated peaks.
     assert 400.0 < r.tau_hip < 600.0
     assert 700.0 < r.tau_knee < 1000.0
 
 
 def test_force_conventions_differ_only_in_filter_sign(lander, case_a):
-    """NOTES.md item 4: flipping the convention flips only the force term of Eq. (13)."""
+    """docs/model.md §5: flipping the convention flips only the force term of Eq. (13)."""
     compress = Controller(lander_with(lander, convention="compress_under_load"), case_a)
     literal = Controller(lander_with(lander, convention="paper_literal"), case_a)
     args = (0.6, 0.9, 0.2, -0.1)
@@ -137,7 +138,7 @@ def test_overflowing_input_gives_status_and_finite_zero_torque(lander, case_a):
                                positive(-math.pi, -math.pi + 0.0499)),
        dq=st.tuples(rates, rates), f=st.tuples(forces, forces))
 def test_near_singular_knee_is_guarded_and_bounded(lander, case_a, q1, q2, dq, f):
-    """NOTES.md item 10: |sin q2| < 0.05 holds det at the threshold: status raised, torque bounded."""
+    """docs/model.md §6: |sin q2| < 0.05 holds det at the threshold: status raised, torque bounded."""
     cfg = lander_with(lander, ref=(0.7, 0.7))
     ctl = Controller(cfg, case_a)
     out = ctl.evaluate((q1, q2), dq, f)

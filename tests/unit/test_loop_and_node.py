@@ -1,22 +1,12 @@
-"""The absolute-deadline loop, the node's logic without a bus, recording and replay."""
+"""The absolute-deadline loop and the node's logic without a bus (flight side only)."""
 from __future__ import annotations
 
-import pathlib
-import threading
 import time
 
-import can
-import pytest
-
-from firmware_sim.emulator import PlantEmulator
-from firmware_sim.scenario import load_scenario
-from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.loop import PeriodicLoop, monotonic_ns
-from lander_rt.node import ControllerNode, NodeSettings, NodeState, Request, run_lockstep
-from lander_rt.protocol.codec import default_protocol
-
-SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+from lander_rt.node import ControllerNode, NodeSettings, NodeState, Request
+from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
 
 
 def test_loop_keeps_absolute_deadlines_and_counts_overruns():
@@ -38,14 +28,13 @@ def test_loop_keeps_absolute_deadlines_and_counts_overruns():
     assert summary["ticks"] == 40 and summary["update"]["max_us"] > 10_000
 
 
-def test_node_stays_inactive_until_armed_and_fresh():
-    sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml")
+def test_node_stays_inactive_until_armed_and_fresh(lander, case_a):
     p = default_protocol()
-    node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(arm_fresh_ticks=3), armed=False)
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(arm_fresh_ticks=3), armed=False)
     frames = [p["HipState"].encode((0.7, 0.0), 0), p["KneeState"].encode((0.7, 0.0), 0),
               p["FootForce"].encode((100.0, 0.0), 0)]
     for tick in range(5):
-        for f, name in zip(frames, ("HipState", "KneeState", "FootForce")):
+        for f, name in zip(frames, STATE_FRAMES):
             node.ingest(p[name].frame_id, p[name].encode(p[name].decode(f)[1], tick), tick)
         assert node.update(tick) == (0.0, 0.0)
         assert node.state == NodeState.INACTIVE
@@ -62,49 +51,14 @@ def test_node_stays_inactive_until_armed_and_fresh():
     assert p["TorqueCommand"].decode(node.command_frame((500.0, 500.0)))[1] == (0.0, 0.0)
 
 
-def test_peer_watchdog_faults_the_node():
-    sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml")
+def test_peer_watchdog_faults_the_node(lander, case_a):
     p = default_protocol()
-    node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(watchdog_s=0.05), armed=True)
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(watchdog_s=0.05), armed=True)
     node.ingest(p["HipState"].frame_id, p["HipState"].encode((0.7, 0.0), 0), 0)
     node.update(0, monotonic_ns())
     assert node.state == NodeState.INACTIVE
     node.update(1, monotonic_ns() + int(0.2e9))
     assert (node.state.name, node.fault.name) == ("FAULT", "PEER_TIMEOUT")
-
-
-@pytest.mark.parametrize("suffix", [".log", ".blf"])
-def test_recorded_run_replays_into_the_controller_exactly(tmp_path, suffix):
-    """Record a lockstep run (candump .log or .blf), replay it: the same commands come out."""
-    sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml").with_overrides(duration_s=0.3)
-    p = default_protocol()
-    record = tmp_path / f"run{suffix}"
-    b1, b2 = canbus.open_bus("virtual", f"rec{suffix}"), canbus.open_bus("virtual", f"rec{suffix}")
-    try:
-        node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(), armed=True)
-        io = canbus.frame_io(b1, record=str(record))
-        plant = PlantEmulator(sc, canbus.frame_io(b2), p)
-        th = threading.Thread(target=run_lockstep, args=(node, io, plant.n_ticks), daemon=True)
-        th.start()
-        plant.run_lockstep()
-        th.join(10)
-        io.close()
-    finally:
-        b1.shutdown()
-        b2.shutdown()
-    recorded = [m for m in can.LogReader(str(record))]
-    sent = [bytes(m.data) for m in recorded if m.arbitration_id == p["TorqueCommand"].frame_id]
-    assert len(sent) == plant.n_ticks
-    assert sum(m.arbitration_id == p["FootForce"].frame_id for m in recorded) == plant.n_ticks
-
-    replay = canbus.ReplayFrameIO(str(record), record=str(tmp_path / f"replayed{suffix}"), realtime=False)
-    again = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(), armed=True)
-    run_lockstep(again, replay, plant.n_ticks)
-    replay.close()
-    resent = [bytes(m.data) for m in can.LogReader(str(tmp_path / f"replayed{suffix}"))
-              if m.arbitration_id == p["TorqueCommand"].frame_id]
-    assert resent == sent
-    assert again.report.activation_tick == node.report.activation_tick == 9
 
 
 def test_realtime_request_reports_each_privilege():

@@ -9,9 +9,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS
 from lander_rt.protocol import e2e
 from lander_rt.protocol.busload import BusOverloaded, bus_load, check_bus_load, frame_bits
-from lander_rt.protocol.codec import DBC_PATH, FrameError, default_protocol
+from lander_rt.protocol.acceptance import Rejection, RejectionCounts
+from lander_rt.protocol.codec import DBC_PATH, STATE_FRAMES, FrameError, default_protocol
 
 PROTOCOL = default_protocol()
 DB = cantools.database.load_file(str(DBC_PATH))
@@ -24,10 +26,17 @@ def test_crc8_check_value():
     assert e2e.crc8_sae_j1850(b"123456789") == 0x4B
 
 
+def protected(data: bytes, data_id: int, counter: int) -> bytearray:
+    """Raw bytes with our E2E header: the counter in byte 1's low nibble, the CRC in byte 0."""
+    frame = bytearray(data)
+    frame[1] = (frame[1] & 0xF0) | counter
+    frame[0] = e2e.p01_crc(frame, e2e.data_id_start(data_id))
+    return frame
+
+
 @given(data=st.binary(min_size=8, max_size=8), data_id=st.integers(0, 0xFFFF), counter=st.integers(0, 14))
 def test_profile1_crc_equals_autosar_e2e(data, data_id, counter):
-    ours = bytearray(data)
-    e2e.protect(ours, e2e.data_id_start(data_id), counter)
+    ours = protected(data, data_id, counter)
     theirs = bytearray(data)
     theirs[1] = (theirs[1] & 0xF0) | counter
     autosar_e2e.p01.e2e_p01_protect(theirs, data_id, data_id_mode=autosar_e2e.p01.E2E_P01_DATAID_BOTH,
@@ -87,17 +96,16 @@ def test_corrupt_short_and_out_of_range_frames_raise_with_their_kind(name):
         bad[bit // 8] ^= 1 << (bit % 8)
         with pytest.raises(FrameError) as exc:
             codec.decode(bytes(bad))
-        assert exc.value.kind in ("crc", "range")
+        assert exc.value.reason in (Rejection.CRC, Rejection.RANGE)
     with pytest.raises(FrameError) as exc:
         codec.decode(bytes(frame[:7]))
-    assert exc.value.kind == "length"
+    assert exc.value.reason == Rejection.LENGTH
     s = codec.signals[0]
     raw = round((s.maximum + 100 * s.scale) / s.scale) << s.start
-    over = bytearray(raw.to_bytes(8, "little"))
-    e2e.protect(over, e2e.data_id_start(codec.frame_id), 0)
+    over = protected(raw.to_bytes(8, "little"), codec.frame_id, 0)
     with pytest.raises(FrameError) as exc:
         codec.decode(bytes(over))
-    assert exc.value.kind == "range"
+    assert exc.value.reason == Rejection.RANGE
 
 
 def test_resolutions_fit_the_papers_magnitudes():
@@ -110,12 +118,35 @@ def test_resolutions_fit_the_papers_magnitudes():
 
 def test_counter_check_accepts_sequence_and_rejects_replay():
     c = e2e.CounterCheck(max_delta=4)
-    assert [c.accept(k % 15) for k in range(20)] == ["ok"] * 20
-    assert c.accept(19 % 15) == "repeated"         # last accepted: 4
-    assert c.accept(10) == "sequence"              # an old frame replayed (a jump of 6)
-    assert c.accept(6) == "ok" and c.lost == 1     # 5 was lost: within the budget
-    assert c.accept(14) == "sequence"              # a jump of 8: rejected
-    assert c.accept(0) == "ok"                     # ...but it continues in sequence: resync
+    assert [c.accept(k % 15) for k in range(20)] == [Rejection.NONE] * 20
+    assert c.accept(19 % 15) == Rejection.REPEATED        # last accepted: 4
+    assert c.accept(10) == Rejection.SEQUENCE             # an old frame replayed (a jump of 6)
+    assert c.accept(6) == Rejection.NONE and c.lost == 1  # 5 was lost: within the budget
+    assert c.accept(14) == Rejection.SEQUENCE             # a jump of 8: rejected
+    assert c.accept(0) == Rejection.NONE                  # ...but it continues in sequence: resync
+
+
+def test_rejections_are_counted_by_frame_and_reason():
+    counts = RejectionCounts()
+    for frame, reason in (("FootForce", Rejection.CRC), ("FootForce", Rejection.CRC),
+                          ("HipState", Rejection.SEQUENCE), ("unknown", Rejection.UNKNOWN_ID)):
+        counts.count(frame, reason)
+    assert counts.total == 4
+    assert counts.by_frame() == {"FootForce:crc": 2, "HipState:sequence": 1, "unknown:unknown_id": 1}
+    assert counts.by_reason() == {"crc": 2, "sequence": 1, "unknown_id": 1}
+
+
+def test_state_frames_are_the_dbcs_1_ms_plant_frames_in_order():
+    plant_1ms = [m.name for m in DB.messages if m.senders == ["Plant"] and m.cycle_time == 1]
+    assert list(STATE_FRAMES) == plant_1ms
+
+
+def test_dbc_cycle_times_follow_the_control_period_and_status_cadence():
+    for m in DB.messages:
+        if m.cycle_time:
+            assert m.cycle_time in (PERIOD_S * 1e3, STATUS_EVERY_TICKS * PERIOD_S * 1e3), m.name
+    assert PROTOCOL["TorqueCommand"].cycle_time_ms == PERIOD_S * 1e3
+    assert PROTOCOL["ControllerStatus"].cycle_time_ms == STATUS_EVERY_TICKS * PERIOD_S * 1e3
 
 
 def test_bus_load_of_the_dbc_fits_one_bus():

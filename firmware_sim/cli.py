@@ -1,0 +1,212 @@
+"""The ground side's subcommands of ``lander-rt``: simulate, sweep, sweep-query, plant, demo.
+
+Each ``register_*`` adds one subcommand to the flight side's parser; pyproject.toml names
+them in the ``lander_rt.commands`` entry-point group, which ``lander_rt.cli`` reads, so
+that ``lander-rt`` offers them without the flight side importing this package. This module
+imports only the standard library and ``lander_rt.cli`` at the top: the ground side's
+modules (the compiled plant, numpy, matplotlib) load when a subcommand runs.
+
+The figures need matplotlib and the progress bars tqdm, the ``[sim]`` extra
+(``pip install '.[sim]'``); without it a subcommand that needs them says so in one line.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import pathlib
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+from lander_rt.cli import (CommandError, add_bus_arguments, add_controller_arguments, add_settings_arguments,
+                           say, settings_from, stop_on_sigterm)
+
+EXTRA = "sim"
+
+
+def require_extra(*modules: str) -> None:
+    """CommandError, in one line, if a module of the [sim] extra is not installed."""
+    missing = []
+    for name in modules:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
+    if missing:
+        raise CommandError(f"needs the ground side's extra: pip install 'lander_rt[{EXTRA}]' "
+                           f"(missing: {', '.join(missing)})")
+
+
+def _figure_and_progress_modules(args: argparse.Namespace) -> list[str]:
+    return ([] if args.no_figures else ["matplotlib"]) + ([] if args.no_progress else ["tqdm"])
+
+
+# ---------------------------------------------------------------------- simulate
+def register_simulate(sub) -> None:
+    p = sub.add_parser("simulate", help="run a landing scenario in lockstep, with figures (ground side)")
+    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
+    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default: out/SCENARIO)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_simulate)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    require_extra(*_figure_and_progress_modules(args))
+    from firmware_sim import report
+    from firmware_sim.scenario import load_scenario
+    from firmware_sim.simulate import simulate
+
+    sc = load_scenario(args.scenario)
+    outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
+    t0 = time.perf_counter()
+    landing = simulate(sc, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    paths = report.write_all(landing, outdir, figures=not args.no_figures)
+    print(report.summary_text(landing))
+    print(f"simulated {sc.scenario.duration_s:g} s in {wall:.2f} s of wall clock "
+          f"({sc.scenario.duration_s / wall:.0f}x real time)")
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+# ---------------------------------------------------------------------- sweep, sweep-query
+def register_sweep(sub) -> None:
+    p = sub.add_parser("sweep", help="the Section 4 parameter search, with Figures 2-3 (ground side)")
+    p.add_argument("sweep", type=pathlib.Path, help="a sweep YAML file (configs/sweeps/*.yaml)")
+    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/sweeps/NAME)")
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    require_extra(*_figure_and_progress_modules(args))
+    from firmware_sim import report, sweep as sw
+
+    sweep = sw.load_sweep(args.sweep)
+    outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
+    say(f"sweep {sweep.path.name}: {len(sweep.gain_sets())} gain sets x {len(sweep.velocities())} velocities = "
+        f"{len(sweep.points())} landings -> {outdir}")
+    t0 = time.perf_counter()
+    rows = sw.run_sweep(sweep, outdir, workers=args.workers, scheduler=args.scheduler,
+                        progress=not args.no_progress)
+    summary = sw.sweep_summary(sweep, rows, time.perf_counter() - t0)
+    (outdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    figures = [] if args.no_figures else report.write_sweep_figures(rows, outdir, sweep.path.stem)
+    say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}; "
+        f"{summary['admissible']} admissible")
+    say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
+    say(f"wrote {outdir}/landings.csv, summary.json" + "".join(f", {p.name}" for p in figures))
+    return 0
+
+
+def register_sweep_query(sub) -> None:
+    p = sub.add_parser("sweep-query", help="gains that land softly across a velocity interval (ground side)")
+    p.add_argument("table", type=pathlib.Path, help="a sweep's landings.csv")
+    p.add_argument("--v-min", type=float, required=True, help="descent velocity, m/s (e.g. -1.0)")
+    p.add_argument("--v-max", type=float, required=True, help="descent velocity, m/s (e.g. -0.5)")
+    p.add_argument("--tau-hip-max", type=float, default=None, help="hip torque limit, N m")
+    p.add_argument("--tau-knee-max", type=float, default=None, help="knee torque limit, N m")
+    p.add_argument("--top", type=int, default=10, help="print this many, best first")
+    p.set_defaults(func=cmd_sweep_query)
+
+
+def cmd_sweep_query(args: argparse.Namespace) -> int:
+    from firmware_sim import sweep as sw
+
+    rows = sw.read_table(args.table)
+    found = sw.robust_gains(rows, args.v_min, args.v_max, args.tau_hip_max, args.tau_knee_max)
+    lo, hi = sorted((args.v_min, args.v_max))
+    say(f"gain sets admissible at every swept velocity in [{lo:g}, {hi:g}] m/s"
+        + (f", hip <= {args.tau_hip_max:g} N m" if args.tau_hip_max else "")
+        + (f", knee <= {args.tau_knee_max:g} N m" if args.tau_knee_max else "") + f": {len(found)}")
+    for g in found[: args.top]:
+        say("  " + ", ".join(f"{k} {g[k]:.4g}" for k in sw.GAIN_KEYS)
+            + f" | {g['velocities']} velocities, worst hip {g['worst_tau_hip_nm']:.0f} N m,"
+              f" knee {g['worst_tau_knee_nm']:.0f} N m, settle {g['worst_settle_time_s']:.1f} s")
+    return 0 if found else 1
+
+
+# ---------------------------------------------------------------------- plant, demo
+def register_plant(sub) -> None:
+    from firmware_sim.emulator import PlantSettings
+
+    p = sub.add_parser("plant", help="the plant emulator on a CAN bus (ground side)")
+    p.add_argument("scenario", type=pathlib.Path)
+    add_bus_arguments(p)
+    add_settings_arguments(p, PlantSettings)
+    p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv, log.npy, plant.json here")
+    p.set_defaults(func=cmd_plant)
+
+
+def cmd_plant(args: argparse.Namespace) -> int:
+    from firmware_sim import report
+    from firmware_sim.emulator import PlantEmulator, PlantSettings
+    from firmware_sim.scenario import load_scenario
+    from lander_rt import bus as canbus
+    from lander_rt.protocol.codec import default_protocol
+
+    sc = load_scenario(args.scenario)
+    stopping = stop_on_sigterm()
+    with canbus.open_bus(args.interface, args.channel) as bus, \
+            canbus.frame_io(bus, record=args.record, fast=not args.generic_io) as io:
+        emulator = PlantEmulator(sc, io, default_protocol(), settings_from(PlantSettings, args))
+        say(f"plant: ready on {args.interface} {args.channel} ({'lockstep' if args.lockstep else 'real time'}), "
+            f"{emulator.n_ticks} ticks")
+        timeouts_said = [0]
+
+        def stop() -> bool:
+            if emulator.report.command_timeouts > timeouts_said[0]:
+                timeouts_said[0] = emulator.report.command_timeouts
+                say(f"plant: tick {emulator.report.ticks}: command timeout, zero torque")
+            return bool(stopping)
+
+        rep = emulator.run_lockstep(stop=stop) if args.lockstep else emulator.run_realtime(stop=stop)
+        stop()
+    landing = emulator.landing()
+    if args.output:
+        report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), args.output)
+    say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
+        f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
+    return 0
+
+
+def register_demo(sub) -> None:
+    p = sub.add_parser("demo", help="plant and node together on a bus (ground side)")
+    p.add_argument("scenario", type=pathlib.Path)
+    p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
+    p.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
+    p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time")
+    add_controller_arguments(p)
+    p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo)")
+    p.add_argument("--start-timeout", type=float, default=60.0, help="s to wait for the node to be ready")
+    p.set_defaults(func=cmd_demo)
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    # The installed entry point: `python -m` from a source checkout would import the tree.
+    exe = [shutil.which("lander-rt") or str(pathlib.Path(sys.executable).parent / "lander-rt")]
+    common = ["--interface", args.interface, "--channel", args.channel]
+    mode = ["--lockstep"] if args.lockstep else []
+    out = args.output or pathlib.Path("out") / "demo"
+    out.mkdir(parents=True, exist_ok=True)
+    node = subprocess.Popen([*exe, "node", *common, *mode, "--arm", "--lander", str(args.lander), "--gains",
+                             str(args.gains), "--allow-fault", "--stats", str(out / "node.json")],
+                            stdout=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + args.start_timeout
+    for line in node.stdout:  # start the plant once the node listens
+        print(line, end="", flush=True)
+        if "node: ready" in line or time.monotonic() > deadline:
+            break
+    threading.Thread(target=lambda: [print(line, end="", flush=True) for line in node.stdout], daemon=True).start()
+    plant = subprocess.run([*exe, "plant", str(args.scenario), *common, *mode, "--output", str(out)])
+    node.terminate()
+    node.wait(timeout=60)
+    say(f"demo: wrote {out}/series.csv, plant.json, node.json")
+    return plant.returncode

@@ -1,0 +1,160 @@
+"""A landing's record and judgement: the time-series columns, the metrics, the verdict, the summary.
+
+The same for every way a landing is flown: in-process (``simulate``), over CAN (the plant
+emulator) and in batches (``sweep``). The metrics are accumulated in C, tick by tick, from
+each log row (``lrt_sim_metrics_update`` in firmware_sim/csrc/lrt_sim.c); here they become
+a verdict and a summary whose keys are public (``summary.json``).
+
+Verdicts (docs/model.md §11): *soft*: after touchdown the foot never lifts more than
+``max_foot_lift_m``, the body never rises more than ``max_body_rise_m`` above its touchdown
+height, and at the end the foot is down and |dy_b| < ``settle_speed_mps``. *escape*: while
+airborne after a touchdown, the whole system's CoM rose faster than the escape velocity
+(sqrt(2 g H) by default, H the release height above touchdown). *bounce*: otherwise.
+*no_touchdown*: the foot never reached the ground.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from firmware_sim.plant import ffi, lib
+from firmware_sim.scenario import LoadedScenario
+from lander_rt.loop import PERIOD_S
+
+# The time series' public column names (series.csv), with units, and their LRT_LOG_* index.
+COLUMNS = (
+    ("t_s", lib.LRT_LOG_T),
+    ("y_b_m", lib.LRT_LOG_Y_B),
+    ("dy_b_mps", lib.LRT_LOG_DY_B),
+    ("q1_rad", lib.LRT_LOG_Q1),
+    ("q2_rad", lib.LRT_LOG_Q2),
+    ("dq1_radps", lib.LRT_LOG_DQ1),
+    ("dq2_radps", lib.LRT_LOG_DQ2),
+    ("x_f_m", lib.LRT_LOG_X_F),
+    ("y_f_m", lib.LRT_LOG_Y_F),
+    ("f_normal_n", lib.LRT_LOG_F_IMP),
+    ("f_friction_n", lib.LRT_LOG_F_F),
+    ("tau_hip_nm", lib.LRT_LOG_TAU_HIP),
+    ("tau_knee_nm", lib.LRT_LOG_TAU_KNEE),
+    ("com_velocity_mps", lib.LRT_LOG_COM_VELOCITY),
+    ("status", lib.LRT_LOG_STATUS),
+)
+N_COLUMNS = lib.LRT_LOG_COLUMNS
+Y_B, DY_B, Y_F, T = lib.LRT_LOG_Y_B, lib.LRT_LOG_DY_B, lib.LRT_LOG_Y_F, lib.LRT_LOG_T
+
+
+@dataclass
+class Landing:
+    """One landing: the scenario, its time series (SI columns) and summary."""
+
+    scenario: LoadedScenario
+    series: dict[str, np.ndarray]
+    summary: dict = field(default_factory=dict)
+
+
+def series_of(log: np.ndarray) -> dict[str, np.ndarray]:
+    """The time series by public column name, from log rows of N_COLUMNS."""
+    series = {name: log[:, col].copy() for name, col in COLUMNS}
+    series["status"] = series["status"].astype(np.uint32)
+    return series
+
+
+def metrics_dict(m) -> dict:
+    """An lrt_sim_metrics struct as a dict of its fields (pairs as lists)."""
+    out = {}
+    for name, _ in ffi.typeof("lrt_sim_metrics").fields:
+        if name == "previous":
+            continue
+        v = getattr(m, name)
+        out[name] = [v[0], v[1]] if name in ("peak_torque", "peak_torque_time") else v
+    return out
+
+
+class LandingMetrics:
+    """The metrics of a landing whose ticks are stepped from Python (the plant emulator)."""
+
+    def __init__(self, settle_speed_mps: float):
+        self.settle_speed_mps = settle_speed_mps
+        self._m = ffi.new("lrt_sim_metrics *")
+        lib.lrt_sim_metrics_reset(self._m)
+
+    def update(self, row: np.ndarray) -> None:
+        """Take one tick's log row."""
+        lib.lrt_sim_metrics_update(self._m, self.settle_speed_mps, ffi.cast("double *", ffi.from_buffer(row)))
+
+    def as_dict(self) -> dict:
+        return metrics_dict(self._m)
+
+
+def escape_velocity(sc: LoadedScenario, metrics: dict) -> tuple[float, float]:
+    """(H, escape velocity), m and m/s: sqrt(2 g H) with H the release height above touchdown,
+    unless the scenario's verdict settings name H or the escape velocity itself."""
+    s, v = sc.scenario, sc.scenario.verdict
+    touched = bool(metrics["touched"])
+    fall_height = v.fall_height_m if v.fall_height_m is not None else (
+        s.initial.body_height_m - metrics["touchdown_body_height"] if touched else math.nan)
+    if v.escape_velocity_mps is not None:
+        return fall_height, v.escape_velocity_mps
+    return fall_height, math.sqrt(2.0 * s.gravity_mps2 * fall_height) if touched else math.nan
+
+
+def verdict(sc: LoadedScenario, metrics: dict, final_row: np.ndarray) -> str:
+    """soft, bounce, escape or no_touchdown (the module docstring states each)."""
+    v = sc.scenario.verdict
+    if not metrics["touched"]:
+        return "no_touchdown"
+    if metrics["liftoffs"] > 0 and metrics["max_airborne_com_velocity"] > escape_velocity(sc, metrics)[1]:
+        return "escape"
+    foot_down = final_row[Y_F] < 0.0
+    if (metrics["max_foot_lift"] <= v.max_foot_lift_m and metrics["max_body_rise"] <= v.max_body_rise_m
+            and foot_down and abs(final_row[DY_B]) < v.settle_speed_mps):
+        return "soft"
+    return "bounce"
+
+
+def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray) -> dict:
+    """The summary of a landing (summary.json's keys) from the loop's metrics and its last row."""
+    s = sc.scenario
+    t_end = float(final_row[T])
+    touched = bool(metrics["touched"])
+    fall_height, v_escape = escape_velocity(sc, metrics)
+    settled = touched and metrics["last_unsettled_time"] < t_end
+    return {
+        "scenario": sc.name,
+        "gains": s.gains,
+        "contact_law": s.contact_law,
+        "release_height_m": s.initial.body_height_m,
+        "release_velocity_mps": s.initial.descent_velocity_mps,
+        "touchdown_time_s": metrics["touchdown_time"],
+        "touchdown_tick_time_s": metrics["touchdown_tick_time"],
+        "descent_velocity_mps": metrics["touchdown_body_velocity"],
+        "touchdown_body_height_m": metrics["touchdown_body_height"],
+        "max_body_rebound_m": metrics["max_body_rise"],
+        "max_foot_lift_m": metrics["max_foot_lift"],
+        "max_slip_m": metrics["max_slip"],
+        "peak_tau_hip_nm": metrics["peak_torque"][0],
+        "peak_tau_hip_time_s": metrics["peak_torque_time"][0],
+        "peak_tau_knee_nm": metrics["peak_torque"][1],
+        "peak_tau_knee_time_s": metrics["peak_torque_time"][1],
+        "peak_normal_force_n": metrics["peak_f_imp"],
+        "peak_normal_force_time_s": metrics["peak_f_imp_time"],
+        "min_normal_force_n": metrics["min_f_imp"],
+        "liftoffs": metrics["liftoffs"],
+        "first_liftoff_time_s": metrics["first_liftoff_time"],
+        "last_touchdown_time_s": metrics["last_touchdown_time"],
+        "max_airborne_com_velocity_mps": metrics["max_airborne_com_velocity"] if metrics["liftoffs"] else math.nan,
+        "max_airborne_com_velocity_time_s": metrics["max_airborne_com_velocity_time"],
+        "fall_height_m": fall_height,
+        "escape_velocity_mps": v_escape,
+        "settle_time_s": (metrics["last_unsettled_time"] + PERIOD_S - metrics["touchdown_tick_time"]
+                          if settled else math.nan),
+        "final_foot_down": bool(final_row[Y_F] < 0.0),
+        "final_body_speed_mps": abs(float(final_row[DY_B])),
+        "final_body_height_m": float(final_row[Y_B]),
+        "saturated_ticks": metrics["saturated_ticks"],
+        "status_union": metrics["status_union"],
+        "duration_s": s.duration_s,
+        "verdict": verdict(sc, metrics, final_row),
+    }
