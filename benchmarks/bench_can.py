@@ -114,7 +114,7 @@ def main() -> None:
     finally:
         pc_bus.shutdown()
         node_bus.shutdown()
-    assert node.state.name == "ACTIVE" and not node.report.rejected, (node.state, node.report.rejected)
+    assert node.state.name == "ACTIVE" and node.report.rejected.total == 0, (node.state, node.report.rejected.by_frame())
     print(f"per-tick CAN I/O on {args.channel}, {args.ticks} ticks, medians (us), interleaved in one run")
     floor = None
     for name, rows in results.items():

@@ -24,7 +24,8 @@ def legs(draw) -> config.Leg:
 
 
 # Test ranges of the gains by unit: physically sensible, inside the schema's bounds.
-GAIN_RANGES = {"kg": (0.5, 100.0), "N s/m": (0.0, 5000.0), "N/m": (0.0, 5000.0)}
+GAIN_RANGES = {"kg": (0.5, 100.0), "N s/m": (0.0, 5000.0), "N/m": (0.0, 5000.0), "N": (-1000.0, 1000.0),
+               "m": (-0.5, 0.5), "1": (0.0, 1.0)}
 
 
 @st.composite

@@ -4,7 +4,7 @@
 #      virtual bus, the real-time 1 kHz landing on the virtual bus;
 #   2. the vcan HIL suite (pytest -m vcan) over SocketCAN, two processes: natively where
 #      this kernel has vcan, else in a VM (tools/vcan_vm.sh boots one);
-#   3. a tally of both, naming what could not run here.
+#   3. a tally of both with each suite's wall time, naming what could not run here.
 # Extra arguments go to the main suite's pytest. Exit status 0 only if both suites ran
 # and passed.
 set -euo pipefail
@@ -19,15 +19,19 @@ mkdir -p "$results"
 # (unlike `python -m pytest`, which adds the working directory) puts tests/,
 # not the root, on sys.path, so lander_rt comes from .venv with its compiled core.
 set +e
+t0=$(date +%s)
 .venv/bin/pytest -p no:cacheprovider -m "not vcan" --junitxml "$results/main.xml" "$@"
 main_rc=$?
+t1=$(date +%s)
 LRT_VCAN_RESULTS="$PWD/$results/vcan" bash tools/vcan_vm.sh
 vcan_rc=$?
+t2=$(date +%s)
 set -e
 
-.venv/bin/python - "$results" "$main_rc" "$vcan_rc" <<'PY'
+.venv/bin/python - "$results" "$main_rc" "$vcan_rc" "$((t1 - t0))" "$((t2 - t1))" <<'PY'
 import pathlib, sys, xml.etree.ElementTree as ET
 results, main_rc, vcan_rc = pathlib.Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+wall = {"main": int(sys.argv[4]), "vcan": int(sys.argv[5])}
 totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
 ok = True
 for name, path in (("main", results / "main.xml"), ("vcan", results / "vcan" / "junit.xml")):
@@ -42,7 +46,8 @@ for name, path in (("main", results / "main.xml"), ("vcan", results / "vcan" / "
         totals[k] += counts[k]
     where = (results / "vcan" / "where").read_text().strip() if name == "vcan" else "native"
     print(f"suite {name} ({where}): {counts['tests']} tests, {counts['failures']} failures, "
-          f"{counts['errors']} errors, {counts['skipped']} skipped")
+          f"{counts['errors']} errors, {counts['skipped']} skipped, {wall[name]} s wall"
+          + (" (VM boot and apt included)" if where == "vm" else ""))
     if counts["tests"] == 0 or counts["skipped"]:
         print(f"suite {name}: ran no test or skipped some: that is not a pass")
         ok = False

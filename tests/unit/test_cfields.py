@@ -21,7 +21,8 @@ from strategies import gains
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 # The unit suffix each key carries (the last _word of the key).
-UNIT_SUFFIX = {"kg": "kg", "N s/m": "nspm", "N/m": "npm", "m": "m", "kg m^2": "kgm2", "m/s^2": "mps2"}
+UNIT_SUFFIX = {"kg": "kg", "N s/m": "nspm", "N/m": "npm", "m": "m", "kg m^2": "kgm2", "m/s^2": "mps2", "N": "n",
+               "N m": "nm", "rad": "rad", "rad/s": "radps", "m/s": "mps", "s": "s", "1/s": "hz"}
 
 
 def c_fields(ctype: str) -> list[tuple[str, str]]:

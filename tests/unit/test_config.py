@@ -9,6 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lander_rt import config
+from lander_rt.cfields import GAIN_FIELDS
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
 
@@ -126,17 +127,17 @@ def test_all_problems_are_reported_at_once(tmp_path):
         assert k in keys
 
 
-GAIN_KEYS = [name for name, *_ in config.schema_rows(config.GainsConfig)]
-
-
-@given(key=st.sampled_from(GAIN_KEYS),
-       value=st.one_of(st.floats(max_value=-1e-9, allow_nan=False, allow_infinity=False),
-                       st.floats(min_value=1.1e9, allow_nan=False, allow_infinity=False)))
-def test_any_out_of_range_gain_is_refused_by_name(tmp_path_factory, key, value):
-    data = {k: 1.0 for k in GAIN_KEYS}
-    data[key] = value
+@given(data=st.data())
+def test_any_out_of_range_gain_is_refused_by_name(tmp_path_factory, case_a, data):
+    """Any gain of the schema, just or far outside its own bounds, is refused by name."""
+    field = data.draw(st.sampled_from(GAIN_FIELDS))
+    key, (lo, lo_closed, hi, hi_closed) = field.key, field.bounds()
+    value = data.draw(st.one_of(
+        st.floats(max_value=lo, exclude_max=lo_closed, allow_nan=False, allow_infinity=False),
+        st.floats(min_value=hi, exclude_min=hi_closed, allow_nan=False, allow_infinity=False)))
+    gains = {**case_a.model_dump(), key: value}
     p = tmp_path_factory.mktemp("g") / "gains.yaml"
-    p.write_text(yaml.safe_dump(data))
+    p.write_text(yaml.safe_dump(gains))
     with pytest.raises(config.ConfigError) as exc:
         config.load_gains(p)
     assert len(exc.value.problems) == 1

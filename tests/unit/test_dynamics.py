@@ -14,10 +14,6 @@ from lander_rt.core import LegModel
 from strategies import angles, legs, positive, rates
 
 
-def _full_state(draw_q, draw_dq):
-    return np.array(draw_q), np.array(draw_dq)
-
-
 state3 = st.tuples(positive(-20.0, 20.0), angles, angles)
 rate3 = st.tuples(positive(-3.0, 3.0), rates, rates)
 
