@@ -34,8 +34,18 @@ class Frame(NamedTuple):
     timestamp: float  # s, the receiver's clock (wall time, as python-can's timestamps)
 
 
-def open_bus(interface: str = "socketcan", channel: str = "vcan0", **kwargs) -> can.BusABC:
-    """A python-can bus (close it, or use it as a context manager). Own frames are not received."""
+_new_tuple = tuple.__new__
+
+
+def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int | None = None,
+             **kwargs) -> can.BusABC:
+    """A python-can bus (close it, or use it as a context manager). Own frames are not received.
+
+    ``bitrate`` (bit/s) configures an adapter that takes it from its driver (pcan, kvaser, slcan,
+    ...); a SocketCAN interface has its bit rate from ``ip link set can0 type can bitrate ...``
+    (docs/can.md), and a virtual bus has none."""
+    if bitrate is not None and interface not in ("socketcan", "virtual"):
+        kwargs["bitrate"] = bitrate
     return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
 
 
@@ -67,7 +77,8 @@ class FrameIO:
         can_id, data, timestamp, flags = got
         if self._logger is not None and self.records_received:
             self._record(can_id, data, timestamp, flags)
-        return Frame(REJECTED_ID if flags else can_id, data, timestamp)
+        # tuple.__new__ skips NamedTuple's Python-level __new__: this runs for every frame at 1 kHz.
+        return _new_tuple(Frame, (REJECTED_ID if flags else can_id, data, timestamp))
 
     def _record(self, can_id: int, data: bytes, timestamp: float, flags: int) -> None:
         self._logger.on_message_received(can.Message(

@@ -154,7 +154,9 @@ def register_node(sub) -> None:
     p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report (JSON)")
     p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording")
     p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall")
-    p.add_argument("--bitrate", type=int, default=1_000_000, help="the bus's bit rate, bit/s (for the load check)")
+    p.add_argument("--bitrate", type=int, default=1_000_000,
+                   help="the bus's bit rate, bit/s: the load check's, and the adapter's where python-can sets it "
+                        "(SocketCAN: set with ip link)")
     p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT")
     p.set_defaults(func=cmd_node)
 
@@ -195,7 +197,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         print_new()
         return bool(stopping) or (args.replay is not None and io.exhausted)
 
-    bus = None if args.replay else canbus.open_bus(args.interface, args.channel)
+    bus = None if args.replay else canbus.open_bus(args.interface, args.channel, bitrate=args.bitrate)
     io = (canbus.ReplayFrameIO(str(args.replay), record=args.record) if args.replay
           else canbus.frame_io(bus, record=args.record, fast=not args.generic_io))
     where = f"replay {args.replay}" if args.replay else f"{args.interface} {args.channel}"
@@ -213,7 +215,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             bus.shutdown()
     result = {**report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
     if args.stats:
-        args.stats.write_text(json.dumps(result, indent=2) + "\n")
+        write_atomically(args.stats, json.dumps(result, indent=2) + "\n")
     timing = report.timing or {}
     say(f"node: {report.ticks} ticks, {timing.get('misses', 0)} missed, final {node.state.name} "
         f"{node.fault.name}, rejected {report.rejected.by_reason() or 'none'}")

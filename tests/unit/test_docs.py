@@ -36,3 +36,21 @@ def test_every_test_a_document_names_exists():
     missing = [(doc, f, n) for doc, f, n in named
                if not re.search(rf"^\s*def {n}\(", (ROOT / f).read_text(), re.M)]
     assert missing == []
+
+
+def test_every_file_a_document_names_exists():
+    """Links and backticked paths of the repository's rooms (not outputs under out/, not globs)."""
+    rooms = ("csrc/", "lander_rt/", "firmware_sim/", "configs/", "tests/", "tools/", "benchmarks/", "docs/")
+    missing = []
+    for path in [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = path.read_text()
+        names = set(re.findall(r"\]\(([^)#\s]+)\)", text))
+        names |= {m.split("::")[0] for m in re.findall(r"`([\w./-]+)`", text) if m.startswith(rooms)}
+        for name in names:
+            if "*" in name or name.startswith(("http", "out/")):
+                continue
+            target = (path.parent / name) if name.startswith(("../", "./")) or "/" not in name \
+                else (ROOT / name if (ROOT / name).exists() else path.parent / name)
+            if not target.exists():
+                missing.append((path.name, name))
+    assert missing == []
