@@ -25,7 +25,7 @@ from firmware_sim.emulator import PlantEmulator, PlantSettings
 from firmware_sim.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
-from lander_rt.loop import PeriodicLoop
+from lander_rt.loop import PERIOD_S, PeriodicLoop
 from lander_rt.node import ControllerNode, NodeSettings, run_realtime
 from lander_rt.protocol.codec import default_protocol
 
@@ -72,10 +72,10 @@ def main() -> None:
         for _ in range(args.rounds):
             node = ControllerNode(Controller(sc.lander, sc.gains), proto, SETTINGS, armed=True)
             replay = canbus.ReplayFrameIO(str(rec))
-            loop = PeriodicLoop(1e-3, capacity=ticks)
+            loop = PeriodicLoop(PERIOD_S, capacity=ticks)
             run_realtime(node, replay, ticks, loop=loop)
             node_runs.append(lateness_us(loop.stats))
-            empty = PeriodicLoop(1e-3, capacity=ticks)
+            empty = PeriodicLoop(PERIOD_S, capacity=ticks)
             empty.run(lambda t, d: None, lambda t, d, x: None, lambda t, c: None, n_ticks=ticks)
             empty_runs.append(lateness_us(empty.stats))
     print(f"wake-up lateness at 1 kHz, {ticks} ticks x {args.rounds} rounds, alternating (us)")

@@ -20,6 +20,7 @@ import time
 import yaml
 
 from firmware_sim import sweep as sw
+from lander_rt.loop import PERIOD_S
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -47,7 +48,7 @@ def main() -> None:
                 rows = sw.run_sweep(sweep, tmp / f"w{workers}-{r}", workers=workers, progress=False)
                 times[workers].append(time.perf_counter() - t0)
                 assert len(rows) == args.landings
-        ticks = sum(r["simulated_s"] for r in rows) / len(rows) / 1e-3
+        ticks = sum(r["simulated_s"] for r in rows) / len(rows) / PERIOD_S
     t1, t2 = statistics.median(times[1]), statistics.median(times[2])
     print(f"{args.landings} landings, 20 s after touchdown each ({ticks:.0f} ticks on average), "
           f"median of {args.repeats}")

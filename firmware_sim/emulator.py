@@ -28,8 +28,9 @@ from firmware_sim.sensors import Sensors
 from lander_rt.config import setting
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS, monotonic_ns, no_gc_pauses, sleep_until_ns
 from lander_rt.protocol import e2e
-from lander_rt.protocol.acceptance import RejectionCounts
-from lander_rt.protocol.codec import STATE_FRAMES, FrameError, Protocol
+from lander_rt.protocol.acceptance import Acceptance
+from lander_rt.protocol.codec import STATE_FRAMES, Protocol
+from lander_rt.protocol.rejection import RejectionCounts
 
 COMMAND = "TorqueCommand"
 
@@ -71,11 +72,11 @@ class PlantEmulator:
         self._codecs = [protocol[n] for n in STATE_FRAMES]
         self._command = protocol[COMMAND]
         self._status = protocol["PlantStatus"]
-        self._command_check = e2e.CounterCheck(max_delta=4)
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
         self.log = np.zeros((self.n_ticks, N_COLUMNS))
         self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
         self.report = PlantReport()
+        self._commands = Acceptance(self._command, self.report.rejected, self.report.lost, max_delta=4)
         self._counter = 0
         self._status_counter = 0
         self.tau = (0.0, 0.0)
@@ -101,17 +102,9 @@ class PlantEmulator:
         """A valid TorqueCommand becomes the held torque. Returns True if it was one."""
         if frame.frame_id != self._command.frame_id:
             return False
-        try:
-            counter, tau = self._command.decode(frame.data)
-        except FrameError as err:
-            self.report.rejected.count(COMMAND, err.reason)
+        tau = self._commands.accept(frame.data)
+        if tau is None:
             return False
-        rejection = self._command_check.accept(counter)
-        if rejection:
-            self.report.rejected.count(COMMAND, rejection)
-            return False
-        if self._command_check.lost:
-            self.report.lost[COMMAND] = self._command_check.lost
         self.tau = tau
         self.last_command_ns = monotonic_ns()
         self.report.commands += 1

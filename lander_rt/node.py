@@ -14,8 +14,9 @@ when its newest valid frame is older than ``stale_budget_ticks`` ticks (by alive
 lockstep, by receive time against the tick deadline in real time); stale input, once the
 kind has been seen, latches FAULT. So does a dead peer (no valid frame for ``watchdog_s``
 of wall clock, in both modes) and a non-finite output of the law. Every rejected frame is
-counted by frame and reason (``lander_rt.protocol.acceptance.Rejection``), and the frames
-lost in sequence (skipped alive counters) by frame kind.
+counted by frame and reason (``lander_rt.protocol.rejection``), and the frames lost in
+sequence (skipped alive counters) by frame kind; what is accepted is decided by one rule
+(``lander_rt.protocol.acceptance``), the plant emulator's too.
 """
 from __future__ import annotations
 
@@ -27,8 +28,9 @@ from lander_rt.config import setting
 from lander_rt.core import Controller, Status
 from lander_rt.loop import PERIOD_S, STATS_CAPACITY, STATUS_EVERY_TICKS, PeriodicLoop, TimingStats, monotonic_ns
 from lander_rt.protocol import e2e
-from lander_rt.protocol.acceptance import UNKNOWN_FRAME, Rejection, RejectionCounts
-from lander_rt.protocol.codec import STATE_FRAMES, FrameError, Protocol
+from lander_rt.protocol.acceptance import Acceptance
+from lander_rt.protocol.codec import STATE_FRAMES, Protocol
+from lander_rt.protocol.rejection import UNKNOWN_FRAME, Rejection, RejectionCounts
 
 
 class NodeState(enum.IntEnum):
@@ -73,7 +75,7 @@ class NodeSettings:
 class _Kind:
     """The newest valid frame of one state kind."""
 
-    counter_check: e2e.CounterCheck
+    acceptance: Acceptance
     values: tuple = ()
     fresh_tick: int = -1            # node tick at which the newest valid frame was taken
     seen: bool = False
@@ -117,18 +119,17 @@ class ControllerNode:
         self.state = NodeState.INACTIVE
         self.fault = Fault.NONE
         self.arm_requested = armed
-        self.kinds = {name: _Kind(e2e.CounterCheck(max_delta=settings.stale_budget_ticks + 1))
-                      for name in STATE_FRAMES}
+        self.report = NodeReport()
+        self.kinds = {name: _Kind(self._acceptance(name, settings.stale_budget_ticks + 1)) for name in STATE_FRAMES}
         self._state_ids = {protocol[name].frame_id: name for name in STATE_FRAMES}
         self._command_codec = protocol["TorqueCommand"]
         self._status_codec = protocol["ControllerStatus"]
         self._node_command = protocol["NodeCommand"]
-        self._request_check = e2e.CounterCheck(max_delta=14)
+        self._requests = self._acceptance("NodeCommand", e2e.COUNTER_MODULO - 1)
         self._fresh_streak = 0
         self._command_counter = 0
         self._status_counter = 0
         self.peer_seen_ns: int | None = None
-        self.report = NodeReport()
         self.report.transitions.append((0, self.state.name, self.fault.name))
 
     # ------------------------------------------------------------------ frames in
@@ -146,40 +147,25 @@ class ControllerNode:
             elif frame_id not in self.protocol.by_id or frame_id < 0:
                 self.report.rejected.count(UNKNOWN_FRAME, Rejection.UNKNOWN_ID)
             return None
-        codec = self.protocol[name]
-        try:
-            counter, values = codec.decode(data)
-        except FrameError as err:
-            self.report.rejected.count(name, err.reason)
-            return None
-        if rx_wall_s is not None and deadline_wall_s is not None:
-            if deadline_wall_s - rx_wall_s > self.settings.stale_budget_ticks * self.settings.period_s:
-                self.report.rejected.count(name, Rejection.LATE)
-                return None
+        late = (rx_wall_s is not None and deadline_wall_s is not None
+                and deadline_wall_s - rx_wall_s > self.settings.stale_budget_ticks * self.settings.period_s)
         kind = self.kinds[name]
-        rejection = kind.counter_check.accept(counter)
-        if rejection:
-            self.report.rejected.count(name, rejection)
+        values = kind.acceptance.accept(data, late)
+        if values is None:
             return None
-        if kind.counter_check.lost:
-            self.report.lost[name] = kind.counter_check.lost
         kind.values = values
         kind.fresh_tick = tick
         kind.seen = True
         self.peer_seen_ns = monotonic_ns()
         return name
 
+    def _acceptance(self, name: str, max_delta: int) -> Acceptance:
+        return Acceptance(self.protocol[name], self.report.rejected, self.report.lost, max_delta)
+
     def _ingest_request(self, data: bytes) -> None:
-        try:
-            counter, (request,) = self._node_command.decode(data)
-        except FrameError as err:
-            self.report.rejected.count("NodeCommand", err.reason)
-            return
-        rejection = self._request_check.accept(counter)
-        if rejection:
-            self.report.rejected.count("NodeCommand", rejection)
-            return
-        self.request(Request(int(request)))
+        values = self._requests.accept(data)
+        if values is not None:
+            self.request(Request(int(values[0])))
 
     def request(self, request: Request) -> None:
         """Arm, disarm, or reset a latched fault (to INACTIVE: arming is needed again)."""
@@ -192,7 +178,7 @@ class ControllerNode:
         elif request == Request.RESET and self.state == NodeState.FAULT:
             self.arm_requested = False
             for kind in self.kinds.values():
-                kind.counter_check.reset()
+                kind.acceptance.reset()
                 kind.seen = False
             self.peer_seen_ns = None
             self._enter(NodeState.INACTIVE, Fault.NONE, self.report.ticks)

@@ -1,56 +1,45 @@
-"""Why a received frame is not acted on, and the counts of such frames by frame and reason.
+"""The one rule by which a receiver accepts a frame of one kind, and acts on nothing else.
 
-Every receiver (the controller node, the plant emulator) counts with the same
-:class:`RejectionCounts`, so their reports use the same keys: ``"<Frame>:<reason>"`` (e.g.
-``"FootForce:crc"``; ``"unknown:unknown_id"`` for an ID the DBC does not define).
+A frame is accepted when it decodes (the DBC's length, the E2E CRC, every signal inside its DBC
+range), is not late, and its alive counter follows the last accepted one within the budget (E2E
+Profile 1, ``e2e.CounterCheck``). A frame that fails is counted under its reason
+(``lander_rt.protocol.rejection``) and yields nothing; frames skipped within the budget are
+counted as lost in sequence. Every receiver uses it: the node for the plant's state frames and
+the ground's NodeCommand, the plant emulator for the node's TorqueCommand.
 """
 from __future__ import annotations
 
-import enum
-from collections import Counter
+from lander_rt.protocol import e2e
+from lander_rt.protocol.codec import FrameError, MessageCodec
+from lander_rt.protocol.rejection import Rejection, RejectionCounts
 
 
-class Rejection(enum.IntEnum):
-    """The reason a frame is rejected; NONE (0, falsy) means accepted."""
+class Acceptance:
+    """The acceptance of one frame kind: its codec, its alive-counter check, where it counts."""
 
-    NONE = 0
-    LENGTH = 1       # not the DBC's length
-    CRC = 2          # the E2E CRC does not match
-    RANGE = 3        # a signal outside its DBC range
-    REPEATED = 4     # the same alive counter again: a replay or a duplicate
-    SEQUENCE = 5     # a counter jump beyond the budget: old or reordered frames
-    LATE = 6         # received longer than the stale budget before the tick's deadline
-    UNKNOWN_ID = 7   # an ID the DBC does not define (or an extended, remote or error frame)
+    def __init__(self, codec: MessageCodec, rejected: RejectionCounts, lost: dict[str, int], max_delta: int):
+        self.codec = codec
+        self.rejected = rejected
+        self.lost = lost            # frame name -> frames lost in sequence, shared by a receiver's kinds
+        self._counter = e2e.CounterCheck(max_delta)
 
-    @property
-    def key(self) -> str:
-        """The reason as reports write it: crc, unknown_id, ..."""
-        return self.name.lower()
+    def accept(self, data: bytes, late: bool = False) -> tuple[float, ...] | None:
+        """The frame's physical values if it is accepted, else None (and the rejection counted).
+        ``late``: the receiver found it received too long before the tick's deadline."""
+        name = self.codec.name
+        try:
+            counter, values = self.codec.decode(data)
+        except FrameError as err:
+            self.rejected.count(name, err.reason)
+            return None
+        reason = Rejection.LATE if late else self._counter.accept(counter)
+        if reason:
+            self.rejected.count(name, reason)
+            return None
+        if self._counter.lost:
+            self.lost[name] = self._counter.lost
+        return values
 
-
-UNKNOWN_FRAME = "unknown"
-
-
-class RejectionCounts:
-    """Rejected frames counted by (frame name, reason)."""
-
-    def __init__(self) -> None:
-        self._counts: Counter[tuple[str, Rejection]] = Counter()
-
-    def count(self, frame: str, reason: Rejection) -> None:
-        self._counts[frame, reason] += 1
-
-    @property
-    def total(self) -> int:
-        return sum(self._counts.values())
-
-    def by_frame(self) -> dict[str, int]:
-        """{"<Frame>:<reason>": count}."""
-        return {f"{frame}:{reason.key}": n for (frame, reason), n in sorted(self._counts.items())}
-
-    def by_reason(self) -> dict[str, int]:
-        """{"<reason>": count}, over all frames."""
-        out: Counter[str] = Counter()
-        for (_, reason), n in self._counts.items():
-            out[reason.key] += n
-        return dict(sorted(out.items()))
+    def reset(self) -> None:
+        """Forget the last accepted counter: the next valid frame is accepted whatever its counter."""
+        self._counter.reset()

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from lander_rt.protocol import e2e
-from lander_rt.protocol.acceptance import Rejection
+from lander_rt.protocol.rejection import Rejection
 
 DBC_PATH = pathlib.Path(__file__).resolve().parent / "lander.dbc"
 E2E_SIGNALS = ("Crc", "Counter")

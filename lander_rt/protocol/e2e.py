@@ -6,7 +6,7 @@ counter (0..14), data ID = the frame's CAN ID, both of its bytes in the CRC
 """
 from __future__ import annotations
 
-from lander_rt.protocol.acceptance import Rejection
+from lander_rt.protocol.rejection import Rejection
 
 COUNTER_MODULO = 15  # Profile 1 counters run 0..14; 15 is invalid
 

@@ -22,6 +22,7 @@ import numpy as np
 from firmware_sim.emulator import PlantEmulator, PlantSettings
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
+from lander_rt.loop import PERIOD_S
 from lander_rt.node import ControllerNode, NodeSettings, run_lockstep
 from lander_rt.protocol.codec import default_protocol
 
@@ -215,7 +216,7 @@ class VcanTransport(Transport):
                            "--watchdog", str(WATCHDOG_S), "--output", str(out))
 
     def run_lockstep_landing(self, sc, tmp: pathlib.Path):
-        n = int(round(sc.scenario.duration_s / 1e-3))
+        n = int(round(sc.scenario.duration_s / PERIOD_S))
         handle = self.start_node(sc, n, tmp)
         out = tmp / "plant"
         plant = self._start_plant(sc, tmp, out)

@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS
 from lander_rt.protocol import e2e
 from lander_rt.protocol.busload import BusOverloaded, bus_load, check_bus_load, frame_bits
-from lander_rt.protocol.acceptance import Rejection, RejectionCounts
+from lander_rt.protocol.acceptance import Acceptance
 from lander_rt.protocol.codec import DBC_PATH, STATE_FRAMES, FrameError, default_protocol
+from lander_rt.protocol.rejection import Rejection, RejectionCounts
 
 PROTOCOL = default_protocol()
 DB = cantools.database.load_file(str(DBC_PATH))
@@ -134,6 +135,21 @@ def test_rejections_are_counted_by_frame_and_reason():
     assert counts.total == 4
     assert counts.by_frame() == {"FootForce:crc": 2, "HipState:sequence": 1, "unknown:unknown_id": 1}
     assert counts.by_reason() == {"crc": 2, "sequence": 1, "unknown_id": 1}
+
+
+def test_acceptance_decodes_checks_the_counter_and_counts_each_rejection():
+    codec = PROTOCOL["FootForce"]
+    rejected, lost = RejectionCounts(), {}
+    acceptance = Acceptance(codec, rejected, lost, max_delta=4)
+    assert acceptance.accept(codec.encode((10.0, 1.0), 0)) == codec.quantize((10.0, 1.0))
+    bad = bytearray(codec.encode((20.0, 1.0), 1))
+    bad[3] ^= 0x10
+    assert acceptance.accept(bytes(bad)) is None                                # crc
+    assert acceptance.accept(codec.encode((20.0, 1.0), 0)) is None              # repeated
+    assert acceptance.accept(codec.encode((20.0, 1.0), 1), late=True) is None   # late
+    assert acceptance.accept(codec.encode((30.0, 1.0), 3)) == codec.quantize((30.0, 1.0))
+    assert rejected.by_frame() == {"FootForce:crc": 1, "FootForce:late": 1, "FootForce:repeated": 1}
+    assert lost == {"FootForce": 2}  # counters 1 and 2 never accepted
 
 
 def test_state_frames_are_the_dbcs_1_ms_plant_frames_in_order():
