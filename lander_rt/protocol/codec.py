@@ -73,8 +73,16 @@ class MessageCodec:
         self._fields = tuple((s.start, (1 << s.length) - 1, (1 << (s.length - 1)) if s.signed else 0,
                               1 << s.length, s.scale, s.offset, s.minimum, s.maximum) for s in self.signals)
 
+    def _arity(self, values: Sequence[float]) -> None:
+        if len(values) != len(self.signals):
+            raise ValueError(f"{self.name} has {len(self.signals)} signals "
+                             f"({', '.join(s.name for s in self.signals)}), got {len(values)} values")
+
     def encode(self, values: Sequence[float], counter: int) -> bytes:
-        """The frame for physical values (in signal order) and an alive counter."""
+        """The frame for physical values (one per signal, in signal order) and an alive counter
+        (taken modulo 15). ValueError for a value outside its DBC range or a wrong count."""
+        if len(values) != len(self.signals):
+            self._arity(values)
         raw = (counter % e2e.COUNTER_MODULO) << 8
         for (start, mask, _, _, scale, offset, lo, hi), v in zip(self._fields, values):
             if not lo <= v <= hi:
@@ -85,7 +93,13 @@ class MessageCodec:
         return bytes((crc,)) + body[1:]
 
     def saturate(self, values: Sequence[float]) -> tuple[float, ...]:
-        """Values clamped to their signals' DBC ranges (a sensor or an actuator command saturates)."""
+        """Values clamped to their signals' DBC ranges (a sensor or an actuator command saturates).
+        ValueError for a NaN (it has no side to saturate to) or a wrong count."""
+        if len(values) != len(self.signals):
+            self._arity(values)
+        for v in values:
+            if v != v:
+                raise ValueError(f"{self.name}: cannot saturate NaN in {tuple(values)!r}")
         return tuple(min(max(v, lo), hi) for v, (lo, hi) in zip(values, self._bounds))
 
     def _out_of_range(self, values: Sequence[float]) -> ValueError:

@@ -66,11 +66,12 @@ def p01_crc_any(data: bytes, start: int) -> int:
 class CounterCheck:
     """The receiving side of the alive counter, one per frame kind.
 
-    accept(counter) -> Rejection.NONE (accepted), REPEATED (same counter again: a replay or
-    a duplicate), or SEQUENCE (a jump of more than max_delta: old or reordered frames). After
-    a rejected jump, a frame that follows the rejected one in sequence resynchronises (as
-    Profile 1's sync counter does), so one replayed frame costs one rejection. ``lost``
-    counts the frames skipped by accepted jumps (lost in sequence), which receivers publish.
+    accept(counter) -> Rejection.NONE (accepted), COUNTER (not a Profile 1 counter: 15),
+    REPEATED (the last accepted counter again: a replay or a duplicate), or SEQUENCE (a jump of
+    more than max_delta: old or reordered frames, or a sender that lost its sequence). Every
+    counter is compared with the last *accepted* one: a rejected frame never becomes the
+    reference, so it never costs a valid successor. ``lost`` counts the frames skipped by
+    accepted jumps (lost in sequence), which receivers publish.
     """
 
     def __init__(self, max_delta: int = 4):
@@ -78,28 +79,23 @@ class CounterCheck:
             raise ValueError(f"max_delta must be in [1, {COUNTER_MODULO - 1}], got {max_delta}")
         self.max_delta = max_delta
         self.last: int | None = None
-        self._candidate: int | None = None
         self.lost = 0
 
     def accept(self, counter: int) -> Rejection:
+        if not 0 <= counter < COUNTER_MODULO:
+            return Rejection.COUNTER
         if self.last is None:
             self.last = counter
             return Rejection.NONE
         delta = (counter - self.last) % COUNTER_MODULO
         if delta == 0:
             return Rejection.REPEATED
-        if delta <= self.max_delta:
-            self.lost += delta - 1
-            self.last = counter
-            self._candidate = None
-            return Rejection.NONE
-        if self._candidate is not None and (counter - self._candidate) % COUNTER_MODULO == 1:
-            self.last = counter
-            self._candidate = None
-            return Rejection.NONE
-        self._candidate = counter
-        return Rejection.SEQUENCE
+        if delta > self.max_delta:
+            return Rejection.SEQUENCE
+        self.lost += delta - 1
+        self.last = counter
+        return Rejection.NONE
 
     def reset(self) -> None:
+        """Forget the last accepted counter (after a reset: the next frame is the reference)."""
         self.last = None
-        self._candidate = None

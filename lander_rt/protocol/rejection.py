@@ -22,6 +22,7 @@ class Rejection(enum.IntEnum):
     SEQUENCE = 5     # a counter jump beyond the budget: old or reordered frames
     LATE = 6         # received longer than the stale budget before the tick's deadline
     UNKNOWN_ID = 7   # an ID the DBC does not define (or an extended, remote or error frame)
+    COUNTER = 8      # an alive counter Profile 1 does not use (15)
 
     @property
     def key(self) -> str:

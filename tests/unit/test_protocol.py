@@ -124,7 +124,29 @@ def test_counter_check_accepts_sequence_and_rejects_replay():
     assert c.accept(10) == Rejection.SEQUENCE             # an old frame replayed (a jump of 6)
     assert c.accept(6) == Rejection.NONE and c.lost == 1  # 5 was lost: within the budget
     assert c.accept(14) == Rejection.SEQUENCE             # a jump of 8: rejected
-    assert c.accept(0) == Rejection.NONE                  # ...but it continues in sequence: resync
+    assert c.accept(0) == Rejection.SEQUENCE              # the reference is still 6, not the rejected 14
+    assert c.accept(7) == Rejection.NONE and c.lost == 1  # ...so the valid successor of 6 is not lost
+
+
+def test_counter_15_is_rejected_and_never_becomes_the_reference():
+    c = e2e.CounterCheck(max_delta=4)
+    assert c.accept(14) == Rejection.NONE
+    assert c.accept(15) == Rejection.COUNTER   # Profile 1 counts 0..14
+    assert c.accept(0) == Rejection.NONE       # the next valid frame follows 14, not 15
+    assert c.lost == 0
+
+
+@given(counters=st.lists(st.integers(0, 15), max_size=60), max_delta=st.integers(1, 14))
+def test_a_rejected_counter_never_moves_the_reference(counters, max_delta):
+    c = e2e.CounterCheck(max_delta)
+    reference = None
+    for k in counters:
+        before = c.last
+        if c.accept(k):
+            assert c.last == before
+        else:
+            reference = k
+    assert c.last == reference
 
 
 def test_rejections_are_counted_by_frame_and_reason():
@@ -178,3 +200,16 @@ def test_bus_load_refuses_a_configuration_that_does_not_fit():
         check_bus_load(PROTOCOL, control_rate_hz=2000.0)
     with pytest.raises(BusOverloaded):
         check_bus_load(PROTOCOL, bitrate=500_000)
+
+
+@pytest.mark.parametrize("name", ["TorqueCommand", "FootForce"])
+def test_caller_errors_raise_instead_of_sending_something(name):
+    codec = PROTOCOL[name]
+    with pytest.raises(ValueError, match="NaN"):
+        codec.saturate((float("nan"), 0.0))
+    assert codec.saturate((float("inf"), float("-inf"))) == (codec.signals[0].maximum, codec.signals[1].minimum)
+    for values in ((1.0,), (1.0, 2.0, 3.0)):
+        with pytest.raises(ValueError, match="2 signals"):
+            codec.encode(values, 0)
+        with pytest.raises(ValueError, match="2 signals"):
+            codec.saturate(values)
