@@ -39,7 +39,7 @@ def record(sc, path: pathlib.Path) -> None:
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), proto, SETTINGS, armed=True)
         io = canbus.frame_io(b1, record=str(path))
-        plant = PlantEmulator(sc, canbus.frame_io(b2), proto, PlantSettings(watchdog_s=0.5))
+        plant = PlantEmulator(sc, canbus.frame_io(b2), proto, PlantSettings(stale_budget_ticks=10))
         done = threading.Event()
         th = threading.Thread(target=run_realtime, args=(node, io), kwargs={"stop": done.is_set}, daemon=True)
         th.start()

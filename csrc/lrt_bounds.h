@@ -1,6 +1,7 @@
 /*
  * lrt_bounds.h -- the configuration schema's bounds of every checked field of
- * lrt_controller, for lrt_controller_check(). GENERATED from lander_rt/config.py by
+ * lrt_controller and lrt_supervisor_config, for lrt_controller_check() and
+ * lrt_supervisor_check(). GENERATED from lander_rt/config.py by
  * `python -m lander_rt.c_headers csrc/lrt_bounds.h`: do not edit, regenerate
  * (tests/unit/test_cfields.py fails while it is stale).
  *
@@ -35,5 +36,13 @@
     X(joint_max[0], LRT_CONFIG_BAD_JOINT_LIMIT, -3.141592653589793, 1, 3.141592653589793, 1) /* rad: joint_limits.hip_max_rad */ \
     X(joint_max[1], LRT_CONFIG_BAD_JOINT_LIMIT, -3.141592653589793, 1, 3.141592653589793, 1) /* rad: joint_limits.knee_max_rad */ \
     X(singular_sin_min, LRT_CONFIG_BAD_SINGULAR_GUARD, 0.0, 0, 0.5, 1) /* 1: controller.singular_sin_min */ \
+
+#define LRT_SUPERVISOR_BOUNDS(X) \
+    X(stale_budget, LRT_CONFIG_BAD_SUPERVISOR, 1.0, 1, 13.0, 1) /* tick: supervisor.stale_budget_ticks */ \
+    X(arm_fresh, LRT_CONFIG_BAD_SUPERVISOR, 1.0, 1, 100000.0, 1) /* tick: supervisor.arm_fresh_ticks */ \
+    X(joint_limit_margin, LRT_CONFIG_BAD_SUPERVISOR, 0.0, 1, 1.0, 1) /* rad: supervisor.joint_limit_margin_rad */ \
+    X(joint_limit_hold, LRT_CONFIG_BAD_SUPERVISOR, 1.0, 1, 100000.0, 1) /* tick: supervisor.joint_limit_hold_ticks */ \
+    X(latch_torque_saturated, LRT_CONFIG_BAD_SUPERVISOR, 0.0, 1, 1.0, 1) /* flag: supervisor.latch_torque_saturated */ \
+    X(latch_near_singular, LRT_CONFIG_BAD_SUPERVISOR, 0.0, 1, 1.0, 1) /* flag: supervisor.latch_near_singular */ \
 
 #endif /* LRT_BOUNDS_H */

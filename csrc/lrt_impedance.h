@@ -45,7 +45,8 @@ enum {
     LRT_CONFIG_BAD_TORQUE_LIMIT = 4,   /* a torque limit outside its bounds */
     LRT_CONFIG_BAD_JOINT_LIMIT = 5,    /* a joint limit outside its bounds, or joint_min >= joint_max */
     LRT_CONFIG_BAD_SINGULAR_GUARD = 6, /* singular_sin_min outside its bounds */
-    LRT_CONFIG_BAD_FORCE_CONVENTION = 7
+    LRT_CONFIG_BAD_FORCE_CONVENTION = 7,
+    LRT_CONFIG_BAD_SUPERVISOR = 8      /* a supervisor setting outside its bounds (lrt_supervisor.h) */
 };
 
 /* Impedance filter parameters of Eq. (9), Table 2 of the paper. Every field is

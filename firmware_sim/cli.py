@@ -21,8 +21,8 @@ import sys
 import threading
 import time
 
-from lander_rt.cli import (CommandError, add_bus_arguments, add_controller_arguments, add_settings_arguments,
-                           say, settings_from, stop_on_sigterm)
+from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
+                           add_settings_arguments, say, settings_from, stop_on_sigterm)
 
 EXTRA = "sim"
 
@@ -70,7 +70,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"simulated {sc.scenario.duration_s:g} s in {wall:.2f} s of wall clock "
           f"({sc.scenario.duration_s / wall:.0f}x real time)")
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    if landing.summary["verdict"] == "diverged":
+        print(f"lander-rt simulate: {diverged_message(sc, landing.summary['diverged_at_s'])}", file=sys.stderr)
+        return EXIT_FAULT
     return 0
+
+
+def diverged_message(sc, at_s: float) -> str:
+    s, g = sc.scenario, sc.ground
+    return (f"the integration diverged at {at_s:.3f} s (the state turned non-finite or left its physical bounds): "
+            f"not a landing. Raise substeps_per_tick (now {s.substeps_per_tick}) or lower the ground's stiffness "
+            f"(contact.stiffness_npm {g.contact.stiffness_npm:g}, damping_nspm {g.contact.damping_nspm:g}) in "
+            f"{sc.path}")
 
 
 # ---------------------------------------------------------------------- sweep, sweep-query
@@ -169,11 +180,20 @@ def cmd_plant(args: argparse.Namespace) -> int:
 
         rep = emulator.run_lockstep(stop=stop) if args.lockstep else emulator.run_realtime(stop=stop)
         stop()
+    if rep.ended_by == "peer_limit":  # no landing to judge: the run did not end
+        if args.output:
+            report.write_plant_run(None, emulator.log[: rep.ticks], rep.as_dict(), args.output)
+        say(f"plant: {rep.ticks} ticks, {rep.commands} commands; no command for {emulator.settings.peer_limit_s:g} s "
+            f"(--peer-limit): zero torque, no verdict")
+        return EXIT_PEER_LOST
     landing = emulator.landing()
     if args.output:
         report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), args.output)
     say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
         f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
+    if rep.ended_by == "diverged":
+        say(f"plant: {diverged_message(sc, landing.summary['diverged_at_s'])}")
+        return EXIT_FAULT
     return 0
 
 

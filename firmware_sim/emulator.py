@@ -1,16 +1,22 @@
 """The plant-emulator process: the simulation's plant behind CAN.
 
-Each tick: the newest valid TorqueCommand (or zero torque once commands have stopped
-for ``watchdog_s`` of wall clock, like a motor driver's watchdog) -> Plant.advance ->
-sensors -> HipState, KneeState, FootForce frames (in that order, one alive counter per
-tick). Two modes:
+Each tick: the command (the newest valid TorqueCommand; a rejected or missing one holds the
+last valid command for at most the stale budget, then zero torque, as a motor driver's
+watchdog would) -> Plant.advance -> sensors -> HipState, KneeState, FootForce frames (in that
+order, one alive counter per tick). Two modes:
 
-- lockstep: the node drives time. The plant publishes tick k's frames, waits for one
-  command (zero-torque commands of an inactive node included), applies it over the tick
-  and publishes tick k+1. Deterministic, faster than real time.
+- lockstep: the node drives time. The plant publishes tick k's frames and advances one tick per
+  TorqueCommand frame that arrives, valid or not (zero-torque commands of an inactive node
+  included); no timeout advances it. Deterministic, faster than real time.
 - real time: the plant follows the wall clock at 1 kHz on absolute deadlines, publishes
   every tick and applies the newest command; a late wake-up is caught up by stepping the
   missed ticks (counted).
+
+An input silent from ``sensors.<input>.silent_from_s`` stops its frames (in lockstep they are
+sent with a broken CRC, so that the node's tick still closes). A run ends at the scenario's
+duration (PlantStatus EndOfRun), when the state diverges (EndOfRun and Diverged), or, once the
+node has been heard, after ``peer_limit_s`` without a command (zero torque, ``ended_by``
+"peer_limit": no verdict).
 
 It logs the same rows, and updates the same landing metrics, as the in-process loop
 (firmware_sim/csrc/lrt_sim.c), so a run over CAN is compared with ``simulate`` directly.
@@ -25,8 +31,10 @@ from firmware_sim.landing import N_COLUMNS, Landing, LandingMetrics, series_of, 
 from firmware_sim.plant import Plant
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import Sensors
+from lander_rt import config
 from lander_rt.config import setting
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS, monotonic_ns, no_gc_pauses, sleep_until_ns
+from lander_rt.node import MAX_WAIT_S
 from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance
 from lander_rt.protocol.codec import STATE_FRAMES, Protocol
@@ -39,20 +47,38 @@ COMMAND = "TorqueCommand"
 class PlantSettings:
     """The emulator's settings; the command line's options and their defaults come from here."""
 
-    watchdog_s: float = setting(0.1, "--watchdog", "no valid command for this long: zero torque, s (wall clock)")
+    stale_budget_ticks: int | None = setting(
+        None, "--stale-budget", "a rejected or missing command holds the last valid one for at most this many "
+        "ticks, then zero torque (default: the lander file's supervisor.stale_budget_ticks)", int)
+    peer_limit_s: float = setting(30.0, "--peer-limit", "no command for this long, s, once the node was heard: "
+                                                        "zero torque, the run ends with exit code 4")
     resend_s: float = setting(0.5, "--resend", "lockstep: repeat tick 0's frames until a command, s")
+
+    def __post_init__(self):
+        for name in ("peer_limit_s", "resend_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 < v <= MAX_WAIT_S):
+                raise ValueError(f"{name} = {v!r} s must be in (0, {MAX_WAIT_S:g}] s")
+
+    def budget(self, sc: LoadedScenario) -> int:
+        if self.stale_budget_ticks is None:
+            return sc.lander.supervisor.stale_budget_ticks
+        data = {**sc.lander.supervisor.model_dump(), "stale_budget_ticks": self.stale_budget_ticks}
+        return config.parse(config.SupervisorSettings, data, "the plant's options").stale_budget_ticks
 
 
 @dataclass
 class PlantReport:
     ticks: int = 0
-    commands: int = 0
+    commands: int = 0                # valid commands taken
     rejected: RejectionCounts = field(default_factory=RejectionCounts)
     lost: dict = field(default_factory=dict)   # frame kind -> frames lost in sequence
-    command_timeouts: int = 0        # transitions into the watchdog's zero torque
+    command_timeouts: int = 0        # transitions into zero torque after the commands stopped or went bad
     zero_torque_at_end: bool = False
     caught_up_ticks: int = 0         # real time: ticks stepped to catch up after a late wake
     mode: str = "lockstep"
+    ended_by: str = "running"        # end, stop, peer_limit, diverged
+    diverged_at_tick: int | None = None
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
@@ -67,6 +93,7 @@ class PlantEmulator:
         self.io = io
         self.protocol = protocol
         self.settings = settings
+        self.stale_budget_ticks = settings.budget(sc)
         self.plant = Plant.released(sc)
         self.sensors = Sensors(sc.scenario.sensors)
         self._codecs = [protocol[n] for n in STATE_FRAMES]
@@ -79,84 +106,117 @@ class PlantEmulator:
         self._commands = Acceptance(self._command, self.report.rejected, self.report.lost, max_delta=4)
         self._counter = 0
         self._status_counter = 0
-        self.tau = (0.0, 0.0)
-        self.last_command_ns: int | None = None
+        self._newest: tuple[float, float] | None = None  # the newest valid command not yet applied
+        self._held = (0.0, 0.0)                          # the last valid command applied
+        self._since_valid: int | None = None             # ticks since a valid command was applied
+        self.tau = (0.0, 0.0)                            # the torque applied at the last tick
+        self.last_heard_ns: int | None = None            # the last TorqueCommand frame, valid or not
         self.timed_out = False
 
     # ------------------------------------------------------------------ frames
-    def publish_state(self) -> None:
-        """The sensor frames of the current tick, one alive counter for the three."""
+    def publish_state(self, lockstep: bool) -> None:
+        """The sensor frames of the current tick, one alive counter for the three; a silent
+        input's frame is left out (real time) or sent with a broken CRC (lockstep)."""
         m = self.sensors.sample(self.plant.sensor_truth())
         values = ((m[0], m[2]), (m[1], m[3]), (m[4], m[5]))  # (q1, dq1), (q2, dq2), (f_imp, f_f)
-        for codec, v in zip(self._codecs, values):
-            self.io.send(codec.frame_id, codec.encode(codec.saturate(v), self._counter))
+        for i, (codec, v) in enumerate(zip(self._codecs, values)):
+            frame = codec.encode(codec.saturate(v), self._counter)
+            if self.sensors.silent(i, self.report.ticks):
+                if not lockstep:
+                    continue
+                frame = bytes((frame[0] ^ 0xFF,)) + frame[1:]
+            self.io.send(codec.frame_id, frame)
 
-    def publish_status(self, lockstep: bool) -> None:
+    def publish_status(self, lockstep: bool, end_of_run: bool = False) -> None:
         rejected = min(self.report.rejected.total, 65535)
-        frame = self._status.encode((1 if lockstep else 0, 1 if self.timed_out else 0,
-                                     self.report.ticks % (1 << 32), rejected), self._status_counter)
+        frame = self._status.encode((1 if lockstep else 0, 1 if self.timed_out else 0, self.report.ticks % (1 << 32),
+                                     rejected, 1 if end_of_run else 0,
+                                     1 if self.report.diverged_at_tick is not None else 0), self._status_counter)
         self._status_counter = (self._status_counter + 1) % e2e.COUNTER_MODULO
         self.io.send(self._status.frame_id, frame)
 
     def take_command(self, frame) -> bool:
-        """A valid TorqueCommand becomes the held torque. Returns True if it was one."""
+        """A TorqueCommand frame, valid or not (in lockstep it closes the tick); a valid one
+        becomes the newest command. Returns True if it was a TorqueCommand frame."""
         if frame.frame_id != self._command.frame_id:
             return False
-        tau = self._commands.accept(frame.data)
-        if tau is None:
-            return False
-        self.tau = tau
-        self.last_command_ns = monotonic_ns()
-        self.report.commands += 1
-        self.timed_out = False
+        self.last_heard_ns = monotonic_ns()
+        values = self._commands.accept(frame.data)
+        if values is not None:
+            self._newest = (values[0], values[1])
+            self.report.commands += 1
         return True
 
-    def _watchdog(self, now_ns: int) -> None:
-        if self.last_command_ns is not None and not self.timed_out and \
-                now_ns - self.last_command_ns > self.settings.watchdog_s * 1e9:
+    def _command_for_tick(self) -> tuple[float, float]:
+        """The newest valid command; else the last one for at most the stale budget; else zero."""
+        if self._newest is not None:
+            self._held, self._newest, self._since_valid = self._newest, None, 0
+        elif self._since_valid is not None:
+            self._since_valid += 1
+        holding = self._since_valid is not None and self._since_valid <= self.stale_budget_ticks
+        if not holding and self._since_valid is not None and not self.timed_out:
             self.timed_out = True
             self.report.command_timeouts += 1
-        if self.timed_out:
-            self.tau = (0.0, 0.0)
+        if holding:
+            self.timed_out = False
+        return self._held if holding else (0.0, 0.0)
 
     # ------------------------------------------------------------------ one tick
-    def step(self) -> None:
-        """Log this tick's row with the held torque, update the metrics, advance one tick."""
+    def step(self) -> bool:
+        """Log this tick's row with its command, update the metrics, advance one tick. Returns
+        False once the state has diverged (the run ends)."""
         k = self.report.ticks
+        self.tau = self._command_for_tick()
         row = self.log[k]
-        self.plant.log_row(self.tau[0], self.tau[1], 0, row)  # the plant does not see the law's status
+        self.plant.log_row(self.tau[0], self.tau[1], row)
         self.metrics.update(row)
         self.plant.advance(*self.tau)
         self.report.ticks = k + 1
         self._counter = (self._counter + 1) % e2e.COUNTER_MODULO
+        if not self.plant.state_valid():
+            self.report.diverged_at_tick = k + 1
+            return False
+        return True
+
+    def _peer_lost(self, now_ns: int) -> bool:
+        return self.last_heard_ns is not None and now_ns - self.last_heard_ns > self.settings.peer_limit_s * 1e9
+
+    def _finish(self, lockstep: bool, ended_by: str) -> PlantReport:
+        self.report.ended_by = ended_by
+        if ended_by == "peer_limit":
+            self.tau = (0.0, 0.0)
+        if ended_by in ("end", "diverged"):
+            self.publish_status(lockstep, end_of_run=True)
+        self.report.zero_torque_at_end = self.tau == (0.0, 0.0)
+        return self.report
 
     # ------------------------------------------------------------------ drivers
-    def run_lockstep(self, stop=lambda: False) -> PlantReport:
+    def run_lockstep(self, stop=lambda: False, poll_s: float = 0.2) -> PlantReport:
         self.report.mode = "lockstep"
         resend_ns = self.settings.resend_s * 1e9
-        self.publish_state()
+        self.publish_state(True)
         last_publish = monotonic_ns()
-        while self.report.ticks < self.n_ticks and not stop():
-            frame = self.io.recv(min(self.settings.watchdog_s, self.settings.resend_s))
+        while self.report.ticks < self.n_ticks:
+            if stop():
+                return self._finish(True, "stop")
+            frame = self.io.recv(min(poll_s, self.settings.resend_s))
             now = monotonic_ns()
             if frame is not None and self.take_command(frame):
-                self.step()
+                if not self.step():
+                    return self._finish(True, "diverged")
                 if self.report.ticks < self.n_ticks:
-                    self.publish_state()
+                    self.publish_state(True)
                 if self.report.ticks % STATUS_EVERY_TICKS == 0:
                     self.publish_status(True)
                 last_publish = now
                 continue
-            self._watchdog(now)
+            if self._peer_lost(now):
+                return self._finish(True, "peer_limit")
             # Until the first command, the node may not be listening yet: say tick 0 again.
-            if self.last_command_ns is None and now - last_publish > resend_ns:
-                self.publish_state()
+            if self.last_heard_ns is None and now - last_publish > resend_ns:
+                self.publish_state(True)
                 last_publish = now
-            if self.timed_out and now - last_publish > resend_ns:
-                self.publish_status(True)
-                last_publish = now
-        self.report.zero_torque_at_end = self.tau == (0.0, 0.0)
-        return self.report
+        return self._finish(True, "end")
 
     def run_realtime(self, stop=lambda: False) -> PlantReport:
         with no_gc_pauses():
@@ -167,27 +227,32 @@ class PlantEmulator:
         period = int(round(PERIOD_S * 1e9))
         t0 = monotonic_ns()
         next_status = t0
-        while self.report.ticks < self.n_ticks and not stop():
+        while self.report.ticks < self.n_ticks:
+            if stop():
+                return self._finish(False, "stop")
             while (frame := self.io.recv(0.0)) is not None:
                 self.take_command(frame)
             now = monotonic_ns()
-            self._watchdog(now)
+            if self._peer_lost(now):
+                return self._finish(False, "peer_limit")
             due = min(self.n_ticks, (now - t0) // period + 1)
             if due - self.report.ticks > 1:
                 self.report.caught_up_ticks += due - self.report.ticks - 1
             while self.report.ticks < due:
-                self.step()
-            self.publish_state()
+                if not self.step():
+                    return self._finish(False, "diverged")
+            self.publish_state(False)
             if now >= next_status:
                 self.publish_status(False)
                 next_status += STATUS_EVERY_TICKS * period
             sleep_until_ns(t0 + self.report.ticks * period)
-        self.report.zero_torque_at_end = self.tau == (0.0, 0.0)
-        return self.report
+        return self._finish(False, "end")
 
     def landing(self) -> Landing:
         """The run so far as a Landing (series and summary), like ``simulate``'s."""
         n = self.report.ticks
         log = self.log[:n]
         sc = self.sc.with_overrides(duration_s=max(n, 1) * PERIOD_S)
-        return Landing(sc, series_of(log), summarize(sc, self.metrics.as_dict(), log[-1] if n else np.zeros(N_COLUMNS)))
+        diverged_at_s = None if self.report.diverged_at_tick is None else self.report.diverged_at_tick * PERIOD_S
+        return Landing(sc, series_of(log), summarize(sc, self.metrics.as_dict(), log[-1] if n else np.zeros(N_COLUMNS),
+                                                     diverged_at_s))

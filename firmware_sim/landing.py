@@ -5,12 +5,15 @@ emulator) and in batches (``sweep``). The metrics are accumulated in C, tick by 
 each log row (``lrt_sim_metrics_update`` in firmware_sim/csrc/lrt_sim.c); here they become
 a verdict and a summary whose keys are public (``summary.json``).
 
-Verdicts (docs/model.md §11): *soft*: after touchdown the foot never lifts more than
+Verdicts (docs/model.md §11), in order of precedence: *diverged*: the integration left the
+plant's physical bounds or turned non-finite (lrt_plant_state_valid), so this is not a landing;
+*no_touchdown*: the foot never reached the ground; *escape*, *bounce*, *soft*:
+*soft*: after touchdown the foot never lifts more than
 ``max_foot_lift_m``, the body never rises more than ``max_body_rise_m`` above its touchdown
 height, and at the end the foot is down and |dy_b| < ``settle_speed_mps``. *escape*: while
 airborne after a touchdown, the whole system's CoM rose faster than the escape velocity
 (sqrt(2 g H) by default, H the release height above touchdown). *bounce*: otherwise.
-*no_touchdown*: the foot never reached the ground.
+Saturation is a flag (``saturated_ticks``), not a verdict.
 """
 from __future__ import annotations
 
@@ -40,7 +43,11 @@ COLUMNS = (
     ("tau_knee_nm", lib.LRT_LOG_TAU_KNEE),
     ("com_velocity_mps", lib.LRT_LOG_COM_VELOCITY),
     ("status", lib.LRT_LOG_STATUS),
+    ("lifecycle", lib.LRT_LOG_LIFECYCLE),
+    ("fault", lib.LRT_LOG_FAULT),
 )
+INTEGER_COLUMNS = {"status": np.uint32, "lifecycle": np.int32, "fault": np.int32}
+VERDICTS = ("diverged", "no_touchdown", "escape", "bounce", "soft")  # in order of precedence
 N_COLUMNS = lib.LRT_LOG_COLUMNS
 Y_B, DY_B, Y_F, T = lib.LRT_LOG_Y_B, lib.LRT_LOG_DY_B, lib.LRT_LOG_Y_F, lib.LRT_LOG_T
 
@@ -57,7 +64,8 @@ class Landing:
 def series_of(log: np.ndarray) -> dict[str, np.ndarray]:
     """The time series by public column name, from log rows of N_COLUMNS."""
     series = {name: log[:, col].copy() for name, col in COLUMNS}
-    series["status"] = series["status"].astype(np.uint32)
+    for name, dtype in INTEGER_COLUMNS.items():
+        series[name] = series[name].astype(dtype)
     return series
 
 
@@ -100,9 +108,11 @@ def escape_velocity(sc: LoadedScenario, metrics: dict) -> tuple[float, float]:
     return fall_height, math.sqrt(2.0 * s.gravity_mps2 * fall_height) if touched else math.nan
 
 
-def verdict(sc: LoadedScenario, metrics: dict, final_row: np.ndarray) -> str:
-    """soft, bounce, escape or no_touchdown (the module docstring states each)."""
+def verdict(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged: bool = False) -> str:
+    """One of VERDICTS, the first that applies (the module docstring states each)."""
     v = sc.scenario.verdict
+    if diverged:
+        return "diverged"
     if not metrics["touched"]:
         return "no_touchdown"
     if metrics["liftoffs"] > 0 and metrics["max_airborne_com_velocity"] > escape_velocity(sc, metrics)[1]:
@@ -114,8 +124,9 @@ def verdict(sc: LoadedScenario, metrics: dict, final_row: np.ndarray) -> str:
     return "bounce"
 
 
-def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray) -> dict:
-    """The summary of a landing (summary.json's keys) from the loop's metrics and its last row."""
+def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged_at_s: float | None = None) -> dict:
+    """The summary of a landing (summary.json's keys) from the loop's metrics and its last row;
+    diverged_at_s: the time the integration diverged, if it did."""
     s = sc.scenario
     t_end = float(final_row[T])
     touched = bool(metrics["touched"])
@@ -156,5 +167,6 @@ def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray) -> dict:
         "saturated_ticks": metrics["saturated_ticks"],
         "status_union": metrics["status_union"],
         "duration_s": s.duration_s,
-        "verdict": verdict(sc, metrics, final_row),
+        "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,
+        "verdict": verdict(sc, metrics, final_row, diverged_at_s is not None),
     }

@@ -132,12 +132,17 @@ class Plant:
         t[0], t[1], t[2], t[3], t[4], t[5] = st.q[1], st.q[2], st.dq[1], st.dq[2], f.f_imp, f.f_f
         return t
 
-    def log_row(self, tau_hip: float, tau_knee: float, status: int, row: np.ndarray) -> None:
-        """Write this tick's log row (firmware_sim.landing.COLUMNS) with the torques held over it."""
+    def log_row(self, tau_hip: float, tau_knee: float, row: np.ndarray) -> None:
+        """Write this tick's log row (firmware_sim.landing.COLUMNS) with the torques held over it;
+        the plant does not see the controller's status and lifecycle (0, -1, -1)."""
         self._tau[0] = tau_hip
         self._tau[1] = tau_knee
-        lib.lrt_sim_log_row(self._params, self._state, self._contact(), self._tau, status, self.time_s,
+        lib.lrt_sim_log_row(self._params, self._state, self._contact(), self._tau, 0, -1, -1, self.time_s,
                             ffi.cast("double *", ffi.from_buffer(row)))
+
+    def state_valid(self) -> bool:
+        """False once the state is non-finite or beyond the physical bounds of lrt_plant.h: diverged."""
+        return bool(lib.lrt_plant_state_valid(self._state))
 
     def energy(self) -> float:
         """T + V (J), without the contact springs."""

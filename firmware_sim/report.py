@@ -12,7 +12,7 @@ import pathlib
 
 import numpy as np
 
-from firmware_sim.landing import Landing
+from firmware_sim.landing import INTEGER_COLUMNS, Landing
 
 FIGURES = {
     "body_height": "Figures 4-5: position of the lander's main mass",
@@ -26,7 +26,7 @@ def write_series_csv(landing: Landing, path: pathlib.Path) -> None:
     """Every tick, one row; column names carry their units (t_s, y_b_m, tau_hip_nm, ...)."""
     names = list(landing.series)
     data = np.column_stack([landing.series[n].astype(np.float64) for n in names])
-    fmt = ["%d" if n == "status" else "%.10g" for n in names]
+    fmt = ["%d" if n in INTEGER_COLUMNS else "%.10g" for n in names]
     np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
 
 
@@ -54,7 +54,8 @@ def summary_text(landing: Landing) -> str:
 
     lines = [
         f"scenario            {s['scenario']} ({s['contact_law']})",
-        f"verdict             {s['verdict'].upper()}",
+        f"verdict             {s['verdict'].upper()}"
+        + (f" at {f('diverged_at_s', 's', '.3f')}" if s["verdict"] == "diverged" else ""),
         f"release             {f('release_height_m', 'm')} at {f('release_velocity_mps', 'm/s')}",
         f"touchdown           {f('touchdown_time_s', 's', '.3f')} at {f('descent_velocity_mps', 'm/s')}"
         " (the descent velocity)",
@@ -193,13 +194,16 @@ def write_all(landing: Landing, outdir: pathlib.Path, figures: bool = True) -> d
     return out
 
 
-def write_plant_run(landing: Landing, log: np.ndarray, plant_report: dict, outdir: pathlib.Path) -> None:
-    """A plant emulator's run: series.csv, log.npy (the exact rows, for comparisons) and
-    plant.json (the emulator's report and the landing's summary)."""
+def write_plant_run(landing: Landing | None, log: np.ndarray, plant_report: dict, outdir: pathlib.Path) -> None:
+    """A plant emulator's run: log.npy (the exact rows, for comparisons), plant.json (the
+    emulator's report and the landing's summary) and series.csv; without a landing (a run the
+    node abandoned) no series and a null summary: no verdict."""
     outdir.mkdir(parents=True, exist_ok=True)
-    write_series_csv(landing, outdir / "series.csv")
     np.save(outdir / "log.npy", log)
-    out = {"plant": plant_report, "summary": {k: _json_value(v) for k, v in landing.summary.items()}}
+    if landing is not None:
+        write_series_csv(landing, outdir / "series.csv")
+    summary = None if landing is None else {k: _json_value(v) for k, v in landing.summary.items()}
+    out = {"plant": plant_report, "summary": summary}
     (outdir / "plant.json").write_text(json.dumps(out, indent=2, default=str) + "\n")
 
 

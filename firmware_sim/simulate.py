@@ -16,12 +16,12 @@ from firmware_sim.landing import N_COLUMNS, Landing, metrics_dict, series_of, su
 from firmware_sim.plant import ffi, lib, plant_struct_values
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import sensor_struct_values
-from lander_rt.core import Controller
+from lander_rt.core import Controller, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
 
 # Why a run stopped: the names of LRT_STOP_* (an early verdict, or the end of the run).
 STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_STOP_BOUNCE: "bounce",
-         lib.LRT_STOP_SETTLED: "settled"}
+         lib.LRT_STOP_SETTLED: "settled", lib.LRT_STOP_DIVERGED: "diverged"}
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,7 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None):
     s = sc.scenario
     cfg = ffi.new("lrt_sim_config *", {
         "plant": plant_struct_values(sc.true_leg(), sc.ground, s.contact_law, s.substeps_per_tick, PERIOD_S),
+        "supervisor": supervisor_struct_values(sc.lander.supervisor),
         "sensors": sensor_struct_values(s.sensors),
         "torque_resolution": s.torque_resolution_nm,
         "arm_tick": s.arm_delay_ticks,
@@ -83,8 +84,13 @@ class LockstepRun:
 
     @property
     def stop(self) -> str:
-        """Why the run stopped: end, escape, bounce or settled."""
+        """Why the run stopped: end, escape, bounce, settled or diverged."""
         return STOPS[self._state.stop_reason]
+
+    @property
+    def diverged_at_s(self) -> float | None:
+        """The time of the last tick integrated before the state diverged, or None."""
+        return self.ticks * PERIOD_S if self._state.stop_reason == lib.LRT_STOP_DIVERGED else None
 
     @property
     def predicted_rise_m(self) -> float:
@@ -96,7 +102,7 @@ class LockstepRun:
         return np.frombuffer(ffi.buffer(self._state.metrics.previous), dtype=np.float64).copy()
 
     def summary(self) -> dict:
-        return summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row())
+        return summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)
 
 
 def simulate(sc: LoadedScenario, *, progress: bool = False, chunk_ticks: int = 1000) -> Landing:
@@ -113,6 +119,8 @@ def simulate(sc: LoadedScenario, *, progress: bool = False, chunk_ticks: int = 1
         n = run.run(min(chunk_ticks, run.n_ticks - start), log[start:])
         if bar is not None:
             bar.update(n * PERIOD_S)
+        if run.stop == "diverged":
+            break
     if bar is not None:
         bar.close()
-    return Landing(sc, series_of(log), run.summary())
+    return Landing(sc, series_of(log[:run.ticks]), run.summary())

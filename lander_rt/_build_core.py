@@ -14,8 +14,8 @@ import re
 from cffi import FFI
 
 CSRC = pathlib.Path(__file__).resolve().parent.parent / "csrc"
-HEADERS = ("lrt_model.h", "lrt_impedance.h")
-SOURCES = ("lrt_model.c", "lrt_impedance.c")
+HEADERS = ("lrt_model.h", "lrt_impedance.h", "lrt_supervisor.h")
+SOURCES = ("lrt_model.c", "lrt_impedance.c", "lrt_supervisor.c")
 
 
 def cdef_from_headers(paths) -> str:

@@ -20,7 +20,7 @@ import struct
 import sys
 import zlib
 
-from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, CField
+from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, SUPERVISOR_FIELDS, CField
 from lander_rt.config import GainsConfig
 
 __all__ = ["gains_crc32", "gains_header", "bounds_header"]
@@ -81,13 +81,16 @@ def _row(prefix: str, f: CField) -> str:
 
 
 def bounds_header() -> str:
-    """csrc/lrt_bounds.h: X(field, check, low, low closed, high, high closed) per lrt_controller field."""
+    """csrc/lrt_bounds.h: X(field, check, low, low closed, high, high closed) per checked field of
+    lrt_controller and of lrt_supervisor_config."""
     rows = ([_row("leg.", f) for f in LEG_FIELDS] + [_row("gains.", f) for f in GAIN_FIELDS]
             + [_row("", f) for f in JOINT_FIELDS])
+    supervisor_rows = [_row("", f) for f in SUPERVISOR_FIELDS]
     return "\n".join([
         "/*",
         " * lrt_bounds.h -- the configuration schema's bounds of every checked field of",
-        " * lrt_controller, for lrt_controller_check(). GENERATED from lander_rt/config.py by",
+        " * lrt_controller and lrt_supervisor_config, for lrt_controller_check() and",
+        " * lrt_supervisor_check(). GENERATED from lander_rt/config.py by",
         " * `python -m lander_rt.c_headers csrc/lrt_bounds.h`: do not edit, regenerate",
         " * (tests/unit/test_cfields.py fails while it is stale).",
         " *",
@@ -100,6 +103,9 @@ def bounds_header() -> str:
         "",
         "#define LRT_CONTROLLER_BOUNDS(X) \\",
         *rows,
+        "",
+        "#define LRT_SUPERVISOR_BOUNDS(X) \\",
+        *supervisor_rows,
         "",
         "#endif /* LRT_BOUNDS_H */",
         "",

@@ -9,6 +9,9 @@ rules connect the two, so that no other place lists the fields:
 - leg (``lrt_leg_params``): ``body_mass`` <-> ``leg.body_mass_kg``, ``gravity`` <->
   ``leg.gravity_mps2``, and ``<quantity>_<i>`` <-> ``leg.<hip|knee>_segment.<quantity>_<unit>``
   (i = 1 for the hip segment, 2 for the knee segment);
+- the supervisor (``lrt_supervisor_config``): ``supervisor.<key>`` without its unit suffix
+  (``stale_budget`` <-> ``supervisor.stale_budget_ticks``); a flag keeps its name
+  (``latch_near_singular``), as 0 or 1;
 - the controller's per-joint arrays (``lrt_controller``), index 0 the hip and 1 the knee:
   ``q_ref[j]`` <-> ``controller.reference_pose.<joint>_rad``, ``torque_limit[j]`` <->
   ``torque_limits.<joint>_nm``, ``joint_min[j]`` / ``joint_max[j]`` <->
@@ -29,9 +32,10 @@ from typing import Any
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from lander_rt.config import GainsConfig, LanderConfig, Leg
+from lander_rt.config import GainsConfig, LanderConfig, Leg, SupervisorSettings
 
-__all__ = ["CField", "GAIN_FIELDS", "LEG_FIELDS", "JOINT_FIELDS", "JOINTS", "struct_values", "without_unit"]
+__all__ = ["CField", "GAIN_FIELDS", "LEG_FIELDS", "JOINT_FIELDS", "SUPERVISOR_FIELDS", "JOINTS", "struct_values",
+           "without_unit"]
 
 JOINTS = ("hip", "knee")  # index 0 and 1 of every per-joint C array
 
@@ -39,6 +43,12 @@ JOINTS = ("hip", "knee")  # index 0 and 1 of every per-joint C array
 def without_unit(key: str) -> str:
     """The C name of a schema key: the key without its unit suffix (``k_fy_npm`` -> ``k_fy``)."""
     return key.rsplit("_", 1)[0]
+
+
+def _c_name(key: str, info: FieldInfo) -> str:
+    """A key with a unit loses its unit suffix; a dimensionless one ("1") or a flag keeps its name."""
+    unit = (info.json_schema_extra or {}).get("unit")
+    return without_unit(key) if unit not in (None, "1") else key
 
 
 @dataclass(frozen=True)
@@ -53,10 +63,12 @@ class CField:
 
     @property
     def unit(self) -> str:
-        return (self.info.json_schema_extra or {})["unit"]
+        return (self.info.json_schema_extra or {}).get("unit", "flag")
 
     def bounds(self) -> tuple[float, bool, float, bool]:
-        """(low, low closed, high, high closed) from the schema's gt/ge/lt/le."""
+        """(low, low closed, high, high closed) from the schema's gt/ge/lt/le; a flag is [0, 1]."""
+        if self.info.annotation is bool:
+            return 0.0, True, 1.0, True
         lo, lo_closed, hi, hi_closed = -math.inf, True, math.inf, True
         for m in self.info.metadata:
             for attr, closed, is_low in (("gt", False, True), ("ge", True, True), ("lt", False, False),
@@ -68,15 +80,21 @@ class CField:
                         hi, hi_closed = float(getattr(m, attr)), closed
         return lo, lo_closed, hi, hi_closed
 
-    def value(self, cfg: BaseModel) -> float:
+    def value(self, cfg: BaseModel) -> float | int:
+        """The field's value in cfg: a float, or an int where the C field is an integer (a count, a flag)."""
         obj: Any = cfg
         for part in self.path:
             obj = getattr(obj, part)
-        return float(obj)
+        return int(obj) if isinstance(obj, (bool, int)) else float(obj)
 
 
 def _is_section(info: FieldInfo) -> bool:
     return isinstance(info.annotation, type) and issubclass(info.annotation, BaseModel)
+
+
+def _supervisor_fields() -> tuple[CField, ...]:
+    return tuple(CField(_c_name(name, info), (name,), f"supervisor.{name}", info, "supervisor")
+                 for name, info in SupervisorSettings.model_fields.items())
 
 
 def _gain_fields() -> tuple[CField, ...]:
@@ -129,6 +147,7 @@ def _joint_fields() -> tuple[CField, ...]:
 
 
 GAIN_FIELDS = _gain_fields()    # lrt_impedance_gains, from a GainsConfig
+SUPERVISOR_FIELDS = _supervisor_fields()  # lrt_supervisor_config, from a SupervisorSettings
 LEG_FIELDS = _leg_fields()      # lrt_leg_params, from a Leg
 JOINT_FIELDS = _joint_fields()  # lrt_controller's arrays and guard, from a LanderConfig
 

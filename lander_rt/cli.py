@@ -31,7 +31,9 @@ from importlib.metadata import entry_points
 
 from lander_rt import config
 
-EXIT_CONFIG = 2
+EXIT_CONFIG = 2      # a user error: one line naming what is wrong
+EXIT_FAULT = 3       # the node ended in FAULT (without --allow-fault); a simulation diverged
+EXIT_PEER_LOST = 4   # the peer fell silent for --peer-limit
 COMMANDS_GROUP = "lander_rt.commands"
 DEFAULT_LANDER = pathlib.Path("configs/lander.yaml")
 DEFAULT_GAINS = pathlib.Path("configs/gains/case_a.yaml")
@@ -71,14 +73,18 @@ def add_settings_arguments(parser: argparse.ArgumentParser, settings_class) -> N
     with the dataclass's default: the defaults are defined there, once."""
     for f in dataclasses.fields(settings_class):
         if "option" in f.metadata:
-            parser.add_argument(f.metadata["option"], dest=f.name, type=type(f.default), default=f.default,
-                                help=f"{f.metadata['help']} (default {f.default})")
+            default = "" if f.default is None else f" (default {f.default})"
+            parser.add_argument(f.metadata["option"], dest=f.name, type=f.metadata["type"], default=f.default,
+                                help=f"{f.metadata['help']}{default}")
 
 
 def settings_from(settings_class, args: argparse.Namespace):
-    """The settings dataclass from the options add_settings_arguments added."""
-    return settings_class(**{f.name: getattr(args, f.name) for f in dataclasses.fields(settings_class)
-                             if "option" in f.metadata})
+    """The settings dataclass from the options add_settings_arguments added (CommandError if invalid)."""
+    try:
+        return settings_class(**{f.name: getattr(args, f.name) for f in dataclasses.fields(settings_class)
+                                 if "option" in f.metadata})
+    except ValueError as err:
+        raise CommandError(str(err)) from None
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
@@ -178,7 +184,8 @@ def cmd_node(args: argparse.Namespace) -> int:
     from lander_rt import bus as canbus
     from lander_rt.core import Controller
     from lander_rt.loop import request_realtime
-    from lander_rt.node import ControllerNode, NodeSettings, NodeState, run_lockstep, run_realtime
+    from lander_rt.core import Lifecycle
+    from lander_rt.node import ControllerNode, NodeSettings, run_lockstep, run_realtime
     from lander_rt.protocol.busload import check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
@@ -218,8 +225,11 @@ def cmd_node(args: argparse.Namespace) -> int:
         write_atomically(args.stats, json.dumps(result, indent=2) + "\n")
     timing = report.timing or {}
     say(f"node: {report.ticks} ticks, {timing.get('misses', 0)} missed, final {node.state.name} "
-        f"{node.fault.name}, rejected {report.rejected.by_reason() or 'none'}")
-    return 0 if node.state != NodeState.FAULT or args.allow_fault else 3
+        f"{node.fault.name}, rejected {report.rejected.by_reason() or 'none'}, ended by {report.ended_by}")
+    if report.ended_by == "peer_limit":
+        say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)")
+        return EXIT_PEER_LOST
+    return 0 if node.state != Lifecycle.FAULT or args.allow_fault else EXIT_FAULT
 
 
 # ---------------------------------------------------------------------- bus-load

@@ -28,6 +28,7 @@ __all__ = [
     "ControllerSettings",
     "TorqueLimits",
     "JointLimits",
+    "SupervisorSettings",
     "LanderConfig",
     "GroundContact",
     "GroundFriction",
@@ -54,10 +55,12 @@ class ConfigError(ValueError):
         super().__init__("\n".join(f"{path}: {p}" for p in problems))
 
 
-def setting(default: Any, option: str, meaning: str) -> Any:
+def setting(default: Any, option: str, meaning: str, kind: type | None = None) -> Any:
     """A field of a process's settings dataclass (the node's, the plant emulator's) that the
-    command line offers as ``option``, with this default and meaning: declared once, here."""
-    return dataclasses.field(default=default, metadata={"option": option, "help": meaning})
+    command line offers as ``option``, with this default and meaning: declared once, here.
+    ``kind``: the value's type where the default (None) does not say it."""
+    return dataclasses.field(default=default, metadata={"option": option, "help": meaning,
+                                                        "type": kind or type(default)})
 
 
 def quantity(unit: str, meaning: str, default: Any = ..., **bounds: float) -> Any:
@@ -132,13 +135,37 @@ class JointLimits(Schema):
         return self
 
 
+class SupervisorSettings(Schema):
+    """What the core's status, stale inputs and a silent peer do to the command (docs/supervisor.md).
+    The C core's lrt_supervisor_config, a field per key without its unit (lander_rt/cfields.py)."""
+
+    stale_budget_ticks: int = quantity(
+        "tick", "an input with no valid sample for more than this many ticks is stale: FAULT STALE_INPUT",
+        default=3, ge=1, le=13)
+    arm_fresh_ticks: int = quantity(
+        "tick", "every input fresh this many consecutive ticks before arming takes effect", default=10, ge=1,
+        le=100_000)
+    joint_limit_margin_rad: float = quantity(
+        "rad", "a joint beyond its limit (joint_limits) by more than this ...", default=math.radians(5.0),
+        ge=0.0, le=1.0)
+    joint_limit_hold_ticks: int = quantity(
+        "tick", "... for this many consecutive ticks latches FAULT JOINT_LIMIT", default=10, ge=1, le=100_000)
+    latch_torque_saturated: bool = Field(
+        False, description="TORQUE_SATURATED latches FAULT at once (else reported only: the Section 4 search "
+        "saturates legitimately at high speed)")
+    latch_near_singular: bool = Field(
+        False, description="NEAR_SINGULAR latches FAULT at once (else reported only: the guard bounds the torque)")
+
+
 class LanderConfig(Schema):
-    """configs/lander.yaml: the leg model, the controller settings and the limits."""
+    """configs/lander.yaml: the leg model, the controller settings, the limits and the supervisor."""
 
     leg: Leg
     controller: ControllerSettings
     torque_limits: TorqueLimits
     joint_limits: JointLimits
+    supervisor: SupervisorSettings = Field(default_factory=SupervisorSettings,
+                                           description="the lifecycle's reactions (docs/supervisor.md)")
 
     @model_validator(mode="after")
     def _reference_inside_limits(self) -> "LanderConfig":

@@ -2,8 +2,9 @@
 
 :class:`LegModel` exposes the dynamics of the Appendix and Eq. (6) and the foot
 kinematics of Eqs. (10)-(12) as numpy arrays; :class:`Controller` evaluates the
-impedance law of Eqs. (13)-(14) in one cffi call per tick. Units are SI; angles
-in rad; q = [y_b, q1, q2] for the full model, [q1, q2] for the joints.
+impedance law of Eqs. (13)-(14) in one cffi call per tick; :class:`Supervisor` steps the
+lifecycle (lrt_supervisor.h) after it, in one more. Units are SI; angles in rad;
+q = [y_b, q1, q2] for the full model, [q1, q2] for the joints.
 """
 from __future__ import annotations
 
@@ -13,8 +14,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from lander_rt import _core
-from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, struct_values
-from lander_rt.config import GainsConfig, LanderConfig, Leg
+from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, SUPERVISOR_FIELDS, struct_values
+from lander_rt.config import GainsConfig, LanderConfig, Leg, SupervisorSettings
 
 ffi = _core.ffi
 lib = _core.lib
@@ -27,15 +28,21 @@ __all__ = [
     "TorqueResult",
     "LegModel",
     "Controller",
+    "Lifecycle",
+    "Fault",
+    "Request",
+    "Supervisor",
     "gains_crc32",
     "leg_struct_values",
+    "supervisor_struct_values",
     "FORCE_CONVENTIONS",
 ]
 
 
 def _check_struct_fields() -> None:
     """The compiled structs and the schema's field lists agree (lander_rt/cfields.py)."""
-    for ctype, fields in (("lrt_impedance_gains", GAIN_FIELDS), ("lrt_leg_params", LEG_FIELDS)):
+    for ctype, fields in (("lrt_impedance_gains", GAIN_FIELDS), ("lrt_leg_params", LEG_FIELDS),
+                          ("lrt_supervisor_config", SUPERVISOR_FIELDS)):
         compiled = [name for name, _ in ffi.typeof(ctype).fields]
         declared = [f.c_name for f in fields]
         if compiled != declared:
@@ -57,6 +64,35 @@ class Status(enum.IntFlag):
     NONFINITE_OUTPUT = lib.LRT_STATUS_NONFINITE_OUTPUT
 
 
+class Lifecycle(enum.IntEnum):
+    """The leg's lifecycle (lrt_supervisor.h; the DBC's ControllerStatus.State)."""
+
+    INACTIVE = lib.LRT_LIFECYCLE_INACTIVE
+    ACTIVE = lib.LRT_LIFECYCLE_ACTIVE
+    FAULT = lib.LRT_LIFECYCLE_FAULT
+
+
+class Fault(enum.IntEnum):
+    """Why FAULT latched (lrt_supervisor.h; the DBC's ControllerStatus.Fault)."""
+
+    NONE = lib.LRT_FAULT_NONE
+    STALE_INPUT = lib.LRT_FAULT_STALE_INPUT
+    PEER_TIMEOUT = lib.LRT_FAULT_PEER_TIMEOUT
+    NONFINITE = lib.LRT_FAULT_NONFINITE
+    JOINT_LIMIT = lib.LRT_FAULT_JOINT_LIMIT
+    TORQUE_SATURATED = lib.LRT_FAULT_TORQUE_SATURATED
+    NEAR_SINGULAR = lib.LRT_FAULT_NEAR_SINGULAR
+
+
+class Request(enum.IntFlag):
+    """Requests to the lifecycle, applied at the next step in the order reset, disarm, arm."""
+
+    NONE = 0
+    ARM = lib.LRT_REQUEST_ARM
+    DISARM = lib.LRT_REQUEST_DISARM
+    RESET = lib.LRT_REQUEST_RESET
+
+
 FORCE_CONVENTIONS = {
     "compress_under_load": lib.LRT_FORCE_COMPRESS_UNDER_LOAD,
     "paper_literal": lib.LRT_FORCE_PAPER_LITERAL,
@@ -70,6 +106,7 @@ _CONFIG_ERRORS = {
     lib.LRT_CONFIG_BAD_JOINT_LIMIT: "joint limits",
     lib.LRT_CONFIG_BAD_SINGULAR_GUARD: "singularity guard",
     lib.LRT_CONFIG_BAD_FORCE_CONVENTION: "force convention",
+    lib.LRT_CONFIG_BAD_SUPERVISOR: "supervisor settings",
 }
 
 
@@ -256,3 +293,55 @@ class Controller:
 def gains_crc32(gains: GainsConfig) -> int:
     """The core's CRC-32 over the gain table (lrt_gains_crc32)."""
     return int(lib.lrt_gains_crc32(_impedance_gains(gains)))
+
+
+class Supervisor:
+    """The lifecycle of one leg (lrt_supervisor_step), stepped once per tick after the law.
+
+    ``step()`` takes this tick's law result (None when an input has had no valid sample yet),
+    the age of each input in ticks (0: fresh this tick, -1: none yet), whether the peer is alive
+    and the requests received, and returns the command (N m): the law's torque when ACTIVE,
+    else zero.
+    """
+
+    def __init__(self, settings: SupervisorSettings, controller: Controller, armed: bool = False):
+        self.settings = settings
+        self._cfg = ffi.new("lrt_supervisor_config *", supervisor_struct_values(settings))
+        code = lib.lrt_supervisor_check(self._cfg)
+        if code != lib.LRT_CONFIG_OK:
+            raise ConfigRejected(f"the C core rejected the {_CONFIG_ERRORS.get(code, code)}")
+        self._ctl = controller._c
+        self._state = ffi.new("lrt_supervisor_state *")
+        lib.lrt_supervisor_init(self._state, int(armed))
+        self._in = ffi.new("lrt_supervisor_input *")
+        self._tau_law = ffi.new("double[2]")
+        self._tau = ffi.new("double[2]")
+
+    @property
+    def lifecycle(self) -> Lifecycle:
+        return Lifecycle(self._state.lifecycle)
+
+    @property
+    def fault(self) -> Fault:
+        return Fault(self._state.fault)
+
+    def step(self, law: TorqueResult | None, q1: float, q2: float, ages: Sequence[int], peer_alive: bool,
+             requests: int = 0) -> tuple[float, float]:
+        i = self._in
+        if law is None:
+            i.law_evaluated, i.status = 0, 0
+            self._tau_law[0] = self._tau_law[1] = 0.0
+        else:
+            i.law_evaluated, i.status = 1, law.status
+            self._tau_law[0], self._tau_law[1] = law.tau_hip, law.tau_knee
+        i.q[0], i.q[1] = q1, q2
+        i.input_age[0], i.input_age[1], i.input_age[2] = ages
+        i.peer_alive = 1 if peer_alive else 0
+        i.requests = requests
+        lib.lrt_supervisor_step(self._cfg, self._ctl, self._state, i, self._tau_law, self._tau)
+        return self._tau[0], self._tau[1]
+
+
+def supervisor_struct_values(settings: SupervisorSettings) -> dict:
+    """An lrt_supervisor_config initializer (for any cffi module built from the core's headers)."""
+    return struct_values(SUPERVISOR_FIELDS, settings)

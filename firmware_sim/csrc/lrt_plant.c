@@ -272,6 +272,17 @@ double lrt_plant_com_velocity(const lrt_plant_params *p, const lrt_plant_state *
     return (m[0] * s->dq[0] + m[1] * s->dq[1] + m[2] * s->dq[2]) / m[0];
 }
 
+int32_t lrt_plant_state_valid(const lrt_plant_state *s)
+{
+    int i;
+    for (i = 0; i < 3; ++i) {
+        if (!(isfinite(s->q[i]) && isfinite(s->dq[i]))) return 0;
+    }
+    return fabs(s->q[0]) <= LRT_PLANT_MAX_HEIGHT_M && fabs(s->dq[0]) <= LRT_PLANT_MAX_SPEED_MPS
+           && fabs(s->dq[1]) <= LRT_PLANT_MAX_JOINT_RATE_RADPS && fabs(s->dq[2]) <= LRT_PLANT_MAX_JOINT_RATE_RADPS
+           && isfinite(s->anchor_x);
+}
+
 void lrt_plant_init(lrt_plant_state *s, double y_b, double dy_b, const double q_joint[2])
 {
     s->q[0] = y_b;

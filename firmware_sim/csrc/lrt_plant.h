@@ -60,6 +60,14 @@ double lrt_plant_energy(const lrt_plant_params *p, const lrt_plant_state *s);
 /* Vertical velocity of the whole system's centre of mass (m/s). */
 double lrt_plant_com_velocity(const lrt_plant_params *p, const lrt_plant_state *s);
 
+/* Physical bounds of a state: beyond them (or non-finite) the integration has diverged. */
+#define LRT_PLANT_MAX_HEIGHT_M 1e7        /* |y_b| */
+#define LRT_PLANT_MAX_SPEED_MPS 1e4       /* |dy_b| */
+#define LRT_PLANT_MAX_JOINT_RATE_RADPS 1e4 /* |dq1|, |dq2| */
+
+/* 1 if every coordinate and rate is finite and inside the bounds above, else 0. */
+int32_t lrt_plant_state_valid(const lrt_plant_state *s);
+
 /* Initialise a state at rest in the air: body at y_b with velocity dy_b, joints at q. */
 void lrt_plant_init(lrt_plant_state *s, double y_b, double dy_b, const double q_joint[2]);
 

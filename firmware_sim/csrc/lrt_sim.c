@@ -92,8 +92,12 @@ void lrt_sim_metrics_reset(lrt_sim_metrics *m)
 void lrt_sim_init(const lrt_sim_config *cfg, lrt_sim_state *st, double y_b, double dy_b,
                   const double q_joint[2])
 {
+    int i;
     lrt_plant_init(&st->plant, y_b, dy_b, q_joint);
     lrt_sensors_init(&cfg->sensors, &st->sensors);
+    lrt_supervisor_init(&st->supervisor, 0);
+    for (i = 0; i < 6; ++i) st->held[i] = 0.0;
+    for (i = 0; i < LRT_INPUT_KINDS; ++i) st->last_valid[i] = -1;
     st->tick = 0;
     st->stop_reason = LRT_STOP_NONE;
     st->predicted_rise = NAN;
@@ -189,7 +193,8 @@ void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const doubl
 }
 
 void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_foot_force *f,
-                     const double tau[2], uint32_t status, double t, double row[])
+                     const double tau[2], uint32_t status, int32_t lifecycle, int32_t fault, double t,
+                     double row[])
 {
     double foot[2];
     lrt_foot_position(&p->leg, s->q, 0.0, foot);
@@ -208,6 +213,49 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
     row[LRT_LOG_TAU_KNEE] = tau[1];
     row[LRT_LOG_COM_VELOCITY] = lrt_plant_com_velocity(p, s);
     row[LRT_LOG_STATUS] = (double)status;
+    row[LRT_LOG_LIFECYCLE] = (double)lifecycle;
+    row[LRT_LOG_FAULT] = (double)fault;
+}
+
+/* The input kinds' components in a sample [q1 q2 dq1 dq2 f_imp f_f]: hip (q1, dq1), knee (q2, dq2),
+ * foot force (f_imp, f_f). */
+static const int INPUT_COMPONENTS[LRT_INPUT_KINDS][2] = {{0, 2}, {1, 3}, {4, 5}};
+
+/* The controller's tick as the node runs it: take each input's valid sample (an input silent
+ * from its silent_from_tick keeps its last one), the law on the held samples, then the
+ * supervisor. Writes the command (quantized) and returns the law's status while it is commanded. */
+static uint32_t controller_tick(const lrt_sim_config *cfg, lrt_sim_state *st, const double meas[6],
+                                double tau[2])
+{
+    lrt_supervisor_input in;
+    double tau_law[2] = {0.0, 0.0}, tau_out[2];
+    int k, c;
+    in.law_evaluated = 1;
+    for (k = 0; k < LRT_INPUT_KINDS; ++k) {
+        if (st->tick < cfg->sensors.silent_from_tick[k]) {
+            for (c = 0; c < 2; ++c) st->held[INPUT_COMPONENTS[k][c]] = meas[INPUT_COMPONENTS[k][c]];
+            st->last_valid[k] = st->tick;
+        }
+        in.input_age[k] = st->last_valid[k] < 0 ? -1 : (int32_t)(st->tick - st->last_valid[k]);
+        if (st->last_valid[k] < 0) in.law_evaluated = 0;
+    }
+    in.status = 0;
+    if (in.law_evaluated) {
+        const lrt_joint_state js = {{st->held[0], st->held[1]}, {st->held[2], st->held[3]}};
+        const lrt_foot_force mf = {st->held[4], st->held[5]};
+        lrt_impedance_output out;
+        in.status = lrt_impedance_torque(&cfg->controller, &js, &mf, &out);
+        tau_law[0] = out.tau[0];
+        tau_law[1] = out.tau[1];
+    }
+    in.q[0] = st->held[0];
+    in.q[1] = st->held[1];
+    in.peer_alive = 1;
+    in.requests = st->tick == cfg->arm_tick ? LRT_REQUEST_ARM : 0u;
+    lrt_supervisor_step(&cfg->supervisor, &cfg->controller, &st->supervisor, &in, tau_law, tau_out);
+    tau[0] = quantize(tau_out[0], cfg->torque_resolution);
+    tau[1] = quantize(tau_out[1], cfg->torque_resolution);
+    return st->supervisor.lifecycle == LRT_LIFECYCLE_ACTIVE ? in.status : 0u;
 }
 
 int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_ticks, double *log)
@@ -218,8 +266,8 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
     for (k = 0; k < n_ticks; ++k) {
         double row_buf[LRT_LOG_COLUMNS];
         double *row = log != NULL ? log + k * LRT_LOG_COLUMNS : row_buf;
-        double truth[6], meas[6], pen, tau[2] = {0.0, 0.0};
-        uint32_t status = 0;
+        double truth[6], meas[6], pen, tau[2];
+        uint32_t status;
         lrt_foot_force f;
         const double t = (double)st->tick * cfg->plant.tick_s;
 
@@ -232,16 +280,9 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
         truth[5] = f.f_f;
         lrt_sensors_sample(&cfg->sensors, &st->sensors, truth, meas);
 
-        if (st->tick >= cfg->arm_tick) {
-            const lrt_joint_state js = {{meas[0], meas[1]}, {meas[2], meas[3]}};
-            const lrt_foot_force mf = {meas[4], meas[5]};
-            lrt_impedance_output out;
-            status = lrt_impedance_torque(&cfg->controller, &js, &mf, &out);
-            tau[0] = quantize(out.tau[0], cfg->torque_resolution);
-            tau[1] = quantize(out.tau[1], cfg->torque_resolution);
-        }
+        status = controller_tick(cfg, st, meas, tau);
 
-        lrt_sim_log_row(&cfg->plant, ps, &f, tau, status, t, row);
+        lrt_sim_log_row(&cfg->plant, ps, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
         {
             const int32_t liftoffs_before = st->metrics.liftoffs;
             lrt_sim_metrics_update(&st->metrics, cfg->settle_speed, row);
@@ -256,6 +297,10 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
 
         lrt_plant_advance(&cfg->plant, ps, tau);
         ++st->tick;
+        if (!lrt_plant_state_valid(ps)) {
+            st->stop_reason = LRT_STOP_DIVERGED;
+            return k + 1;
+        }
     }
     return n_ticks;
 }

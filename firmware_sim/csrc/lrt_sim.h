@@ -3,14 +3,18 @@
  * core's impedance law, logging into a caller-owned array, and landing metrics
  * accumulated tick by tick.
  *
- * One tick k, at time t_k = k * tick_s:
+ * One tick k, at time t_k = k * tick_s, as the controller node runs it over CAN:
  *   1. the plant's contact force at t_k;
  *   2. the sensors sample (q, dq, f_ex) at t_k, quantize, add force bias and
- *      noise, and deliver the sample of tick k - delay_ticks;
- *   3. the controller: zero torque before arm_tick, else lrt_impedance_torque()
- *      on the delivered sample; the command is quantized to torque_resolution;
+ *      noise, and deliver the sample of tick k - delay_ticks; an input silent
+ *      from its silent_from_tick delivers nothing (its last valid sample is held);
+ *   3. the controller: lrt_impedance_torque() on the held samples, then
+ *      lrt_supervisor_step() (the arm request arrives at arm_tick); the command
+ *      is quantized to torque_resolution;
  *   4. log row k and metrics from the state at t_k and the command;
- *   5. the plant advances to t_{k+1} with the command held.
+ *   5. the plant advances to t_{k+1} with the command held;
+ *   6. a state that turned non-finite or left the physical bounds of
+ *      lrt_plant_state_valid() ends the run (LRT_STOP_DIVERGED).
  */
 #ifndef LRT_SIM_H
 #define LRT_SIM_H
@@ -19,6 +23,7 @@
 
 #include "lrt_impedance.h"
 #include "lrt_plant.h"
+#include "lrt_supervisor.h"
 
 enum { LRT_SENSOR_MAX_DELAY = 64 };
 
@@ -33,6 +38,8 @@ typedef struct {
     double friction_noise_std;      /* N, Gaussian */
     int32_t delay_ticks;            /* 0 .. LRT_SENSOR_MAX_DELAY */
     uint64_t seed;                  /* noise generator seed (any value) */
+    int64_t silent_from_tick[LRT_INPUT_KINDS]; /* from this tick the input delivers no valid sample
+                                                  (hip, knee, foot force; a large value: never) */
 } lrt_sensor_params;
 
 typedef struct {
@@ -58,7 +65,9 @@ enum {
     LRT_LOG_TAU_HIP,          /* N m: command held over the tick */
     LRT_LOG_TAU_KNEE,         /* N m */
     LRT_LOG_COM_VELOCITY,     /* m/s: whole system, vertical */
-    LRT_LOG_STATUS,           /* LRT_STATUS_* bits of the law (0 while not armed) */
+    LRT_LOG_STATUS,           /* LRT_STATUS_* bits of the law while its torque is commanded, else 0 */
+    LRT_LOG_LIFECYCLE,        /* LRT_LIFECYCLE_* after the tick's supervisor step (-1: not known) */
+    LRT_LOG_FAULT,            /* LRT_FAULT_* latched (-1: not known) */
     LRT_LOG_COLUMNS
 };
 
@@ -67,15 +76,17 @@ enum {
     LRT_STOP_NONE = 0,
     LRT_STOP_ESCAPE = 1,   /* airborne, the whole system's CoM rises faster than the escape velocity */
     LRT_STOP_BOUNCE = 2,   /* airborne below escape, the foot lift or body rise passed its threshold */
-    LRT_STOP_SETTLED = 3   /* foot down and |dy_b| < settle_speed for settle_hold_s */
+    LRT_STOP_SETTLED = 3,  /* foot down and |dy_b| < settle_speed for settle_hold_s */
+    LRT_STOP_DIVERGED = 4  /* the plant's state left lrt_plant_state_valid(): always ends the run */
 };
 
 typedef struct {
     lrt_plant_params plant;
     lrt_controller controller;
+    lrt_supervisor_config supervisor;
     lrt_sensor_params sensors;
     double torque_resolution;       /* N m per count of the command (0: exact) */
-    int64_t arm_tick;               /* zero torque before this tick */
+    int64_t arm_tick;               /* the ground's ARM request arrives at this tick */
     double settle_speed;            /* m/s: |dy_b| below this with the foot down is settled */
     /* Early verdicts (off when early_verdict is 0), each exact, not a prediction: once the
      * foot has left the ground the whole system's CoM is ballistic, so its velocity at
@@ -125,9 +136,12 @@ typedef struct {
 typedef struct {
     lrt_plant_state plant;
     lrt_sensor_state sensors;
+    lrt_supervisor_state supervisor;
+    double held[6];                 /* the last valid sample of each input [q1 q2 dq1 dq2 f_imp f_f] */
+    int64_t last_valid[LRT_INPUT_KINDS]; /* tick of each input's last valid sample; -1: none yet */
     lrt_sim_metrics metrics;
     int64_t tick;
-    int32_t stop_reason;            /* LRT_STOP_*: an early verdict ended the run */
+    int32_t stop_reason;            /* LRT_STOP_*: an early verdict or a divergence ended the run */
     double predicted_rise;          /* m: v_cm^2 / 2g at the latest liftoff (the CoM's ballistic rise) */
 } lrt_sim_state;
 
@@ -144,7 +158,8 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
  * process): the log row of a state, the force on the foot and the command held over the
  * tick; and the metrics, reset once and updated with each row. */
 void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_foot_force *f,
-                     const double tau[2], uint32_t status, double t, double row[]);
+                     const double tau[2], uint32_t status, int32_t lifecycle, int32_t fault, double t,
+                     double row[]);
 void lrt_sim_metrics_reset(lrt_sim_metrics *m);
 void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const double row[]);
 

@@ -1,8 +1,10 @@
-"""Worst-case CAN bus load of the DBC's cyclic frames.
+"""Worst-case CAN bus load of every frame the DBC defines.
 
 A classic standard (11-bit) data frame with n data bytes takes at most
 47 + 8n + floor((34 + 8n - 1) / 4) bits, interframe space and worst-case bit
-stuffing included: 135 bits for n = 8.
+stuffing included: 135 bits for n = 8. Cyclic frames count at their GenMsgCycleTime
+(the 1 ms ones at the control rate); on-demand frames (no cycle time: NodeCommand) at
+ON_DEMAND_HZ.
 """
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ from dataclasses import dataclass
 
 from lander_rt.protocol.codec import Protocol
 
-MAX_LOAD = 0.70  # a leg's bus must keep 30 % headroom
+MAX_LOAD = 0.70      # a leg's bus must keep 30 % headroom
+ON_DEMAND_HZ = 10.0  # the rate an on-demand frame is counted at (a ground station's commands)
 
 
 def frame_bits(n_bytes: int) -> int:
@@ -43,12 +46,13 @@ class BusOverloaded(ValueError):
 
 
 def bus_load(protocol: Protocol, bitrate: int = 1_000_000, control_rate_hz: float = 1000.0) -> BusLoad:
-    """Load of every cyclic frame; the 1 ms frames scale with the control rate."""
+    """Load of every frame; the 1 ms frames scale with the control rate."""
     rows = []
     for m in protocol.messages.values():
         if not m.cycle_time_ms:
-            continue
-        rate = control_rate_hz if m.cycle_time_ms == 1 else 1000.0 / m.cycle_time_ms
+            rate = ON_DEMAND_HZ
+        else:
+            rate = control_rate_hz if m.cycle_time_ms == 1 else 1000.0 / m.cycle_time_ms
         bits = frame_bits(m.length)
         rows.append((m.name, bits, rate, bits * rate))
     return BusLoad(bitrate, tuple(rows))

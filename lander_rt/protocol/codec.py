@@ -140,7 +140,8 @@ class Protocol:
         import cantools
 
         self.path = pathlib.Path(dbc_path)
-        self.database = cantools.database.load_file(str(self.path))
+        # Values travel in the DBC file's signal order (cantools would sort them by start bit).
+        self.database = cantools.database.load_file(str(self.path), sort_signals=None)
         self.messages = {m.name: MessageCodec(m) for m in self.database.messages}
         self.by_id = {m.frame_id: m for m in self.messages.values()}
 

@@ -27,9 +27,10 @@ from lander_rt.node import ControllerNode, NodeSettings, run_lockstep
 from lander_rt.protocol.codec import default_protocol
 
 IN_VM = os.environ.get("LRT_IN_VM") == "1"
-WATCHDOG_S = 3.0 if IN_VM else 0.3      # dead peer, both sides
-GAP_S = 1.0 if IN_VM else 0.05          # lockstep: wait for a frame set
+WATCHDOG_S = 3.0 if IN_VM else 0.3      # real time: a dead peer, both sides
+PEER_LIMIT_S = 5.0 if IN_VM else 2.0    # a silent peer ends the run (the emulated VM stalls for seconds)
 WAIT_S = 120.0 if IN_VM else 20.0       # how long a test waits for a process to say something
+EXIT_PEER_LOST = 4
 _channels = itertools.count()
 
 
@@ -109,7 +110,7 @@ class VirtualTransport(Transport):
             b.shutdown()
 
     def start_node(self, sc, ticks: int, tmp: pathlib.Path, settings: NodeSettings | None = None):
-        settings = settings or NodeSettings(watchdog_s=WATCHDOG_S, lockstep_gap_s=GAP_S)
+        settings = settings or NodeSettings(watchdog_s=WATCHDOG_S, peer_limit_s=PEER_LIMIT_S)
         node = ControllerNode(Controller(sc.lander, sc.gains), default_protocol(), settings, armed=True)
         stop = threading.Event()
         io = canbus.frame_io(self.bus())
@@ -117,40 +118,39 @@ class VirtualTransport(Transport):
         th.start()
         return {"node": node, "thread": th, "stop": stop}
 
-    def node_report(self, handle, timeout=WAIT_S) -> dict:
+    def node_report(self, handle, timeout=WAIT_S, rc: int = 0) -> dict:
         handle["thread"].join(timeout)
         assert not handle["thread"].is_alive(), "the node did not finish"
         node = handle["node"]
         return {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
 
+    def _emulator(self, sc) -> PlantEmulator:
+        return PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(peer_limit_s=PEER_LIMIT_S))
+
     def run_lockstep_landing(self, sc, tmp: pathlib.Path):
-        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(watchdog_s=WATCHDOG_S))
-        handle = self.start_node(sc, emulator.n_ticks, tmp)
+        emulator = self._emulator(sc)
+        handle = self.start_node(sc, emulator.n_ticks + 1, tmp)
         emulator.run_lockstep()
         return emulator.log[: emulator.report.ticks], self.node_report(handle)
 
     def kill_plant_during_landing(self, sc, tmp):
-        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(watchdog_s=WATCHDOG_S))
+        emulator = self._emulator(sc)
         handle = self.start_node(sc, 10**9, tmp)
         emulator.run_lockstep(stop=lambda: emulator.report.ticks >= 200)  # then the plant is gone
-        deadline = time.monotonic() + WAIT_S
-        node = handle["node"]
-        while node.state.name != "FAULT" and time.monotonic() < deadline:
-            time.sleep(0.01)
-        handle["stop"].set()
-        return self.node_report(handle)
+        return self.node_report(handle, rc=EXIT_PEER_LOST)
 
     def kill_node_during_landing(self, sc, tmp):
-        emulator = PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(watchdog_s=WATCHDOG_S))
+        emulator = self._emulator(sc)
         handle = self.start_node(sc, 10**9, tmp)
-        t = threading.Thread(target=emulator.run_lockstep,
-                             kwargs={"stop": lambda: emulator.report.command_timeouts > 0}, daemon=True)
+        t = threading.Thread(target=emulator.run_lockstep, daemon=True)
         t.start()
         while emulator.report.ticks < 200:
             time.sleep(0.001)
         handle["stop"].set()  # the node dies
         t.join(WAIT_S)
-        return emulator.report.as_dict()
+        assert not t.is_alive(), "the plant did not end"
+        return {**emulator.report.as_dict(), "rc": EXIT_PEER_LOST if emulator.report.ended_by == "peer_limit" else 0,
+                "summary": None}
 
 
 class VcanTransport(Transport):
@@ -186,18 +186,19 @@ class VcanTransport(Transport):
         return p
 
     def start_node(self, sc, ticks: int, tmp: pathlib.Path, settings: NodeSettings | None = None):
-        s = settings or NodeSettings(watchdog_s=WATCHDOG_S, lockstep_gap_s=GAP_S)
+        s = settings or NodeSettings(watchdog_s=WATCHDOG_S, peer_limit_s=PEER_LIMIT_S)
         stats = tmp / f"node-{time.monotonic_ns()}.json"
+        overrides = [arg for option, value in (("--stale-budget", s.stale_budget_ticks), ("--arm-fresh", s.arm_fresh_ticks))
+                     if value is not None for arg in (option, str(value))]
         p = self._spawn("node", "--lockstep", "--arm", "--channel", self.channel, "--ticks", str(ticks),
                         "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
                         str(sc.path.parent / sc.scenario.gains), "--watchdog", str(s.watchdog_s),
-                        "--lockstep-gap", str(s.lockstep_gap_s), "--stale-budget", str(s.stale_budget_ticks),
-                        "--arm-fresh", str(s.arm_fresh_ticks), "--stats", str(stats), "--allow-fault")
+                        "--peer-limit", str(s.peer_limit_s), *overrides, "--stats", str(stats), "--allow-fault")
         p.wait_for("node: ready")
         return {"proc": p, "stats": stats}
 
-    def node_report(self, handle, timeout=WAIT_S) -> dict:
-        assert handle["proc"].finish(timeout) == 0, "\n".join(handle["proc"].lines)
+    def node_report(self, handle, timeout=WAIT_S, rc: int = 0) -> dict:
+        assert handle["proc"].finish(timeout) == rc, "\n".join(handle["proc"].lines)
         return json.loads(handle["stats"].read_text())
 
     def _scenario_file(self, sc, tmp: pathlib.Path) -> pathlib.Path:
@@ -213,11 +214,11 @@ class VcanTransport(Transport):
 
     def _start_plant(self, sc, tmp, out):
         return self._spawn("plant", str(self._scenario_file(sc, tmp)), "--lockstep", "--channel", self.channel,
-                           "--watchdog", str(WATCHDOG_S), "--output", str(out))
+                           "--peer-limit", str(PEER_LIMIT_S), "--output", str(out))
 
     def run_lockstep_landing(self, sc, tmp: pathlib.Path):
         n = int(round(sc.scenario.duration_s / PERIOD_S))
-        handle = self.start_node(sc, n, tmp)
+        handle = self.start_node(sc, n + 1, tmp)
         out = tmp / "plant"
         plant = self._start_plant(sc, tmp, out)
         assert plant.finish(WAIT_S * 10) == 0, "\n".join(plant.lines)
@@ -230,8 +231,7 @@ class VcanTransport(Transport):
         time.sleep(0.5)
         plant.proc.send_signal(signal.SIGKILL)
         handle["proc"].wait_for("FAULT PEER_TIMEOUT")
-        handle["proc"].proc.send_signal(signal.SIGTERM)
-        return self.node_report(handle)
+        return self.node_report(handle, rc=EXIT_PEER_LOST)
 
     def kill_node_during_landing(self, sc, tmp):
         handle = self.start_node(sc, 10**9, tmp)
@@ -240,7 +240,7 @@ class VcanTransport(Transport):
         handle["proc"].wait_for("ACTIVE")
         time.sleep(0.5)
         handle["proc"].proc.send_signal(signal.SIGKILL)
-        plant.wait_for("command timeout, zero torque")
-        plant.proc.send_signal(signal.SIGTERM)
-        assert plant.finish() == 0, "\n".join(plant.lines)
-        return json.loads((out / "plant.json").read_text())["plant"]
+        plant.wait_for("zero torque, no verdict")
+        rc = plant.finish()
+        written = json.loads((out / "plant.json").read_text())
+        return {**written["plant"], "rc": rc, "summary": written["summary"]}

@@ -21,11 +21,12 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios
 DROP_S = 1.0 if IN_VM else 3.0  # the touchdown (0.024 s) and the impact; the VM is slow
 
 
-def dbc_quantized(sc, arm_tick: int):
-    """The in-process run that a CAN run must equal: DBC resolutions, the same arming delay."""
+def dbc_quantized(sc):
+    """The in-process run that a CAN run must equal: the DBC's resolutions (the same supervisor
+    arms both at tick 0 and activates them at the same tick)."""
     p = default_protocol()
     hip, force, cmd = p["HipState"].signals, p["FootForce"].signals, p["TorqueCommand"].signals
-    return sc.with_overrides(arm_delay_ticks=arm_tick, torque_resolution_nm=cmd[0].resolution,
+    return sc.with_overrides(torque_resolution_nm=cmd[0].resolution,
                              sensors={"angle_resolution_rad": hip[0].resolution,
                                       "rate_resolution_radps": hip[1].resolution,
                                       "force_resolution_n": force[0].resolution})
@@ -35,11 +36,12 @@ def test_lockstep_landing_follows_in_process_simulation_exactly(transport, tmp_p
     sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml").with_overrides(duration_s=DROP_S)
     log, node = transport.run_lockstep_landing(sc, tmp_path)
     assert node["activation_tick"] == 9  # arm_fresh_ticks = 10 fresh ticks, from tick 0
-    assert node["rejected"] == {}
-    ref = simulate(dbc_quantized(sc, node["activation_tick"])).series
+    assert node["rejected"] == {} and node["ended_by"] == "end_of_run"
+    ref = simulate(dbc_quantized(sc)).series
+    assert np.flatnonzero(ref["lifecycle"] == 1)[0] == node["activation_tick"]  # the same supervisor
     assert log.shape[0] == len(ref["t_s"])
     for name, col in COLUMNS:
-        if name != "status":  # the plant does not see the law's status bits
+        if name not in ("status", "lifecycle", "fault"):  # the plant does not see the controller's
             np.testing.assert_array_equal(log[:, col], ref[name], err_msg=name)
     assert np.abs(ref["tau_knee_nm"]).max() > 100.0  # the law did act: the impact was met
 
@@ -50,13 +52,15 @@ def test_killing_the_plant_drives_the_node_to_its_safe_state(transport, tmp_path
     states = [(s, f) for _, s, f in node["transitions"]]
     assert ("ACTIVE", "NONE") in states
     assert states[-1] == ("FAULT", "PEER_TIMEOUT")
+    assert node["ended_by"] == "peer_limit"  # and the process exited with code 4 (the harness checks)
 
 
 def test_killing_the_node_drives_the_plant_to_zero_torque(transport, tmp_path):
     sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml")
     plant = transport.kill_node_during_landing(sc, tmp_path)
-    assert plant["command_timeouts"] >= 1
+    assert plant["ended_by"] == "peer_limit" and plant["rc"] == 4
     assert plant["zero_torque_at_end"] is True
+    assert plant["summary"] is None  # no verdict for a run the node abandoned
 
 
 class FakePlant:
@@ -85,13 +89,13 @@ class FakePlant:
             f = self.io.recv(0.5)
             if f is not None and f.frame_id == self.p["TorqueCommand"].frame_id:
                 self.tick += 1
-                return self.p["TorqueCommand"].decode(f.data)[1]
+                return self.p["TorqueCommand"].decode(f.data)[1][:2]  # TauHip, TauKnee
         raise AssertionError(f"no command for tick {self.tick}")
 
 
 def test_corrupt_replayed_out_of_range_and_stale_frames_are_rejected(transport, tmp_path):
     sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml")
-    settings = NodeSettings(watchdog_s=WAIT_S, lockstep_gap_s=2.0 if IN_VM else 0.2)
+    settings = NodeSettings(watchdog_s=WAIT_S, peer_limit_s=WAIT_S)
     handle = transport.start_node(sc, 36, tmp_path, settings)
     peer = FakePlant(transport.open_peer_bus())
     p = peer.p

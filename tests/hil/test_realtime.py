@@ -50,7 +50,7 @@ def test_realtime_short_drop_lands_softly_on_virtual_bus(tmp_path):
     node_bus, plant_bus = canbus.open_bus("virtual", "rt"), canbus.open_bus("virtual", "rt")
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), proto, SETTINGS, armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), proto, PlantSettings(watchdog_s=0.5))
+        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), proto, PlantSettings(stale_budget_ticks=10))
         done = threading.Event()
         th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
                               kwargs={"stop": done.is_set}, daemon=True)
@@ -83,7 +83,7 @@ def test_realtime_short_drop_lands_softly_on_native_vcan(tmp_path):
                         str(sc.path.parent / sc.scenario.gains), "--stats", str(stats), "--allow-fault")
         node.wait_for("node: ready")
         plant = t._spawn("plant", str(t._scenario_file(sc, tmp_path)), "--channel", t.channel,
-                         "--watchdog", "0.5", "--output", str(tmp_path / "plant"))
+                         "--stale-budget", "10", "--output", str(tmp_path / "plant"))
         assert plant.finish(120) == 0, "\n".join(plant.lines)
         node.proc.terminate()
         assert node.finish(30) == 0

@@ -7,7 +7,7 @@ import pytest
 from firmware_sim.plant import Plant
 from firmware_sim.simulate import simulate
 from lander_rt import config
-from lander_rt.core import Controller
+from lander_rt.core import Controller, Supervisor
 
 
 def ground(k=1e4, b=1e3, mu=0.5, k_fr=1e4, b_fr=1e3) -> config.GroundConfig:
@@ -135,14 +135,17 @@ def test_python_stepping_reproduces_the_c_loop_exactly(scenario, landing):
     plant.reset(sc.scenario.initial.body_height_m, sc.scenario.initial.descent_velocity_mps,
                 (sc.scenario.initial.hip_rad, sc.scenario.initial.knee_rad))
     ctl = Controller(sc.lander, sc.gains)
+    supervisor = Supervisor(sc.lander.supervisor, ctl, armed=True)  # the scenario arms at tick 0
     for k in range(1500):
         f = plant.contact_force()
         q, dq = plant.q, plant.dq
         assert (q[0], q[1], dq[0], f.f_imp) == (ref["y_b_m"][k], ref["q1_rad"][k], ref["dy_b_mps"][k],
                                                  ref["f_normal_n"][k])
         r = ctl.torque(q[1], q[2], dq[1], dq[2], f.f_imp, f.f_f)
-        assert (r.tau_hip, r.tau_knee) == (ref["tau_hip_nm"][k], ref["tau_knee_nm"][k])
-        plant.advance(r.tau_hip, r.tau_knee)
+        tau = supervisor.step(r, q[1], q[2], (0, 0, 0), True)
+        assert tau == (ref["tau_hip_nm"][k], ref["tau_knee_nm"][k])
+        assert supervisor.lifecycle == ref["lifecycle"][k]
+        plant.advance(*tau)
 
 
 def test_model_mismatch_changes_the_plant_only(scenario):

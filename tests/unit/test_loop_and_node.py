@@ -5,7 +5,8 @@ import time
 
 from lander_rt.core import Controller
 from lander_rt.loop import PeriodicLoop, monotonic_ns
-from lander_rt.node import ControllerNode, NodeSettings, NodeState, Request
+from lander_rt.core import Lifecycle, Request
+from lander_rt.node import ControllerNode, NodeSettings
 from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
 
 
@@ -37,7 +38,7 @@ def test_node_stays_inactive_until_armed_and_fresh(lander, case_a):
         for f, name in zip(frames, STATE_FRAMES):
             node.ingest(p[name].frame_id, p[name].encode(p[name].decode(f)[1], tick), tick)
         assert node.update(tick) == (0.0, 0.0)
-        assert node.state == NodeState.INACTIVE
+        assert node.state == Lifecycle.INACTIVE
     node.request(Request.ARM)
     states = []
     for tick in range(5, 10):
@@ -45,10 +46,11 @@ def test_node_stays_inactive_until_armed_and_fresh(lander, case_a):
             node.ingest(p[name].frame_id, p[name].encode(values, tick % 15), tick)
         tau = node.update(tick)
         states.append(node.state)
-    assert states[-1] == NodeState.ACTIVE and tau != (0.0, 0.0)
-    # A command frame never carries a torque unless ACTIVE.
+    assert states[-1] == Lifecycle.ACTIVE and tau != (0.0, 0.0)
+    # A disarm takes effect at the next tick; a command frame never carries a torque unless ACTIVE.
     node.request(Request.DISARM)
-    assert p["TorqueCommand"].decode(node.command_frame((500.0, 500.0)))[1] == (0.0, 0.0)
+    assert node.update(10) == (0.0, 0.0) and node.state == Lifecycle.INACTIVE
+    assert p["TorqueCommand"].decode(node.command_frame((500.0, 500.0)))[1][:2] == (0.0, 0.0)
 
 
 def test_peer_watchdog_faults_the_node(lander, case_a):
@@ -56,7 +58,7 @@ def test_peer_watchdog_faults_the_node(lander, case_a):
     node = ControllerNode(Controller(lander, case_a), p, NodeSettings(watchdog_s=0.05), armed=True)
     node.ingest(p["HipState"].frame_id, p["HipState"].encode((0.7, 0.0), 0), 0)
     node.update(0, monotonic_ns())
-    assert node.state == NodeState.INACTIVE
+    assert node.state == Lifecycle.INACTIVE
     node.update(1, monotonic_ns() + int(0.2e9))
     assert (node.state.name, node.fault.name) == ("FAULT", "PEER_TIMEOUT")
 

@@ -190,9 +190,11 @@ def test_dbc_cycle_times_follow_the_control_period_and_status_cadence():
 def test_bus_load_of_the_dbc_fits_one_bus():
     assert frame_bits(8) == 135
     load = bus_load(PROTOCOL)
-    assert load.load == pytest.approx((4 * 1000 + 2 * 10) * 135 / 1e6)
+    # Every frame of the DBC: four at 1 kHz, two heartbeats at 10 Hz, NodeCommand (on demand) at 10 Hz.
+    assert {name for name, *_ in load.rows} == set(PROTOCOL.messages)
+    assert load.load == pytest.approx((4 * 1000 + 3 * 10) * 135 / 1e6)
     assert load.load <= 0.70
-    assert "54.3 %" in load.table()
+    assert "54.4 %" in load.table()
 
 
 def test_bus_load_refuses_a_configuration_that_does_not_fit():
@@ -205,11 +207,13 @@ def test_bus_load_refuses_a_configuration_that_does_not_fit():
 @pytest.mark.parametrize("name", ["TorqueCommand", "FootForce"])
 def test_caller_errors_raise_instead_of_sending_something(name):
     codec = PROTOCOL[name]
+    n = len(codec.signals)
     with pytest.raises(ValueError, match="NaN"):
-        codec.saturate((float("nan"), 0.0))
-    assert codec.saturate((float("inf"), float("-inf"))) == (codec.signals[0].maximum, codec.signals[1].minimum)
-    for values in ((1.0,), (1.0, 2.0, 3.0)):
-        with pytest.raises(ValueError, match="2 signals"):
+        codec.saturate((float("nan"),) + (0.0,) * (n - 1))
+    clamped = codec.saturate((float("inf"), float("-inf")) + (0.0,) * (n - 2))
+    assert clamped[:2] == (codec.signals[0].maximum, codec.signals[1].minimum)
+    for values in ((1.0,) * (n - 1), (1.0,) * (n + 1)):
+        with pytest.raises(ValueError, match=f"{n} signals"):
             codec.encode(values, 0)
-        with pytest.raises(ValueError, match="2 signals"):
+        with pytest.raises(ValueError, match=f"{n} signals"):
             codec.saturate(values)

@@ -1,0 +1,127 @@
+/*
+ * lrt_supervisor.c -- the lifecycle step (lrt_supervisor.h, docs/supervisor.md).
+ */
+#include "lrt_supervisor.h"
+
+#include <stdbool.h>
+
+#include "lrt_bounds.h"
+
+static bool within(double v, double lo, bool lo_closed, double hi, bool hi_closed)
+{
+    return (lo_closed ? v >= lo : v > lo) && (hi_closed ? v <= hi : v < hi);
+}
+
+int32_t lrt_supervisor_check(const lrt_supervisor_config *cfg)
+{
+#define LRT_CHECK_BOUND(field, code, lo, lo_closed, hi, hi_closed) \
+    if (!within((double)cfg->field, lo, lo_closed, hi, hi_closed)) return code;
+    LRT_SUPERVISOR_BOUNDS(LRT_CHECK_BOUND)
+#undef LRT_CHECK_BOUND
+    return LRT_CONFIG_OK;
+}
+
+void lrt_supervisor_init(lrt_supervisor_state *s, int32_t arm_requested)
+{
+    s->lifecycle = LRT_LIFECYCLE_INACTIVE;
+    s->fault = LRT_FAULT_NONE;
+    s->arm_requested = arm_requested ? 1 : 0;
+    s->fresh_streak = 0;
+    s->beyond_limit = 0;
+    s->tick = 0;
+}
+
+static void enter(lrt_supervisor_state *s, int32_t lifecycle, int32_t fault)
+{
+    if (lifecycle != s->lifecycle || fault != s->fault) {
+        s->lifecycle = lifecycle;
+        s->fault = fault;
+        s->fresh_streak = 0;
+        s->beyond_limit = 0;
+    }
+}
+
+static void apply_requests(lrt_supervisor_state *s, uint32_t requests)
+{
+    if ((requests & LRT_REQUEST_RESET) && s->lifecycle == LRT_LIFECYCLE_FAULT) {
+        s->arm_requested = 0;
+        enter(s, LRT_LIFECYCLE_INACTIVE, LRT_FAULT_NONE);
+    }
+    if (requests & LRT_REQUEST_DISARM) {
+        s->arm_requested = 0;
+        if (s->lifecycle == LRT_LIFECYCLE_ACTIVE) enter(s, LRT_LIFECYCLE_INACTIVE, LRT_FAULT_NONE);
+    }
+    if (requests & LRT_REQUEST_ARM) s->arm_requested = 1;
+}
+
+/* The fault this tick's inputs latch before the law is considered, or NONE. */
+static int32_t input_fault(const lrt_supervisor_config *cfg, const lrt_supervisor_input *in)
+{
+    int k;
+    if (!in->peer_alive) return LRT_FAULT_PEER_TIMEOUT;
+    for (k = 0; k < LRT_INPUT_KINDS; ++k) {
+        if (in->input_age[k] > cfg->stale_budget) return LRT_FAULT_STALE_INPUT;
+    }
+    return LRT_FAULT_NONE;
+}
+
+static bool all_fresh(const lrt_supervisor_input *in)
+{
+    int k;
+    for (k = 0; k < LRT_INPUT_KINDS; ++k) {
+        if (in->input_age[k] != 0) return false;
+    }
+    return true;
+}
+
+static bool beyond_joint_limit(const lrt_supervisor_config *cfg, const lrt_controller *ctl, const double q[2])
+{
+    int i;
+    for (i = 0; i < 2; ++i) {
+        if (q[i] < ctl->joint_min[i] - cfg->joint_limit_margin || q[i] > ctl->joint_max[i] + cfg->joint_limit_margin) {
+            return true;
+        }
+    }
+    return false;
+}
+
+/* The fault the law's status latches for an ACTIVE leg this tick, or NONE. */
+static int32_t law_fault(const lrt_supervisor_config *cfg, const lrt_controller *ctl, lrt_supervisor_state *s,
+                         const lrt_supervisor_input *in)
+{
+    if (in->status & (LRT_STATUS_NONFINITE_INPUT | LRT_STATUS_NONFINITE_OUTPUT)) return LRT_FAULT_NONFINITE;
+    s->beyond_limit = beyond_joint_limit(cfg, ctl, in->q) ? s->beyond_limit + 1 : 0;
+    if (s->beyond_limit >= cfg->joint_limit_hold) return LRT_FAULT_JOINT_LIMIT;
+    if (cfg->latch_torque_saturated && (in->status & LRT_STATUS_TORQUE_SATURATED)) return LRT_FAULT_TORQUE_SATURATED;
+    if (cfg->latch_near_singular && (in->status & LRT_STATUS_NEAR_SINGULAR)) return LRT_FAULT_NEAR_SINGULAR;
+    return LRT_FAULT_NONE;
+}
+
+int32_t lrt_supervisor_step(const lrt_supervisor_config *cfg, const lrt_controller *ctl,
+                            lrt_supervisor_state *s, const lrt_supervisor_input *in,
+                            const double tau_law[2], double tau_out[2])
+{
+    int32_t fault;
+    tau_out[0] = 0.0;
+    tau_out[1] = 0.0;
+    ++s->tick;
+    apply_requests(s, in->requests);
+    if (s->lifecycle != LRT_LIFECYCLE_FAULT) {
+        fault = input_fault(cfg, in);
+        if (fault != LRT_FAULT_NONE) enter(s, LRT_LIFECYCLE_FAULT, fault);
+    }
+    if (s->lifecycle == LRT_LIFECYCLE_FAULT) return s->lifecycle;
+    s->fresh_streak = all_fresh(in) ? s->fresh_streak + 1 : 0;
+    if (s->lifecycle == LRT_LIFECYCLE_INACTIVE) {
+        if (!(s->arm_requested && in->law_evaluated && s->fresh_streak >= cfg->arm_fresh)) return s->lifecycle;
+        enter(s, LRT_LIFECYCLE_ACTIVE, LRT_FAULT_NONE);
+    }
+    fault = law_fault(cfg, ctl, s, in);
+    if (fault != LRT_FAULT_NONE) {
+        enter(s, LRT_LIFECYCLE_FAULT, fault);
+        return s->lifecycle;
+    }
+    tau_out[0] = tau_law[0];
+    tau_out[1] = tau_law[1];
+    return s->lifecycle;
+}
