@@ -39,3 +39,15 @@ joint_limits:
   hip_max_rad: 1.5707963267948966
   knee_min_rad: 0.0
   knee_max_rad: 2.6179938779914944
+
+# What the core's status, stale inputs and a silent peer do to the command
+# (docs/supervisor.md). Non-finite input or output latches FAULT at once;
+# saturation and the knee guard are reported (TorqueCommand's status bits) and
+# latch only where set true: the Section 4 search saturates legitimately.
+supervisor:
+  stale_budget_ticks: 3          # an input older than this: FAULT STALE_INPUT
+  arm_fresh_ticks: 10            # every input fresh this long before arming takes effect
+  joint_limit_margin_rad: 0.08726646259971647   # 5 deg beyond a joint limit ...
+  joint_limit_hold_ticks: 10     # ... for 10 consecutive ticks: FAULT JOINT_LIMIT
+  latch_torque_saturated: false
+  latch_near_singular: false

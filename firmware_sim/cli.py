@@ -59,6 +59,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from firmware_sim import report
     from firmware_sim.scenario import load_scenario
     from firmware_sim.simulate import simulate
+    from lander_rt.loop import PERIOD_S
 
     sc = load_scenario(args.scenario)
     outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
@@ -67,8 +68,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     paths = report.write_all(landing, outdir, figures=not args.no_figures)
     print(report.summary_text(landing))
-    print(f"simulated {sc.scenario.duration_s:g} s in {wall:.2f} s of wall clock "
-          f"({sc.scenario.duration_s / wall:.0f}x real time)")
+    simulated_s = len(landing.series["t_s"]) * PERIOD_S
+    print(f"simulated {simulated_s:g} s in {wall:.2f} s of wall clock ({simulated_s / wall:.0f}x real time)")
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     if landing.summary["verdict"] == "diverged":
         print(f"lander-rt simulate: {diverged_message(sc, landing.summary['diverged_at_s'])}", file=sys.stderr)

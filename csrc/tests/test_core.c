@@ -14,6 +14,7 @@
 #include "lrt_gains.h"
 #include "lrt_impedance.h"
 #include "lrt_model.h"
+#include "lrt_supervisor.h"
 
 static int passed, failed;
 
@@ -138,11 +139,98 @@ static void test_guards(void)
     CHECK(lrt_controller_check(&c) == LRT_CONFIG_BAD_SINGULAR_GUARD);
 }
 
+/* One supervisor step with every input fresh, the peer alive, the law's status and the joints at q2. */
+static int32_t step(const lrt_supervisor_config *cfg, const lrt_controller *c, lrt_supervisor_state *s,
+                    uint32_t status, double q2, uint32_t requests, double tau[2])
+{
+    const double law[2] = {100.0, -50.0};
+    lrt_supervisor_input in;
+    int k;
+    in.law_evaluated = 1;
+    in.status = status;
+    in.q[0] = 0.7;
+    in.q[1] = q2;
+    for (k = 0; k < LRT_INPUT_KINDS; ++k) in.input_age[k] = 0;
+    in.peer_alive = 1;
+    in.requests = requests;
+    return lrt_supervisor_step(cfg, c, s, &in, law, tau);
+}
+
+static void test_supervisor(void)
+{
+    const lrt_controller c = paper_controller();
+    const lrt_supervisor_config cfg = {3, 10, 0.08726646259971647, 10, 0, 0};
+    lrt_supervisor_config bad = cfg;
+    lrt_supervisor_state s;
+    lrt_supervisor_input in;
+    double tau[2];
+    const double law[2] = {100.0, -50.0};
+    int i;
+
+    CHECK(lrt_supervisor_check(&cfg) == LRT_CONFIG_OK);
+    bad.stale_budget = 0;
+    CHECK(lrt_supervisor_check(&bad) == LRT_CONFIG_BAD_SUPERVISOR);
+
+    /* Arming: ten fresh ticks after the request, zero torque before. */
+    lrt_supervisor_init(&s, 0);
+    for (i = 0; i < 12; ++i) {
+        CHECK(step(&cfg, &c, &s, 0u, 0.7, i == 0 ? (uint32_t)LRT_REQUEST_ARM : 0u, tau) ==
+              (i >= 9 ? LRT_LIFECYCLE_ACTIVE : LRT_LIFECYCLE_INACTIVE));
+        CHECK(i >= 9 ? tau[0] == 100.0 && tau[1] == -50.0 : tau[0] == 0.0 && tau[1] == 0.0);
+    }
+    /* TORQUE_SATURATED and NEAR_SINGULAR are reported, not latched, by default. */
+    CHECK(step(&cfg, &c, &s, LRT_STATUS_TORQUE_SATURATED | LRT_STATUS_NEAR_SINGULAR, 0.7, 0u, tau)
+          == LRT_LIFECYCLE_ACTIVE);
+    /* A joint beyond its limit by the margin latches FAULT on the hold's tenth tick. */
+    for (i = 0; i < 10; ++i) {
+        CHECK(step(&cfg, &c, &s, LRT_STATUS_JOINT_LIMIT, 3.2, 0u, tau)
+              == (i == 9 ? LRT_LIFECYCLE_FAULT : LRT_LIFECYCLE_ACTIVE));
+    }
+    CHECK(s.fault == LRT_FAULT_JOINT_LIMIT && tau[0] == 0.0 && tau[1] == 0.0);
+    /* Latched until a reset; then INACTIVE, and arming is needed again. */
+    CHECK(step(&cfg, &c, &s, 0u, 0.7, 0u, tau) == LRT_LIFECYCLE_FAULT);
+    CHECK(step(&cfg, &c, &s, 0u, 0.7, LRT_REQUEST_RESET, tau) == LRT_LIFECYCLE_INACTIVE && !s.arm_requested);
+
+    /* A non-finite input or output latches at once. */
+    lrt_supervisor_init(&s, 1);
+    for (i = 0; i < 10; ++i) step(&cfg, &c, &s, 0u, 0.7, 0u, tau);
+    CHECK(s.lifecycle == LRT_LIFECYCLE_ACTIVE);
+    CHECK(step(&cfg, &c, &s, LRT_STATUS_NONFINITE_OUTPUT, 0.7, 0u, tau) == LRT_LIFECYCLE_FAULT);
+    CHECK(s.fault == LRT_FAULT_NONFINITE);
+
+    /* An input older than the stale budget, and a silent peer. */
+    lrt_supervisor_init(&s, 1);
+    for (i = 0; i < 10; ++i) step(&cfg, &c, &s, 0u, 0.7, 0u, tau);
+    in.law_evaluated = 1;
+    in.status = 0u;
+    in.q[0] = in.q[1] = 0.7;
+    in.input_age[0] = in.input_age[1] = 0;
+    in.input_age[2] = 4;
+    in.peer_alive = 1;
+    in.requests = 0u;
+    CHECK(lrt_supervisor_step(&cfg, &c, &s, &in, law, tau) == LRT_LIFECYCLE_FAULT);
+    CHECK(s.fault == LRT_FAULT_STALE_INPUT && tau[0] == 0.0);
+    lrt_supervisor_init(&s, 1);
+    in.input_age[2] = 0;
+    in.peer_alive = 0;
+    CHECK(lrt_supervisor_step(&cfg, &c, &s, &in, law, tau) == LRT_LIFECYCLE_FAULT);
+    CHECK(s.fault == LRT_FAULT_PEER_TIMEOUT);
+
+    /* Configured to latch, saturation faults at once. */
+    bad = cfg;
+    bad.latch_torque_saturated = 1;
+    lrt_supervisor_init(&s, 1);
+    for (i = 0; i < 10; ++i) step(&bad, &c, &s, 0u, 0.7, 0u, tau);
+    CHECK(step(&bad, &c, &s, LRT_STATUS_TORQUE_SATURATED, 0.7, 0u, tau) == LRT_LIFECYCLE_FAULT);
+    CHECK(s.fault == LRT_FAULT_TORQUE_SATURATED);
+}
+
 int main(void)
 {
     test_gain_table_crc();
     test_closed_loop_identity();
     test_guards();
+    test_supervisor();
     printf("gains %s: %d passed, %d failed\n", LRT_GAINS_SOURCE, passed, failed);
     return failed == 0 ? 0 : 1;
 }

@@ -34,6 +34,17 @@ EXIT_PEER_LOST = 4
 _channels = itertools.count()
 
 
+def dbc_quantized(sc):
+    """The in-process run that a CAN run must equal: the DBC's resolutions (the same supervisor
+    arms both at tick 0 and activates them at the same tick)."""
+    p = default_protocol()
+    hip, force, cmd = p["HipState"].signals, p["FootForce"].signals, p["TorqueCommand"].signals
+    return sc.with_overrides(torque_resolution_nm=cmd[0].resolution,
+                             sensors={"angle_resolution_rad": hip[0].resolution,
+                                      "rate_resolution_radps": hip[1].resolution,
+                                      "force_resolution_n": force[0].resolution})
+
+
 class LineReader:
     """A subprocess whose stdout lines can be awaited."""
 
@@ -127,8 +138,10 @@ class VirtualTransport(Transport):
     def _emulator(self, sc) -> PlantEmulator:
         return PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(peer_limit_s=PEER_LIMIT_S))
 
-    def run_lockstep_landing(self, sc, tmp: pathlib.Path):
-        emulator = self._emulator(sc)
+    def run_lockstep_landing(self, sc, tmp: pathlib.Path, plant_io=lambda io: io):
+        """plant_io wraps the plant's transport (a test's delays)."""
+        emulator = PlantEmulator(sc, plant_io(canbus.frame_io(self.bus())), default_protocol(),
+                                 PlantSettings(peer_limit_s=PEER_LIMIT_S))
         handle = self.start_node(sc, emulator.n_ticks + 1, tmp)
         emulator.run_lockstep()
         return emulator.log[: emulator.report.ticks], self.node_report(handle)

@@ -11,7 +11,7 @@ from firmware_sim.fault_injection import protect
 from firmware_sim.landing import COLUMNS
 from firmware_sim.scenario import load_scenario
 from firmware_sim.simulate import simulate
-from harness import IN_VM, WAIT_S
+from harness import IN_VM, WAIT_S, dbc_quantized
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import NodeSettings
@@ -19,17 +19,6 @@ from lander_rt.protocol.codec import default_protocol
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 DROP_S = 1.0 if IN_VM else 3.0  # the touchdown (0.024 s) and the impact; the VM is slow
-
-
-def dbc_quantized(sc):
-    """The in-process run that a CAN run must equal: the DBC's resolutions (the same supervisor
-    arms both at tick 0 and activates them at the same tick)."""
-    p = default_protocol()
-    hip, force, cmd = p["HipState"].signals, p["FootForce"].signals, p["TorqueCommand"].signals
-    return sc.with_overrides(torque_resolution_nm=cmd[0].resolution,
-                             sensors={"angle_resolution_rad": hip[0].resolution,
-                                      "rate_resolution_radps": hip[1].resolution,
-                                      "force_resolution_n": force[0].resolution})
 
 
 def test_lockstep_landing_follows_in_process_simulation_exactly(transport, tmp_path):

@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import time
 
-from lander_rt.core import Controller
+import pytest
+
+from lander_rt.core import Controller, Fault, Status
 from lander_rt.loop import PeriodicLoop, monotonic_ns
 from lander_rt.core import Lifecycle, Request
 from lander_rt.node import ControllerNode, NodeSettings
@@ -75,3 +77,66 @@ def test_realtime_request_reports_each_privilege():
     assert len(out) == 2
     assert out[0].startswith("SCHED_FIFO priority 1: granted") or "not permitted" in out[0]
     assert out[1].startswith("mlockall: memory locked") or "not permitted" in out[1]
+
+
+def feed(node, p, tick, hip, knee, force):
+    for name, values in (("HipState", hip), ("KneeState", knee), ("FootForce", force)):
+        node.ingest(p[name].frame_id, p[name].encode(values, tick % 15), tick)
+
+
+def test_node_acts_on_the_cores_status_for_frames_inside_the_dbc_ranges(lander, case_a):
+    """Both joints at 3.2 rad, rates 80 rad/s, 8 kN on the foot (every value inside its DBC
+    range): the law saturates at the joint limit; the supervisor latches FAULT JOINT_LIMIT on the
+    hold's tenth tick and the node commands zero torque from then on. The command frames carry
+    the status bits of each tick, ControllerStatus their union."""
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
+    ref = lander.controller.reference_pose
+    for tick in range(10):
+        feed(node, p, tick, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
+        node.update(tick)
+    assert node.state == Lifecycle.ACTIVE
+    commands = []
+    for tick in range(10, 22):
+        feed(node, p, tick, (3.2, 80.0), (3.2, 80.0), (8000.0, 0.0))
+        tau = node.update(tick)
+        commands.append(p["TorqueCommand"].decode(node.command_frame(tau))[1])
+    assert (node.state, node.fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
+    assert node.report.transitions[-1] == (19, "FAULT", "JOINT_LIMIT")  # beyond from tick 10: the 10th tick
+    tau_hip, tau_knee, saturated, near_singular, joint_limit, nonfinite = commands[0]
+    assert abs(tau_hip) == abs(tau_knee) == 10_000.0 and saturated == joint_limit == 1.0 and nonfinite == 0.0
+    assert all(c[:2] == (0.0, 0.0) for c in commands[9:])
+    state, fault, _, _, union = p["ControllerStatus"].decode(node.status_frame())[1]
+    assert (state, fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
+    assert int(union) & (Status.TORQUE_SATURATED | Status.JOINT_LIMIT) == Status.TORQUE_SATURATED | Status.JOINT_LIMIT
+    assert p["ControllerStatus"].decode(node.status_frame())[1][4] == 0.0  # the union restarts each window
+
+
+def test_requests_of_one_tick_apply_in_the_order_reset_disarm_arm(lander, case_a):
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=False)
+    node.request(Request.DISARM)
+    node.request(Request.ARM)
+    node.update(0)
+    assert node.supervisor._state.arm_requested == 1  # disarm, then arm
+
+
+def test_supervisor_latches_a_nonfinite_law_at_once(lander, case_a):
+    from lander_rt.core import Supervisor, TorqueResult
+
+    ctl = Controller(lander, case_a)
+    sup = Supervisor(lander.supervisor, ctl, armed=True)
+    ok = TorqueResult(1.0, 2.0, 0)
+    for _ in range(10):
+        assert sup.step(ok, 0.7, 0.7, (0, 0, 0), True) in ((0.0, 0.0), (1.0, 2.0))
+    assert sup.lifecycle == Lifecycle.ACTIVE
+    assert sup.step(TorqueResult(0.0, 0.0, Status.NONFINITE_INPUT), 0.7, 0.7, (0, 0, 0), True) == (0.0, 0.0)
+    assert (sup.lifecycle, sup.fault) == (Lifecycle.FAULT, Fault.NONFINITE)
+
+
+def test_node_and_plant_settings_refuse_unbounded_waits():
+    for bad in (float("inf"), float("nan"), 0.0, -1.0, 1e9):
+        with pytest.raises(ValueError, match="peer_limit_s"):
+            NodeSettings(peer_limit_s=bad)
+        with pytest.raises(ValueError, match="watchdog_s"):
+            NodeSettings(watchdog_s=bad)
