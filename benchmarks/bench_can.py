@@ -88,7 +88,8 @@ def main() -> None:
                 m = pc_bus.recv(1.0)
                 db.decode_message(m.arbitration_id, m.data)
             t1 = ns()
-            data = cmd_msg.encode({"Crc": 0, "Counter": counter, "TauHip": 1.0, "TauKnee": 2.0})
+            data = cmd_msg.encode({"Crc": 0, "Counter": counter, "TauHip": 1.0, "TauKnee": 2.0, "Saturated": 0,
+                                   "NearSingular": 0, "JointLimit": 0, "Nonfinite": 0})
             pc_bus.send(can.Message(arbitration_id=cmd_id, data=data, is_extended_id=False))
             t2 = ns()
             results["python-can + cantools"].append((t1 - t0, 0, t2 - t1))

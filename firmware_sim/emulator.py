@@ -103,7 +103,8 @@ class PlantEmulator:
         self.log = np.zeros((self.n_ticks, N_COLUMNS))
         self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
         self.report = PlantReport()
-        self._commands = Acceptance(self._command, self.report.rejected, self.report.lost, max_delta=4)
+        self._commands = Acceptance(self._command, self.report.rejected, self.report.lost,
+                                    max_delta=self.stale_budget_ticks + 1)
         self._counter = 0
         self._status_counter = 0
         self._newest: tuple[float, float] | None = None  # the newest valid command not yet applied

@@ -92,7 +92,7 @@ class NodeReport:
     activation_tick: int | None = None
     ticks: int = 0
     commands_sent: int = 0
-    ended_by: str = "running"                         # ticks, stop, end_of_run, peer_limit
+    ended_by: str = "running"                         # ticks, stop, end_of_run, end_of_recording, peer_limit
     timing: dict | None = None
     realtime_notes: list = field(default_factory=list)
 
@@ -299,7 +299,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
     kind, valid or not, and answered by one command; no timeout closes a tick. Before the plant
     is first heard the node waits; once heard, a silence of peer_limit_s latches FAULT
     PEER_TIMEOUT, sends that tick's zero-torque command and ends the run (``ended_by``
-    "peer_limit"). The plant's EndOfRun ends it too."""
+    "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a replayed recording."""
     stats = TimingStats(min(n_ticks, STATS_CAPACITY))
     cmd_id = node.protocol["TorqueCommand"].frame_id
     status_id = node.protocol["ControllerStatus"].frame_id
@@ -319,6 +319,9 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             frame = io.recv(poll_s)
             now = monotonic_ns()
             if frame is None:
+                if getattr(io, "exhausted", False):  # a replayed recording has ended
+                    node.report.ended_by = "end_of_recording"
+                    break
                 if _peer_lost(node, heard_ns, now):
                     peer_alive = False
                     break
@@ -330,7 +333,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             read_ns += monotonic_ns() - now
             if node.peer_ended:
                 break
-        if node.report.ended_by == "stop":
+        if node.report.ended_by in ("stop", "end_of_recording"):
             break
         if node.peer_ended and arrived != state_ids:
             node.report.ended_by = "end_of_run"

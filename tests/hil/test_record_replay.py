@@ -28,7 +28,7 @@ def test_recorded_run_replays_into_the_controller_exactly(tmp_path, suffix):
         node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(), armed=True)
         io = canbus.frame_io(b1, record=str(record))
         plant = PlantEmulator(sc, canbus.frame_io(b2), p)
-        th = threading.Thread(target=run_lockstep, args=(node, io, plant.n_ticks), daemon=True)
+        th = threading.Thread(target=run_lockstep, args=(node, io, plant.n_ticks + 1), daemon=True)
         th.start()
         plant.run_lockstep()
         th.join(10)
@@ -43,8 +43,10 @@ def test_recorded_run_replays_into_the_controller_exactly(tmp_path, suffix):
 
     replay = canbus.ReplayFrameIO(str(record), record=str(tmp_path / f"replayed{suffix}"), realtime=False)
     again = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(), armed=True)
-    run_lockstep(again, replay, plant.n_ticks)
+    run_lockstep(again, replay, 10**9)  # no bound: the recording's EndOfRun ends the replay
     replay.close()
+    assert node.report.ended_by == again.report.ended_by == "end_of_run"  # the recording holds EndOfRun
+    assert again.report.ticks == plant.n_ticks
     resent = [bytes(m.data) for m in can.LogReader(str(tmp_path / f"replayed{suffix}"))
               if m.arbitration_id == p["TorqueCommand"].frame_id]
     assert resent == sent

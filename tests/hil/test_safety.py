@@ -150,3 +150,29 @@ def test_the_plant_holds_a_rejected_command_for_at_most_the_stale_budget(ticks_b
     assert applied[5 + ticks_bad][0] == pytest.approx(100.0 + 5 + ticks_bad, abs=0.002)
     assert plant.report.command_timeouts == (1 if ticks_bad > budget else 0)
     assert plant.report.rejected.by_frame() == {"TorqueCommand:crc": ticks_bad}
+
+
+def test_a_plant_whose_state_diverges_ends_the_run_and_says_so(tmp_path):
+    """Over the virtual bus on the stiffest ground: the plant ends its run with Diverged and
+    EndOfRun, the node stops there; no traceback, no NaN on the bus."""
+    import yaml
+
+    from harness import VirtualTransport
+
+    (tmp_path / "ground.yaml").write_text(yaml.safe_dump({
+        "contact": {"stiffness_npm": 1e9, "damping_nspm": 1e8},
+        "friction": {"coefficient": 0.5, "stiffness_npm": 1e9, "damping_nspm": 1e8}}))
+    base = load_scenario(SCENARIOS / "short_drop_case_a.yaml")
+    data = yaml.safe_load((SCENARIOS / "short_drop_case_a.yaml").read_text())
+    data.update(lander=str(base.path.parent / data["lander"]), gains=str(base.path.parent / data["gains"]),
+                ground=str(tmp_path / "ground.yaml"), duration_s=0.5)
+    (tmp_path / "stiff.yaml").write_text(yaml.safe_dump(data))
+    sc = load_scenario(tmp_path / "stiff.yaml")
+    transport = VirtualTransport()
+    try:
+        log, node = transport.run_lockstep_landing(sc, tmp_path)
+    finally:
+        transport.close()
+    assert node["ended_by"] == "end_of_run" and 20 < len(log) < 40
+    assert np.all(np.isfinite(log))
+    assert simulate(sc).summary["verdict"] == "diverged"
