@@ -10,8 +10,9 @@ In lockstep a tick is closed by the arrival of one frame of each kind (lander_rt
 the injector never withholds a frame there: a dropped or silenced frame is replaced by one whose
 CRC is broken (counted as ``crc``, and the next valid frame as lost in sequence); a delay holds
 a frame back in wall-clock time only and must change nothing; the frames babble and duplicates
-add follow the frame they accompany. Frames are truly withheld in real time only, where the
-frozen peer is also possible. CRC-8 (polynomial 0x1D) detects every 1- or 2-bit flip of an
+add follow the frame they accompany, and never the last frame of a tick's burst (``burst_last``),
+nor is that one held back for a reorder: a frame after it would fall into the next tick. Frames
+are truly withheld in real time only, where the frozen peer is also possible. CRC-8 (polynomial 0x1D) detects every 1- or 2-bit flip of an
 8-byte frame; a truly random payload carries a valid CRC with probability 1/256, which is why a
 babbling payload that happens to is redrawn.
 """
@@ -58,8 +59,8 @@ COUNTED_AS = {
 class FaultPlan:
     """Which frames get which fault: ``schedule`` (the index of a frame among those of the target
     IDs -> its fault) and, for the frames not scheduled, a random draw with probability ``rate``
-    among ``classes``. A fault that cannot apply (REORDER of the last frame of a lockstep burst,
-    FROZEN in lockstep) is not injected."""
+    among ``classes``. A fault that cannot apply (in lockstep: FROZEN, and REORDER, DUPLICATE or
+    BABBLE of the last frame of a tick's burst) is not injected."""
 
     targets: tuple[str, ...]                          # frame names the faults hit
     schedule: dict[int, FaultClass] = field(default_factory=dict)
@@ -68,7 +69,7 @@ class FaultPlan:
     delay_s: float = 0.5
     babble_frames: int = 10
     silence_frames: int | tuple[int, ...] = 5         # per target ID (lockstep), or ms (real time); a tuple: drawn
-    no_reorder: tuple[str, ...] = ()                  # frames never held back for the next one (a burst's last)
+    burst_last: tuple[str, ...] = ()                  # lockstep: a tick's last frame (nothing after it)
     min_gap: int = 0                                  # target frames without a new fault after one
 
 
@@ -96,7 +97,7 @@ class FaultInjectingBus(can.BusABC):
         self.rng = random.Random(seed)
         self.log: list[Injected] = []
         self._names = {protocol[n].frame_id: n for n in plan.targets}
-        self._no_reorder = {protocol[n].frame_id for n in plan.no_reorder}
+        self._burst_last = {protocol[n].frame_id for n in plan.burst_last}
         self._index = 0
         self._quiet_until = 0                    # no drawn fault before this target frame index
         self._silence_length = 0
@@ -151,8 +152,10 @@ class FaultInjectingBus(can.BusABC):
     def _applies(self, fault: FaultClass, msg: can.Message) -> bool:
         if fault == FaultClass.FROZEN:
             return not self.lockstep
-        if fault == FaultClass.REORDER:
-            return self._held is None and msg.arbitration_id not in self._no_reorder
+        if fault in (FaultClass.REORDER, FaultClass.DUPLICATE, FaultClass.BABBLE):
+            if self.lockstep and msg.arbitration_id in self._burst_last:
+                return False
+            return fault != FaultClass.REORDER or self._held is None
         return True
 
     def _silenced(self, msg: can.Message, name: str, index: int) -> bool:

@@ -3,9 +3,9 @@ invariants checked at every tick.
 
 Node and plant run as two threads on python-can's virtual bus, each behind a seeded
 :class:`~firmware_sim.fault_injection.FaultInjectingBus`: the plant's state frames and the node's
-commands suffer faults of every class lockstep allows (no frozen peer; no reorder of a burst's
-last frame; on the commands, which travel one per tick, no duplicate, babble or reorder, which
-would add a command to the round trip, and silences within the stale budget). Faults are
+commands suffer faults of every class lockstep allows (no frozen peer; nothing added after, or held back from, a tick's
+last frame: on the commands, one per tick, no duplicate, babble or reorder; and command silences
+within the stale budget, which the plant rides through). Faults are
 isolated (``min_gap`` quiet frames after each), so every one is accounted for exactly. A ground
 station resets and re-arms the node after every latched fault, so that most ticks are ACTIVE.
 
@@ -54,9 +54,9 @@ def soak(scenario: pathlib.Path, ticks: int, seed: int = 1, rate: float = 0.01, 
     p = default_protocol()
     channel = channel or f"soak-{seed}-{time.monotonic_ns()}"
     plant_plan = FaultPlan(targets=STATE_FRAMES, rate=rate, classes=STATE_FAULTS, delay_s=0.002,
-                           silence_frames=(1, 2, budget, 40, 60), no_reorder=("FootForce",), min_gap=90)
+                           silence_frames=(1, 2, budget, 40, 60), burst_last=("FootForce",), min_gap=90)
     node_plan = FaultPlan(targets=("TorqueCommand",), rate=rate / 3, classes=COMMAND_FAULTS, delay_s=0.002,
-                          silence_frames=(1, 2, budget), no_reorder=("TorqueCommand",), min_gap=30)
+                          silence_frames=(1, 2, budget), burst_last=("TorqueCommand",), min_gap=30)
     plant_bus = FaultInjectingBus(canbus.open_bus("virtual", channel), p, plant_plan, seed=seed)
     node_bus = FaultInjectingBus(canbus.open_bus("virtual", channel), p, node_plan, seed=seed + 1)
     node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(peer_limit_s=60.0), armed=True)
@@ -83,16 +83,18 @@ class _Ground:
         self.node, self.plant, self.codec = node, plant, protocol["NodeCommand"]
         self.resets = 0
         self._counter = 0
-        self._answered = 0
+        self._seen = 1  # transitions looked at (the first is the start)
 
     def watch(self) -> bool:
-        faults = sum(1 for _, state, _ in self.node.report.transitions if state == "FAULT")
-        if faults > self._answered:
-            self._answered = faults
-            for request in (3, 1):  # reset, arm
-                self.plant.io.send(self.codec.frame_id, self.codec.encode((request,), self._counter))
-                self._counter += 1
-            self.resets += 1
+        transitions = self.node.report.transitions
+        while self._seen < len(transitions):
+            state = transitions[self._seen][1]
+            self._seen += 1
+            if state == "FAULT":
+                for request in (3, 1):  # reset, arm
+                    self.plant.io.send(self.codec.frame_id, self.codec.encode((request,), self._counter))
+                    self._counter += 1
+                self.resets += 1
         return False
 
 
@@ -119,9 +121,8 @@ def _figures(sc, node, plant, plant_log, node_log, resets, budget, wall) -> dict
         "log_complete": plant.report.ticks == plant.n_ticks == len(log)
         and bool(np.all(np.diff(log[:, 0]) > 0)),
         "half_the_ticks_active": active >= node.report.ticks / 2,
-        # The budget, plus a tick of arrival lag a kind may carry after babble or a duplicate of a
-        # burst's last frame, plus the command in flight (docs/supervisor.md).
-        "safe_state_within_the_budget": bool(safe) and max(safe) <= budget + 2,
+        # A silence from a tick's first frame: 4 ticks old, FAULT and zero torque, on the budget's tick.
+        "safe_state_within_the_budget": bool(safe) and max(safe) <= budget,
     }
     return {
         "ticks": int(plant.report.ticks), "node_ticks": int(node.report.ticks), "ticks_active": int(active),

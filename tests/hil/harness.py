@@ -45,6 +45,32 @@ def dbc_quantized(sc):
                                       "force_resolution_n": force[0].resolution})
 
 
+def run_realtime_pair(sc, node_settings: NodeSettings, plant_bus=lambda bus: bus, channel: str | None = None):
+    """Node and plant in real time as two threads of this process on the virtual bus (their stale
+    budgets widened to 10 ticks: two 1 kHz loops share one interpreter). plant_bus wraps the
+    plant's bus (a fault injector). Returns (node, plant, the plant's bus)."""
+    from lander_rt.node import run_realtime
+
+    channel = channel or f"lrt-rt-{next(_channels)}"
+    p = default_protocol()
+    node_bus, pbus = canbus.open_bus("virtual", channel), plant_bus(canbus.open_bus("virtual", channel))
+    try:
+        node = ControllerNode(Controller(sc.lander, sc.gains), p, node_settings, armed=True)
+        plant = PlantEmulator(sc, canbus.frame_io(pbus), p, PlantSettings(stale_budget_ticks=10))
+        done = threading.Event()
+        th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
+                              kwargs={"stop": done.is_set}, daemon=True)
+        th.start()
+        time.sleep(0.05)
+        plant.run_realtime()
+        done.set()
+        th.join(5)
+    finally:
+        node_bus.shutdown()
+        pbus.shutdown()
+    return node, plant, pbus
+
+
 class LineReader:
     """A subprocess whose stdout lines can be awaited."""
 

@@ -7,7 +7,8 @@ node and the bus): every fault is counted under its reason, exactly as the injec
 for at most the stale budget (3 ticks), so a short fault leaves it ACTIVE and a longer silence
 latches FAULT STALE_INPUT on the budget's tick, with zero torque from then on; the plant holds the
 last valid command for the budget, then zero torque. Delays and the reorder of two frames of
-different kinds change nothing (bit-identical). Real time: a withheld frame is only lost in
+different kinds change nothing (bit-identical). Nothing is added after, or held back from, a
+tick's last frame in lockstep (FaultPlan.burst_last). Real time: a withheld frame is only lost in
 sequence, a silence past the budget latches STALE_INPUT, a frozen plant PEER_TIMEOUT.
 """
 from __future__ import annotations
@@ -15,7 +16,6 @@ from __future__ import annotations
 import itertools
 import pathlib
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -23,17 +23,17 @@ import pytest
 from firmware_sim.emulator import PlantEmulator, PlantSettings
 from firmware_sim.fault_injection import FaultClass, FaultInjectingBus, FaultPlan, expected_counts
 from firmware_sim.scenario import load_scenario
-from harness import PEER_LIMIT_S, WAIT_S
+from harness import PEER_LIMIT_S, WAIT_S, run_realtime_pair
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
-from lander_rt.node import ControllerNode, NodeSettings, run_lockstep, run_realtime
+from lander_rt.node import ControllerNode, NodeSettings, run_lockstep
 from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 _channels = itertools.count()
 TICK = 100                  # the faults hit this tick's frames
 BUDGET = 3                  # the lander's supervisor.stale_budget_ticks
-HIP, KNEE, FORCE = (3 * TICK + j for j in range(3))  # their indices among the plant's state frames
+HIP, KNEE = 3 * TICK, 3 * TICK + 1  # their indices among the plant's state frames (FootForce last)
 
 
 def scenario(duration_s: float = 0.3):
@@ -66,7 +66,7 @@ def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | Non
 
 
 def states(plan_schedule: dict[int, FaultClass], **kw) -> FaultPlan:
-    return FaultPlan(targets=STATE_FRAMES, schedule=plan_schedule, no_reorder=("FootForce",), **kw)
+    return FaultPlan(targets=STATE_FRAMES, schedule=plan_schedule, burst_last=("FootForce",), **kw)
 
 
 @pytest.fixture(scope="module")
@@ -80,19 +80,19 @@ def clean():
                                          (FaultClass.WRONG_LENGTH, 1), (FaultClass.STUCK_COUNTER, 1),
                                          (FaultClass.DUPLICATE, 0), (FaultClass.BABBLE, 0)])
 def test_a_corrupt_or_extra_state_frame_is_counted_and_the_node_rides_through(fault, lost):
-    node, plant, inj = lockstep(scenario(), states({FORCE: fault}))
+    node, plant, inj = lockstep(scenario(), states({KNEE: fault}))
     log = inj["plant"].log
-    assert [(e.index, e.fault) for e in log] == [(FORCE, fault)]
+    assert [(e.index, e.fault) for e in log] == [(KNEE, fault)]
     assert node.report.rejected.by_frame() == expected_counts(log)
     assert node.report.rejected.total == (10 if fault == FaultClass.BABBLE else 1)
-    assert node.report.lost == ({"FootForce": lost} if lost else {})
+    assert node.report.lost == ({"KneeState": lost} if lost else {})
     assert [t[1:] for t in node.report.transitions] == [("INACTIVE", "NONE"), ("ACTIVE", "NONE")]
     assert np.all(np.isfinite(plant.log[:, 11:13]))
 
 
 @pytest.mark.parametrize("fault", [FaultClass.DELAY, FaultClass.REORDER])
 def test_a_delay_or_a_reorder_of_two_kinds_changes_nothing(clean, fault):
-    index = HIP if fault == FaultClass.REORDER else FORCE  # HipState swapped with the KneeState after it
+    index = HIP  # a reorder swaps HipState with the KneeState after it
     node, plant, inj = lockstep(scenario(), states({index: fault}, delay_s=0.5))
     assert [(e.index, e.fault) for e in inj["plant"].log] == [(index, fault)]
     assert node.report.rejected.total == 0 and node.report.lost == {}
@@ -120,7 +120,7 @@ def test_a_silent_plant_is_held_for_the_stale_budget_then_faults(ticks):
 
 
 def commands(schedule: dict[int, FaultClass], **kw) -> FaultPlan:
-    return FaultPlan(targets=("TorqueCommand",), schedule=schedule, no_reorder=("TorqueCommand",), **kw)
+    return FaultPlan(targets=("TorqueCommand",), schedule=schedule, burst_last=("TorqueCommand",), **kw)
 
 
 @pytest.mark.parametrize("fault", [FaultClass.DROP, FaultClass.FLIP1, FaultClass.WRONG_LENGTH,
@@ -151,25 +151,8 @@ def test_commands_silent_past_the_budget_drive_the_plant_to_zero_torque():
 
 
 def realtime(sc, plant_plan: FaultPlan, settings: NodeSettings):
-    channel = f"faults-rt-{next(_channels)}"
-    p = default_protocol()
-    plant_bus = FaultInjectingBus(canbus.open_bus("virtual", channel), p, plant_plan, seed=3, lockstep=False)
-    node_bus = canbus.open_bus("virtual", channel)
-    try:
-        node = ControllerNode(Controller(sc.lander, sc.gains), p, settings, armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(stale_budget_ticks=10))
-        done = threading.Event()
-        th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
-                              kwargs={"stop": done.is_set}, daemon=True)
-        th.start()
-        time.sleep(0.05)
-        plant.run_realtime()
-        done.set()
-        th.join(5)
-    finally:
-        plant_bus.shutdown()
-        node_bus.shutdown()
-    return node, plant, plant_bus
+    return run_realtime_pair(sc, settings, lambda bus: FaultInjectingBus(bus, default_protocol(), plant_plan, seed=3,
+                                                                         lockstep=False))
 
 
 @pytest.mark.realtime
@@ -193,7 +176,7 @@ def test_real_time_withheld_silent_and_frozen_plants():
 
 def test_smoke_on_udp_multicast():
     """The injector on python-can's udp_multicast (two buses of one process on loopback)."""
-    plan = states({HIP: FaultClass.FLIP2, KNEE + 30: FaultClass.DUPLICATE, FORCE + 60: FaultClass.BABBLE})
+    plan = states({HIP: FaultClass.FLIP2, KNEE + 30: FaultClass.DUPLICATE, HIP + 60: FaultClass.BABBLE})
     node, plant, inj = lockstep(scenario(0.2), plan, interface="udp_multicast", channel="239.74.163.9")
     assert node.report.rejected.by_frame() == expected_counts(inj["plant"].log)
     assert node.report.rejected.total == 12 and node.report.transitions[-1][1] == "ACTIVE"
@@ -211,7 +194,7 @@ def test_smoke_on_vcan_with_the_node_as_a_process(tmp_path):
         sc = scenario(0.2)
         handle = t.start_node(sc, 10**6, tmp_path)
         p = default_protocol()
-        plan = states({HIP: FaultClass.DROP, KNEE + 30: FaultClass.STUCK_COUNTER, FORCE + 60: FaultClass.BABBLE})
+        plan = states({HIP: FaultClass.DROP, KNEE + 30: FaultClass.STUCK_COUNTER, KNEE + 60: FaultClass.BABBLE})
         bus = FaultInjectingBus(canbus.open_bus("socketcan", t.channel), p, plan, seed=4)
         try:
             PlantEmulator(sc, canbus.frame_io(bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S)).run_lockstep()

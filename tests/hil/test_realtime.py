@@ -10,17 +10,12 @@ from __future__ import annotations
 import json
 import pathlib
 import sys
-import threading
-import time
 
 import pytest
 
-from firmware_sim.emulator import PlantEmulator, PlantSettings
 from firmware_sim.scenario import load_scenario
-from lander_rt import bus as canbus
-from lander_rt.core import Controller
-from lander_rt.node import ControllerNode, NodeSettings, run_realtime
-from lander_rt.protocol.codec import default_protocol
+from harness import run_realtime_pair
+from lander_rt.node import NodeSettings
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 # This machine is shared, 2 cores, and both loops share one interpreter here: the stale
@@ -46,22 +41,8 @@ def check_landing(summary: dict, node: dict) -> None:
 def test_realtime_short_drop_lands_softly_on_virtual_bus(tmp_path):
     sys.setswitchinterval(1e-4)  # two 1 kHz loops in one interpreter
     sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml").with_overrides(duration_s=25.0)
-    proto = default_protocol()
-    node_bus, plant_bus = canbus.open_bus("virtual", "rt"), canbus.open_bus("virtual", "rt")
-    try:
-        node = ControllerNode(Controller(sc.lander, sc.gains), proto, SETTINGS, armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), proto, PlantSettings(stale_budget_ticks=10))
-        done = threading.Event()
-        th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
-                              kwargs={"stop": done.is_set}, daemon=True)
-        th.start()
-        time.sleep(0.05)
-        plant.run_realtime()
-        done.set()
-        th.join(5)
-    finally:
-        node_bus.shutdown()
-        plant_bus.shutdown()
+    node, plant, _ = run_realtime_pair(sc, SETTINGS)
+    assert node.report.ended_by == "end_of_run"  # the plant's EndOfRun stopped the node
     report = {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
     (tmp_path / "node.json").write_text(json.dumps(report, indent=2))
     print(json.dumps({"plant": plant.report.as_dict(), "node_timing": report["timing"],
