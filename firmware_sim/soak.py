@@ -109,7 +109,9 @@ def _figures(sc, node, plant, plant_log, node_log, resets, budget, wall) -> dict
         if state == "ACTIVE":
             active += nxt[0] - tick
     node_counts, plant_counts = node.report.rejected.by_frame(), plant.report.rejected.by_frame()
-    safe = _ticks_to_safe_state(plant_log, log, budget)
+    safe_plant = _ticks_to_safe_state(plant_log, log, budget)
+    node_faults = [tick for tick, state, _ in transitions if state == "FAULT"]
+    safe = [f - s for s, f in zip(_long_silences(plant_log, budget), node_faults)]
     events = [e for e in plant_log + node_log if e.length]  # a silence is one fault however long
     injected = Counter(e.fault.value for e in events)
     detected = Counter(e.fault.value for e in events if e.counted_as is not None and e.on_bus)
@@ -121,8 +123,11 @@ def _figures(sc, node, plant, plant_log, node_log, resets, budget, wall) -> dict
         "log_complete": plant.report.ticks == plant.n_ticks == len(log)
         and bool(np.all(np.diff(log[:, 0]) > 0)),
         "half_the_ticks_active": active >= node.report.ticks / 2,
-        # A silence from a tick's first frame: 4 ticks old, FAULT and zero torque, on the budget's tick.
-        "safe_state_within_the_budget": bool(safe) and max(safe) <= budget,
+        # A silence: the inputs 4 ticks old, FAULT and a zero-torque command on the budget's tick; the
+        # plant applies it then, or holds the previous command for up to the budget if that zero
+        # command itself was corrupted on the way.
+        "safe_state_within_the_budget": bool(safe) and len(safe) == len(node_faults) and max(safe) <= budget
+        and max(safe_plant) <= 2 * budget,
     }
     return {
         "ticks": int(plant.report.ticks), "node_ticks": int(node.report.ticks), "ticks_active": int(active),
@@ -130,11 +135,22 @@ def _figures(sc, node, plant, plant_log, node_log, resets, budget, wall) -> dict
         "faults_detected": dict(sorted(detected.items())), "node_rejected": node_counts,
         "plant_rejected": plant_counts, "lost": {**node.report.lost, **plant.report.lost},
         "latched": dict(Counter(f for _, s, f in transitions if s == "FAULT")),
-        "ticks_to_safe_state": {"n": len(safe), **({"p50": float(np.percentile(safe, 50)),
-                                                     "p99": float(np.percentile(safe, 99)),
-                                                     "max": int(max(safe))} if safe else {})},
+        "ticks_to_safe_state": _percentiles(safe),            # the node: FAULT, zero-torque command
+        "ticks_to_zero_torque_at_the_plant": _percentiles(safe_plant),
         "invariants": invariants, "ok": all(invariants.values()),
     }
+
+
+def _percentiles(ticks: list[int]) -> dict:
+    if not ticks:
+        return {"n": 0}
+    return {"n": len(ticks), "p50": float(np.percentile(ticks, 50)), "p99": float(np.percentile(ticks, 99)),
+            "max": int(max(ticks))}
+
+
+def _long_silences(plant_log, budget) -> list[int]:
+    """The start tick of each silence of the state frames longer than the budget (each latches a fault)."""
+    return [e.index // len(STATE_FRAMES) for e in plant_log if e.fault == FaultClass.SILENCE and e.length > budget]
 
 
 def _ticks_to_safe_state(plant_log, log, budget) -> list[int]:

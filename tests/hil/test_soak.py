@@ -18,3 +18,4 @@ def test_short_soak_keeps_every_invariant():
                                                                               FaultClass.REORDER.value}
     assert figures["latched"] == {"STALE_INPUT": figures["resets"]} and figures["resets"] >= 3
     assert figures["ticks_active"] >= figures["ticks"] / 2
+    assert figures["ticks_to_safe_state"]["max"] == 3  # the stale budget

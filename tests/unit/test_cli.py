@@ -86,3 +86,13 @@ def test_schema_command_lists_every_key(capsys):
 def test_console_script_is_installed():
     proc = subprocess.run(["lander-rt", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "export-gains" in proc.stdout
+
+
+@pytest.mark.parametrize("option, value", [("--watchdog", "inf"), ("--peer-limit", "nan"), ("--peer-limit", "0"),
+                                           ("--stale-budget", "0"), ("--stale-budget", "14")])
+def test_node_refuses_unbounded_waits_and_budgets_in_one_line(capsys, option, value):
+    rc = cli.main(["node", "--lander", str(CONFIGS / "lander.yaml"), "--gains", str(CONFIGS / "gains" / "case_a.yaml"),
+                   "--interface", "virtual", "--channel", "refuse", option, value])
+    err = capsys.readouterr().err
+    assert rc == cli.EXIT_CONFIG and err.count("\n") == 1, err
+    assert ("stale_budget_ticks" if option == "--stale-budget" else option[2:].replace("-", "_")) in err
