@@ -63,6 +63,7 @@ def run_realtime_pair(sc, node_settings: NodeSettings, plant_bus=lambda bus: bus
         th.start()
         time.sleep(0.05)
         plant.run_realtime()
+        th.join(2.0)  # the plant's EndOfRun ends the node; a plant that froze does not
         done.set()
         th.join(5)
     finally:
