@@ -24,6 +24,7 @@ import numpy as np
 
 from firmware_sim.plant import ffi, lib
 from firmware_sim.scenario import LoadedScenario
+from lander_rt.core import Fault
 from lander_rt.loop import PERIOD_S
 
 # The time series' public column names (series.csv), with units, and their LRT_LOG_* index.
@@ -165,6 +166,9 @@ def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged
         "final_body_speed_mps": abs(float(final_row[DY_B])),
         "final_body_height_m": float(final_row[Y_B]),
         "saturated_ticks": metrics["saturated_ticks"],
+        "activation_time_s": metrics["activation_time"],
+        "first_fault_time_s": metrics["first_fault_time"],
+        "first_fault": Fault(metrics["first_fault"]).name,
         "status_union": metrics["status_union"],
         "duration_s": s.duration_s,
         "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,

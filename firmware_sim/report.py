@@ -68,6 +68,9 @@ def summary_text(landing: Landing) -> str:
         f"peak contact force  {f('peak_normal_force_n', 'N', '.1f')} at {f('peak_normal_force_time_s', 's', '.3f')}"
         f" (most pulling {f('min_normal_force_n', 'N', '.2f')})",
         f"settle time         {f('settle_time_s', 's', '.3f')} after touchdown",
+        f"controller          active from {f('activation_time_s', 's', '.3f')}"
+        + (f", FAULT {s['first_fault']} at {f('first_fault_time_s', 's', '.3f')}" if s["first_fault"] != "NONE"
+           else ", no fault"),
         f"airborne CoM speed  {f('max_airborne_com_velocity_mps', 'm/s')} against escape "
         f"{f('escape_velocity_mps', 'm/s')} (H = {f('fall_height_m', 'm')})",
         f"end                 body at {f('final_body_height_m', 'm')}, |dy_b| = {f('final_body_speed_mps', 'm/s')},"
@@ -90,9 +93,14 @@ def _touchdown(landing: Landing) -> float | None:
     return t_td if t_td is not None and math.isfinite(t_td) else None
 
 
-def _mark_touchdown(ax, t_td: float | None) -> None:
+def _mark_touchdown(ax, t_td: float | None, landing: Landing | None = None) -> None:
+    """The touchdown, and the controller's first fault if it latched one."""
     if t_td is not None:
         ax.axvline(t_td, color="0.6", lw=0.8, ls="--", label=f"touchdown {t_td:.3f} s")
+    t_fault = landing.summary.get("first_fault_time_s") if landing is not None else None
+    if t_fault is not None and math.isfinite(t_fault):
+        ax.axvline(t_fault, color="tab:red", lw=0.8, ls=":", label=f"FAULT {landing.summary['first_fault']} "
+                                                                     f"{t_fault:.3f} s")
 
 
 def _save(plt, fig, caption: str, title: str, path: pathlib.Path) -> pathlib.Path:
@@ -113,7 +121,7 @@ def body_height_figure(landing: Landing, outdir: pathlib.Path) -> pathlib.Path:
     plt, s, t_td = _pyplot(), landing.series, _touchdown(landing)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(s["t_s"], s["y_b_m"], lw=1.2, label="body CoM $y_b$")
-    _mark_touchdown(ax, t_td)
+    _mark_touchdown(ax, t_td, landing)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("height [m]")
     ax.grid(alpha=0.3)
@@ -139,7 +147,7 @@ def foot_position_figure(landing: Landing, outdir: pathlib.Path) -> pathlib.Path
         after = s["y_f_m"][t >= t_td] * 1e3
         ax2.set_ylim(min(-1.0, 1.2 * after.min()), max(1.0, 1.2 * after.max()))
     for ax in (ax1, ax2):
-        _mark_touchdown(ax, t_td)
+        _mark_touchdown(ax, t_td, landing)
         ax.grid(alpha=0.3)
     return _save_landing(plt, fig, landing, "foot_position", outdir)
 
@@ -152,7 +160,7 @@ def _full_and_zoomed(landing: Landing, outdir: pathlib.Path, curves, ylabel: str
     for ax, window in ((ax1, None), (ax2, window_s)):
         for column, label in curves:
             ax.plot(s["t_s"], s[column], lw=1.0, label=label)
-        _mark_touchdown(ax, t_td)
+        _mark_touchdown(ax, t_td, landing)
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         if window is not None and t_td is not None:

@@ -84,6 +84,8 @@ void lrt_sim_metrics_reset(lrt_sim_metrics *m)
     m->max_airborne_com_velocity = -INFINITY;
     m->max_airborne_com_velocity_time = NAN;
     m->last_unsettled_time = NAN;
+    m->activation_time = m->first_fault_time = NAN;
+    m->first_fault = 0;
     m->status_union = 0;
     m->saturated_ticks = 0;
     for (i = 0; i < LRT_LOG_COLUMNS; ++i) m->previous[i] = NAN;
@@ -187,6 +189,11 @@ void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const doubl
         m->peak_f_imp_time = t;
     }
     if (row[LRT_LOG_F_IMP] < m->min_f_imp) m->min_f_imp = row[LRT_LOG_F_IMP];
+    if (isnan(m->activation_time) && row[LRT_LOG_LIFECYCLE] == (double)LRT_LIFECYCLE_ACTIVE) m->activation_time = t;
+    if (isnan(m->first_fault_time) && row[LRT_LOG_LIFECYCLE] == (double)LRT_LIFECYCLE_FAULT) {
+        m->first_fault_time = t;
+        m->first_fault = (int32_t)row[LRT_LOG_FAULT];
+    }
     m->status_union |= status;
     if (status & LRT_STATUS_TORQUE_SATURATED) ++m->saturated_ticks;
     for (i = 0; i < LRT_LOG_COLUMNS; ++i) m->previous[i] = row[i];

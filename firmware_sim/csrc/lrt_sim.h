@@ -128,6 +128,9 @@ typedef struct {
                                          verdict compares it with the escape velocity */
     double max_airborne_com_velocity_time;
     double last_unsettled_time;     /* latest tick not (foot down and |dy_b| < settle_speed) */
+    double activation_time;         /* s: the first tick the controller was ACTIVE (NaN: never) */
+    double first_fault_time;        /* s: the first tick in FAULT (NaN: never) */
+    int32_t first_fault;            /* LRT_FAULT_* latched then (0: none) */
     uint32_t status_union;          /* OR of the law's status bits */
     int64_t saturated_ticks;
     double previous[LRT_LOG_COLUMNS]; /* the last tick's row (for the touchdown interpolation) */
