@@ -90,7 +90,11 @@ static int32_t law_fault(const lrt_supervisor_config *cfg, const lrt_controller 
                          const lrt_supervisor_input *in)
 {
     if (in->status & (LRT_STATUS_NONFINITE_INPUT | LRT_STATUS_NONFINITE_OUTPUT)) return LRT_FAULT_NONFINITE;
-    s->beyond_limit = beyond_joint_limit(cfg, ctl, in->q) ? s->beyond_limit + 1 : 0;
+    if (!beyond_joint_limit(cfg, ctl, in->q)) {
+        s->beyond_limit = 0;
+    } else if (s->beyond_limit < cfg->joint_limit_hold) {
+        ++s->beyond_limit;
+    }
     if (s->beyond_limit >= cfg->joint_limit_hold) return LRT_FAULT_JOINT_LIMIT;
     if (cfg->latch_torque_saturated && (in->status & LRT_STATUS_TORQUE_SATURATED)) return LRT_FAULT_TORQUE_SATURATED;
     if (cfg->latch_near_singular && (in->status & LRT_STATUS_NEAR_SINGULAR)) return LRT_FAULT_NEAR_SINGULAR;
@@ -111,7 +115,11 @@ int32_t lrt_supervisor_step(const lrt_supervisor_config *cfg, const lrt_controll
         if (fault != LRT_FAULT_NONE) enter(s, LRT_LIFECYCLE_FAULT, fault);
     }
     if (s->lifecycle == LRT_LIFECYCLE_FAULT) return s->lifecycle;
-    s->fresh_streak = all_fresh(in) ? s->fresh_streak + 1 : 0;
+    if (!all_fresh(in)) {
+        s->fresh_streak = 0;
+    } else if (s->fresh_streak < cfg->arm_fresh) { /* saturated: no overflow on a long wait */
+        ++s->fresh_streak;
+    }
     if (s->lifecycle == LRT_LIFECYCLE_INACTIVE) {
         if (!(s->arm_requested && in->law_evaluated && s->fresh_streak >= cfg->arm_fresh)) return s->lifecycle;
         enter(s, LRT_LIFECYCLE_ACTIVE, LRT_FAULT_NONE);

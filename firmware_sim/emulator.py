@@ -5,9 +5,10 @@ last valid command for at most the stale budget, then zero torque, as a motor dr
 watchdog would) -> Plant.advance -> sensors -> HipState, KneeState, FootForce frames (in that
 order, one alive counter per tick). Two modes:
 
-- lockstep: the node drives time. The plant publishes tick k's frames and advances one tick per
-  TorqueCommand frame that arrives, valid or not (zero-torque commands of an inactive node
-  included); no timeout advances it. Deterministic, faster than real time.
+- lockstep: the node drives time. The plant publishes its first tick once the node says it is
+  here (ControllerStatus), then advances one tick per TorqueCommand frame that arrives, valid or
+  not (zero-torque commands of an inactive node included); no timeout advances it.
+  Deterministic, faster than real time.
 - real time: the plant follows the wall clock at 1 kHz on absolute deadlines, publishes
   every tick and applies the newest command; a late wake-up is caught up by stepping the
   missed ticks (counted).
@@ -52,10 +53,9 @@ class PlantSettings:
         "ticks, then zero torque (default: the lander file's supervisor.stale_budget_ticks)", int)
     peer_limit_s: float = setting(30.0, "--peer-limit", "no command for this long, s, once the node was heard: "
                                                         "zero torque, the run ends with exit code 4")
-    resend_s: float = setting(0.5, "--resend", "lockstep: repeat tick 0's frames until a command, s")
 
     def __post_init__(self):
-        for name in ("peer_limit_s", "resend_s"):
+        for name in ("peer_limit_s",):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 < v <= MAX_WAIT_S):
                 raise ValueError(f"{name} = {v!r} s must be in (0, {MAX_WAIT_S:g}] s")
@@ -193,30 +193,29 @@ class PlantEmulator:
 
     # ------------------------------------------------------------------ drivers
     def run_lockstep(self, stop=lambda: False, poll_s: float = 0.2) -> PlantReport:
+        """One tick per TorqueCommand frame. The first tick is published once the node says it is
+        here (its ControllerStatus), so that it is published once, to a node that listens."""
         self.report.mode = "lockstep"
-        resend_ns = self.settings.resend_s * 1e9
-        self.publish_state(True)
-        last_publish = monotonic_ns()
+        node_status_id = self.protocol["ControllerStatus"].frame_id
+        started = False
         while self.report.ticks < self.n_ticks:
             if stop():
                 return self._finish(True, "stop")
-            frame = self.io.recv(min(poll_s, self.settings.resend_s))
-            now = monotonic_ns()
-            if frame is not None and self.take_command(frame):
+            frame = self.io.recv(poll_s)
+            if frame is not None and not started and frame.frame_id == node_status_id:
+                started = True
+                self.publish_state(True)
+                continue
+            if frame is not None and started and self.take_command(frame):
                 if not self.step():
                     return self._finish(True, "diverged")
                 if self.report.ticks < self.n_ticks:
                     self.publish_state(True)
                 if self.report.ticks % STATUS_EVERY_TICKS == 0:
                     self.publish_status(True)
-                last_publish = now
                 continue
-            if self._peer_lost(now):
+            if self._peer_lost(monotonic_ns()):
                 return self._finish(True, "peer_limit")
-            # Until the first command, the node may not be listening yet: say tick 0 again.
-            if self.last_heard_ns is None and now - last_publish > resend_ns:
-                self.publish_state(True)
-                last_publish = now
         return self._finish(True, "end")
 
     def run_realtime(self, stop=lambda: False) -> PlantReport:

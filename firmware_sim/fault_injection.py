@@ -124,7 +124,7 @@ class FaultInjectingBus(can.BusABC):
         index, self._index = self._index, self._index + 1
         data = bytes(msg.data)
         counter = data[1] & 0x0F if len(data) > 1 else 0
-        previous = self._last_counter.get(msg.arbitration_id, counter)
+        previous = self._last_counter.get(msg.arbitration_id)
         self._last_counter[msg.arbitration_id] = counter
         if self._frozen:
             return
@@ -133,7 +133,7 @@ class FaultInjectingBus(can.BusABC):
         fault = self.plan.schedule.get(index)
         if fault is None and self.plan.rate and index >= self._quiet_until and self.rng.random() < self.plan.rate:
             fault = self.rng.choice(self.plan.classes)
-        if fault is None or not self._applies(fault, msg):
+        if fault is None or not self._applies(fault, msg) or (fault == FaultClass.STUCK_COUNTER and previous is None):
             self._put(msg)
         else:
             self._inject(fault, msg, name, index, previous)
@@ -169,7 +169,7 @@ class FaultInjectingBus(can.BusABC):
             return True
         return False
 
-    def _inject(self, fault: FaultClass, msg: can.Message, name: str, index: int, previous: int) -> None:
+    def _inject(self, fault: FaultClass, msg: can.Message, name: str, index: int, previous: int | None) -> None:
         on_bus, counted = 1, COUNTED_AS[fault]
         if fault == FaultClass.DROP:
             if self.lockstep:

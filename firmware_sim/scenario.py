@@ -62,7 +62,8 @@ class Scenario(Schema):
     duration_s: float = quantity("s", "simulated time", gt=0.0, le=1e5)
     contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
         ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
-    arm_delay_ticks: int = quantity("tick", "zero torque for this many ticks before the law is applied", default=0,
+    arm_delay_ticks: int = quantity("tick", "the ground's arm request arrives at this tick; the controller is "
+                                    "ACTIVE once every input has been fresh for supervisor.arm_fresh_ticks", default=0,
                                     ge=0, le=10**7)
     torque_resolution_nm: float = quantity("N m", "command resolution (0: exact)", default=0.0, ge=0.0, le=100.0)
     substeps_per_tick: int = quantity("1", "RK4 steps of the plant per 1 ms tick", default=DEFAULT_SUBSTEPS, ge=1, le=1000)

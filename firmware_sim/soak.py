@@ -60,7 +60,7 @@ def soak(scenario: pathlib.Path, ticks: int, seed: int = 1, rate: float = 0.01, 
     plant_bus = FaultInjectingBus(canbus.open_bus("virtual", channel), p, plant_plan, seed=seed)
     node_bus = FaultInjectingBus(canbus.open_bus("virtual", channel), p, node_plan, seed=seed + 1)
     node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(peer_limit_s=60.0), armed=True)
-    plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=60.0, resend_s=60.0))
+    plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=60.0))
     ground = _Ground(node, plant, p)
     t0 = time.perf_counter()
     try:

@@ -226,6 +226,8 @@ def cmd_node(args: argparse.Namespace) -> int:
     timing = report.timing or {}
     say(f"node: {report.ticks} ticks, {timing.get('misses', 0)} missed, final {node.state.name} "
         f"{node.fault.name}, rejected {report.rejected.by_reason() or 'none'}, ended by {report.ended_by}")
+    if node.peer_diverged:
+        say("node: the plant reported that its state diverged (PlantStatus Diverged): the run is not a landing")
     if report.ended_by == "peer_limit":
         say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)")
         return EXIT_PEER_LOST

@@ -37,6 +37,7 @@ NODE_COMMAND_REQUESTS = {1: Request.ARM, 2: Request.DISARM, 3: Request.RESET}
 COMMAND_STATUS_BITS = (Status.TORQUE_SATURATED, Status.NEAR_SINGULAR, Status.JOINT_LIMIT,
                        Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT)
 MAX_WAIT_S = 3600.0  # the longest watchdog or peer limit accepted
+MAX_AGE_TICKS = 2**30  # an input's age, capped (the supervisor's int32; any age past the budget is stale)
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,9 @@ class NodeSettings:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 < v <= MAX_WAIT_S):
                 raise ValueError(f"{name} = {v!r} s must be in (0, {MAX_WAIT_S:g}] s")
+        if self.peer_limit_s < self.watchdog_s:
+            raise ValueError(f"peer_limit_s = {self.peer_limit_s!r} s must not be shorter than watchdog_s = "
+                             f"{self.watchdog_s!r} s: the node must reach its safe state before the run ends")
         if not (0 < self.period_s <= 1.0 and self.status_every_ticks >= 1):
             raise ValueError(f"invalid node settings: {self}")
 
@@ -212,7 +216,7 @@ class ControllerNode:
             law = self.controller.torque(q1, q2, dq1, dq2, f_imp, f_f)
         else:
             q1 = q2 = 0.0
-        ages = [tick - k.fresh_tick if k.seen else -1 for k in kinds]
+        ages = [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in kinds]
         before = (self.state, self.fault)
         tau = self.supervisor.step(law, q1, q2, ages, peer_alive, int(self._pending))
         self._pending = Request.NONE
@@ -226,11 +230,12 @@ class ControllerNode:
         return tau
 
     def _restart_inputs(self) -> None:
-        """After a reset of a latched fault: every input and the peer start afresh."""
+        """After a reset of a latched fault: every input starts afresh, and the peer's watchdog
+        from now (a plant that stays silent is caught again)."""
         for kind in self.kinds.values():
             kind.acceptance.reset()
             kind.seen = False
-        self.peer_seen_ns = None
+        self.peer_seen_ns = monotonic_ns()
 
     # ------------------------------------------------------------------ frames out
     def command_frame(self, tau: tuple[float, float]) -> bytes:
@@ -295,8 +300,10 @@ def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lamb
 
 
 def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, poll_s: float = 0.2) -> NodeReport:
-    """The node driven by the plant. A tick is closed by the arrival of one frame of each state
-    kind, valid or not, and answered by one command; no timeout closes a tick. Before the plant
+    """The node driven by the plant. The node says it is here (ControllerStatus, repeated until the
+    plant is heard) and the plant publishes its first tick once it hears that, so that tick is
+    published once. A tick is closed by the arrival of one frame of each state kind, valid or not,
+    and answered by one command; no timeout closes a tick. Before the plant
     is first heard the node waits; once heard, a silence of peer_limit_s latches FAULT
     PEER_TIMEOUT, sends that tick's zero-torque command and ends the run (``ended_by``
     "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a replayed recording."""
@@ -304,10 +311,12 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
     cmd_id = node.protocol["TorqueCommand"].frame_id
     status_id = node.protocol["ControllerStatus"].frame_id
     state_ids = {node.protocol[n].frame_id for n in STATE_FRAMES}
+    plant_ids = state_ids | {node.protocol["PlantStatus"].frame_id}  # what says the plant is alive
     every = node.settings.status_every_ticks
     heard_ns: int | None = None
     tick = 0
     node.report.ended_by = "ticks"
+    io.send(status_id, node.status_frame())  # here: the plant waits for this before its first tick
     while tick < n_ticks:
         arrived: set[int] = set()
         read_ns = 0
@@ -319,6 +328,8 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             frame = io.recv(poll_s)
             now = monotonic_ns()
             if frame is None:
+                if heard_ns is None:  # the plant publishes its first tick once it hears the node
+                    io.send(status_id, node.status_frame())
                 if getattr(io, "exhausted", False):  # a replayed recording has ended
                     node.report.ended_by = "end_of_recording"
                     break
@@ -326,7 +337,8 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
                     peer_alive = False
                     break
                 continue
-            heard_ns = now
+            if frame.frame_id in plant_ids:
+                heard_ns = now
             if frame.frame_id in state_ids:
                 arrived.add(frame.frame_id)
             node.ingest(frame.frame_id, frame.data, tick)

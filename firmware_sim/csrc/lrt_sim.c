@@ -243,7 +243,12 @@ static uint32_t controller_tick(const lrt_sim_config *cfg, lrt_sim_state *st, co
             for (c = 0; c < 2; ++c) st->held[INPUT_COMPONENTS[k][c]] = meas[INPUT_COMPONENTS[k][c]];
             st->last_valid[k] = st->tick;
         }
-        in.input_age[k] = st->last_valid[k] < 0 ? -1 : (int32_t)(st->tick - st->last_valid[k]);
+        if (st->last_valid[k] < 0) {
+            in.input_age[k] = -1;
+        } else {
+            const int64_t age = st->tick - st->last_valid[k];
+            in.input_age[k] = age < INT32_MAX ? (int32_t)age : INT32_MAX;
+        }
         if (st->last_valid[k] < 0) in.law_evaluated = 0;
     }
     in.status = 0;

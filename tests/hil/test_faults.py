@@ -53,7 +53,7 @@ def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | Non
         node_bus = injectors["node"] = FaultInjectingBus(node_bus, p, node_plan, seed=2)
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(peer_limit_s=PEER_LIMIT_S), armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S, resend_s=30.0))
+        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
         th = threading.Thread(target=run_lockstep, args=(node, canbus.frame_io(node_bus), plant.n_ticks + 1), daemon=True)
         th.start()
         plant.run_lockstep()
@@ -98,6 +98,16 @@ def test_a_delay_or_a_reorder_of_two_kinds_changes_nothing(clean, fault):
     assert node.report.rejected.total == 0 and node.report.lost == {}
     np.testing.assert_array_equal(plant.log, clean[1].log)
     assert node.report.transitions == clean[0].report.transitions
+
+
+def test_a_slow_first_command_changes_nothing(clean):
+    """The plant publishes its first tick once, when the node says it is here; a node whose first
+    command is slow gets no second copy of that tick to take for a new one."""
+    node, plant, inj = lockstep(scenario(), node_plan=commands({0: FaultClass.DELAY}, delay_s=0.8))
+    assert [e.fault for e in inj["node"].log] == [FaultClass.DELAY]
+    assert node.report.rejected.total == 0
+    np.testing.assert_array_equal(plant.log, clean[1].log)
+    assert node.report.ticks == clean[0].report.ticks
 
 
 @pytest.mark.parametrize("ticks", [2, 3, 5])

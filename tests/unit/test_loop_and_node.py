@@ -140,3 +140,22 @@ def test_node_and_plant_settings_refuse_unbounded_waits():
             NodeSettings(peer_limit_s=bad)
         with pytest.raises(ValueError, match="watchdog_s"):
             NodeSettings(watchdog_s=bad)
+
+
+def test_a_reset_restarts_the_watchdog_so_a_dead_plant_is_caught_again(lander, case_a):
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(watchdog_s=0.05), armed=True)
+    feed(node, p, 0, (0.7, 0.0), (0.7, 0.0), (0.0, 0.0))
+    node.update(0, monotonic_ns())
+    node.update(1, monotonic_ns() + int(0.2e9))
+    assert node.fault == Fault.PEER_TIMEOUT
+    node.request(Request.RESET)
+    node.update(2, monotonic_ns())
+    assert node.state == Lifecycle.INACTIVE
+    node.update(3, monotonic_ns() + int(0.2e9))  # still no plant
+    assert (node.state, node.fault) == (Lifecycle.FAULT, Fault.PEER_TIMEOUT)
+
+
+def test_a_peer_limit_shorter_than_the_watchdog_is_refused():
+    with pytest.raises(ValueError, match="must not be shorter than watchdog_s"):
+        NodeSettings(watchdog_s=0.1, peer_limit_s=0.05)
