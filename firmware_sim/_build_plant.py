@@ -29,6 +29,7 @@ ffibuilder.set_source(
     '#include "lrt_plant.h"\n#include "lrt_sim.h"\n',
     sources=[f"csrc/{name}" for name in _core_builder.SOURCES]
     + ["firmware_sim/csrc/lrt_plant.c", "firmware_sim/csrc/lrt_sim.c"],
+    depends=sorted(str(p.relative_to(ROOT)) for d in ("csrc", "firmware_sim/csrc") for p in (ROOT / d).glob("*.h")),
     include_dirs=["csrc", "firmware_sim/csrc"],
     extra_compile_args=["-O2", "-std=c99"],
     libraries=["m"],

@@ -90,12 +90,14 @@ class LoadedScenario:
         """The plant's leg: the model's, scaled by the mismatch, under the scenario's gravity."""
         leg, mis = self.lander.leg, self.scenario.plant
 
+        # model_copy: the true lander is the world's, not a configuration the controller must accept.
         def seg(s: config.Segment) -> config.Segment:
-            return config.Segment(mass_kg=s.mass_kg * mis.segment_mass_scale, length_m=s.length_m,
-                                  inertia_kgm2=s.inertia_kgm2 * mis.inertia_scale)
+            return s.model_copy(update={"mass_kg": s.mass_kg * mis.segment_mass_scale,
+                                        "inertia_kgm2": s.inertia_kgm2 * mis.inertia_scale})
 
-        return config.Leg(body_mass_kg=leg.body_mass_kg * mis.body_mass_scale, hip_segment=seg(leg.hip_segment),
-                          knee_segment=seg(leg.knee_segment), gravity_mps2=self.scenario.gravity_mps2)
+        return leg.model_copy(update={"body_mass_kg": leg.body_mass_kg * mis.body_mass_scale,
+                                      "hip_segment": seg(leg.hip_segment), "knee_segment": seg(leg.knee_segment),
+                                      "gravity_mps2": self.scenario.gravity_mps2})
 
     def with_overrides(self, gains: config.GainsConfig | None = None, **fields) -> "LoadedScenario":
         """A copy with other gains and/or scenario fields replaced (sections as partial dicts), validated again."""

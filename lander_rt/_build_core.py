@@ -31,6 +31,8 @@ ffibuilder.set_source(
     "\n".join(f'#include "{name}"' for name in HEADERS),
     # Relative paths: setuptools builds from the project root.
     sources=[f"csrc/{name}" for name in SOURCES],
+    # Every header, so that a changed header (lrt_bounds.h, regenerated) recompiles the sources.
+    depends=sorted(f"csrc/{p.name}" for p in CSRC.glob("*.h")),
     include_dirs=["csrc"],
     extra_compile_args=["-O2", "-std=c99"],
     libraries=["m"],

@@ -4,18 +4,19 @@ Every key has a type, a unit, bounds and a one-line meaning, declared once
 here with pydantic; the same declarations produce the error messages and
 ``lander-rt schema``. A file loads whole or not at all: any unknown, missing,
 mistyped, out-of-range or duplicated key raises :class:`ConfigError` naming
-the file, the key, the value and the allowed range, and nothing is returned.
+the file, the key, the value and the allowed range, and nothing is returned. Files are read as
+YAML 1.2 within stated limits (``lander_rt.strict_yaml``).
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 import pathlib
-import re
 from typing import Any, Iterator, Literal, TypeVar
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from lander_rt import strict_yaml
 
 __all__ = [
     "ConfigError",
@@ -78,15 +79,15 @@ class Schema(BaseModel):
 class Segment(Schema):
     """One leg segment; its CoM is at mid-length (paper, Section 2)."""
 
-    mass_kg: float = quantity("kg", "segment mass m_i", gt=0.0, le=1e5)
-    length_m: float = quantity("m", "segment length l_i", gt=0.0, le=100.0)
+    mass_kg: float = quantity("kg", "segment mass m_i", ge=1e-3, le=1e5)
+    length_m: float = quantity("m", "segment length l_i", ge=1e-3, le=100.0)
     inertia_kgm2: float = quantity("kg m^2", "moment of inertia I_i about the segment CoM", ge=0.0, le=1e6)
 
 
 class Leg(Schema):
     """The controller's model of one leg and the body share it carries (Figure 1)."""
 
-    body_mass_kg: float = quantity("kg", "body mass m_b seen by one leg (a third of the lander)", gt=0.0, le=1e6)
+    body_mass_kg: float = quantity("kg", "body mass m_b seen by one leg (a third of the lander)", ge=1e-3, le=1e6)
     hip_segment: Segment = Field(..., description="segment 1, hinged to the body at the hip")
     knee_segment: Segment = Field(..., description="segment 2, from the knee to the foot")
     gravity_mps2: float = quantity("m/s^2", "gravity g assumed by the controller's model, along -y", ge=0.0, le=100.0)
@@ -107,15 +108,15 @@ class ControllerSettings(Schema):
         "compress_under_load reproduces the paper's figures; paper_literal is -f_ex,y as printed",
     )
     singular_sin_min: float = quantity(
-        "1", "knee-singularity guard: below this |sin q2| the determinant of Eq. (13) is held", gt=0.0, le=0.5
+        "1", "knee-singularity guard: below this |sin q2| the determinant of Eq. (13) is held", ge=1e-3, le=0.5
     )
 
 
 class TorqueLimits(Schema):
     """Actuator saturation applied to the command (not the search criteria of Section 4)."""
 
-    hip_nm: float = quantity("N m", "hip torque limit |tau_1|", gt=0.0, le=1e6)
-    knee_nm: float = quantity("N m", "knee torque limit |tau_2|", gt=0.0, le=1e6)
+    hip_nm: float = quantity("N m", "hip torque limit |tau_1|", ge=1e-3, le=1e6)
+    knee_nm: float = quantity("N m", "knee torque limit |tau_2|", ge=1e-3, le=1e6)
 
 
 class JointLimits(Schema):
@@ -208,8 +209,8 @@ class GroundConfig(Schema):
 class GainsConfig(Schema):
     """configs/gains/*.yaml: one impedance parameter set of Eq. (9) (Table 2)."""
 
-    m_fx_kg: float = quantity("kg", "horizontal impedance mass m_fx", gt=0.0, le=1e6)
-    m_fy_kg: float = quantity("kg", "vertical impedance mass m_fy", gt=0.0, le=1e6)
+    m_fx_kg: float = quantity("kg", "horizontal impedance mass m_fx", ge=1e-3, le=1e6)
+    m_fy_kg: float = quantity("kg", "vertical impedance mass m_fy", ge=1e-3, le=1e6)
     b_fx_nspm: float = quantity("N s/m", "horizontal impedance damping b_fx", ge=0.0, le=1e8)
     b_fy_nspm: float = quantity("N s/m", "vertical impedance damping b_fy", ge=0.0, le=1e8)
     k_fx_npm: float = quantity("N/m", "horizontal impedance stiffness k_fx", ge=0.0, le=1e9)
@@ -218,40 +219,7 @@ class GainsConfig(Schema):
 
 SCHEMAS: dict[str, type[Schema]] = {"lander": LanderConfig, "ground": GroundConfig, "gains": GainsConfig}
 
-# --------------------------------------------------------------------------- YAML
-# YAML 1.2 floats: PyYAML (YAML 1.1) reads "1e4" as a string, which users type.
-_FLOAT_12 = re.compile(
-    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-    re.X,
-)
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys and reads YAML 1.2 floats."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
-        seen: dict[Any, yaml.Node] = {}
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    "while reading a mapping", node.start_mark, f"duplicate key {key!r}", key_node.start_mark
-                )
-            seen[key] = key_node
-        return super().construct_mapping(node, deep=deep)
-
-
-_StrictLoader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
-    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _StrictLoader.construct_mapping)
-
+# --------------------------------------------------------------------------- loading
 T = TypeVar("T", bound=Schema)
 
 
@@ -291,8 +259,15 @@ def _describe(info: Any) -> str:
     return info.description or "a section"
 
 
+def _value(v: Any, n: int = 60) -> str:
+    """A value as a message shows it: its repr, cut short (a message stays one line whatever the value)."""
+    text = repr(v)
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
 def _problems(model: type[BaseModel], err: ValidationError) -> Iterator[str]:
     for e in err.errors():
+        e = {**e, "input": _Shown(_value(e.get("input")))}
         loc = tuple(p for p in e["loc"] if isinstance(p, str))
         key = ".".join(loc)
         if e["type"] == "extra_forbidden":
@@ -317,6 +292,13 @@ def _problems(model: type[BaseModel], err: ValidationError) -> Iterator[str]:
             yield f"key '{key}': {e['msg']}"
 
 
+class _Shown(str):
+    """An input already shown as text: its repr is itself (so the messages' {!r} show it once)."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
 def parse(kind_or_model: str | type[T], data: Any, source: str = "<data>") -> T:
     """Validate already-read data against a schema; raise ConfigError naming ``source``."""
     model = SCHEMAS[kind_or_model] if isinstance(kind_or_model, str) else kind_or_model
@@ -329,16 +311,15 @@ def parse(kind_or_model: str | type[T], data: Any, source: str = "<data>") -> T:
 
 
 def load(kind_or_model: str | type[T], path: str | pathlib.Path) -> T:
-    """Read and validate one YAML file: the whole config, or ConfigError and nothing."""
+    """Read (YAML 1.2, within the limits of lander_rt.strict_yaml) and validate one file: the
+    whole config, or ConfigError and nothing."""
     path = pathlib.Path(path)
     try:
-        text = path.read_text()
+        data = strict_yaml.read(path)
     except OSError as err:
         raise ConfigError(str(path), [f"cannot read: {err.strerror}"]) from None
-    try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as err:
-        raise ConfigError(str(path), [f"not valid YAML: {err}".replace("\n", " ")]) from None
+    except strict_yaml.YamlProblem as err:
+        raise ConfigError(str(path), [str(err)]) from None
     return parse(kind_or_model, data, str(path))
 
 

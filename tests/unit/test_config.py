@@ -52,7 +52,7 @@ def error_of(kind, path) -> str:
 def test_out_of_range_names_file_key_value_and_range(tmp_path):
     p = write(tmp_path, lander_text(**{"body_mass_kg: 30.0": "body_mass_kg: -3.0"}))
     msg = error_of("lander", p)
-    assert str(p) in msg and "leg.body_mass_kg" in msg and "-3.0" in msg and "(0, 1e+06] kg" in msg
+    assert str(p) in msg and "leg.body_mass_kg" in msg and "-3.0" in msg and "[0.001, 1e+06] kg" in msg
 
 
 def test_unknown_key_is_an_error_and_lists_allowed(tmp_path):
@@ -71,7 +71,7 @@ def test_wrong_type_is_an_error(tmp_path):
     for bad in ("'ten'", "true", "[1, 2]", "null"):
         p = write(tmp_path, f"m_fx_kg: {bad}\nm_fy_kg: 10\nb_fx_nspm: 1\nb_fy_nspm: 1\nk_fx_npm: 1\nk_fy_npm: 1\n")
         msg = error_of("gains", p)
-        assert "key 'm_fx_kg'" in msg and "(0, 1e+06] kg" in msg, bad
+        assert "key 'm_fx_kg'" in msg and "[0.001, 1e+06] kg" in msg, bad
 
 
 @pytest.mark.parametrize("bad", [".nan", ".inf", "-.inf"])
@@ -155,3 +155,70 @@ def test_schema_rows_cover_every_leaf_with_unit_and_meaning():
     assert len(rows) == 24  # leg 8, controller 4, torque limits 2, joint limits 4, supervisor 6
     for key, unit, allowed, meaning in rows:
         assert unit and allowed and meaning, key
+
+
+# ---------------------------------------------------------------------- files that cannot lie
+GAINS = "m_fx_kg: 10\nm_fy_kg: 10\nb_fx_nspm: 1000\nb_fy_nspm: 1000\nk_fx_npm: 8\n"
+
+
+@pytest.mark.parametrize("text", ["1:30", "0b101", "1_000", "0x"])
+def test_yaml_1_1_numbers_are_not_read_as_numbers(tmp_path, text):
+    """YAML 1.1 reads 1:30 as 90 (sexagesimal) and 0b101 as 5; here they are strings, refused by name."""
+    msg = error_of("gains", write(tmp_path, GAINS + f"k_fy_npm: {text}\n"))
+    assert f"key 'k_fy_npm': value '{text}' is not allowed" in msg
+
+
+def test_yaml_1_2_integers_and_flags(tmp_path):
+    g = config.load_gains(write(tmp_path, GAINS + "k_fy_npm: 010\n"))
+    assert g.k_fy_npm == 10.0  # YAML 1.2: decimal, not octal 8
+    assert config.load_gains(write(tmp_path, GAINS + "k_fy_npm: 0x10\n")).k_fy_npm == 16.0
+    text = lander_text(**{"latch_near_singular: false": "latch_near_singular: yes"})
+    assert "key 'supervisor.latch_near_singular': value 'yes'" in error_of("lander", write(tmp_path, text))
+
+
+@pytest.mark.parametrize("key, shown", [("[1, 2]", "a sequence"), ("{a: 1}", "a mapping"), ("1", "'1'"),
+                                        ("true", "'true'"), ("null", "'null'"), ("~", "'~'")])
+def test_a_key_that_is_not_a_name_is_named_and_refused(tmp_path, key, shown):
+    msg = error_of("gains", write(tmp_path, GAINS + f"? {key}\n: 3\n"))
+    assert f"key {shown} is not a name" in msg and msg.count("\n") == 0
+
+
+def test_files_that_are_not_configurations_are_refused_in_one_line(tmp_path):
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes(b"m_fx_kg: 10 # \xe9t\xe9\n")
+    assert "not UTF-8 text (byte 0xe9" in error_of("gains", p)
+    deep = write(tmp_path, "a: " + "[" * 200 + "]" * 200 + "\n")
+    assert "nested deeper than 32 levels" in error_of("gains", deep)
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [{', '.join([f'*{p}'] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+    assert "more than 10000 values once aliases are expanded" in error_of("gains", write(tmp_path, bomb))
+    big = tmp_path / "big.yaml"
+    big.write_text("# " + "x" * (1 << 20) + "\n")
+    assert "a configuration file is at most 1048576 bytes" in error_of("gains", big)
+    assert "not a regular file" in error_of("gains", tmp_path)
+
+
+def test_a_fifo_or_dev_zero_neither_hangs_nor_exhausts_memory(tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    assert "not a regular file" in error_of("gains", fifo)  # refused before any read: no hang
+    assert "not a regular file" in error_of("gains", "/dev/zero")
+
+
+def test_a_huge_value_makes_a_short_message(tmp_path):
+    msg = error_of("gains", write(tmp_path, GAINS + "k_fy_npm: [" + ", ".join(["1"] * 5000) + "]\n"))
+    assert "key 'k_fy_npm'" in msg and len(msg) < 400 and msg.count("\n") == 0
+
+
+@pytest.mark.parametrize("old, new, key", [
+    ("  body_mass_kg: 30.0", "  body_mass_kg: 1.0e-200", "leg.body_mass_kg"),
+    ("    length_m: 1.0", "    length_m: 1.0e-170", "leg.hip_segment.length_m"),
+    ("  singular_sin_min: 0.05", "  singular_sin_min: 1.0e-300", "controller.singular_sin_min"),
+    ("  hip_nm: 10000.0", "  hip_nm: 1.0e-300", "torque_limits.hip_nm"),
+])
+def test_degenerate_values_are_refused_by_physical_bounds(tmp_path, old, new, key):
+    """Values that pass a mere > 0 and make the law return zero torque or NaN."""
+    msg = error_of("lander", write(tmp_path, lander_text(**{old: new})))
+    assert f"key '{key}'" in msg and "[0.001," in msg
