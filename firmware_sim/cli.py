@@ -44,6 +44,25 @@ def _figure_and_progress_modules(args: argparse.Namespace) -> list[str]:
     return ([] if args.no_figures else ["matplotlib"]) + ([] if args.no_progress else ["tqdm"])
 
 
+# ---------------------------------------------------------------------- check, schema: the ground's kinds of file
+def scenario_kind():
+    """``lander-rt check scenario`` / ``schema scenario``: a scenario and the files it names."""
+    from firmware_sim.scenario import Scenario, load_scenario, release_foot_height_m
+    from lander_rt.config import ConfigKind
+
+    return ConfigKind(Scenario, load_scenario, lambda sc: f"lander {sc.scenario.lander}, gains {sc.scenario.gains}, "
+                      f"ground {sc.scenario.ground}; foot {release_foot_height_m(sc):.4g} m above ground at release")
+
+
+def sweep_kind():
+    """``lander-rt check sweep`` / ``schema sweep``: a sweep, its base scenario and every gain set it makes."""
+    from firmware_sim.sweep import SweepConfig, load_sweep
+    from lander_rt.config import ConfigKind
+
+    return ConfigKind(SweepConfig, load_sweep, lambda sw: f"{len(sw.gain_sets())} gain sets x "
+                      f"{len(sw.velocities())} velocities = {len(sw.points())} landings")
+
+
 # ---------------------------------------------------------------------- simulate
 def register_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="run a landing scenario in lockstep, with figures (ground side)")
@@ -63,10 +82,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
+    folder = output_folder(outdir, report.SIMULATION_FILES)
     t0 = time.perf_counter()
     landing = simulate(sc, progress=not args.no_progress)
     wall = time.perf_counter() - t0
-    paths = report.write_all(landing, outdir, figures=not args.no_figures)
+    written = folder.write(lambda staging: report.write_all(landing, staging, figures=not args.no_figures))
+    paths = {key: outdir / p.name for key, p in written.items()}
     print(report.summary_text(landing))
     simulated_s = len(landing.series["t_s"]) * PERIOD_S
     print(f"simulated {simulated_s:g} s in {wall:.2f} s of wall clock ({simulated_s / wall:.0f}x real time)")
@@ -75,6 +96,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"lander-rt simulate: {diverged_message(sc, landing.summary['diverged_at_s'])}", file=sys.stderr)
         return EXIT_FAULT
     return 0
+
+
+def output_folder(path: pathlib.Path, names):
+    """The run folder (firmware_sim/run_folder.py) at path, checked before the run (CommandError if unusable)."""
+    from firmware_sim import run_folder
+
+    return run_folder.prepare(path, names)
 
 
 def diverged_message(sc, at_s: float) -> str:
@@ -165,6 +193,7 @@ def cmd_plant(args: argparse.Namespace) -> int:
     from lander_rt.protocol.codec import default_protocol
 
     sc = load_scenario(args.scenario)
+    folder = output_folder(args.output, report.PLANT_FILES) if args.output else None
     stopping = stop_on_sigterm()
     with canbus.open_bus(args.interface, args.channel) as bus, \
             canbus.frame_io(bus, record=args.record, fast=not args.generic_io) as io:
@@ -182,14 +211,14 @@ def cmd_plant(args: argparse.Namespace) -> int:
         rep = emulator.run_lockstep(stop=stop) if args.lockstep else emulator.run_realtime(stop=stop)
         stop()
     if rep.ended_by == "peer_limit":  # no landing to judge: the run did not end
-        if args.output:
-            report.write_plant_run(None, emulator.log[: rep.ticks], rep.as_dict(), args.output)
+        if folder:
+            folder.write(lambda staging: report.write_plant_run(None, emulator.log[: rep.ticks], rep.as_dict(), staging))
         say(f"plant: {rep.ticks} ticks, {rep.commands} commands; no command for {emulator.settings.peer_limit_s:g} s "
             f"(--peer-limit): zero torque, no verdict")
         return EXIT_PEER_LOST
     landing = emulator.landing()
-    if args.output:
-        report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), args.output)
+    if folder:
+        folder.write(lambda staging: report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), staging))
     say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
         f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
     if rep.ended_by == "diverged":

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from firmware_sim.landing import N_COLUMNS, Landing, LandingMetrics, series_of, summarize
+from firmware_sim.landing import N_COLUMNS, Landing, LandingMetrics, allocate_log, series_of, summarize
 from firmware_sim.plant import Plant
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import Sensors
@@ -100,7 +100,7 @@ class PlantEmulator:
         self._command = protocol[COMMAND]
         self._status = protocol["PlantStatus"]
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
-        self.log = np.zeros((self.n_ticks, N_COLUMNS))
+        self.log = allocate_log(sc)
         self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
         self.report = PlantReport()
         self._commands = Acceptance(self._command, self.report.rejected, self.report.lost,

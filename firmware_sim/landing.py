@@ -18,12 +18,14 @@ Saturation is a flag (``saturated_ticks``), not a verdict.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from firmware_sim.plant import ffi, lib
 from firmware_sim.scenario import LoadedScenario
+from lander_rt import config
 from lander_rt.core import Fault
 from lander_rt.loop import PERIOD_S
 
@@ -51,6 +53,34 @@ INTEGER_COLUMNS = {"status": np.uint32, "lifecycle": np.int32, "fault": np.int32
 VERDICTS = ("diverged", "no_touchdown", "escape", "bounce", "soft")  # in order of precedence
 N_COLUMNS = lib.LRT_LOG_COLUMNS
 Y_B, DY_B, Y_F, T = lib.LRT_LOG_Y_B, lib.LRT_LOG_DY_B, lib.LRT_LOG_Y_F, lib.LRT_LOG_T
+
+
+# A flown landing keeps its whole series in memory (and writes it to series.csv): at most this
+# much, and at most half the memory free when the run starts. A sweep keeps no series.
+LOG_LIMIT_BYTES = 2 << 30
+
+
+def _free_memory_bytes() -> int | None:
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def allocate_log(sc: LoadedScenario) -> np.ndarray:
+    """The empty series of a whole flown run (ticks x N_COLUMNS), or ConfigError if it would not fit."""
+    n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
+    row_bytes = N_COLUMNS * 8
+    free = _free_memory_bytes()
+    limit = LOG_LIMIT_BYTES if free is None else min(LOG_LIMIT_BYTES, free // 2)
+    if n_ticks * row_bytes > limit:
+        fits_s = limit // row_bytes * PERIOD_S
+        raise config.ConfigError(str(sc.path), [
+            f"duration_s: {sc.scenario.duration_s:g} s would need a {n_ticks * row_bytes / 2**30:.1f} GiB series "
+            f"({row_bytes} B per 1 ms tick); at most {fits_s:.0f} s fit here (the smaller of "
+            f"{LOG_LIMIT_BYTES >> 30} GiB and half the free memory). Shorten duration_s, or sweep it: a sweep keeps "
+            f"no series"])
+    return np.zeros((n_ticks, N_COLUMNS), dtype=np.float64)
 
 
 @dataclass

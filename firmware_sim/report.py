@@ -189,6 +189,11 @@ def write_figures(landing: Landing, outdir: pathlib.Path) -> list[pathlib.Path]:
             torques_figure(landing, outdir), contact_force_figure(landing, outdir)]
 
 
+# Every file a run's folder may hold (firmware_sim/run_folder.py): a simulation's, a plant emulator's.
+SIMULATION_FILES = ("series.csv", "summary.json", "summary.txt", *(f"{k}.png" for k in FIGURES))
+PLANT_FILES = ("log.npy", "series.csv", "plant.json", "node.json")  # node.json: the node's, as `demo` puts it beside
+
+
 def write_all(landing: Landing, outdir: pathlib.Path, figures: bool = True) -> dict[str, pathlib.Path]:
     """Write series.csv, summary.json, summary.txt and the figures into outdir."""
     outdir.mkdir(parents=True, exist_ok=True)

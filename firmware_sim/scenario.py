@@ -105,18 +105,47 @@ class LoadedScenario:
         for key, value in fields.items():
             data[key] = {**data[key], **value} if isinstance(value, dict) else value
         scenario = config.parse(Scenario, data, f"{self.path} (overridden)")
-        return LoadedScenario(self.path, scenario, self.lander, gains or self.gains, self.ground)
+        return checked(LoadedScenario(self.path, scenario, self.lander, gains or self.gains, self.ground),
+                       f"{self.path} (overridden)")
+
+
+def release_foot_height_m(sc: LoadedScenario) -> float:
+    """y_f at release, Eq. (11): the foot's height above the ground (y = 0) before the fall."""
+    from lander_rt.core import LegModel
+
+    i = sc.scenario.initial
+    return float(LegModel(sc.lander.leg).foot_position([i.body_height_m, i.hip_rad, i.knee_rad])[1])
+
+
+def checked(sc: LoadedScenario, source: str) -> LoadedScenario:
+    """The scenario, if what no single file can say holds: the foot starts above the ground."""
+    y_f = release_foot_height_m(sc)
+    if not y_f > 0.0:
+        i = sc.scenario.initial
+        reach = i.body_height_m - y_f
+        raise config.ConfigError(source, [
+            f"initial: the foot starts at y_f = {y_f:.4g} m, not above the ground (y = 0): at hip_rad {i.hip_rad:g}, "
+            f"knee_rad {i.knee_rad:g} it hangs {reach:.4g} m below the body, so body_height_m must exceed "
+            f"{reach:.4g} m (now {i.body_height_m:g})"])
+    return sc
+
+
+def load_named(path: pathlib.Path, key: str, name: str, load):
+    """The file that ``path`` names under ``key`` (relative to path's folder), loaded; a missing one is
+    named with the key and where it was looked for (ConfigError)."""
+    p = pathlib.Path(name)
+    resolved = p if p.is_absolute() else path.parent / p
+    if not resolved.exists():
+        raise config.ConfigError(str(path), [
+            f"{key}: {name!r} not found (looked for {resolved.resolve()}; relative paths are relative to "
+            f"the folder of the file that names it)"])
+    return load(resolved)
 
 
 def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
     """Read a scenario and the lander, gains and ground files it names (ConfigError on any problem)."""
     path = pathlib.Path(path)
     scenario = config.load(Scenario, path)
-    base = path.parent
-
-    def resolve(name: str) -> pathlib.Path:
-        p = pathlib.Path(name)
-        return p if p.is_absolute() else base / p
-
-    return LoadedScenario(path, scenario, config.load_lander(resolve(scenario.lander)),
-                          config.load_gains(resolve(scenario.gains)), config.load_ground(resolve(scenario.ground)))
+    return checked(LoadedScenario(path, scenario, load_named(path, "lander", scenario.lander, config.load_lander),
+                                  load_named(path, "gains", scenario.gains, config.load_gains),
+                                  load_named(path, "ground", scenario.ground, config.load_ground)), str(path))

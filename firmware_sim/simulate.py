@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_sim.landing import N_COLUMNS, Landing, metrics_dict, series_of, summarize
+from firmware_sim.landing import Landing, allocate_log, metrics_dict, series_of, summarize
 from firmware_sim.plant import ffi, lib, plant_struct_values
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import sensor_struct_values
@@ -107,8 +107,8 @@ class LockstepRun:
 
 def simulate(sc: LoadedScenario, *, progress: bool = False, chunk_ticks: int = 1000) -> Landing:
     """Run a scenario in lockstep, far faster than real time."""
+    log = allocate_log(sc)
     run = LockstepRun(sc)
-    log = np.empty((run.n_ticks, N_COLUMNS), dtype=np.float64)
     bar = None
     if progress:
         from tqdm import tqdm

@@ -22,12 +22,12 @@ import math
 import os
 import pathlib
 from dataclasses import dataclass
-from typing import Iterable, Iterator, Literal
+from typing import Annotated, Iterable, Iterator, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from firmware_sim.scenario import LoadedScenario, load_scenario
+from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
 from lander_rt.config import Schema, quantity
@@ -53,10 +53,24 @@ class ParameterRange(Schema):
         return self
 
 
+DESCENT_BOUNDS = {"ge": -20.0, "le": -1e-3}  # a descent velocity at touchdown, m/s (negative: down)
+
+
 class VelocityRange(Schema):
-    start_mps: float = quantity("m/s", "first descent velocity (negative: down)", ge=-20.0, le=-1e-3)
-    stop_mps: float = quantity("m/s", "last descent velocity, inclusive", ge=-20.0, le=-1e-3)
+    start_mps: float = quantity("m/s", "first descent velocity (negative: down)", **DESCENT_BOUNDS)
+    stop_mps: float = quantity("m/s", "last descent velocity, inclusive", **DESCENT_BOUNDS)
     step_mps: float = quantity("m/s", "spacing", gt=0.0, le=20.0)
+
+
+def _form(mapping_form: str, other_form: str):
+    """``either``'s chooser: a mapping takes the range form, anything else the other."""
+    return lambda v: mapping_form if isinstance(v, (dict, Schema)) else other_form
+
+
+GainValue = config.either(_form("range", "value"), value=float, range=ParameterRange)
+DescentVelocity = Annotated[float, Field(strict=True, allow_inf_nan=False, **DESCENT_BOUNDS)]
+DescentVelocities = config.either(_form("range", "list"), range=VelocityRange,
+                                  list=Annotated[list[DescentVelocity], Field(min_length=1, max_length=100_000)])
 
 
 class Criteria(Schema):
@@ -77,10 +91,11 @@ class SweepConfig(Schema):
     mode: Literal["grid", "random", "latin_hypercube"] = Field("grid", description="how gains are chosen")
     samples: int = quantity("1", "gain sets drawn (random, latin_hypercube)", default=100, ge=1, le=10**7)
     seed: int = quantity("1", "random seed of the sampling", default=0, ge=0, le=2**32 - 1)
-    gains: dict[str, float | ParameterRange] = Field(
+    gains: dict[str, GainValue] = Field(
         default_factory=dict, description=f"any of {', '.join(GAIN_KEYS)}: a value or a range "
         "(a gain not named keeps the base scenario's value)")
-    descent_velocities: VelocityRange | list[float] = Field(..., description="velocities at touchdown, m/s")
+    descent_velocities: DescentVelocities = Field(..., description="velocities at touchdown: a list, or a range "
+                                                  "{start_mps, stop_mps, step_mps}; each in [-20, -0.001] m/s (down)")
     release_gap_m: float = quantity("m", "released this far above contact", default=0.01, gt=0.0, le=100.0)
     fall_height_m: float = quantity("m", "H of the escape velocity sqrt(2 g H): the fall the release stands for",
                                     default=10.0, gt=0.0, le=1e7)
@@ -159,12 +174,19 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
     fixed value, each range's ends) within the schema's bounds (ConfigError naming the key)."""
     path = pathlib.Path(path)
     cfg = config.load(SweepConfig, path)
-    base = load_scenario((path.parent / cfg.scenario) if not pathlib.Path(cfg.scenario).is_absolute()
-                         else pathlib.Path(cfg.scenario))
+    base = load_named(path, "scenario", cfg.scenario, load_scenario)
     for end in ("min", "max"):
         reached = {k: getattr(v, end) if isinstance(v, ParameterRange) else v for k, v in cfg.gains.items()}
         config.parse(config.GainsConfig, {**base.gains.model_dump(), **reached}, f"{path} (gains, each range at its {end})")
-    return Sweep(path, cfg, base)
+    sweep = Sweep(path, cfg, base)
+    g, gap = base.scenario.gravity_mps2, cfg.release_gap_m
+    slowest, floor = min(abs(v) for v in sweep.velocities()), math.sqrt(2.0 * g * gap)
+    if slowest <= floor:
+        raise config.ConfigError(str(path), [
+            f"descent_velocities: {-slowest:g} m/s cannot be the touchdown velocity of a release {gap:g} m above "
+            f"contact (release_gap_m) under the base scenario's gravity_mps2 {g:g}: a fall from rest there already "
+            f"reaches {floor:.4g} m/s; lower release_gap_m or drop the slower velocities"])
+    return sweep
 
 
 # ---------------------------------------------------------------------- one landing

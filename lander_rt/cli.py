@@ -30,13 +30,17 @@ import tempfile
 from importlib.metadata import entry_points
 
 from lander_rt import config
+from lander_rt.shipped import shipped_config
 
 EXIT_CONFIG = 2      # a user error: one line naming what is wrong
 EXIT_FAULT = 3       # the node ended in FAULT (without --allow-fault); a simulation diverged
 EXIT_PEER_LOST = 4   # the peer fell silent for --peer-limit
+EXIT_INTERRUPTED = 130  # Ctrl-C (SIGINT)
+EXIT_TERMINATED = 143   # SIGTERM
+EXIT_BROKEN_PIPE = 141  # the output's reader closed it (128 + SIGPIPE, as a shell reports it)
 COMMANDS_GROUP = "lander_rt.commands"
-DEFAULT_LANDER = pathlib.Path("configs/lander.yaml")
-DEFAULT_GAINS = pathlib.Path("configs/gains/case_a.yaml")
+DEFAULT_LANDER = "lander.yaml"          # shipped configuration files (lander_rt/shipped.py)
+DEFAULT_GAINS = "gains/case_a.yaml"
 
 
 class CommandError(Exception):
@@ -47,11 +51,18 @@ def say(*parts) -> None:
     print(*parts, flush=True)
 
 
+def current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_atomically(path: pathlib.Path, text: str) -> None:
     """Replace ``path`` only once the whole text is written (an old file survives any failure)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~current_umask())  # mkstemp's 0600 is for its name, not the file we deliver
         with os.fdopen(fd, "w") as f:
             f.write(text)
         os.replace(tmp, path)
@@ -96,10 +107,10 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_controller_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--lander", default=DEFAULT_LANDER, type=pathlib.Path,
-                        help=f"the lander file (default {DEFAULT_LANDER})")
-    parser.add_argument("--gains", default=DEFAULT_GAINS, type=pathlib.Path,
-                        help=f"the gains file (default {DEFAULT_GAINS})")
+    parser.add_argument("--lander", default=shipped_config(DEFAULT_LANDER), type=pathlib.Path,
+                        help=f"the lander file (default: the shipped {DEFAULT_LANDER}, {shipped_config(DEFAULT_LANDER)})")
+    parser.add_argument("--gains", default=shipped_config(DEFAULT_GAINS), type=pathlib.Path,
+                        help=f"the gains file (default: the shipped {DEFAULT_GAINS}, {shipped_config(DEFAULT_GAINS)})")
 
 
 # ---------------------------------------------------------------------- torque
@@ -277,30 +288,55 @@ def cmd_export_gains(args: argparse.Namespace) -> int:
     return 0
 
 
+KINDS_GROUP = "lander_rt.config_kinds"  # kinds of file the ground side adds: scenario, sweep
+
+
+def config_kind_names() -> list[str]:
+    """Every kind of configuration file: the flight side's, then those the ground side registers."""
+    return list(config.SCHEMAS) + [ep.name for ep in entry_points(group=KINDS_GROUP) if ep.name not in config.SCHEMAS]
+
+
+def config_kind(name: str) -> config.ConfigKind:
+    """A kind of configuration file by name (CommandError, naming the extra, if the ground side cannot load)."""
+    if name in config.SCHEMAS:
+        return config.ConfigKind(config.SCHEMAS[name], lambda path: config.load(name, path))
+    (ep,) = [ep for ep in entry_points(group=KINDS_GROUP) if ep.name == name]
+    try:
+        return ep.load()()
+    except ImportError as err:
+        raise CommandError(f"{name} files need the ground side (firmware_sim), which cannot be imported: {err}; "
+                           f"install it with pip install 'lander_rt[sim]'") from None
+
+
 def register_check(sub) -> None:
-    p = sub.add_parser("check", help="validate configuration files")
-    p.add_argument("kind", choices=list(config.SCHEMAS))
-    p.add_argument("files", nargs="+", type=pathlib.Path)
+    kinds = config_kind_names()
+    p = sub.add_parser("check", help="validate configuration files (and the files they name)",
+                       description="Validate configuration files against their schema: one line per file, "
+                                   "exit 2 at the first problem, naming the file, key, value and allowed range.")
+    p.add_argument("kind", choices=kinds, help=f"the kind of file: {', '.join(kinds)}")
+    p.add_argument("files", nargs="+", type=pathlib.Path, help="the files to check")
     p.set_defaults(func=cmd_check)
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    kind = config_kind(args.kind)
     for path in args.files:
-        config.load(args.kind, path)
-        print(f"{path}: ok ({args.kind})")
+        summary = kind.summary(kind.load(path))
+        print(f"{path}: ok ({args.kind}{': ' + summary if summary else ''})")
     return 0
 
 
 def register_schema(sub) -> None:
-    p = sub.add_parser("schema", help="list configuration keys")
-    p.add_argument("kind", nargs="?", choices=list(config.SCHEMAS))
+    kinds = config_kind_names()
+    p = sub.add_parser("schema", help="list configuration keys with unit, allowed range and meaning")
+    p.add_argument("kind", nargs="?", choices=kinds, help=f"one kind (default: all): {', '.join(kinds)}")
     p.set_defaults(func=cmd_schema)
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    for kind in [args.kind] if args.kind else list(config.SCHEMAS):
-        print(f"# {kind}")
-        rows = list(config.schema_rows(config.SCHEMAS[kind]))
+    for name in [args.kind] if args.kind else config_kind_names():
+        print(f"# {name}")
+        rows = list(config.schema_rows(config_kind(name).model))
         width = max(len(r[0]) for r in rows)
         for key, unit, allowed, meaning in rows:
             print(f"{key:<{width}}  {unit:<7} {allowed:<36} {meaning}")
@@ -338,8 +374,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM, where a subcommand does not stop on it by itself (stop_on_sigterm)."""
+
+
+def _terminate(*_) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    try:  # SIGTERM unwinds like Ctrl-C: a half-written output is removed
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread (an embedding caller): its own handling stays
+        previous = None
     try:
         return args.func(args)
     except config.ConfigError as err:
@@ -348,6 +396,18 @@ def main(argv: list[str] | None = None) -> int:
     except CommandError as err:
         print(f"lander-rt {args.command}: {err}", file=sys.stderr)
         return EXIT_CONFIG
+    except KeyboardInterrupt:
+        print(f"lander-rt {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"lander-rt {args.command}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
+    except BrokenPipeError:  # the reader left (| head): stop quietly, as cat does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-from typing import Any, Iterator, Literal, TypeVar
+import types
+import typing
+from typing import Annotated, Any, Callable, Iterator, Literal, TypeVar, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
+from pydantic.fields import FieldInfo
 
 from lander_rt import strict_yaml
 
@@ -22,6 +25,7 @@ __all__ = [
     "ConfigError",
     "Schema",
     "quantity",
+    "either",
     "setting",
     "Segment",
     "Leg",
@@ -36,6 +40,7 @@ __all__ = [
     "GroundConfig",
     "GainsConfig",
     "SCHEMAS",
+    "ConfigKind",
     "load",
     "load_lander",
     "load_ground",
@@ -67,6 +72,18 @@ def setting(default: Any, option: str, meaning: str, kind: type | None = None) -
 def quantity(unit: str, meaning: str, default: Any = ..., **bounds: float) -> Any:
     """A numeric key with its unit, meaning and bounds (gt/ge/lt/le); required unless a default is given."""
     return Field(default, description=meaning, json_schema_extra={"unit": unit}, **bounds)
+
+
+# Marks the name of a form of an ``either`` value; messages leave it out of the key.
+_FORM = "~"
+
+
+def either(choose: Callable[[Any], str], **forms: Any) -> Any:
+    """The type of a value that takes one of several forms (a number or a range, a list or a
+    range), ``choose(raw value)`` naming which: a bad value is judged against that form alone,
+    so its message names the key and that form's problem, not every form's."""
+    members = tuple(Annotated[t, Tag(_FORM + name)] for name, t in forms.items())
+    return Annotated[Union[members], Discriminator(lambda v: _FORM + choose(v))]
 
 
 class Schema(BaseModel):
@@ -219,23 +236,62 @@ class GainsConfig(Schema):
 
 SCHEMAS: dict[str, type[Schema]] = {"lander": LanderConfig, "ground": GroundConfig, "gains": GainsConfig}
 
+
+@dataclasses.dataclass(frozen=True)
+class ConfigKind:
+    """A kind of configuration file: its schema, and how to load one (with the files it names)."""
+
+    model: type[Schema]
+    load: Callable[[pathlib.Path], Any]
+    summary: Callable[[Any], str] = lambda loaded: ""  # one line on what a loaded file holds
+
 # --------------------------------------------------------------------------- loading
 T = TypeVar("T", bound=Schema)
 
 
-def _section_at(model: type[BaseModel] | None, loc: tuple) -> type[BaseModel] | None:
-    """The schema section (a model class) at ``loc``, or None where loc leaves the schema."""
+def _models_in(ann: Any) -> list[type[BaseModel]]:
+    """The schema sections a field's type can hold (itself, or inside a list, dict or either)."""
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return [ann]
+    return [m for arg in typing.get_args(ann) for m in _models_in(arg)]
+
+
+def _walk(model: type[BaseModel], loc: tuple) -> tuple[list[type[BaseModel]], Any, Any]:
+    """The sections a key at ``loc`` sits in, the FieldInfo of its last part (or None) and the
+    innermost field on the way (the list or dict an item sits in). Parts that are no field (a
+    list index, a dict's own key, an ``either`` form) stay where they are."""
+    here: list[type[BaseModel]] = [model]
+    info = nearest = None
     for part in loc:
-        info = model.model_fields.get(part) if model is not None else None
-        ann = info.annotation if info is not None else None
-        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-    return model
+        found = next((m.model_fields[part] for m in here if isinstance(part, str) and part in m.model_fields), None)
+        if found is not None:
+            info = nearest = found
+            here = _models_in(found.annotation)
+        elif not (isinstance(part, str) and part.startswith(_FORM)):
+            info = None
+    return here, info, nearest
+
+
+def _section_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    """The schema section (a model class) at ``loc``, or None where loc leaves the schema."""
+    here = _walk(model, loc)[0]
+    return here[0] if len(here) == 1 else None
 
 
 def _field_at(model: type[BaseModel], loc: tuple) -> Any:
     """The FieldInfo of the key at ``loc``, or None."""
-    holder = _section_at(model, loc[:-1])
-    return holder.model_fields.get(loc[-1]) if holder is not None and loc else None
+    return _walk(model, loc)[1]
+
+
+def _key(loc: tuple) -> str:
+    """A key as the file spells it: sections joined by dots, list items [i], forms left out."""
+    out = ""
+    for p in loc:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        elif not p.startswith(_FORM):
+            out += f".{p}" if out else p
+    return out
 
 
 def _allowed_range(info: Any) -> str:
@@ -268,8 +324,8 @@ def _value(v: Any, n: int = 60) -> str:
 def _problems(model: type[BaseModel], err: ValidationError) -> Iterator[str]:
     for e in err.errors():
         e = {**e, "input": _Shown(_value(e.get("input")))}
-        loc = tuple(p for p in e["loc"] if isinstance(p, str))
-        key = ".".join(loc)
+        loc = tuple(e["loc"])
+        key = _key(loc)
         if e["type"] == "extra_forbidden":
             holder = _section_at(model, loc[:-1])
             allowed = ", ".join(holder.model_fields) if holder is not None else "?"
@@ -288,8 +344,10 @@ def _problems(model: type[BaseModel], err: ValidationError) -> Iterator[str]:
             yield f"key '{key}': value {e['input']!r} should be a mapping ({_describe(info)})"
         elif info is not None:
             yield f"key '{key}': value {e['input']!r} is not allowed; expected {_describe(info)}"
-        else:
-            yield f"key '{key}': {e['msg']}"
+        else:  # no field of its own (a list item, a dict's value): its container says what it may be
+            outer = _walk(model, loc)[2]
+            hint = f" ({outer.description})" if outer is not None and outer.description else ""
+            yield f"key '{key}': value {e['input']!r}: {e['msg'].removeprefix('Value error, ')}{hint}"
 
 
 class _Shown(str):
@@ -335,17 +393,40 @@ def load_gains(path: str | pathlib.Path) -> GainsConfig:
     return load(GainsConfig, path)
 
 
+def _form_text(ann: Any) -> str:
+    """What a key of type ``ann`` holds, in words: the schema listing's 'allowed' column for keys without a unit."""
+    origin, args = typing.get_origin(ann), typing.get_args(ann)
+    if origin is Literal:
+        return " | ".join(map(str, args))
+    if origin is Annotated:
+        parts = [x for m in args[1:] for x in (m.metadata if isinstance(m, FieldInfo) else [m])]
+        bounds = [m for m in parts if any(hasattr(m, a) for a in ("gt", "ge", "lt", "le"))]
+        inner = _form_text(args[0])
+        return f"{inner} in {_allowed_range(types.SimpleNamespace(metadata=bounds))}" if bounds else inner
+    if origin is Union or origin is types.UnionType:
+        return " | ".join(_form_text(a) for a in args)
+    if origin is list:
+        return f"list of {_form_text(args[0])}"
+    if origin is dict:
+        return f"{{name: {_form_text(args[1])}}}"
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return "{" + ", ".join(ann.model_fields) + "}"
+    return {str: "text", bool: "true | false", float: "number", int: "integer"}.get(ann, getattr(ann, "__name__", str(ann)))
+
+
 def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str, str, str, str]]:
-    """(key, unit, allowed, meaning) for every leaf key of a schema, in file order."""
+    """(key, unit, allowed, meaning) for every leaf key of a schema, in file order; a key that
+    takes a section in one of its forms (a range, a list item) is followed by that section's keys."""
     for name, info in model.model_fields.items():
         key = f"{prefix}{name}"
         ann = info.annotation
+        default = "" if info.is_required() else f" (default {info.get_default(call_default_factory=True)!r})"
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             yield from schema_rows(ann, key + ".")
         elif (info.json_schema_extra or {}).get("unit") is not None:
-            default = "" if info.is_required() else f" (default {info.default})"
             yield key, info.json_schema_extra["unit"], _allowed_range(info), (info.description or "") + default
         else:
-            choices = getattr(ann, "__args__", ())
-            default = "" if info.is_required() else f" (default {info.default})"
-            yield key, "-", " | ".join(map(str, choices)) or "text", (info.description or "") + default
+            yield key, "-", _form_text(ann), (info.description or "") + default
+            inner = key + (".NAME." if typing.get_origin(ann) is dict else ".")
+            for section in dict.fromkeys(_models_in(ann)):
+                yield from schema_rows(section, inner)

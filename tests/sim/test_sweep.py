@@ -162,5 +162,54 @@ def test_sweep_command_writes_table_summary_and_figures(tmp_path, capsys):
     assert len(rows) == 6 and set(sw.RESULT_COLUMNS) <= set(rows[0])
     for fig in ("figure2.png", "figure3.png", "verdicts.png"):
         assert (out / fig).read_bytes()[:4] == b"\x89PNG"
+    robust = sw.robust_gains(rows, -0.9, -0.45)
     rc = cli.main(["sweep-query", str(out / "landings.csv"), "--v-min", "-0.9", "--v-max", "-0.45"])
-    assert rc in (0, 1) and "gain sets admissible" in capsys.readouterr().out
+    assert rc == (0 if robust else 1)  # exit 1: no gain set lands softly across the interval
+    assert f"gain sets admissible at every swept velocity in [-0.9, -0.45] m/s: {len(robust)}" in capsys.readouterr().out
+
+
+def _sweep_with(tmp_path, **changes) -> pathlib.Path:
+    data = yaml.safe_load((SWEEPS / "case_a_velocities.yaml").read_text())
+    data["scenario"] = str((SWEEPS / data["scenario"]).resolve())
+    for key, value in changes.items():
+        if key.startswith("gains."):
+            data["gains"][key.removeprefix("gains.")] = value
+        else:
+            data[key] = value
+    p = tmp_path / "w.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+@pytest.mark.parametrize("changes, problem", [
+    ({"gains.b_fx_nspm": {"min": 5.0, "max": 1.0}}, "'gains.b_fx_nspm': min = 5.0 must not exceed max = 1.0"),
+    ({"gains.b_fx_nspm": {"min": 0.0, "max": 1.0}}, "'gains.b_fx_nspm': a log scale needs min > 0, got 0.0"),
+    ({"gains.b_fx_nspm": "abc"}, "key 'gains.b_fx_nspm': value 'abc': Input should be a valid number (any of"),
+    ({"gains.b_fx_nspm": {"min": 1.0, "max": 5.0, "scale": "cubic"}},
+     "key 'gains.b_fx_nspm.scale': value 'cubic' is not one of 'linear' or 'log'"),
+    ({"descent_velocities": [-0.5, float("nan")]}, "key 'descent_velocities[1]': value nan: Input should be a finite"),
+    ({"descent_velocities": [-0.5, "fast"]}, "key 'descent_velocities[1]': value 'fast': Input should be a valid number"),
+    ({"descent_velocities": [-0.5, 0]}, "key 'descent_velocities[1]': value 0: Input should be less than or equal to -0.001"),
+    ({"descent_velocities": [-0.5, 0.5]}, "key 'descent_velocities[1]': value 0.5: Input should be less than or equal"),
+    ({"descent_velocities": []}, "key 'descent_velocities': value [] is not allowed; expected velocities at touchdown"),
+    ({"descent_velocities": {"start_mps": 0.3, "stop_mps": -1.0, "step_mps": 0.1}},
+     "key 'descent_velocities.start_mps': value 0.3 is not allowed; expected a number in [-20, -0.001] m/s"),
+    ({"descent_velocities": [-0.002, -0.5], "release_gap_m": 0.01},  # a fall from rest there reaches 4.5 mm/s
+     "descent_velocities: -0.002 m/s cannot be the touchdown velocity of a release 0.01 m above contact"),
+])
+def test_sweep_file_errors_are_one_plain_line_with_the_bad_value(tmp_path, capsys, changes, problem):
+    p = _sweep_with(tmp_path, **changes)
+    with pytest.raises(config.ConfigError) as exc:
+        sw.load_sweep(p)
+    (only,) = exc.value.problems  # one problem: no second error from a form the value does not take
+    assert only.startswith(problem) and "function-after" not in only and "VelocityRange" not in only
+    assert cli.main(["sweep", str(p), "-o", str(tmp_path / "o"), "--no-progress", "--no-figures"]) == cli.EXIT_CONFIG
+    assert capsys.readouterr().err.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+def test_a_missing_base_scenario_names_the_key_and_the_path(tmp_path):
+    p = _sweep_with(tmp_path, scenario="../nowhere.yaml")
+    with pytest.raises(config.ConfigError) as exc:
+        sw.load_sweep(p)
+    assert exc.value.problems[0].startswith(f"scenario: '../nowhere.yaml' not found (looked for "
+                                            f"{(tmp_path.parent / 'nowhere.yaml').resolve()};")

@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import json
+import os
 import pathlib
 import re
+import stat
 import struct
 import subprocess
 import zlib
@@ -96,3 +98,44 @@ def test_node_refuses_unbounded_waits_and_budgets_in_one_line(capsys, option, va
     err = capsys.readouterr().err
     assert rc == cli.EXIT_CONFIG and err.count("\n") == 1, err
     assert ("stale_budget_ticks" if option == "--stale-budget" else option[2:].replace("-", "_")) in err
+
+
+def test_export_gains_output_respects_the_umask(tmp_path):
+    header = tmp_path / "gains.h"
+    for mask, mode in ((0o022, 0o644), (0o077, 0o600), (0o002, 0o664)):
+        old = os.umask(mask)
+        try:
+            assert cli.main(["export-gains", str(CONFIGS / "gains" / "case_a.yaml"), "-o", str(header)]) == 0
+        finally:
+            os.umask(old)
+        assert stat.S_IMODE(header.stat().st_mode) == mode
+
+
+def test_defaults_are_the_shipped_configs_from_any_folder(tmp_path):
+    """Installed, --lander and --gains default to the package's copies: no configs/ in the working folder."""
+    proc = subprocess.run(["lander-rt", "torque", "--json"], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    shipped = pathlib.Path(json.loads(proc.stdout)["gains"])
+    assert shipped.parts[-4:] == ("lander_rt", "configs", "gains", "case_a.yaml")
+    assert shipped.read_text() == (CONFIGS / "gains" / "case_a.yaml").read_text()  # the repository's file, shipped
+    for rel in ("lander.yaml", "ground.yaml", "scenarios/case_a.yaml", "sweeps/figure2_map.yaml"):
+        assert (shipped.parents[1] / rel).read_text() == (CONFIGS / rel).read_text()
+
+
+def test_output_closed_by_its_reader_ends_quietly(tmp_path):
+    proc = subprocess.run("lander-rt schema | head -1", shell=True, capture_output=True, text=True, cwd=tmp_path)
+    assert proc.stdout == "# lander\n" and proc.stderr == ""
+
+
+def test_check_of_a_ground_kind_names_the_extra_when_the_ground_side_cannot_load(monkeypatch, capsys):
+    class Unloadable:  # the ground side's entry point, as an installation without it finds it
+        name = "scenario"
+
+        def load(self):
+            raise ImportError("No module named 'firmware_sim._plant'")
+
+    real = cli.entry_points
+    monkeypatch.setattr(cli, "entry_points", lambda group: [Unloadable()] if group == cli.KINDS_GROUP else real(group=group))
+    assert cli.main(["check", "scenario", str(CONFIGS / "scenarios" / "case_a.yaml")]) == cli.EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert err.startswith("lander-rt check: scenario files need the ground side") and "lander_rt[sim]" in err

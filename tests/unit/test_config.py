@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import pathlib
 
+import pydantic
 import pytest
 import yaml
 from hypothesis import given
@@ -145,7 +146,7 @@ def test_any_out_of_range_gain_is_refused_by_name(tmp_path_factory, case_a, data
 
 
 def test_config_objects_are_immutable(case_a):
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError, match="frozen_instance|Instance is frozen"):
         case_a.k_fy_npm = 5.0  # type: ignore[misc]
     assert case_a.k_fy_npm == 8.0
 

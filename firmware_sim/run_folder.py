@@ -1,0 +1,100 @@
+"""A run's output folder: checked before the run, written whole after it, never a mix of two runs.
+
+``prepare`` is called before a run starts: the folder must be a folder (or not exist yet), its
+parent writable, and it may hold only files a run of the same kind writes (so ``-o .`` or a
+folder of the user's own files is refused, never emptied). ``write`` then fills a fresh staging
+folder beside it and swaps it into place: an interrupted or failed write leaves the previous
+run's folder as it was, a finished one leaves only this run's files. The swap is two renames
+with SIGINT and SIGTERM held off between them; only a kill in those microseconds leaves the
+folder absent (never mixed), with the previous run beside it as ``.NAME.old-*``.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import pathlib
+import shutil
+import signal
+import tempfile
+from dataclasses import dataclass
+from typing import Callable, Iterable, Iterator
+
+from lander_rt.cli import CommandError, current_umask
+
+
+class OutputFolderError(CommandError):
+    """An output folder a run cannot use (a file, foreign files, not writable): one line, exit 2."""
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    path: pathlib.Path
+    names: frozenset[str]  # every file name a run of this kind may write
+
+    def write(self, fill: Callable[[pathlib.Path], object]) -> object:
+        """Call ``fill(staging)`` to write the run's files, then put them in place as ``path``."""
+        try:
+            staging = _staging_beside(self.path)
+        except OSError as err:
+            raise OutputFolderError(f"{self.path}: cannot write in {self.path.parent}: {err.strerror}") from None
+        try:
+            try:
+                result = fill(staging)
+            except OSError as err:  # a full disk, a quota: the previous run's folder stays as it was
+                raise OutputFolderError(f"{self.path}: writing {err.filename or 'the run'} failed: {err.strerror}; "
+                                        f"nothing was replaced") from None
+            unknown = sorted(p.name for p in staging.iterdir() if p.name not in self.names)
+            if unknown:
+                raise RuntimeError(f"a run wrote files it does not declare: {', '.join(unknown)}")
+            os.chmod(staging, 0o777 & ~current_umask())  # mkdtemp's 0700 is for its name, not the folder we deliver
+            _swap_into_place(staging, self.path)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+        return result
+
+
+def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
+    """The output folder of a run about to start (OutputFolderError, before any work, if unusable)."""
+    path = pathlib.Path(path)
+    names = frozenset(names)
+    if path.exists() and not path.is_dir():
+        raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
+    if path.is_dir():
+        foreign = sorted(p.name for p in path.iterdir() if p.name not in names)
+        if foreign:
+            shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+            raise OutputFolderError(f"{path}: holds files a run does not write ({shown}); a run replaces its folder "
+                                    f"whole, so choose a new or empty folder")
+    try:  # proven by doing it (root passes every access check, a read-only mount does not)
+        shutil.rmtree(_staging_beside(path))
+    except OSError as err:
+        raise OutputFolderError(f"{path}: cannot write in {path.parent}: {err.strerror}") from None
+    return RunFolder(path, names)
+
+
+def _staging_beside(path: pathlib.Path) -> pathlib.Path:
+    """A fresh, empty folder on the same file system as path (its parent made if need be)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return pathlib.Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.new-"))
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _swap_into_place(staging: pathlib.Path, path: pathlib.Path) -> None:
+    old = None
+    with _signals_held():
+        if path.exists():
+            old = pathlib.Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
+            os.rmdir(old)
+            os.rename(path, old)
+        os.rename(staging, path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
