@@ -118,26 +118,52 @@ def register_sweep(sub) -> None:
     p = sub.add_parser("sweep", help="the Section 4 parameter search, with Figures 2-3 (ground side)")
     p.add_argument("sweep", type=pathlib.Path, help="a sweep YAML file (configs/sweeps/*.yaml)")
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/sweeps/NAME)")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786)")
+    p.add_argument("--workers", type=positive_int, default=None, help="local processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "
+                   "does not answer within 5 s")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer of at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    return value
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
     from firmware_sim import report, sweep as sw
+    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
 
     sweep = sw.load_sweep(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
     say(f"sweep {sweep.path.name}: {len(sweep.gain_sets())} gain sets x {len(sweep.velocities())} velocities = "
         f"{len(sweep.points())} landings -> {outdir}")
     t0 = time.perf_counter()
-    rows = sw.run_sweep(sweep, outdir, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.no_progress)
+    done = sw.SweepProgress()
+    try:
+        rows = sw.run_sweep(sweep, outdir, workers=args.workers, scheduler=args.scheduler,
+                            progress=not args.no_progress, report=done)
+    except (KeyboardInterrupt, Terminated) as stop:
+        say(f"sweep: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
+            f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
+            f"the same command resumes: lander-rt sweep {args.sweep}" + (f" -o {outdir}" if args.output else ""))
+        return EXIT_INTERRUPTED if isinstance(stop, KeyboardInterrupt) else EXIT_TERMINATED
+    finally:
+        if done.torn_row is not None:
+            say(f"sweep: the record's last row was cut short ({done.torn_row!r}...): dropped; a landing it held is flown again")
+    if done.reused:
+        say(f"sweep: {done.reused} landings reused from {outdir}/landings.partial.csv (same key: the same landing), "
+            f"{done.flown} flown")
     summary = sw.sweep_summary(sweep, rows, time.perf_counter() - t0)
-    (outdir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomically(outdir / "summary.json", json.dumps(summary, indent=2) + "\n")
     figures = [] if args.no_figures else report.write_sweep_figures(rows, outdir, sweep.path.stem)
     say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}; "
         f"{summary['admissible']} admissible")

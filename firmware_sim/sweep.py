@@ -15,25 +15,28 @@ are appended to a table as they finish, and an interrupted sweep resumes where i
 """
 from __future__ import annotations
 
-import csv
 import functools
+import hashlib
 import itertools
+import json
 import math
 import os
 import pathlib
+import signal
 from dataclasses import dataclass
 from typing import Annotated, Iterable, Iterator, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
+from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS, LandingRecord, read_table, write_table
 from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
+from lander_rt.cli import CommandError
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
 
-GAIN_KEYS = tuple(config.GainsConfig.model_fields)  # every impedance parameter, in the schema's order
 
 
 class ParameterRange(Schema):
@@ -214,13 +217,6 @@ def landing_scenario(sweep: Sweep, v_td: float, gains: dict[str, float]) -> Load
     )
 
 
-# The table's public column names (landings.csv).
-RESULT_COLUMNS = (
-    "index", "descent_velocity_mps", *GAIN_KEYS, "verdict", "admissible", "touchdown_time_s",
-    "touchdown_velocity_mps", "max_body_rebound_m", "max_foot_lift_m", "peak_tau_hip_nm", "peak_tau_knee_nm",
-    "settle_time_s", "max_airborne_com_velocity_mps", "escape_velocity_mps", "predicted_rise_m", "stop",
-    "simulated_s",
-)
 def admissible(summary: dict, criteria: Criteria) -> bool:
     settle = summary["settle_time_s"]
     return (summary["verdict"] == "soft" and summary["peak_tau_hip_nm"] <= criteria.max_tau_hip_nm
@@ -253,6 +249,41 @@ def run_landing(sweep: Sweep, index: int, v_td: float, gains: dict[str, float],
     }
 
 
+# Bump when the loop (firmware_sim/csrc/lrt_sim.c, the core's law) or a metric changes what a
+# landing gives: the keys change with it, so no folder's record is reused across the change.
+ENGINE_VERSION = 1
+
+
+def landing_key(sweep: Sweep, v_td: float, gains: dict[str, float]) -> str:
+    """A content hash of everything that decides a landing's row but the judging criteria: the whole
+    resolved landing (true lander, controller, gains, supervisor, sensors, ground, contact law,
+    step, release, thresholds of its verdict), the thresholds that end it early, and the engine's
+    version. The criteria that only judge stored metrics (peak torques, settle time) are re-applied
+    to a reused row instead (docs/sweeps.md)."""
+    sc = landing_scenario(sweep, v_td, gains)
+    c = sweep.config
+    resolved = {
+        "scenario": sc.scenario.model_dump(exclude={"description", "lander", "gains", "ground"}),
+        "true_leg": sc.true_leg().model_dump(), "lander": sc.lander.model_dump(), "gains": sc.gains.model_dump(),
+        "ground": sc.ground.model_dump(), "velocity": v_td,
+        "early": [c.fall_height_m, c.criteria.max_foot_lift_m, c.criteria.max_body_rise_m, c.settle_hold_s]
+        if c.early_verdict else None,
+        "engine": [ENGINE_VERSION, _package_version()],
+    }
+    text = json.dumps(resolved, sort_keys=True, default=repr, allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@functools.lru_cache(maxsize=1)
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("lander_rt")
+    except PackageNotFoundError:
+        return "source"
+
+
 @functools.lru_cache(maxsize=8)
 def _cached_sweep(path: str) -> Sweep:
     return load_sweep(path)
@@ -264,30 +295,54 @@ def run_chunk(path: str, points: list[tuple[int, float, dict[str, float]]]) -> l
     return [run_landing(sweep, i, v, g) for i, v, g in points]
 
 
-# ---------------------------------------------------------------------- the table
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, float):
-        return "nan" if v != v else repr(v)
-    return str(v)
+# ---------------------------------------------------------------------- running, resuming
+@dataclass
+class SweepProgress:
+    """What run_sweep did: landings reused from the folder's record, flown now, a torn row dropped."""
+
+    total: int = 0
+    reused: int = 0
+    flown: int = 0
+    torn_row: str | None = None
 
 
-def read_table(path: pathlib.Path) -> list[dict]:
-    rows = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            row = {}
-            for k, v in r.items():
-                if k in ("verdict", "stop"):
-                    row[k] = v
-                elif k == "index":
-                    row[k] = int(v)
-                elif k == "admissible":
-                    row[k] = v == "1"
-                else:
-                    row[k] = float(v)
-            rows.append(row)
+def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True, chunk_size: int | None = None, report: SweepProgress | None = None) -> list[dict]:
+    """Fly every landing of the sweep not yet in outdir's record (landing_table.LandingRecord) under
+    the same key, append each as it finishes, then write landings.csv: the sweep's points in order,
+    judged by its criteria. An interruption (KeyboardInterrupt, SIGTERM) stops the workers and keeps
+    every landing recorded; rerunning resumes."""
+    report = report if report is not None else SweepProgress()
+    points = sweep.points()
+    keys = [landing_key(sweep, v, g) for _, v, g in points]
+    report.total = len(points)
+    with LandingRecord(outdir, f"{sweep.path}") as record:
+        report.torn_row = record.torn
+        known = {r["landing_key"]: r for r in record.rows}
+        todo = [(p, k) for p, k in zip(points, keys) if k not in known]
+        report.reused = len(points) - len(todo)
+        key_of = {p[0]: k for p, k in todo}
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(points), initial=report.reused, unit="landing", desc=sweep.path.stem)
+        try:
+            size = chunk_size or (4 if scheduler else 1)
+            for rows in _execute(str(sweep.path.resolve()), list(_chunks([p for p, _ in todo], size)), workers,
+                                 scheduler):
+                rows = [{**r, "landing_key": key_of[r["index"]]} for r in rows]
+                record.append(rows)
+                known.update((r["landing_key"], r) for r in rows)
+                report.flown += len(rows)
+                if bar is not None:
+                    bar.update(len(rows))
+        finally:
+            if bar is not None:
+                bar.close()
+        rows = [{**known[k], "index": i, "descent_velocity_mps": v, **g,
+                 "admissible": admissible(known[k], sweep.config.criteria)} for (i, v, g), k in zip(points, keys)]
+        write_table(pathlib.Path(outdir) / "landings.csv", rows)
     return rows
 
 
@@ -296,69 +351,67 @@ def _chunks(items: list, size: int) -> Iterator[list]:
         yield items[i:i + size]
 
 
-def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, chunk_size: int = 4) -> list[dict]:
-    """Run every landing not yet in outdir/landings.partial.csv; then write landings.csv sorted."""
-    outdir.mkdir(parents=True, exist_ok=True)
-    partial = outdir / "landings.partial.csv"
-    done = {r["index"] for r in read_table(partial)} if partial.exists() else set()
-    todo = [p for p in sweep.points() if p[0] not in done]
-    new_file = not partial.exists()
-    bar = None
-    if progress:
-        from tqdm import tqdm
+def _worker_start() -> None:
+    """A local worker leaves Ctrl-C to the sweep, which stops the pool, and dies on the pool's
+    SIGTERM as a process does (not with the command line's handler it was forked with): no traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
-        bar = tqdm(total=len(done) + len(todo), initial=len(done), unit="landing", desc=sweep.path.stem)
-    with open(partial, "a", newline="") as f:
-        writer = csv.writer(f)
-        if new_file:
-            writer.writerow(RESULT_COLUMNS)
-            f.flush()
-        for rows in _execute(str(sweep.path.resolve()), list(_chunks(todo, chunk_size)), workers, scheduler):
-            for r in rows:
-                writer.writerow([_fmt(r[k]) for k in RESULT_COLUMNS])
-            f.flush()
-            os.fsync(f.fileno())
-            if bar is not None:
-                bar.update(len(rows))
-    if bar is not None:
-        bar.close()
-    rows = sorted(read_table(partial), key=lambda r: r["index"])
-    with open(outdir / "landings.csv", "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(RESULT_COLUMNS)
-        for r in rows:
-            writer.writerow([_fmt(r[k]) for k in RESULT_COLUMNS])
-    return rows
+
+def _run_chunk_args(args: tuple) -> list[dict]:
+    return run_chunk(*args)
 
 
 def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None) -> Iterable[list[dict]]:
-    """Chunks' results as they complete: on a Dask cluster, a local process pool, or inline."""
+    """Chunks' results as they complete: on a Dask cluster, a local process pool, or inline. Leaving
+    early (an exception, Ctrl-C) stops the local workers at once and cancels the cluster's tasks."""
     if not chunks:
         return
     if scheduler is not None:
-        from distributed import Client, as_completed
-
-        with Client(scheduler) as client:
-            futures = [client.submit(run_chunk, path, c, pure=False) for c in chunks]
-            for fut in as_completed(futures):
-                yield fut.result()
+        yield from _execute_on_dask(path, chunks, scheduler)
         return
     workers = workers or os.cpu_count() or 1
     if workers == 1:
         for c in chunks:
             yield run_chunk(path, c)
         return
-    from concurrent.futures import ProcessPoolExecutor, as_completed as done_first
     import multiprocessing
 
     # fork where there is one: workers start from this initialised process (spawn re-imports
     # numpy, pydantic and the modules in each, about half a second, per sweep).
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method)) as pool:
-        futures = [pool.submit(run_chunk, path, c) for c in chunks]
-        for fut in done_first(futures):
+    pool = multiprocessing.get_context(method).Pool(min(workers, len(chunks)), initializer=_worker_start)
+    try:
+        yield from pool.imap_unordered(_run_chunk_args, [(path, c) for c in chunks])
+        pool.close()
+    finally:
+        pool.terminate()  # at once: a finished landing is already recorded, one in flight is flown again
+        pool.join()
+
+
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+def _execute_on_dask(path: str, chunks: list, scheduler: str) -> Iterable[list[dict]]:
+    from distributed import Client, as_completed
+
+    try:
+        client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise SchedulerUnreachable(f"--scheduler {scheduler}: no Dask scheduler answered within "
+                                   f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: {str(err)[:80]})") from None
+    futures = []
+    try:
+        futures = [client.submit(run_chunk, path, c, pure=False) for c in chunks]
+        for fut in as_completed(futures):
             yield fut.result()
+    finally:
+        client.cancel(futures)
+        client.close()
+
+
+class SchedulerUnreachable(CommandError):
+    """--scheduler names no Dask scheduler that answers: one line, exit 2."""
 
 
 # ---------------------------------------------------------------------- queries

@@ -1,0 +1,205 @@
+"""A sweep's table of landings on disk: the columns, reading, and the resumable record beside it.
+
+``landings.partial.csv`` is the sweep folder's record of every landing flown there, one row
+each, appended and synced as landings finish. Each row carries its ``landing_key``: a content
+hash of everything that decides the landing's result (firmware_sim/sweep.py ``landing_key``),
+so a rerun reuses a row only where that landing would be flown exactly the same. A row cut short
+by a crash or a full disk (the last line, without its newline) is dropped, and said so; the
+record is locked while a sweep writes it, so two sweeps into one folder cannot interleave.
+"""
+from __future__ import annotations
+
+import csv
+import datetime
+import fcntl
+import io
+import os
+import pathlib
+import socket
+from typing import Iterable
+
+from lander_rt.cli import CommandError
+from lander_rt.config import GainsConfig
+
+GAIN_KEYS = tuple(GainsConfig.model_fields)  # every impedance parameter, in the schema's order
+
+# The table's public column names (landings.csv).
+RESULT_COLUMNS = (
+    "index", "descent_velocity_mps", *GAIN_KEYS, "verdict", "admissible", "touchdown_time_s",
+    "touchdown_velocity_mps", "max_body_rebound_m", "max_foot_lift_m", "peak_tau_hip_nm", "peak_tau_knee_nm",
+    "settle_time_s", "max_airborne_com_velocity_mps", "escape_velocity_mps", "predicted_rise_m", "stop",
+    "simulated_s", "landing_key",
+)
+TEXT_COLUMNS = ("verdict", "stop", "landing_key")
+
+
+class TableError(CommandError):
+    """A table that cannot be read or a folder that cannot be used: one line, exit 2."""
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return "nan" if v != v else repr(v)
+    return str(v)
+
+
+def _row(record: dict, where: str) -> dict:
+    row = {}
+    for k, v in record.items():
+        if v is None:
+            raise TableError(f"{where}: fewer values than columns")
+        try:
+            if k in TEXT_COLUMNS:
+                row[k] = v
+            elif k == "index":
+                row[k] = int(v)
+            elif k == "admissible":
+                if v not in ("0", "1"):
+                    raise ValueError(v)
+                row[k] = v == "1"
+            else:
+                row[k] = float(v)
+        except ValueError:
+            raise TableError(f"{where}: column {k!r} holds {v[:40]!r}, not a value of the table") from None
+    return row
+
+
+def _parse(text: str, path: pathlib.Path, columns: Iterable[str] | None = None) -> list[dict]:
+    reader = csv.DictReader(io.StringIO(text), restkey="_extra")
+    header = reader.fieldnames or []
+    if columns is not None and tuple(header) != tuple(columns):
+        missing = [c for c in columns if c not in header]
+        raise TableError(f"{path}: not a table of this lander_rt's sweeps (missing columns: "
+                         f"{', '.join(missing[:4]) or 'none; other order'}); move it away to start afresh")
+    rows = []
+    for n, record in enumerate(reader, start=2):
+        if "_extra" in record:
+            raise TableError(f"{path}:{n}: more values than columns")
+        rows.append(_row(record, f"{path}:{n}"))
+    return rows
+
+
+def read_table(path: pathlib.Path) -> list[dict]:
+    """A sweep's landings.csv (or its record), each row typed; TableError in one line if it is not one."""
+    path = pathlib.Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise TableError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise TableError(f"{path}: is a folder, not a table") from None
+    except UnicodeDecodeError:
+        raise TableError(f"{path}: not a CSV table (not UTF-8 text)") from None
+    except OSError as err:
+        raise TableError(f"{path}: cannot read: {err.strerror}") from None
+    if not text.strip():
+        raise TableError(f"{path}: empty, not a table")
+    header = text.split("\n", 1)[0].split(",")
+    if "index" not in header or "verdict" not in header:
+        raise TableError(f"{path}: not a sweep's table (its first line names no 'index' and 'verdict' columns)")
+    return _parse(text, path)
+
+
+def write_table(path: pathlib.Path, rows: list[dict]) -> None:
+    """landings.csv: rows in order, written to a temporary name and renamed into place."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(RESULT_COLUMNS)
+        for r in rows:
+            writer.writerow([_fmt(r[k]) for k in RESULT_COLUMNS])
+    os.replace(tmp, path)
+
+
+class LandingRecord:
+    """The folder's landings.partial.csv, open for appending under an exclusive lock (a context manager).
+
+    ``rows``: the rows recorded so far (a torn last row dropped: ``torn`` says so); ``append``
+    adds finished landings and syncs them to disk."""
+
+    NAME = "landings.partial.csv"
+    LOCK = "sweep.lock"
+
+    def __init__(self, folder: pathlib.Path, what: str):
+        self.folder = pathlib.Path(folder)
+        self.path = self.folder / self.NAME
+        self.what = what  # who holds the lock, for the message a second sweep gets
+        self.torn: str | None = None
+        self.rows: list[dict] = []
+        self._lock = self._file = None
+
+    def __enter__(self) -> "LandingRecord":
+        if self.folder.exists() and not self.folder.is_dir():
+            raise TableError(f"{self.folder}: is a file, not a sweep's folder")
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self._lock = open(self.folder / self.LOCK, "a+")
+        except OSError as err:
+            raise TableError(f"{self.folder}: cannot write there: {err.strerror}") from None
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock.seek(0)
+            holder = self._lock.read().strip() or "another process"
+            self._lock.close()
+            raise TableError(f"{self.folder}: in use by {holder}; wait for it, or sweep into another folder") from None
+        self._lock.seek(0)
+        self._lock.truncate()
+        self._lock.write(f"sweep {self.what} (pid {os.getpid()} on {socket.gethostname()}, since "
+                         f"{datetime.datetime.now().isoformat(timespec='seconds')})\n")
+        self._lock.flush()
+        try:
+            self._read()
+            new = not self.path.exists()
+            self._file = open(self.path, "a", newline="")
+        except BaseException:
+            self._release()
+            raise
+        if new:
+            csv.writer(self._file, lineterminator="\n").writerow(RESULT_COLUMNS)
+            self._sync()
+        return self
+
+    def _read(self) -> None:
+        if not self.path.exists():
+            return
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):  # the last row cut short: drop it, keep the rest
+            cut = data.rfind(b"\n") + 1
+            self.torn = data[cut:cut + 60].decode("utf-8", "replace")
+            with open(self.path, "r+b") as f:
+                f.truncate(cut)
+                os.fsync(f.fileno())
+            data = data[:cut]
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise TableError(f"{self.path}: not a CSV table (not UTF-8 text); move it away to start afresh") from None
+        if not text:
+            self.path.unlink()
+            return
+        self.rows = _parse(text, self.path, RESULT_COLUMNS)
+
+    def append(self, rows: list[dict]) -> None:
+        writer = csv.writer(self._file, lineterminator="\n")
+        for r in rows:
+            writer.writerow([_fmt(r[k]) for k in RESULT_COLUMNS])
+        self._sync()
+        self.rows.extend(rows)
+
+    def _sync(self) -> None:
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def _release(self) -> None:
+        if self._file is not None:
+            self._file.close()
+        if self._lock is not None:
+            self._lock.seek(0)
+            self._lock.truncate()
+            self._lock.close()  # closing releases the lock; a killed process releases it too
+
+    def __exit__(self, *exc) -> None:
+        self._release()
