@@ -22,7 +22,8 @@ import threading
 import time
 
 from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
-                           add_settings_arguments, say, settings_from, stop_on_sigterm)
+                           add_settings_arguments, bus_options, check_outputs, config, finite_float, positive_float,
+                           positive_int, say, settings_from, stop_on_sigterm)
 
 EXTRA = "sim"
 
@@ -126,17 +127,6 @@ def register_sweep(sub) -> None:
     p.set_defaults(func=cmd_sweep)
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer of at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
-    return value
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
     from firmware_sim import report, sweep as sw
@@ -175,11 +165,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def register_sweep_query(sub) -> None:
     p = sub.add_parser("sweep-query", help="gains that land softly across a velocity interval (ground side)")
     p.add_argument("table", type=pathlib.Path, help="a sweep's landings.csv")
-    p.add_argument("--v-min", type=float, required=True, help="descent velocity, m/s (e.g. -1.0)")
-    p.add_argument("--v-max", type=float, required=True, help="descent velocity, m/s (e.g. -0.5)")
-    p.add_argument("--tau-hip-max", type=float, default=None, help="hip torque limit, N m")
-    p.add_argument("--tau-knee-max", type=float, default=None, help="knee torque limit, N m")
-    p.add_argument("--top", type=int, default=10, help="print this many, best first")
+    p.add_argument("--v-min", type=finite_float, required=True, help="one end of the interval: a descent velocity, "
+                   "m/s (e.g. -1.0)")
+    p.add_argument("--v-max", type=finite_float, required=True, help="the other end, m/s (e.g. -0.5)")
+    p.add_argument("--tau-hip-max", type=positive_float, default=None, help="hip torque limit, N m (default: the "
+                   "sweep's criteria only)")
+    p.add_argument("--tau-knee-max", type=positive_float, default=None, help="knee torque limit, N m (default: the "
+                   "sweep's criteria only)")
+    p.add_argument("--top", type=positive_int, default=10, help="print this many, best first (default 10)")
     p.set_defaults(func=cmd_sweep_query)
 
 
@@ -219,9 +212,10 @@ def cmd_plant(args: argparse.Namespace) -> int:
     from lander_rt.protocol.codec import default_protocol
 
     sc = load_scenario(args.scenario)
+    check_outputs(args)
     folder = output_folder(args.output, report.PLANT_FILES) if args.output else None
     stopping = stop_on_sigterm()
-    with canbus.open_bus(args.interface, args.channel) as bus, \
+    with canbus.open_bus(args.interface, args.channel, **bus_options(args)) as bus, \
             canbus.frame_io(bus, record=args.record, fast=not args.generic_io) as io:
         emulator = PlantEmulator(sc, io, default_protocol(), settings_from(PlantSettings, args))
         say(f"plant: ready on {args.interface} {args.channel} ({'lockstep' if args.lockstep else 'real time'}), "
@@ -253,36 +247,117 @@ def cmd_plant(args: argparse.Namespace) -> int:
     return 0
 
 
+DEMO_GROUP = "239.74.163.2"  # python-can's IPv4 group for udp_multicast; the port is one free per demo
+
+
 def register_demo(sub) -> None:
-    p = sub.add_parser("demo", help="plant and node together on a bus (ground side)")
-    p.add_argument("scenario", type=pathlib.Path)
-    p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
-    p.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
-    p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time")
+    p = sub.add_parser("demo", help="plant and node as two processes on one bus, with figures (ground side)",
+                       description="The node and the plant emulator as two processes on one bus: by default "
+                                   "python-can's udp_multicast on this machine (no kernel CAN needed, a free port "
+                                   "per demo so that two demos do not meet), or SocketCAN's vcan0.")
+    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
+    p.add_argument("--interface", default="udp_multicast", choices=["udp_multicast", "socketcan"],
+                   help="udp_multicast (default: any machine) or socketcan (a vcan or can interface)")
+    p.add_argument("--channel", default=None, help=f"the bus: a multicast group for udp_multicast (default "
+                   f"{DEMO_GROUP}), an interface for socketcan (default vcan0)")
+    p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time (default: real time)")
     add_controller_arguments(p)
     p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo)")
-    p.add_argument("--start-timeout", type=float, default=60.0, help="s to wait for the node to be ready")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--start-timeout", type=positive_float, default=60.0, help="s to wait for the node to be ready "
+                   "(default 60)")
     p.set_defaults(func=cmd_demo)
 
 
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("", 0))
+        return s.getsockname()[1]
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
+    require_extra(*([] if args.no_figures else ["matplotlib"]))
+    from firmware_sim import report
+    from firmware_sim.landing import Landing
+    from firmware_sim.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    config.load_lander(args.lander)  # a bad file is refused here, in one line, not in a child process
+    config.load_gains(args.gains)
+    out = args.output or pathlib.Path("out") / "demo"
+    folder = output_folder(out, (*report.PLANT_FILES, "node.json", "summary.txt",
+                                 *(f"{k}.png" for k in report.FIGURES)))
     # The installed entry point: `python -m` from a source checkout would import the tree.
     exe = [shutil.which("lander-rt") or str(pathlib.Path(sys.executable).parent / "lander-rt")]
-    common = ["--interface", args.interface, "--channel", args.channel]
+    if args.interface == "udp_multicast":
+        common = ["--interface", "udp_multicast", "--channel", args.channel or DEMO_GROUP,
+                  "--bus-option", f"port={_free_udp_port()}"]
+    else:
+        common = ["--interface", "socketcan", "--channel", args.channel or "vcan0"]
     mode = ["--lockstep"] if args.lockstep else []
-    out = args.output or pathlib.Path("out") / "demo"
-    out.mkdir(parents=True, exist_ok=True)
-    node = subprocess.Popen([*exe, "node", *common, *mode, "--arm", "--lander", str(args.lander), "--gains",
-                             str(args.gains), "--allow-fault", "--stats", str(out / "node.json")],
-                            stdout=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + args.start_timeout
-    for line in node.stdout:  # start the plant once the node listens
-        print(line, end="", flush=True)
-        if "node: ready" in line or time.monotonic() > deadline:
-            break
-    threading.Thread(target=lambda: [print(line, end="", flush=True) for line in node.stdout], daemon=True).start()
-    plant = subprocess.run([*exe, "plant", str(args.scenario), *common, *mode, "--output", str(out)])
-    node.terminate()
-    node.wait(timeout=60)
-    say(f"demo: wrote {out}/series.csv, plant.json, node.json")
-    return plant.returncode
+
+    def fill(staging: pathlib.Path) -> int:
+        node = subprocess.Popen([*exe, "node", *common, *mode, "--arm", "--lander", str(args.lander), "--gains",
+                                 str(args.gains), "--allow-fault", "--stats", str(staging / "node.json")],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            _wait_until_ready(node, args.start_timeout)
+            relay = threading.Thread(target=lambda: [print(line, end="", flush=True) for line in node.stdout],
+                                     daemon=True)
+            relay.start()
+            plant = subprocess.run([*exe, "plant", str(args.scenario), *common, *mode, "--output",
+                                    str(staging / "plant")])
+            if plant.returncode == 2:
+                raise CommandError("the plant refused to run (its message is above)")
+            if node.poll() is None:
+                node.terminate()
+            node.wait(timeout=60)
+            relay.join(timeout=5)
+        finally:
+            if node.poll() is None:
+                node.kill()
+                node.wait()
+        if (staging / "plant").is_dir():  # the plant's files beside the node's (the plant swaps in its own folder)
+            for f in (staging / "plant").iterdir():
+                f.rename(staging / f.name)
+            (staging / "plant").rmdir()
+        if not args.no_figures and (staging / "series.csv").exists():
+            plant_json = json.loads((staging / "plant.json").read_text())
+            landing = Landing(sc, report.read_series_csv(staging / "series.csv"), plant_json["summary"])
+            (staging / "summary.txt").write_text(report.summary_text(landing) + "\n")
+            report.write_figures(landing, staging)
+        return plant.returncode
+
+    rc = folder.write(fill)
+    written = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    say(f"demo: wrote {out}/: {', '.join(written) if written else 'nothing'}")
+    return rc
+
+
+def _wait_until_ready(node: subprocess.Popen, timeout_s: float) -> None:
+    """Relay the node's lines until it says it is ready; CommandError if it ends or stays silent first."""
+    ready = threading.Event()
+    lines: list[str] = []
+
+    def read() -> None:
+        for line in node.stdout:
+            print(line, end="", flush=True)
+            lines.append(line)
+            if "node: ready" in line:
+                ready.set()
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    deadline = time.monotonic() + timeout_s
+    while not ready.wait(0.05):
+        if not reader.is_alive() or node.poll() is not None:
+            reader.join(timeout=1)
+            if ready.is_set():
+                return
+            raise CommandError("the node did not start" + (": its message is above" if lines else ", and said nothing"))
+        if time.monotonic() > deadline:
+            raise CommandError(f"the node was not ready within {timeout_s:g} s (--start-timeout)")
+    reader.join(timeout=1)

@@ -18,7 +18,7 @@ import pathlib
 import socket
 from typing import Iterable
 
-from lander_rt.cli import CommandError
+from lander_rt.errors import CommandError
 from lander_rt.config import GainsConfig
 
 GAIN_KEYS = tuple(GainsConfig.model_fields)  # every impedance parameter, in the schema's order

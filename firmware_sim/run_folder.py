@@ -19,7 +19,8 @@ import tempfile
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-from lander_rt.cli import CommandError, current_umask
+from lander_rt.cli import current_umask
+from lander_rt.errors import CommandError
 
 
 class OutputFolderError(CommandError):

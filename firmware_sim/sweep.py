@@ -33,7 +33,7 @@ from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS, LandingRecord,
 from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
-from lander_rt.cli import CommandError
+from lander_rt.errors import CommandError
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
 

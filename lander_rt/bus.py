@@ -16,6 +16,7 @@ Transports are context managers; recording uses python-can's writers (candump .l
 """
 from __future__ import annotations
 
+import errno
 import select
 import socket
 import struct
@@ -23,6 +24,9 @@ import time
 from typing import NamedTuple
 
 import can
+
+from lander_rt.errors import CommandError
+from lander_rt.recording import read_recording
 
 REJECTED_ID = -1  # the frame_id of a frame that is not a classic 11-bit data frame
 EXTENDED, REMOTE, ERROR = 1, 2, 4  # what else a received frame may be
@@ -37,16 +41,33 @@ class Frame(NamedTuple):
 _new_tuple = tuple.__new__
 
 
+class BusUnavailable(CommandError):
+    """A bus that cannot be opened: one line saying why and what to use instead (exit 2)."""
+
+
 def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int | None = None,
              **kwargs) -> can.BusABC:
     """A python-can bus (close it, or use it as a context manager). Own frames are not received.
 
     ``bitrate`` (bit/s) configures an adapter that takes it from its driver (pcan, kvaser, slcan,
     ...); a SocketCAN interface has its bit rate from ``ip link set can0 type can bitrate ...``
-    (docs/can.md), and a virtual bus has none."""
+    (docs/can.md), and a virtual bus has none. BusUnavailable if it cannot be opened."""
     if bitrate is not None and interface not in ("socketcan", "virtual"):
         kwargs["bitrate"] = bitrate
-    return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
+    try:
+        return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
+    except can.CanInterfaceNotImplementedError as err:
+        raise BusUnavailable(f"--interface {interface}: {err}") from None
+    except (OSError, can.CanError) as err:
+        if interface == "socketcan" and getattr(err, "errno", None) == errno.EAFNOSUPPORT:
+            raise BusUnavailable(
+                "this kernel has no SocketCAN (AF_CAN is not supported): for two processes on one machine use "
+                "--interface udp_multicast (any channel, e.g. 239.0.0.1), for one process --interface virtual; "
+                "tools/vcan_vm.sh runs the vcan tests in a VM") from None
+        reason = getattr(err, "strerror", None) or str(err)
+        hint = (f" (bring it up: docs/can.md, e.g. ip link add dev {channel} type vcan; ip link set up {channel})"
+                if interface == "socketcan" else "")
+        raise BusUnavailable(f"--interface {interface} --channel {channel}: cannot open: {reason}{hint}") from None
 
 
 class FrameIO:
@@ -171,8 +192,10 @@ class ReplayFrameIO(FrameIO):
     records_received = False
 
     def __init__(self, path: str, record: str | None = None, realtime: bool = True):
+        recording = read_recording(path)  # RecordingError, before anything is opened, if there is none
         super().__init__(record)
-        self._messages = [m for m in can.LogReader(path) if not m.is_error_frame]
+        self.warnings = recording.warnings  # what could not be read (a truncated file): said, not hidden
+        self._messages = recording.messages
         self._next = 0
         self._realtime = realtime
         self._t0_rec = self._messages[0].timestamp if self._messages else 0.0

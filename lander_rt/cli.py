@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import pathlib
 import signal
@@ -30,6 +31,7 @@ import tempfile
 from importlib.metadata import entry_points
 
 from lander_rt import config
+from lander_rt.errors import CommandError
 from lander_rt.shipped import shipped_config
 
 EXIT_CONFIG = 2      # a user error: one line naming what is wrong
@@ -41,10 +43,6 @@ EXIT_BROKEN_PIPE = 141  # the output's reader closed it (128 + SIGPIPE, as a she
 COMMANDS_GROUP = "lander_rt.commands"
 DEFAULT_LANDER = "lander.yaml"          # shipped configuration files (lander_rt/shipped.py)
 DEFAULT_GAINS = "gains/case_a.yaml"
-
-
-class CommandError(Exception):
-    """A user error a subcommand reports in one line (exit status 2)."""
 
 
 def say(*parts) -> None:
@@ -79,6 +77,47 @@ def stop_on_sigterm() -> list:
 
 
 # ---------------------------------------------------------------------- shared arguments
+def positive_int(text: str) -> int:
+    """argparse type: an integer of at least 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not at least 1")
+    return value
+
+
+def _number(text: str, ok, needed: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and ok(value)):
+        raise argparse.ArgumentTypeError(f"{text} is not {needed}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number above 0."""
+    return _number(text, lambda v: v > 0.0, "a finite number above 0")
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite number."""
+    return _number(text, lambda v: True, "a finite number")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """--record and --stats, checked before a run starts (RecordingError in one line)."""
+    from lander_rt.recording import check_output_file, check_record_path
+
+    if getattr(args, "record", None):
+        check_record_path(args.record)
+    if getattr(args, "stats", None):
+        check_output_file(args.stats, "--stats")
+
+
 def add_settings_arguments(parser: argparse.ArgumentParser, settings_class) -> None:
     """One option per field of a settings dataclass that declares one (lander_rt.config.setting),
     with the dataclass's default: the defaults are defined there, once."""
@@ -98,11 +137,34 @@ def settings_from(settings_class, args: argparse.Namespace):
         raise CommandError(str(err)) from None
 
 
+def bus_option(text: str) -> tuple[str, object]:
+    """argparse type of --bus-option: KEY=VALUE, the value an int or float where it reads as one."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"{text!r} is not KEY=VALUE (e.g. port=43113)")
+    for kind in (int, float):
+        try:
+            return key, kind(value)
+        except ValueError:
+            pass
+    return key, value
+
+
+def bus_options(args: argparse.Namespace) -> dict:
+    return dict(getattr(args, "bus_option", None) or [])
+
+
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
-    parser.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
+    parser.add_argument("--interface", default="socketcan", help="python-can interface: socketcan, udp_multicast "
+                        "(processes on one machine, no kernel CAN), pcan, kvaser, ... (default socketcan)")
+    parser.add_argument("--channel", default="vcan0", help="python-can channel: vcan0, can0, a multicast group "
+                        "for udp_multicast (e.g. 239.74.163.2), ... (default vcan0)")
+    parser.add_argument("--bus-option", type=bus_option, action="append", metavar="KEY=VALUE",
+                        help="a further argument of the python-can bus, e.g. port=43113 for udp_multicast "
+                             "(repeatable; default: none)")
     parser.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time")
-    parser.add_argument("--record", default=None, help="record the traffic (.log candump, .blf, .asc, ...)")
+    parser.add_argument("--record", default=None, help="record the traffic into this file, its format by extension: "
+                        ".log (candump), .blf, .asc, .csv, .trc, .mf4, .db (default: no recording)")
     parser.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN")
 
 
@@ -119,12 +181,23 @@ def register_torque(sub) -> None:
     add_controller_arguments(p)
     p.add_argument("--q1", type=float, default=None, help="hip angle, rad (default: the reference pose)")
     p.add_argument("--q2", type=float, default=None, help="knee angle, rad (default: the reference pose)")
-    p.add_argument("--dq1", type=float, default=0.0, help="hip rate, rad/s")
-    p.add_argument("--dq2", type=float, default=0.0, help="knee rate, rad/s")
-    p.add_argument("--normal", type=float, default=0.0, help="normal force f_imp on the foot along +y, N")
-    p.add_argument("--friction", type=float, default=0.0, help="friction f_f on the foot along +x, N")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--dq1", type=float, default=0.0, help="hip rate, rad/s (default 0)")
+    p.add_argument("--dq2", type=float, default=0.0, help="knee rate, rad/s (default 0)")
+    p.add_argument("--normal", type=float, default=0.0, help="normal force f_imp on the foot along +y, N (default 0)")
+    p.add_argument("--friction", type=float, default=0.0, help="friction f_f on the foot along +x, N (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON (a non-finite value is null)")
     p.set_defaults(func=cmd_torque)
+
+
+def _finite_or_null(v):
+    """JSON has no NaN or Infinity: a non-finite number becomes null (its status says why)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _finite_or_null(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite_or_null(x) for x in v]
+    return v
 
 
 def cmd_torque(args: argparse.Namespace) -> int:
@@ -146,7 +219,7 @@ def cmd_torque(args: argparse.Namespace) -> int:
         "status": [s.name for s in Status if s and s in status] or ["OK"],
     }
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json.dumps(_finite_or_null(result), indent=2, allow_nan=False))
         return 0
     print(f"gains            {args.gains}")
     print(f"joint state      q1 = {q1:.6f} rad, q2 = {q2:.6f} rad, "
@@ -167,13 +240,16 @@ def register_node(sub) -> None:
     add_settings_arguments(p, NodeSettings)
     add_controller_arguments(p)
     p.add_argument("--arm", action="store_true", help="request arming at start")
-    p.add_argument("--ticks", type=int, default=None, help="stop after this many ticks")
-    p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report (JSON)")
-    p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording")
+    p.add_argument("--ticks", type=positive_int, default=None, help="stop after this many ticks (default: run until "
+                   "stopped, the plant's EndOfRun or the end of a replay)")
+    p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report into this JSON file "
+                   "(default: none)")
+    p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording instead of a "
+                   "bus (.log, .blf, .asc, ...; default: the bus)")
     p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall")
-    p.add_argument("--bitrate", type=int, default=1_000_000,
+    p.add_argument("--bitrate", type=positive_int, default=1_000_000,
                    help="the bus's bit rate, bit/s: the load check's, and the adapter's where python-can sets it "
-                        "(SocketCAN: set with ip link)")
+                        "(SocketCAN: set with ip link) (default 1000000)")
     p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT")
     p.set_defaults(func=cmd_node)
 
@@ -202,22 +278,26 @@ def cmd_node(args: argparse.Namespace) -> int:
 
     protocol = default_protocol()
     check_bus_load(protocol, args.bitrate)
+    check_outputs(args)
     node = ControllerNode(Controller(config.load_lander(args.lander), config.load_gains(args.gains)), protocol,
                           settings_from(NodeSettings, args), armed=args.arm)
     stopping = stop_on_sigterm()
-    if not args.lockstep and not args.no_rt:
-        node.report.realtime_notes = request_realtime()
-        for note in node.report.realtime_notes:
-            say(f"node: {note}")
     print_new = _node_transitions_printer(node)
 
     def stop() -> bool:
         print_new()
         return bool(stopping) or (args.replay is not None and io.exhausted)
 
-    bus = None if args.replay else canbus.open_bus(args.interface, args.channel, bitrate=args.bitrate)
+    bus = None if args.replay else canbus.open_bus(args.interface, args.channel, bitrate=args.bitrate,
+                                                   **bus_options(args))
     io = (canbus.ReplayFrameIO(str(args.replay), record=args.record) if args.replay
           else canbus.frame_io(bus, record=args.record, fast=not args.generic_io))
+    for warning in getattr(io, "warnings", ()):
+        say(f"node: replay {args.replay}: {warning}")
+    if not args.lockstep and not args.no_rt:  # once the bus or the recording is open: a failure there asks nothing
+        node.report.realtime_notes = request_realtime()
+        for note in node.report.realtime_notes:
+            say(f"node: {note}")
     where = f"replay {args.replay}" if args.replay else f"{args.interface} {args.channel}"
     say(f"node: ready on {where} ({'lockstep' if args.lockstep else 'real time'}, "
         f"{'armed' if args.arm else 'not armed'})")
@@ -248,8 +328,8 @@ def cmd_node(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- bus-load
 def register_bus_load(sub) -> None:
     p = sub.add_parser("bus-load", help="worst-case bus load of the DBC")
-    p.add_argument("--bitrate", type=int, default=1_000_000, help="bit/s")
-    p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz")
+    p.add_argument("--bitrate", type=positive_int, default=1_000_000, help="the bus's bit rate, bit/s (default 1000000)")
+    p.add_argument("--rate", type=positive_float, default=1000.0, help="the control rate, Hz (default 1000)")
     p.set_defaults(func=cmd_bus_load)
 
 

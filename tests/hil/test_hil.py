@@ -158,7 +158,8 @@ def test_demo_command_runs_both_processes_on_vcan(tmp_path):
     sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml").with_overrides(duration_s=0.3)
     scenario = t._scenario_file(sc, tmp_path)
     out = tmp_path / "demo"
-    proc = subprocess.run(cli("demo", str(scenario), "--lockstep", "--channel", "vcan0", "--output", str(out)),
+    proc = subprocess.run(cli("demo", str(scenario), "--lockstep", "--interface", "socketcan", "--channel", "vcan0",
+                              "--output", str(out)),
                           capture_output=True, text=True, timeout=WAIT_S * 5, cwd=t.root)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out / "series.csv").is_file() and (out / "plant.json").is_file() and (out / "node.json").is_file()

@@ -65,18 +65,46 @@ def test_peer_watchdog_faults_the_node(lander, case_a):
     assert (node.state.name, node.fault.name) == ("FAULT", "PEER_TIMEOUT")
 
 
-def test_realtime_request_reports_each_privilege():
-    """SCHED_FIFO and mlockall where permitted, a clear line where not (in a child process:
-    the test runner itself must not become a real-time task)."""
+_REALTIME_CHILD = """
+import ctypes, json, os
+from lander_rt.loop import request_realtime
+notes = request_realtime(1)
+vm_lck_kb = int(next(l for l in open("/proc/self/status") if l.startswith("VmLck:")).split()[1])
+policy = os.sched_getscheduler(0)
+# What this process may do, asked again independently of lander_rt (after the request, so the
+# answers cannot change the state it reported): normal scheduling back, then FIFO once more.
+libc = ctypes.CDLL(None, use_errno=True)
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    fifo_allowed = True
+except OSError:
+    fifo_allowed = False
+mlock_allowed = libc.mlockall(3) == 0
+print(json.dumps({"notes": notes, "fifo": policy == os.SCHED_FIFO, "locked_kb": vm_lck_kb,
+                  "fifo_allowed": fifo_allowed, "mlock_allowed": mlock_allowed}))
+"""
+
+
+def test_realtime_request_asks_for_each_privilege_and_says_what_it_got():
+    """SCHED_FIFO and mlockall where permitted, a clear line where not, each line checked against
+    the process's real state (in a child process: the test runner itself must not become a
+    real-time task): a request that never asks would claim a privilege the process lacks, or
+    say "not permitted" where the kernel permits it."""
+    import json
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-c", "from lander_rt.loop import request_realtime\n"
-                          "print('\\n'.join(request_realtime(1)))"], capture_output=True, text=True, check=True,
-                         cwd="/").stdout.splitlines()
-    assert len(out) == 2
-    assert out[0].startswith("SCHED_FIFO priority 1: granted") or "not permitted" in out[0]
-    assert out[1].startswith("mlockall: memory locked") or "not permitted" in out[1]
+    got = json.loads(subprocess.run([sys.executable, "-c", _REALTIME_CHILD], capture_output=True, text=True,
+                                    check=True, cwd="/").stdout)
+    fifo_note, mlock_note = got["notes"]
+    if got["fifo_allowed"]:
+        assert fifo_note == "SCHED_FIFO priority 1: granted" and got["fifo"]
+    else:
+        assert fifo_note.startswith("SCHED_FIFO not permitted (") and not got["fifo"]
+    if got["mlock_allowed"]:
+        assert mlock_note == "mlockall: memory locked" and got["locked_kb"] > 0
+    else:
+        assert mlock_note.startswith("mlockall not permitted (") and got["locked_kb"] == 0
 
 
 def feed(node, p, tick, hip, knee, force):

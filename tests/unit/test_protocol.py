@@ -67,9 +67,12 @@ def test_every_frame_round_trips_within_resolution_and_matches_cantools(name, da
     assert ref["Counter"] == counter and ref["Crc"] == frame[0]
     for s, d in zip(codec.signals, decoded):
         assert ref[s.name] == pytest.approx(d, abs=1e-9)
-    # and cantools' encoding of those values gives our payload bytes.
-    mine = cantools_encode = DB.encode_message(codec.frame_id, {**ref}, scaling=True, strict=False)
-    assert mine[1:] == frame[1:] and cantools_encode[0] == frame[0]
+    # and cantools' encoding of those values, protected by the reference AUTOSAR E2E library
+    # (its CRC computed there, not read back from our frame), gives our frame byte for byte.
+    theirs = bytearray(DB.encode_message(codec.frame_id, {**ref, "Crc": 0}, scaling=True, strict=False))
+    autosar_e2e.p01.e2e_p01_protect(theirs, codec.frame_id, data_id_mode=autosar_e2e.p01.E2E_P01_DATAID_BOTH,
+                                    increment_counter=False)
+    assert bytes(theirs) == frame
 
 
 @pytest.mark.parametrize("name", ["TorqueCommand", "HipState", "KneeState", "FootForce"])
@@ -97,7 +100,7 @@ def test_corrupt_short_and_out_of_range_frames_raise_with_their_kind(name):
         bad[bit // 8] ^= 1 << (bit % 8)
         with pytest.raises(FrameError) as exc:
             codec.decode(bytes(bad))
-        assert exc.value.reason in (Rejection.CRC, Rejection.RANGE)
+        assert exc.value.reason == Rejection.CRC  # the CRC is checked first, and CRC-8 catches every 1-bit flip
     with pytest.raises(FrameError) as exc:
         codec.decode(bytes(frame[:7]))
     assert exc.value.reason == Rejection.LENGTH

@@ -1,0 +1,110 @@
+"""Recordings of bus traffic: read one whole for a replay, saying what could not be read, and
+check a path to record into before a run starts.
+
+python-can reads and writes every format (candump .log, .blf, .asc, ...: chosen by extension).
+Its readers stop quietly at a truncated file, so the checks here say so: a text recording whose
+last line has no newline, a .blf with fewer objects than its header counts, a reader that fails
+part way (the frames before it are kept).
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+from dataclasses import dataclass, field
+
+import can
+from can.io.logger import MESSAGE_WRITERS
+from can.io.player import MESSAGE_READERS
+
+from lander_rt.errors import CommandError
+
+TEXT_FORMATS = (".log", ".asc", ".csv", ".trc")
+
+
+class RecordingError(CommandError):
+    """A recording that cannot be replayed or a path that cannot be recorded to: one line, exit 2."""
+
+
+@dataclass
+class Recording:
+    """The frames of a recording (error frames left out) and what could not be read."""
+
+    path: pathlib.Path
+    messages: list[can.Message]
+    warnings: list[str] = field(default_factory=list)
+
+
+def _suffix(path: pathlib.Path) -> str:
+    suffixes = [s.lower() for s in path.suffixes]
+    return suffixes[-2] if suffixes[-1:] == [".gz"] and len(suffixes) > 1 else (suffixes[-1] if suffixes else "")
+
+
+def read_recording(path: str | pathlib.Path) -> Recording:
+    """Every readable frame of a recording; RecordingError if there is none to replay."""
+    path = pathlib.Path(path)
+    kind = _suffix(path)
+    if kind not in MESSAGE_READERS:
+        raise RecordingError(f"{path}: cannot replay a {kind or 'suffix-less'} file; recordings are "
+                             f"{', '.join(sorted(MESSAGE_READERS))}")
+    if not path.exists():
+        raise RecordingError(f"{path}: no such file")
+    if not path.is_file():
+        raise RecordingError(f"{path}: not a regular file")
+    if path.stat().st_size == 0:
+        raise RecordingError(f"{path}: empty, no frames to replay")
+    messages: list[can.Message] = []
+    warnings: list[str] = []
+    reader = None
+    try:
+        reader = can.LogReader(str(path))
+        for msg in reader:
+            if not msg.is_error_frame:
+                messages.append(msg)
+    except Exception as err:  # python-can's readers raise what their parsers raise: any is a bad file
+        what = f"{type(err).__name__}: {str(err)[:80]}"
+        if not messages:
+            raise RecordingError(f"{path}: not a readable {kind} recording ({what})") from None
+        warnings.append(f"unreadable after frame {len(messages)} ({what}): the rest is not replayed")
+    finally:
+        stop = getattr(reader, "stop", None)
+        if stop is not None:
+            stop()
+    if kind in TEXT_FORMATS and not path.name.endswith(".gz"):
+        with open(path, "rb") as f:
+            f.seek(-1, os.SEEK_END)
+            if f.read(1) != b"\n":
+                warnings.append("the last line is cut short (a truncated file): its frame may be missing or short")
+    expected = getattr(reader, "object_count", None)
+    if kind == ".blf" and expected and len(messages) < expected:
+        warnings.append(f"truncated: {len(messages)} of the {expected} objects its header counts could be read")
+    if not messages:
+        raise RecordingError(f"{path}: no frames to replay")
+    return Recording(path, messages, warnings)
+
+
+def check_record_path(text: str) -> str:
+    """argparse type of --record: a format python-can writes, in a folder that exists, not a folder itself."""
+    path = pathlib.Path(text)
+    kind = _suffix(path)
+    if kind not in MESSAGE_WRITERS:
+        raise RecordingError(f"--record {text}: python-can cannot write a {kind or 'suffix-less'} file; use "
+                             f"{', '.join(sorted(MESSAGE_WRITERS))} (.log is candump's)")
+    check_output_file(path, "--record")
+    return text
+
+
+def check_output_file(path: pathlib.Path, option: str) -> pathlib.Path:
+    """An output file's path checked before the run: not a folder, in a folder that exists and takes files."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise RecordingError(f"{option} {path}: is a folder; give a file name")
+    parent = path.parent if str(path.parent) else pathlib.Path(".")
+    if not parent.is_dir():
+        raise RecordingError(f"{option} {path}: folder {parent} does not exist")
+    probe = parent / f".{path.name}.probe-{os.getpid()}"
+    try:  # proven by doing it: root passes every access check, a read-only mount does not
+        probe.touch()
+        probe.unlink()
+    except OSError as err:
+        raise RecordingError(f"{option} {path}: cannot write in {parent}: {err.strerror}") from None
+    return path

@@ -1,0 +1,58 @@
+"""`lander-rt demo`: node and plant as two processes on one machine, over python-can's
+udp_multicast (no kernel CAN needed), with figures; it claims only what it wrote."""
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from firmware_sim import report
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+EXE = str(pathlib.Path(sys.executable).parent / "lander-rt")
+
+
+def short_scenario(tmp_path: pathlib.Path, name: str = "s.yaml") -> pathlib.Path:
+    text = (SCENARIOS / "short_drop_case_a.yaml").read_text().replace("../", str(SCENARIOS.parent) + "/")
+    p = tmp_path / name
+    p.write_text(text.replace("duration_s: 60.0", "duration_s: 0.5"))
+    return p
+
+
+def demo(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([EXE, "demo", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def test_two_demos_at_once_each_land_between_two_processes_and_write_what_they_say(tmp_path):
+    scenario = short_scenario(tmp_path)
+    runs = {name: demo(str(scenario), "--lockstep", "--output", str(tmp_path / name)) for name in ("a", "b")}
+    outs = {name: p.communicate(timeout=240)[0] for name, p in runs.items()}
+    for name, p in runs.items():
+        assert p.returncode == 0, outs[name]
+        out = tmp_path / name
+        written = sorted(q.name for q in out.iterdir())
+        assert f"demo: wrote {out}/: {', '.join(written)}" in outs[name]  # the files that exist, no other
+        assert set(written) == {"log.npy", "node.json", "plant.json", "series.csv", "summary.txt",
+                                *(f"{k}.png" for k in report.FIGURES)}
+        assert "plant: 500 ticks, 500 commands, 0 command timeouts" in outs[name]
+        node = json.loads((out / "node.json").read_text())
+        assert node["ticks"] == 500 and node["ended_by"] == "end_of_run" and node["final_state"] == "ACTIVE"
+        for fig in report.FIGURES:
+            assert (out / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # each on its own port: neither heard the other (lockstep runs are exact, so equal)
+    assert np.array_equal(np.load(tmp_path / "a" / "log.npy"), np.load(tmp_path / "b" / "log.npy"))
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--interface", "virtual"], "argument --interface: invalid choice: 'virtual'"),  # one process's bus
+    (["--gains", "/nonexistent/gains.yaml"], "/nonexistent/gains.yaml: cannot read"),
+])
+def test_demo_refuses_what_cannot_work_in_one_line_and_writes_nothing(tmp_path, args, message):
+    p = demo(str(short_scenario(tmp_path)), "--lockstep", "--output", str(tmp_path / "o"), *args)
+    out = p.communicate(timeout=60)[0]
+    assert p.returncode == 2 and message in out and "Traceback" not in out
+    assert not (tmp_path / "o").exists()
