@@ -32,6 +32,7 @@ from importlib.metadata import entry_points
 
 from lander_rt import config
 from lander_rt.errors import CommandError
+from lander_rt.outputs import check_output_file
 from lander_rt.shipped import shipped_config
 
 EXIT_CONFIG = 2      # a user error: one line naming what is wrong
@@ -110,7 +111,7 @@ def finite_float(text: str) -> float:
 
 def check_outputs(args: argparse.Namespace) -> None:
     """--record and --stats, checked before a run starts (RecordingError in one line)."""
-    from lander_rt.recording import check_output_file, check_record_path
+    from lander_rt.recording import check_record_path
 
     if getattr(args, "record", None):
         check_record_path(args.record)
@@ -359,6 +360,8 @@ def cmd_export_gains(args: argparse.Namespace) -> int:
     from lander_rt import c_headers
 
     gains = config.load_gains(args.gains)
+    if args.output is not None:
+        check_output_file(args.output, "-o")
     header = c_headers.gains_header(gains, str(args.gains))
     if args.output is None:
         sys.stdout.write(header)
@@ -463,7 +466,11 @@ def _terminate(*_) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except KeyboardInterrupt:  # Ctrl-C while the subcommands load
+        print("lander-rt: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     try:  # SIGTERM unwinds like Ctrl-C: a half-written output is removed
         previous = signal.signal(signal.SIGTERM, _terminate)
     except ValueError:  # not the main thread (an embedding caller): its own handling stays
@@ -485,6 +492,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader left (| head): stop quietly, as cat does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
+    except OSError as err:  # a path the user gave that cannot be written or read (a folder, read-only, full)
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"lander-rt {args.command}: {where}{err.strerror or err}", file=sys.stderr)
+        return EXIT_CONFIG
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

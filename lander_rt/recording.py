@@ -17,6 +17,7 @@ from can.io.logger import MESSAGE_WRITERS
 from can.io.player import MESSAGE_READERS
 
 from lander_rt.errors import CommandError
+from lander_rt.outputs import check_output_file
 
 TEXT_FORMATS = (".log", ".asc", ".csv", ".trc")
 
@@ -83,28 +84,14 @@ def read_recording(path: str | pathlib.Path) -> Recording:
 
 
 def check_record_path(text: str) -> str:
-    """argparse type of --record: a format python-can writes, in a folder that exists, not a folder itself."""
+    """--record's path: a format python-can writes, in a folder that exists, not a folder itself."""
     path = pathlib.Path(text)
     kind = _suffix(path)
     if kind not in MESSAGE_WRITERS:
         raise RecordingError(f"--record {text}: python-can cannot write a {kind or 'suffix-less'} file; use "
                              f"{', '.join(sorted(MESSAGE_WRITERS))} (.log is candump's)")
-    check_output_file(path, "--record")
+    try:
+        check_output_file(path, "--record")
+    except CommandError as err:
+        raise RecordingError(str(err)) from None
     return text
-
-
-def check_output_file(path: pathlib.Path, option: str) -> pathlib.Path:
-    """An output file's path checked before the run: not a folder, in a folder that exists and takes files."""
-    path = pathlib.Path(path)
-    if path.is_dir():
-        raise RecordingError(f"{option} {path}: is a folder; give a file name")
-    parent = path.parent if str(path.parent) else pathlib.Path(".")
-    if not parent.is_dir():
-        raise RecordingError(f"{option} {path}: folder {parent} does not exist")
-    probe = parent / f".{path.name}.probe-{os.getpid()}"
-    try:  # proven by doing it: root passes every access check, a read-only mount does not
-        probe.touch()
-        probe.unlink()
-    except OSError as err:
-        raise RecordingError(f"{option} {path}: cannot write in {parent}: {err.strerror}") from None
-    return path

@@ -139,3 +139,18 @@ def test_torque_json_is_valid_json_for_a_nonfinite_state(capsys):
 
     out = json.loads(capsys.readouterr().out, parse_constant=refuse)
     assert out["foot_force"]["normal_n"] is None and "NONFINITE_INPUT" in out["status"]
+
+
+@pytest.mark.parametrize("target, message", [
+    ("{tmp}", "-o {tmp}: is a folder; give a file name"),
+    ("{tmp}/gains.yaml/x.h", "{tmp}/gains.yaml is a file, not a folder"),
+    ("{tmp}/none/x.h", "folder {tmp}/none does not exist"),
+    ("/proc/x.h", "cannot write in /proc"),
+])
+def test_export_gains_to_a_path_it_cannot_write_says_so_and_leaves_nothing(tmp_path, capsys, target, message):
+    (tmp_path / "gains.yaml").write_text((CONFIGS / "gains" / "case_a.yaml").read_text())
+    before = sorted(tmp_path.iterdir())
+    err = one_line_error(capsys, ["export-gains", str(tmp_path / "gains.yaml"), "-o",
+                                  target.replace("{tmp}", str(tmp_path))])
+    assert message.replace("{tmp}", str(tmp_path)) in err
+    assert sorted(tmp_path.iterdir()) == before
