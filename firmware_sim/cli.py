@@ -129,7 +129,8 @@ def register_sweep(sub) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
-    from firmware_sim import report, sweep as sw
+    from firmware_sim import sweep as sw
+    from firmware_sim.figures import write_sweep_figures
     from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
 
     sweep = sw.load_sweep(args.sweep)
@@ -154,7 +155,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             f"{done.flown} flown")
     summary = sw.sweep_summary(sweep, rows, time.perf_counter() - t0)
     write_atomically(outdir / "summary.json", json.dumps(summary, indent=2) + "\n")
-    figures = [] if args.no_figures else report.write_sweep_figures(rows, outdir, sweep.path.stem)
+    figures = [] if args.no_figures else write_sweep_figures(rows, sweep, outdir)
     say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}; "
         f"{summary['admissible']} admissible")
     say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
@@ -327,7 +328,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             plant_json = json.loads((staging / "plant.json").read_text())
             landing = Landing(sc, report.read_series_csv(staging / "series.csv"), plant_json["summary"])
             (staging / "summary.txt").write_text(report.summary_text(landing) + "\n")
-            report.write_figures(landing, staging)
+            report.write_landing_figures(landing, staging)
         return plant.returncode
 
     rc = folder.write(fill)
