@@ -16,6 +16,7 @@ import importlib
 import json
 import pathlib
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -23,7 +24,7 @@ import time
 
 from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
                            add_settings_arguments, bus_options, check_outputs, config, finite_float, positive_float,
-                           positive_int, say, settings_from, stop_on_sigterm)
+                           positive_int, say, settings_from, signal_exit, stop_on_signals)
 
 EXTRA = "sim"
 
@@ -69,8 +70,8 @@ def register_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="run a landing scenario in lockstep, with figures (ground side)")
     p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default: out/SCENARIO)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a tqdm bar on stderr)")
     p.set_defaults(func=cmd_simulate)
 
 
@@ -121,16 +122,17 @@ def register_sweep(sub) -> None:
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/sweeps/NAME)")
     p.add_argument("--workers", type=positive_int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "
-                   "does not answer within 5 s")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+                   "does not answer within 5 s (default: local processes)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (a previous run's are removed: "
+                   "they would show another table; default: write them)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a tqdm bar on stderr)")
     p.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
     from firmware_sim import sweep as sw
-    from firmware_sim.figures import write_sweep_figures
+    from firmware_sim.figures import SWEEP_FIGURES, write_sweep_figures
     from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
 
     sweep = sw.load_sweep(args.sweep)
@@ -139,9 +141,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         f"{len(sweep.points())} landings -> {outdir}")
     t0 = time.perf_counter()
     done = sw.SweepProgress()
+    written: dict = {}
+
+    def finish(rows: list[dict]) -> None:  # under the folder's lock: the summary and figures of this table
+        written["summary"] = sw.sweep_summary(sweep, rows, time.perf_counter() - t0)
+        write_atomically(outdir / "summary.json", json.dumps(written["summary"], indent=2) + "\n")
+        if args.no_figures:  # a previous run's figures would show another table
+            for key in SWEEP_FIGURES:
+                (outdir / f"{key}.png").unlink(missing_ok=True)
+            written["figures"] = []
+        else:
+            written["figures"] = write_sweep_figures(rows, sweep, outdir)
+
     try:
         rows = sw.run_sweep(sweep, outdir, workers=args.workers, scheduler=args.scheduler,
-                            progress=not args.no_progress, report=done)
+                            progress=not args.no_progress, report=done, finish=finish)
     except (KeyboardInterrupt, Terminated) as stop:
         say(f"sweep: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
             f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
@@ -153,9 +167,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if done.reused:
         say(f"sweep: {done.reused} landings reused from {outdir}/landings.partial.csv (same key: the same landing), "
             f"{done.flown} flown")
-    summary = sw.sweep_summary(sweep, rows, time.perf_counter() - t0)
-    write_atomically(outdir / "summary.json", json.dumps(summary, indent=2) + "\n")
-    figures = [] if args.no_figures else write_sweep_figures(rows, sweep, outdir)
+    summary, figures = written["summary"], written["figures"]
     say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}; "
         f"{summary['admissible']} admissible")
     say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
@@ -198,10 +210,11 @@ def register_plant(sub) -> None:
     from firmware_sim.emulator import PlantSettings
 
     p = sub.add_parser("plant", help="the plant emulator on a CAN bus (ground side)")
-    p.add_argument("scenario", type=pathlib.Path)
+    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
     add_bus_arguments(p)
     add_settings_arguments(p, PlantSettings)
-    p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv, log.npy, plant.json here")
+    p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv, log.npy, plant.json into this "
+                   "folder (default: none written)")
     p.set_defaults(func=cmd_plant)
 
 
@@ -215,7 +228,7 @@ def cmd_plant(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     check_outputs(args)
     folder = output_folder(args.output, report.PLANT_FILES) if args.output else None
-    stopping = stop_on_sigterm()
+    stopping = stop_on_signals()
     with canbus.open_bus(args.interface, args.channel, **bus_options(args)) as bus, \
             canbus.frame_io(bus, record=args.record, fast=not args.generic_io) as io:
         emulator = PlantEmulator(sc, io, default_protocol(), settings_from(PlantSettings, args))
@@ -245,6 +258,10 @@ def cmd_plant(args: argparse.Namespace) -> int:
     if rep.ended_by == "diverged":
         say(f"plant: {diverged_message(sc, landing.summary['diverged_at_s'])}")
         return EXIT_FAULT
+    if (code := signal_exit(stopping)) is not None:
+        say(f"plant: stopped by {signal.Signals(stopping[0]).name} at tick {rep.ticks} of {emulator.n_ticks}: "
+            f"the verdict judges the part flown")
+        return code
     return 0
 
 
@@ -264,7 +281,7 @@ def register_demo(sub) -> None:
     p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time (default: real time)")
     add_controller_arguments(p)
     p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
     p.add_argument("--start-timeout", type=positive_float, default=60.0, help="s to wait for the node to be ready "
                    "(default 60)")
     p.set_defaults(func=cmd_demo)

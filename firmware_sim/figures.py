@@ -18,6 +18,7 @@ quantities against time, SI axes, one figure per caption.
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 from typing import Callable
 
@@ -173,8 +174,13 @@ def _save(fig, caption: str, title: str, path: pathlib.Path) -> pathlib.Path:
     plt = _pyplot()
     fig.suptitle(f"{caption}\n{title}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # a figure is whole or the previous one stays
+    try:
+        fig.savefig(partial, dpi=120, bbox_inches="tight", format="png")
+        os.replace(partial, path)
+    finally:
+        plt.close(fig)
+        partial.unlink(missing_ok=True)
     return path
 
 

@@ -80,7 +80,8 @@ def _staging_beside(path: pathlib.Path) -> pathlib.Path:
 
 
 @contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
+def signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM held off (delivered on leaving): the block inside is done whole or not begun."""
     held = {signal.SIGINT, signal.SIGTERM}
     old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
     try:
@@ -91,7 +92,7 @@ def _signals_held() -> Iterator[None]:
 
 def _swap_into_place(staging: pathlib.Path, path: pathlib.Path) -> None:
     old = None
-    with _signals_held():
+    with signals_held():
         if path.exists():
             old = pathlib.Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
             os.rmdir(old)

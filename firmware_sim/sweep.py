@@ -24,12 +24,13 @@ import os
 import pathlib
 import signal
 from dataclasses import dataclass
-from typing import Annotated, Iterable, Iterator, Literal
+from typing import Annotated, Callable, Iterable, Iterator, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS, LandingRecord, read_table, write_table
+from firmware_sim.run_folder import signals_held
 from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
@@ -307,11 +308,13 @@ class SweepProgress:
 
 
 def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, chunk_size: int | None = None, report: SweepProgress | None = None) -> list[dict]:
+              progress: bool = True, chunk_size: int | None = None, report: SweepProgress | None = None,
+              finish: Callable[[list[dict]], object] | None = None) -> list[dict]:
     """Fly every landing of the sweep not yet in outdir's record (landing_table.LandingRecord) under
     the same key, append each as it finishes, then write landings.csv: the sweep's points in order,
-    judged by its criteria. An interruption (KeyboardInterrupt, SIGTERM) stops the workers and keeps
-    every landing recorded; rerunning resumes."""
+    judged by its criteria, and call ``finish(rows)`` (the summary, the figures) while the folder is
+    still locked, so that no other sweep's table meets this one's summary. An interruption
+    (KeyboardInterrupt, SIGTERM) stops the workers and keeps every landing recorded; rerunning resumes."""
     report = report if report is not None else SweepProgress()
     points = sweep.points()
     keys = [landing_key(sweep, v, g) for _, v, g in points]
@@ -332,9 +335,10 @@ def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, sc
             for rows in _execute(str(sweep.path.resolve()), list(_chunks([p for p, _ in todo], size)), workers,
                                  scheduler):
                 rows = [{**r, "landing_key": key_of[r["index"]]} for r in rows]
-                record.append(rows)
-                known.update((r["landing_key"], r) for r in rows)
-                report.flown += len(rows)
+                with signals_held():  # recorded and counted together: the count said on Ctrl-C is the record's
+                    record.append(rows)
+                    known.update((r["landing_key"], r) for r in rows)
+                    report.flown += len(rows)
                 if bar is not None:
                     bar.update(len(rows))
         finally:
@@ -343,6 +347,8 @@ def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, sc
         rows = [{**known[k], "index": i, "descent_velocity_mps": v, **g,
                  "admissible": admissible(known[k], sweep.config.criteria)} for (i, v, g), k in zip(points, keys)]
         write_table(pathlib.Path(outdir) / "landings.csv", rows)
+        if finish is not None:
+            finish(rows)
     return rows
 
 

@@ -17,6 +17,7 @@ Transports are context managers; recording uses python-can's writers (candump .l
 from __future__ import annotations
 
 import errno
+import logging
 import select
 import socket
 import struct
@@ -45,6 +46,10 @@ class BusUnavailable(CommandError):
     """A bus that cannot be opened: one line saying why and what to use instead (exit 2)."""
 
 
+def _not_a_half_built_bus(record: logging.LogRecord) -> bool:
+    return record.msg != "%s was not properly shut down"
+
+
 def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int | None = None,
              **kwargs) -> can.BusABC:
     """A python-can bus (close it, or use it as a context manager). Own frames are not received.
@@ -55,7 +60,13 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
     if bitrate is not None and interface not in ("socketcan", "virtual"):
         kwargs["bitrate"] = bitrate
     try:
-        return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
+        try:
+            return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
+        except BaseException:
+            # Some interfaces (udp_multicast) fail after BusABC.__init__: the half-built bus would log
+            # "was not properly shut down" when collected, which is no leak of ours.
+            logging.getLogger("can.bus").addFilter(_not_a_half_built_bus)
+            raise
     except can.CanInterfaceNotImplementedError as err:
         raise BusUnavailable(f"--interface {interface}: {err}") from None
     except (OSError, can.CanError) as err:
@@ -65,8 +76,10 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
                 "--interface udp_multicast (any channel, e.g. 239.0.0.1), for one process --interface virtual; "
                 "tools/vcan_vm.sh runs the vcan tests in a VM") from None
         reason = getattr(err, "strerror", None) or str(err)
-        hint = (f" (bring it up: docs/can.md, e.g. ip link add dev {channel} type vcan; ip link set up {channel})"
-                if interface == "socketcan" else "")
+        hint = {"socketcan": f" (bring it up: docs/can.md, e.g. ip link add dev {channel} type vcan; "
+                             f"ip link set up {channel})",
+                "udp_multicast": " (its channel is a multicast group, e.g. 239.74.163.2, and --bus-option port=N "
+                                 "its port)"}.get(interface, "")
         raise BusUnavailable(f"--interface {interface} --channel {channel}: cannot open: {reason}{hint}") from None
 
 

@@ -70,11 +70,20 @@ def write_atomically(path: pathlib.Path, text: str) -> None:
         raise
 
 
-def stop_on_sigterm() -> list:
-    """A list that SIGTERM appends to: a loop's stop condition is that it is not empty."""
+def stop_on_signals() -> list:
+    """A list that SIGINT and SIGTERM append their number to: a long-running loop (the node, the plant)
+    polls it and ends its run cleanly, writes what it owes, then exits with ``signal_exit(stopping)``."""
     stopping: list = []
-    signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, _frame: stopping.append(number))
     return stopping
+
+
+def signal_exit(stopping: list) -> int | None:
+    """The exit code of a run that a signal ended (130 SIGINT, 143 SIGTERM), None if none did."""
+    if not stopping:
+        return None
+    return EXIT_INTERRUPTED if stopping[0] == signal.SIGINT else EXIT_TERMINATED
 
 
 # ---------------------------------------------------------------------- shared arguments
@@ -163,10 +172,12 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bus-option", type=bus_option, action="append", metavar="KEY=VALUE",
                         help="a further argument of the python-can bus, e.g. port=43113 for udp_multicast "
                              "(repeatable; default: none)")
-    parser.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time")
+    parser.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time, one tick per frame (default: real time, 1 kHz "
+                        "on the wall clock)")
     parser.add_argument("--record", default=None, help="record the traffic into this file, its format by extension: "
                         ".log (candump), .blf, .asc, .csv, .trc, .mf4, .db (default: no recording)")
-    parser.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN")
+    parser.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN (default: SocketCAN's raw socket, "
+                        "python-can's path on other interfaces)")
 
 
 def add_controller_arguments(parser: argparse.ArgumentParser) -> None:
@@ -186,7 +197,7 @@ def register_torque(sub) -> None:
     p.add_argument("--dq2", type=float, default=0.0, help="knee rate, rad/s (default 0)")
     p.add_argument("--normal", type=float, default=0.0, help="normal force f_imp on the foot along +y, N (default 0)")
     p.add_argument("--friction", type=float, default=0.0, help="friction f_f on the foot along +x, N (default 0)")
-    p.add_argument("--json", action="store_true", help="print JSON (a non-finite value is null)")
+    p.add_argument("--json", action="store_true", help="print JSON, a non-finite value as null (default: text)")
     p.set_defaults(func=cmd_torque)
 
 
@@ -240,18 +251,19 @@ def register_node(sub) -> None:
     add_bus_arguments(p)
     add_settings_arguments(p, NodeSettings)
     add_controller_arguments(p)
-    p.add_argument("--arm", action="store_true", help="request arming at start")
+    p.add_argument("--arm", action="store_true", help="request arming at start (default: wait for a NodeCommand Arm on the bus)")
     p.add_argument("--ticks", type=positive_int, default=None, help="stop after this many ticks (default: run until "
                    "stopped, the plant's EndOfRun or the end of a replay)")
     p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report into this JSON file "
                    "(default: none)")
     p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording instead of a "
                    "bus (.log, .blf, .asc, ...; default: the bus)")
-    p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall")
+    p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall (default: real time asks, and says what "
+                        "was granted)")
     p.add_argument("--bitrate", type=positive_int, default=1_000_000,
                    help="the bus's bit rate, bit/s: the load check's, and the adapter's where python-can sets it "
                         "(SocketCAN: set with ip link) (default 1000000)")
-    p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT")
+    p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT (default: exit 3)")
     p.set_defaults(func=cmd_node)
 
 
@@ -282,7 +294,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     check_outputs(args)
     node = ControllerNode(Controller(config.load_lander(args.lander), config.load_gains(args.gains)), protocol,
                           settings_from(NodeSettings, args), armed=args.arm)
-    stopping = stop_on_sigterm()
+    stopping = stop_on_signals()
     print_new = _node_transitions_printer(node)
 
     def stop() -> bool:
@@ -323,6 +335,9 @@ def cmd_node(args: argparse.Namespace) -> int:
     if report.ended_by == "peer_limit":
         say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)")
         return EXIT_PEER_LOST
+    if (code := signal_exit(stopping)) is not None:  # stopped by the operator: statistics written, then say so
+        say(f"node: stopped by {signal.Signals(stopping[0]).name}")
+        return code
     return 0 if node.state != Lifecycle.FAULT or args.allow_fault else EXIT_FAULT
 
 
@@ -458,7 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class Terminated(BaseException):
-    """SIGTERM, where a subcommand does not stop on it by itself (stop_on_sigterm)."""
+    """SIGTERM, where a subcommand does not stop on it by itself (stop_on_signals)."""
 
 
 def _terminate(*_) -> None:

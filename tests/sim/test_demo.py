@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import pathlib
 import subprocess
+import signal
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -56,3 +58,40 @@ def test_demo_refuses_what_cannot_work_in_one_line_and_writes_nothing(tmp_path, 
     out = p.communicate(timeout=60)[0]
     assert p.returncode == 2 and message in out and "Traceback" not in out
     assert not (tmp_path / "o").exists()
+
+
+def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float = 60.0) -> list[str]:
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    for line in proc.stdout:
+        lines.append(line)
+        if text in line:
+            return lines
+        assert time.monotonic() < deadline, "".join(lines)
+    raise AssertionError("".join(lines))
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("side", ["node", "plant"])
+def test_a_node_or_plant_stopped_by_a_signal_writes_its_outputs_and_says_so(tmp_path, side, signum, code):
+    from firmware_sim.cli import DEMO_GROUP, _free_udp_port
+
+    bus = ["--interface", "udp_multicast", "--channel", DEMO_GROUP, "--bus-option", f"port={_free_udp_port()}",
+           "--lockstep"]
+    out = {"node": ["--stats", str(tmp_path / "node.json")], "plant": ["--output", str(tmp_path / "plant")]}[side]
+    first = {"node": [], "plant": [str(short_scenario(tmp_path))]}[side]
+    proc = subprocess.Popen([EXE, side, *first, *bus, *out], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    try:
+        lines = _wait_for_line(proc, f"{side}: ready")  # waiting for its peer, which never comes
+        proc.send_signal(signum)
+        rest, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    text = "".join(lines) + rest
+    assert proc.returncode == code, text
+    assert f"{side}: stopped by {signal.Signals(signum).name}" in text and "Traceback" not in text
+    if side == "node":
+        assert json.loads((tmp_path / "node.json").read_text())["ended_by"] == "stop"
+    else:
+        assert json.loads((tmp_path / "plant" / "plant.json").read_text())["plant"]["ended_by"] == "stop"

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import pathlib
+import time
 
 import numpy as np
 import pytest
@@ -136,6 +137,30 @@ def test_two_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
     one = (tmp_path / "one" / "landings.csv").read_text()
     assert (tmp_path / "two" / "landings.csv").read_text() == one
     assert (tmp_path / "dask" / "landings.csv").read_text() == one
+
+
+def test_an_interrupted_dask_sweep_leaves_no_task_on_the_cluster_and_keeps_what_finished(tmp_path, monkeypatch):
+    from distributed import LocalCluster
+
+    from firmware_sim import landing_table
+
+    sweep = sw.load_sweep(tiny_sweep(tmp_path, samples=4, after_touchdown_s=20.0))
+    real_append = landing_table.LandingRecord.append
+
+    def append_then_interrupt(self, rows):
+        real_append(self, rows)
+        raise KeyboardInterrupt  # Ctrl-C once the first landing is recorded
+
+    monkeypatch.setattr(landing_table.LandingRecord, "append", append_then_interrupt)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        with pytest.raises(KeyboardInterrupt):
+            sw.run_sweep(sweep, tmp_path / "f", scheduler=cluster.scheduler_address, progress=False, chunk_size=1)
+        deadline = time.monotonic() + 10
+        while cluster.scheduler.tasks and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not cluster.scheduler.tasks, f"left on the cluster: {list(cluster.scheduler.tasks)[:3]}"
+    kept = landing_table.read_table(tmp_path / "f" / "landings.partial.csv")
+    assert len(kept) == 1 and not (tmp_path / "f" / "landings.csv").exists()
 
 
 def test_velocity_set_text_and_robust_gains_query():

@@ -12,7 +12,7 @@ import time
 import pytest
 import yaml
 
-from firmware_sim import landing_table, sweep as sw
+from firmware_sim import figures, landing_table, sweep as sw
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -120,6 +120,36 @@ def test_a_second_sweep_into_a_folder_in_use_refuses_naming_the_first(tmp_path, 
     assert not (tmp_path / "f" / "landings.csv").exists()
     assert cli.main(["sweep", str(path), "-o", str(tmp_path / "f"), "--workers", "1", "--no-progress",
                      "--no-figures"]) == 0  # the lock goes with its holder
+
+
+def test_the_summary_and_figures_are_written_while_the_folder_is_still_locked(tmp_path, monkeypatch, capsys):
+    # a second sweep into the folder while the first writes its summary and figures must be refused,
+    # or the first one's summary would sit beside the second one's table
+    path = write_sweep(tmp_path / "a.yaml")
+    folder = tmp_path / "f"
+    seen = []
+
+    def second_sweep_meanwhile(rows, sweep, outdir):
+        seen.append(cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress",
+                              "--no-figures"]))
+        assert (outdir / "summary.json").exists()  # the first's summary is already in place
+        return []
+
+    monkeypatch.setattr(figures, "write_sweep_figures", second_sweep_meanwhile)
+    assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress"]) == 0
+    assert seen == [cli.EXIT_CONFIG] and "in use by sweep" in capsys.readouterr().err
+
+
+def test_a_rerun_without_figures_removes_the_figures_of_the_previous_table(tmp_path, capsys):
+    path = write_sweep(tmp_path / "a.yaml")
+    folder = tmp_path / "f"
+    assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress"]) == 0
+    pngs = sorted(p.name for p in folder.glob("*.png"))
+    assert pngs == sorted(f"{k}.png" for k in figures.SWEEP_FIGURES)
+    write_sweep(path, **{"gains.k_fy_npm": 12.0})  # another table
+    assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress", "--no-figures"]) == 0
+    assert list(folder.glob("*.png")) == [] and not list(folder.glob(".*.tmp"))
+    assert "wrote " in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

@@ -1,6 +1,7 @@
 """``lander-rt``: export-gains (header, CRC, atomic), torque, check, schema."""
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import pathlib
@@ -88,6 +89,23 @@ def test_schema_command_lists_every_key(capsys):
 def test_console_script_is_installed():
     proc = subprocess.run(["lander-rt", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "export-gains" in proc.stdout
+
+
+def _subcommands():
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sorted(sub.choices.items())
+
+
+@pytest.mark.parametrize("name, parser", _subcommands())
+def test_every_option_of_every_subcommand_says_what_it_is_and_its_default(name, parser):
+    for action in parser._actions:
+        if isinstance(action, argparse._HelpAction):
+            continue
+        where = f"{name} {'/'.join(action.option_strings) or action.dest}"
+        assert action.help and len(action.help) > 10, f"{where}: no help"
+        if action.option_strings and not action.required:  # a flag says what happens without it
+            assert "default" in action.help, f"{where}: its help does not say its default: {action.help!r}"
 
 
 @pytest.mark.parametrize("option, value", [("--watchdog", "inf"), ("--peer-limit", "nan"), ("--peer-limit", "0"),

@@ -6,6 +6,8 @@ from __future__ import annotations
 import errno
 import json
 import pathlib
+import subprocess
+import sys
 
 import can
 import pytest
@@ -129,6 +131,17 @@ def test_a_kernel_without_socketcan_is_said_with_what_to_use_instead(monkeypatch
     monkeypatch.setattr(can, "Bus", no_af_can)
     err = one_line_error(capsys, ["node", "--interface", "socketcan", "--channel", "vcan0", "--no-rt"])
     assert "this kernel has no SocketCAN" in err and "--interface udp_multicast" in err and "--interface virtual" in err
+
+
+def test_a_multicast_bus_that_cannot_open_is_one_line_naming_what_its_channel_is():
+    # a real udp_multicast bus: it fails after python-can's BusABC.__init__, whose half-built
+    # object used to add "UdpMulticastBus was not properly shut down" to the message
+    proc = subprocess.run([str(pathlib.Path(sys.executable).parent / "lander-rt"), "node", "--interface",
+                           "udp_multicast", "--channel", "vcan0", "--no-rt"], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert "--channel vcan0: cannot open" in proc.stderr and "multicast group, e.g. 239.74.163.2" in proc.stderr
 
 
 def test_torque_json_is_valid_json_for_a_nonfinite_state(capsys):
