@@ -16,6 +16,7 @@ import pathlib
 import shutil
 import signal
 import tempfile
+import threading
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
@@ -81,13 +82,24 @@ def _staging_beside(path: pathlib.Path) -> pathlib.Path:
 
 @contextlib.contextmanager
 def signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM held off (delivered on leaving): the block inside is done whole or not begun."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    """SIGINT and SIGTERM held off (delivered on leaving): the block inside is done whole or not begun.
+
+    The process's handlers are swapped for ones that only note the signal, then restored and the
+    noted signals raised again: unlike a thread's signal mask, this holds whichever thread the
+    kernel hands the signal to (a multiprocessing pool's helper threads). Main thread only."""
+    if threading.current_thread() is not threading.main_thread():  # handlers are the main thread's
+        yield
+        return
+    caught: list[int] = []
+    previous = {s: signal.signal(s, lambda number, _frame: caught.append(number))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        for number in caught:
+            signal.raise_signal(number)
 
 
 def _swap_into_place(staging: pathlib.Path, path: pathlib.Path) -> None:

@@ -176,7 +176,7 @@ def test_an_interrupted_two_worker_sweep_stops_at_once_keeps_its_landings_and_re
     left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
     assert left == [], f"workers left running: {left}"
     kept = landing_table.read_table(record)
-    assert f"{len(kept)} of 400 landings recorded" in out
+    assert f"{len(kept)} of 400 landings recorded" in out, out
     assert len({r["landing_key"] for r in kept}) == len(kept)  # no row twice
     resumed = subprocess.run([exe, "sweep", str(path), "-o", str(folder), "--workers", "2", "--no-progress",
                               "--no-figures"], capture_output=True, text=True, timeout=300)
@@ -212,3 +212,22 @@ def test_an_unreachable_scheduler_and_zero_workers_are_refused_in_one_line(tmp_p
     with pytest.raises(SystemExit) as exit_:
         cli.main(["sweep", str(path), "--workers", "0"])
     assert exit_.value.code == 2 and "argument --workers: 0 is not at least 1" in capsys.readouterr().err
+
+
+def test_signals_held_hold_a_signal_whichever_thread_receives_it():
+    # the sweep records a landing and counts it under signals_held; a pool's helper threads may be
+    # the ones the kernel hands a process-directed SIGINT to (a thread's mask would not hold that)
+    import threading
+
+    from firmware_sim.run_folder import signals_held
+
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with signals_held():
+            sender = threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGINT))
+            sender.start()
+            sender.join()
+            time.sleep(0.05)  # the handler has run by now, in this thread
+            done.append("the whole block")
+    assert done == ["the whole block"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
