@@ -56,6 +56,16 @@ def scenario_kind():
                       f"ground {sc.scenario.ground}; foot {release_foot_height_m(sc):.4g} m above ground at release")
 
 
+def tripod_kind():
+    """``lander-rt check tripod`` / ``schema tripod``: the tripod's body, hips and segment inertias."""
+    from firmware_sim.tripod import TripodConfig, load_tripod
+    from lander_rt.config import ConfigKind
+
+    return ConfigKind(TripodConfig, load_tripod, lambda t: f"body {t.body.mass_kg:g} kg, inertia "
+                      f"{', '.join(f'{v:.4g}' for v in t.body.principal_inertia())} kg m^2, hips at "
+                      f"{t.hip_radius_m:g} m")
+
+
 def sweep_kind():
     """``lander-rt check sweep`` / ``schema sweep``: a sweep, its base scenario and every gain set it makes."""
     from firmware_sim.sweep import SweepConfig, load_sweep

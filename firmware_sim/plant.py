@@ -1,8 +1,9 @@
 """The ground side's one door to its C, and the true lander one tick at a time.
 
 This is the only module that imports the compiled ``firmware_sim._plant`` (the plant, the
-sensors and the lockstep loop of ``firmware_sim/csrc/``, built with the core's sources);
-the ground side's other wrappers of C structs (``sensors``, ``landing``, ``simulate``) take
+sensors, the lockstep loop and the tripod of ``firmware_sim/csrc/``, built with the core's
+sources); the ground side's other wrappers of C structs (``sensors``, ``landing``, ``simulate``,
+``tripod``) take
 ``ffi`` and ``lib`` from here, and everything else uses those wrappers.
 
 :class:`Plant` is for callers that step the plant themselves (the plant-emulator process,

@@ -1,0 +1,14 @@
+# The tripod (docs/tripod.md): three of lander.yaml's legs around one lumped body.
+# Keys, units, bounds and meanings: `lander-rt schema tripod`.
+body:
+  mass_kg: 90.0          # m_l: the paper's lumped mass, three 30 kg shares
+  # A uniform cylinder 1 m across and 0.5 m tall gives the inertia tensor
+  # (11.25 kg m^2 about the axis, 7.5 about x and z): Philae's body is about 1 m across.
+  radius_m: 0.5
+  height_m: 0.5
+# Hips on the cylinder's rim. At the reference pose each foot is then 1.64 m from the axis,
+# the support triangle's inscribed circle 0.82 m in radius, the CoM 0.84 m above the feet:
+# it tips only beyond about 44 degrees.
+hip_radius_m: 0.5
+segments:
+  axial_inertia_kgm2: 0.1     # about each segment's long axis; about the third axis: its I_i

@@ -1,0 +1,307 @@
+"""The true tripod lander, one tick at a time (the Python face of firmware_sim/csrc/lrt_tripod.c).
+
+Three of the paper's legs around a rigid body, twelve degrees of freedom (docs/tripod.md):
+the body's position (world, m; y up), attitude (a unit quaternion [w, x, y, z], body to world),
+CoM velocity and angular velocity (body-frame components), and per leg the hip and knee angles
+q1, q2 (rad) as the single leg has them, in the leg's plane. The ground is a plane with a normal
+(a slope) and, under each foot, its own height offset and contact parameters.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Annotated, Sequence
+
+import numpy as np
+from pydantic import Field
+
+from firmware_sim.plant import CONTACT_LAWS, DEFAULT_SUBSTEPS, ffi, lib
+from lander_rt import config
+from lander_rt.config import Schema, quantity
+from lander_rt.core import leg_struct_values
+from lander_rt.loop import PERIOD_S
+
+LEGS = 3
+AZIMUTHS_DEG = (0.0, 120.0, 240.0)  # leg i's hip, counter-clockwise seen from above, leg 0 on the body's +x
+
+Inertia = Annotated[float, Field(ge=0.0, le=1e6)]
+
+
+class TripodBody(Schema):
+    """The lumped body: a uniform cylinder about its axis unless its principal inertias are given."""
+
+    mass_kg: float = quantity("kg", "body mass m_l (the paper's lumped 3 x 30 kg)", default=90.0, ge=1e-3, le=1e6)
+    radius_m: float = quantity("m", "radius of the uniform cylinder that gives the default inertia tensor",
+                               default=0.5, ge=1e-3, le=100.0)
+    height_m: float = quantity("m", "its height along the body axis", default=0.5, ge=1e-3, le=100.0)
+    inertia_kgm2: list[Inertia] | None = Field(
+        None, min_length=3, max_length=3,
+        description="principal inertias about the body's x, y (its axis) and z through its CoM, kg m^2 "
+                    "(default: the cylinder's)")
+
+    def principal_inertia(self) -> tuple[float, float, float]:
+        """kg m^2 about the body's x, y (axis), z."""
+        if self.inertia_kgm2 is not None:
+            return tuple(self.inertia_kgm2)
+        axial = 0.5 * self.mass_kg * self.radius_m ** 2
+        transverse = self.mass_kg * (3.0 * self.radius_m ** 2 + self.height_m ** 2) / 12.0
+        return (transverse, axial, transverse)
+
+
+class TripodSegments(Schema):
+    """The inertias of each leg segment that the single leg does not need (it has I_i only)."""
+
+    axial_inertia_kgm2: float = quantity("kg m^2", "about each segment's long axis", default=0.1, ge=0.0, le=1e6)
+    third_inertia_kgm2: float | None = quantity(
+        "kg m^2", "about each segment's axis normal to its long axis and its joint axis (default: the segment's "
+        "I_i, so that the triangle inequality holds)", default=None, ge=0.0, le=1e6)
+
+
+class TripodConfig(Schema):
+    """configs/tripod.yaml: what three legs add to lander.yaml's one (docs/tripod.md)."""
+
+    body: TripodBody = Field(default_factory=TripodBody, description="the lumped body")
+    hip_radius_m: float = quantity("m", "the hips on a circle of this radius about the body axis, at the CoM's "
+                                   "height", default=0.5, ge=0.0, le=100.0)
+    segments: TripodSegments = Field(default_factory=TripodSegments, description="segment inertias")
+
+
+def load_tripod(path) -> TripodConfig:
+    return config.load(TripodConfig, path)
+
+
+@dataclass(frozen=True)
+class FootGround:
+    """The ground under one foot (SI): the ground file's, with this foot's own changes."""
+
+    height_offset_m: float                 # along the normal: > 0 a rock (a plateau), < 0 a hole
+    stiffness_npm: float                   # k_i
+    damping_nspm: float                    # b_i
+    friction_coefficient: float            # mu
+    friction_stiffness_npm: float          # k_fr
+    friction_damping_nspm: float           # b_fr
+
+    @classmethod
+    def from_ground(cls, ground: config.GroundConfig, **changes) -> "FootGround":
+        base = cls(0.0, ground.contact.stiffness_npm, ground.contact.damping_nspm, ground.friction.coefficient,
+                   ground.friction.stiffness_npm, ground.friction.damping_nspm)
+        return replace(base, **changes)
+
+
+def slope_normal(slope_deg: float) -> tuple[float, float, float]:
+    """The unit normal of ground descending along +x at slope_deg (0: level)."""
+    a = math.radians(slope_deg)
+    return (math.sin(a), math.cos(a), 0.0)
+
+
+def _triangle(principal: Sequence[float], what: str) -> None:
+    a, b, c = sorted(principal)
+    if c > a + b + 1e-12 * c:
+        raise config.ConfigError(what, [f"principal inertias {tuple(principal)} kg m^2 break the triangle "
+                                        f"inequality (each at most the sum of the other two): no rigid body has them"])
+
+
+@dataclass(frozen=True)
+class TripodModel:
+    """The tripod's mechanics (SI), as lrt_tripod_params holds them."""
+
+    leg: config.Leg                                   # segments and gravity (leg.body_mass_kg unused)
+    body_mass_kg: float
+    body_inertia_kgm2: tuple[float, float, float]     # about body x, y (axis), z
+    hip_radius_m: float
+    segment_axial_inertia_kgm2: tuple[float, float]
+    segment_third_inertia_kgm2: tuple[float, float]
+    ground_normal: tuple[float, float, float]
+    feet: tuple[FootGround, FootGround, FootGround]
+    contact_law: str = "kelvin_voigt"
+
+    @classmethod
+    def build(cls, leg: config.Leg, tripod: TripodConfig, ground: config.GroundConfig,
+              contact_law: str = "kelvin_voigt", slope_deg: float = 0.0,
+              feet: Sequence[dict] = ({}, {}, {}), source: str = "tripod") -> "TripodModel":
+        """The model of a tripod config on a ground: the ground file's contact under every foot
+        with each foot's own changes (FootGround fields), the plane sloped by slope_deg."""
+        seg = (leg.hip_segment, leg.knee_segment)
+        third = tuple(tripod.segments.third_inertia_kgm2 if tripod.segments.third_inertia_kgm2 is not None
+                      else s.inertia_kgm2 for s in seg)
+        body = tripod.body.principal_inertia()
+        _triangle(body, f"{source}: body")
+        for k, s in enumerate(seg):
+            _triangle((tripod.segments.axial_inertia_kgm2, s.inertia_kgm2, third[k]),
+                      f"{source}: segment {k + 1} (segments.axial_inertia_kgm2, the lander's inertia_kgm2, "
+                      f"segments.third_inertia_kgm2)")
+        return cls(leg, tripod.body.mass_kg, body, tripod.hip_radius_m, (tripod.segments.axial_inertia_kgm2,) * 2,
+                   third, slope_normal(slope_deg), tuple(FootGround.from_ground(ground, **f) for f in feet),
+                   contact_law)
+
+    def struct_values(self, substeps: int = DEFAULT_SUBSTEPS, tick_s: float = PERIOD_S) -> dict:
+        """An lrt_tripod_params initializer."""
+        n = np.asarray(self.ground_normal, dtype=float)
+        n = n / np.linalg.norm(n)
+        return {
+            "leg": leg_struct_values(self.leg),
+            "body_mass": self.body_mass_kg,
+            "body_inertia": list(self.body_inertia_kgm2),
+            "segment_axial_inertia": list(self.segment_axial_inertia_kgm2),
+            "segment_third_inertia": list(self.segment_third_inertia_kgm2),
+            "hip_radius": self.hip_radius_m,
+            "ground_normal": [float(v) for v in n],
+            "foot": [{"height_offset": f.height_offset_m, "contact_stiffness": f.stiffness_npm,
+                      "contact_damping": f.damping_nspm, "friction_coefficient": f.friction_coefficient,
+                      "friction_stiffness": f.friction_stiffness_npm, "friction_damping": f.friction_damping_nspm}
+                     for f in self.feet],
+            "contact_law": CONTACT_LAWS[self.contact_law],
+            "tick_s": tick_s,
+            "substeps": substeps,
+        }
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.body_mass_kg + LEGS * (self.leg.hip_segment.mass_kg + self.leg.knee_segment.mass_kg)
+
+
+@dataclass(frozen=True)
+class Foot:
+    """One foot at a state: where it is and what the ground does to it."""
+
+    position_m: np.ndarray          # world
+    velocity_mps: np.ndarray        # world
+    penetration_m: float            # along the normal, > 0 in the ground
+    force_n: np.ndarray             # world
+    f_f: float                      # N, leg frame +x (radially inward): the law's friction input
+    f_imp: float                    # N, leg frame +y (the body axis): the law's normal input
+    f_out_of_plane: float           # N, leg frame +z: measured and logged, not used by the law
+    in_contact: bool
+    slipping: bool
+
+
+def quaternion_about(axis: Sequence[float], angle_rad: float) -> tuple[float, float, float, float]:
+    """The unit quaternion [w, x, y, z] of a rotation by angle_rad about axis."""
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    s = math.sin(0.5 * angle_rad)
+    return (math.cos(0.5 * angle_rad), s * a[0], s * a[1], s * a[2])
+
+
+def rotation_matrix(q: Sequence[float]) -> np.ndarray:
+    """Body-to-world rotation of a quaternion [w, x, y, z]."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+class TripodPlant:
+    """The true tripod, advanced one control tick at a time with the six joint torques held."""
+
+    def __init__(self, model: TripodModel, substeps: int = DEFAULT_SUBSTEPS, tick_s: float = PERIOD_S):
+        self.model = model
+        self._params = ffi.new("lrt_tripod_params *", model.struct_values(substeps, tick_s))
+        self._state = ffi.new("lrt_tripod_state *")
+        self._tau = ffi.new("double[6]")
+        self._feet = ffi.new("lrt_tripod_foot[3]")
+        self._scalars = ffi.new("double[3]")
+        self.tick_s = tick_s
+        self.ticks = 0
+
+    def reset(self, position_m: Sequence[float], attitude: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+              velocity_mps: Sequence[float] = (0.0, 0.0, 0.0), rate_radps: Sequence[float] = (0.0, 0.0, 0.0),
+              q: Sequence[float] = (0.0,) * 6, dq: Sequence[float] = (0.0,) * 6) -> None:
+        """The body at position (world) with attitude, world velocity, body-frame angular rate;
+        joints at q (rad) [hip 0, knee 0, hip 1, ...] and rates dq; every foot in the air."""
+        lib.lrt_tripod_init(self._state, list(map(float, position_m)), list(map(float, attitude)),
+                            list(map(float, velocity_mps)), list(map(float, rate_radps)), list(map(float, q)))
+        for i, v in enumerate(dq):
+            self._state.dq[i] = float(v)
+        self.ticks = 0
+
+    def advance(self, tau_nm: Sequence[float]) -> None:
+        """One tick (tick_s) with the joint torques [hip 0, knee 0, hip 1, ...] (N m) held."""
+        for i in range(6):
+            self._tau[i] = tau_nm[i]
+        lib.lrt_tripod_advance(self._params, self._state, self._tau)
+        self.ticks += 1
+
+    @property
+    def time_s(self) -> float:
+        return self.ticks * self.tick_s
+
+    # ------------------------------------------------------------------ the state
+    @property
+    def position(self) -> np.ndarray:
+        return np.array(list(self._state.position))
+
+    @property
+    def attitude(self) -> np.ndarray:
+        return np.array(list(self._state.attitude))
+
+    @property
+    def velocity_body(self) -> np.ndarray:
+        """The body CoM's velocity, body-frame components (m/s)."""
+        return np.array(list(self._state.velocity))
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The body CoM's velocity, world (m/s)."""
+        return rotation_matrix(self.attitude) @ self.velocity_body
+
+    @property
+    def rate(self) -> np.ndarray:
+        """The body's angular velocity, body-frame components (rad/s): what an IMU gives."""
+        return np.array(list(self._state.rate))
+
+    @property
+    def q(self) -> np.ndarray:
+        return np.array(list(self._state.q))
+
+    @property
+    def dq(self) -> np.ndarray:
+        return np.array(list(self._state.dq))
+
+    @property
+    def in_contact(self) -> tuple[bool, bool, bool]:
+        return tuple(bool(v) for v in self._state.in_contact)
+
+    @property
+    def anchors(self) -> np.ndarray:
+        return np.array([list(a) for a in self._state.anchor])
+
+    def tilt_rad(self) -> float:
+        """Angle between the body axis and the world's up (rad)."""
+        return math.acos(max(-1.0, min(1.0, rotation_matrix(self.attitude)[1, 1])))
+
+    def feet(self) -> list[Foot]:
+        lib.lrt_tripod_feet(self._params, self._state, self._feet)
+        out = []
+        for f in self._feet:
+            out.append(Foot(np.array(list(f.position)), np.array(list(f.velocity)), f.penetration,
+                            np.array(list(f.force)), f.leg_frame_force[0], f.leg_frame_force[1],
+                            f.leg_frame_force[2], bool(f.in_contact), bool(f.slipping)))
+        return out
+
+    def points(self) -> np.ndarray:
+        """World positions [leg][hip, knee, foot][xyz] (m)."""
+        out = ffi.new("double[3][3][3]")
+        lib.lrt_tripod_points(self._params, self._state, out)
+        return np.array([[list(p) for p in leg] for leg in out])
+
+    def energy(self) -> tuple[float, float, float]:
+        """Kinetic, gravitational and contact-spring energy (J)."""
+        k, v, c = ffi.new("double *"), ffi.new("double *"), ffi.new("double *")
+        lib.lrt_tripod_energy(self._params, self._state, k, v, c)
+        return k[0], v[0], c[0]
+
+    def com(self) -> tuple[np.ndarray, np.ndarray]:
+        """The whole system's CoM position (m) and velocity (m/s), world."""
+        p, v = ffi.new("double[3]"), ffi.new("double[3]")
+        lib.lrt_tripod_com(self._params, self._state, p, v)
+        return np.array(list(p)), np.array(list(v))
+
+    def accelerations(self, tau_nm: Sequence[float] = (0.0,) * 6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """dv/dt (body components), domega/dt (body), joint accelerations at this state."""
+        dv, dw, ddq = ffi.new("double[3]"), ffi.new("double[3]"), ffi.new("double[6]")
+        lib.lrt_tripod_accelerations(self._params, self._state, list(map(float, tau_nm)), dv, dw, ddq)
+        return np.array(list(dv)), np.array(list(dw)), np.array(list(ddq))
+
+    def state_valid(self) -> bool:
+        return bool(lib.lrt_tripod_state_valid(self._state))

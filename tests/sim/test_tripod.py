@@ -1,0 +1,221 @@
+"""The tripod plant (firmware_sim/csrc/lrt_tripod.c) proved: it reduces exactly to the single leg,
+it conserves energy, and an independent engine (MuJoCo, with its own RK4 and an independent
+contact law) flies the same landings (docs/tripod.md)."""
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+from firmware_sim.plant import Plant
+from firmware_sim.tripod import TripodModel, TripodPlant, load_tripod, quaternion_about
+from lander_rt import config
+from lander_rt.core import Controller
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
+CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
+LANDER = config.load_lander(CONFIGS / "lander.yaml")
+GAINS = config.load_gains(CONFIGS / "gains" / "case_a.yaml")
+GROUND = config.load_ground(CONFIGS / "ground.yaml")
+TRIPOD = load_tripod(CONFIGS / "tripod.yaml")
+Q0 = LANDER.controller.reference_pose.hip_rad  # the Case A pose, both joints
+RELEASE = (0.8486, -0.4243)  # short_drop_case_a.yaml: the body 0.01 m above contact, the 10.85 m fall's speed
+
+
+def model(leg=LANDER.leg, **changes) -> TripodModel:
+    return TripodModel.build(leg, TRIPOD, GROUND, **changes)
+
+
+def law_torques(controller: Controller, q, dq, feet) -> list[float]:
+    """The single-leg Case A law on each leg: its joints and its foot force in its leg frame."""
+    tau = []
+    for i in range(3):
+        r = controller.torque(q[2 * i], q[2 * i + 1], dq[2 * i], dq[2 * i + 1], feet[i][0], feet[i][1])
+        tau += [r.tau_hip, r.tau_knee]
+    return tau
+
+
+# ---------------------------------------------------------------------- the exact reduction
+def test_a_level_vertical_landing_equals_the_single_leg_with_a_third_of_the_body():
+    """Released level, vertical velocity only, flat uniform ground, each leg under the single-leg Case A
+    law: the tripod is the single-leg simulation with m_b = m_l / 3, over short_drop_case_a's 60 s."""
+    leg = LANDER.leg.model_copy(update={"body_mass_kg": TRIPOD.body.mass_kg / 3.0})
+    single = Plant(leg, GROUND, "kelvin_voigt")
+    single.reset(RELEASE[0], RELEASE[1], (Q0, Q0))
+    tripod = TripodPlant(model())
+    tripod.reset((0.0, RELEASE[0], 0.0), velocity_mps=(0.0, RELEASE[1], 0.0), q=[Q0] * 6)
+    law = Controller(LANDER, GAINS)
+    n = 60_000
+    one = np.empty((n, 7))
+    three = np.empty((n, 3, 7))
+    out_of_plane = rate = 0.0
+    for k in range(n):
+        f = single.contact_force()
+        qs, dqs = single.q, single.dq
+        r = law.torque(qs[1], qs[2], dqs[1], dqs[2], f.f_imp, f.f_f)
+        one[k] = (qs[0], qs[1], qs[2], r.tau_hip, r.tau_knee, f.f_imp, f.f_f)
+        feet = tripod.feet()
+        q, dq = tripod.q, tripod.dq
+        tau = law_torques(law, q, dq, [(ft.f_imp, ft.f_f) for ft in feet])
+        for i in range(3):
+            three[k, i] = (tripod.position[1], q[2 * i], q[2 * i + 1], tau[2 * i], tau[2 * i + 1], feet[i].f_imp,
+                           feet[i].f_f)
+        out_of_plane = max(out_of_plane, max(abs(ft.f_out_of_plane) for ft in feet))
+        rate = max(rate, float(np.abs(tripod.rate).max()))
+        single.advance(r.tau_hip, r.tau_knee)
+        tripod.advance(tau)
+    assert single.in_contact and all(tripod.in_contact)  # landed, and the run covered contact and flight
+    relative = {name: max(np.abs(three[:, i, j] - one[:, j]).max() for i in range(3)) / np.abs(one[:, j]).max()
+                for j, name in enumerate(("y_b", "q1", "q2", "tau_hip", "tau_knee", "f_imp", "f_f"))}
+    print({**relative, "out_of_plane_n": out_of_plane, "rate_radps": rate})
+    assert all(relative[k] <= 1e-9 for k in ("y_b", "q1", "q2", "tau_hip", "tau_knee", "f_imp")), relative
+    assert relative["f_f"] <= 1e-8, relative
+    assert rate <= 1e-12
+    # The out-of-plane force is k_fr (1e4 N/m) times the rounding of the 1.6 m foot coordinates
+    # along legs 1 and 2 (cos 120 deg and sin 120 deg are not binary fractions): a few 1e-12 N
+    # (docs/tripod.md, "The exact reduction").
+    assert out_of_plane <= 1e-11
+
+
+# ---------------------------------------------------------------------- energy
+def test_energy_is_conserved_without_dampers_friction_or_control():
+    """g = 9.81, mu = 0, every damper zero, no torque; released tilted 10 degrees and spinning at
+    0.5 rad/s onto the ground: T + V + the contact springs stay within 1e-6 of the largest kinetic
+    energy over 10 s."""
+    leg = LANDER.leg.model_copy(update={"gravity_mps2": 9.81})
+    frictionless = {"damping_nspm": 0.0, "friction_coefficient": 0.0, "friction_damping_nspm": 0.0}
+    tripod = TripodPlant(model(leg, feet=(frictionless,) * 3))
+    tripod.reset((0.0, 1.15, 0.0), quaternion_about((0.0, 0.0, 1.0), math.radians(10.0)), (0.0, 0.0, 0.0),
+                 (0.0, 0.5, 0.0), [Q0] * 6)
+    e0 = sum(tripod.energy())
+    worst = kinetic_max = 0.0
+    contact_ticks = 0
+    for _ in range(10_000):
+        tripod.advance([0.0] * 6)
+        kinetic, potential, springs = tripod.energy()
+        kinetic_max = max(kinetic_max, kinetic)
+        worst = max(worst, abs(kinetic + potential + springs - e0))
+        contact_ticks += any(tripod.in_contact)
+    print({"max_abs_drift_j": worst, "max_kinetic_j": kinetic_max, "ratio": worst / kinetic_max})
+    assert contact_ticks > 1000  # it did land, repeatedly
+    assert worst <= 1e-6 * kinetic_max
+    assert abs(np.linalg.norm(tripod.attitude) - 1.0) < 1e-15
+
+
+# ---------------------------------------------------------------------- MuJoCo
+def attitude_difference_rad(a, b) -> float:
+    """The angle of the rotation between two attitudes (quaternions [w, x, y, z]), accurate when tiny."""
+    w1, v1 = a[0], np.asarray(a[1:])
+    w2, v2 = b[0], np.asarray(b[1:])
+    w = w1 * w2 + v1 @ v2                               # conj(a) * b
+    v = w1 * v2 - w2 * v1 - np.cross(v1, v2)
+    return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(float(w)))
+
+
+def _fly_both(m: TripodModel, attitude, sideways: float, ticks: int, substeps: int = 2, check=None):
+    """The C tripod and MuJoCo's, each under the Case A law on its own state; the largest differences."""
+    from mujoco_tripod import MujocoTripod
+
+    c = TripodPlant(m, substeps=substeps)
+    j = MujocoTripod(m, substeps=substeps)
+    velocity = (sideways, RELEASE[1], 0.0)
+    c.reset((0.0, 2.0, 0.0), attitude, velocity, (0.0, 0.0, 0.0), [Q0] * 6)
+    lowest = max(f.penetration_m for f in c.feet())  # the least negative: the lowest foot
+    start = (0.0, 2.0 + (lowest + 0.01) / m.ground_normal[1], 0.0)
+    c.reset(start, attitude, velocity, (0.0, 0.0, 0.0), [Q0] * 6)
+    j.reset(start, attitude, velocity, (0.0, 0.0, 0.0), [Q0] * 6)
+    law = Controller(LANDER, GAINS)
+    worst = {"position_m": 0.0, "attitude_rad": 0.0, "joints_rad": 0.0, "foot_force_n": 0.0}
+    first_touch = [None] * 3
+    for k in range(ticks):
+        feet = c.feet()
+        cf = np.array([[f.f_f, f.f_imp, f.f_out_of_plane] for f in feet])
+        jf = j.leg_frame_forces()
+        worst["position_m"] = max(worst["position_m"], float(np.abs(c.position - j.position).max()))
+        worst["attitude_rad"] = max(worst["attitude_rad"], attitude_difference_rad(c.attitude, j.attitude))
+        worst["joints_rad"] = max(worst["joints_rad"], float(np.abs(c.q - j.q).max()))
+        worst["foot_force_n"] = max(worst["foot_force_n"], float(np.abs(cf - jf).max()))
+        if check is not None:
+            check(c, j, feet)
+        c.advance(law_torques(law, c.q, c.dq, cf[:, [1, 0]]))
+        j.advance(law_torques(law, j.q, j.dq, jf[:, [1, 0]]))
+        for i in range(3):
+            if first_touch[i] is None and c.in_contact[i]:
+                first_touch[i] = k
+    return worst, first_touch
+
+
+def test_mujoco_flies_the_same_asymmetric_landing():
+    """10 degrees of tilt toward leg 0 (its foot lowest), 0.05 m/s sideways along +x, foot 0 first;
+    2 s at h = 0.5 ms."""
+    tilt = quaternion_about((0.0, 0.0, 1.0), -math.radians(10.0))
+    worst, first_touch = _fly_both(model(), tilt, 0.05, 2000)
+    print({**worst, "first_touch_ticks": first_touch})
+    assert first_touch[0] is not None and first_touch[1] is not None and first_touch[0] < first_touch[1]
+    assert worst["position_m"] <= 1e-7
+    assert worst["attitude_rad"] <= 1e-7
+    assert worst["joints_rad"] <= 1e-7
+    assert worst["foot_force_n"] <= 1e-2
+
+
+def test_a_sideways_landing_on_a_20_degree_slope_slips_inside_the_friction_cone():
+    """0.1 m/s sideways down a 20-degree slope (descending along +x), body level: the feet slip.
+    At every tick |f_t| <= mu f_n; while a foot slips its anchor (the contact point on the ground)
+    moves against the tangential force; and MuJoCo flies the same landing."""
+    m = model(slope_deg=20.0)
+    n = np.asarray(m.ground_normal)
+    seen = {"slip_ticks": 0, "cone_excess_n": -math.inf, "worst_cos": -1.0}
+    previous: dict = {}
+
+    def check(c: TripodPlant, j, feet) -> None:
+        anchors = c.anchors
+        for i, f in enumerate(feet):
+            if not f.in_contact:
+                previous.pop(i, None)
+                continue
+            f_n = float(n @ f.force_n)
+            f_t = f.force_n - f_n * n
+            seen["cone_excess_n"] = max(seen["cone_excess_n"], np.linalg.norm(f_t) - m.feet[i].friction_coefficient * abs(f_n))
+            if i in previous:
+                drag = anchors[i] - previous[i]
+                drag -= (n @ drag) * n
+                if np.linalg.norm(drag) > 1e-12:  # the anchor was dragged over the last tick: slipping
+                    seen["slip_ticks"] += 1
+                    cos = float(f_t @ drag) / (np.linalg.norm(f_t) * np.linalg.norm(drag))
+                    seen["worst_cos"] = max(seen["worst_cos"], cos)
+            previous[i] = anchors[i].copy()
+
+    worst, first_touch = _fly_both(m, (1.0, 0.0, 0.0, 0.0), 0.1, 3000, check=check)
+    print({**worst, **seen, "first_touch_ticks": first_touch})
+    assert seen["slip_ticks"] > 100
+    assert seen["cone_excess_n"] <= 1e-9
+    assert seen["worst_cos"] <= -0.999  # anti-parallel within 2.6 degrees
+    assert worst["position_m"] <= 1e-7 and worst["joints_rad"] <= 1e-7 and worst["foot_force_n"] <= 1e-2
+
+
+# ---------------------------------------------------------------------- the configuration
+def test_the_tripod_config_refuses_inertias_no_body_has(tmp_path):
+    bad = tmp_path / "tripod.yaml"
+    bad.write_text("body:\n  inertia_kgm2: [1.0, 10.0, 1.0]\n")
+    with pytest.raises(config.ConfigError, match=r"tripod: body: principal inertias \(1.0, 10.0, 1.0\)"):
+        TripodModel.build(LANDER.leg, load_tripod(bad), GROUND)
+    bad.write_text("segments:\n  axial_inertia_kgm2: 25.0\n")
+    with pytest.raises(config.ConfigError, match="segment 1"):
+        TripodModel.build(LANDER.leg, load_tripod(bad), GROUND)
+    bad.write_text("hip_radius_m: -1\n")
+    with pytest.raises(config.ConfigError, match="hip_radius_m"):
+        load_tripod(bad)
+
+
+def test_check_and_schema_cover_the_tripod(capsys):
+    from lander_rt import cli
+
+    assert cli.main(["check", "tripod", str(CONFIGS / "tripod.yaml")]) == 0
+    assert "body 90 kg, inertia 7.5, 11.25, 7.5 kg m^2, hips at 0.5 m" in capsys.readouterr().out
+    assert cli.main(["schema", "tripod"]) == 0
+    out = capsys.readouterr().out
+    assert "hip_radius_m" in out and "segments.axial_inertia_kgm2" in out and "body.inertia_kgm2" in out
