@@ -3,7 +3,7 @@
 law), side by side in one process: benchmarks/bench_tripod.c, built here with the flags of the
 installed modules (gcc -O2 -std=c99).
 
-    .venv/bin/python benchmarks/bench_tripod.py [--repeats 9]
+    .venv/bin/python benchmarks/bench_tripod.py [--repeats 15]
 
 Two phases of the Case A short drop, each timed alternately for both, medians over repeats:
 the first 0.5 s from release (24 ms of fall, then in contact: the compression and the rebound)
@@ -25,7 +25,7 @@ PHASES = {"contact (first 0.5 s)": (500, 40), "landing (first 20 s)": (20_000, 1
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repeats", type=int, default=9)
+    ap.add_argument("--repeats", type=int, default=15)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         exe = pathlib.Path(tmp) / "bench_tripod"

@@ -7,8 +7,9 @@ body:
   radius_m: 0.5
   height_m: 0.5
 # Hips on the cylinder's rim. At the reference pose each foot is then 1.64 m from the axis,
-# the support triangle's inscribed circle 0.82 m in radius, the CoM 0.84 m above the feet:
-# it tips only beyond about 44 degrees.
+# the support triangle's inscribed circle 0.82 m in radius, the body's CoM 0.84 m above the
+# feet: tilted about 44 degrees it would be over the triangle's edge (the whole lander's CoM,
+# lower with the legs, later).
 hip_radius_m: 0.5
 segments:
   axial_inertia_kgm2: 0.1     # about each segment's long axis; about the third axis: its I_i

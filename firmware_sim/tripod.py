@@ -173,6 +173,7 @@ class Foot:
     f_out_of_plane: float           # N, leg frame +z: measured and logged, not used by the law
     in_contact: bool
     slipping: bool
+    anchor_m: np.ndarray            # world: the friction spring's rest point (zero in the air)
 
 
 def quaternion_about(axis: Sequence[float], angle_rad: float) -> tuple[float, float, float, float]:
@@ -264,7 +265,8 @@ class TripodPlant:
 
     @property
     def anchors(self) -> np.ndarray:
-        return np.array([list(a) for a in self._state.anchor])
+        """Each foot's friction anchor, world (m; zero for a foot in the air)."""
+        return np.array([f.anchor_m for f in self.feet()])
 
     def tilt_rad(self) -> float:
         """Angle between the body axis and the world's up (rad)."""
@@ -276,7 +278,7 @@ class TripodPlant:
         for f in self._feet:
             out.append(Foot(np.array(list(f.position)), np.array(list(f.velocity)), f.penetration,
                             np.array(list(f.force)), f.leg_frame_force[0], f.leg_frame_force[1],
-                            f.leg_frame_force[2], bool(f.in_contact), bool(f.slipping)))
+                            f.leg_frame_force[2], bool(f.in_contact), bool(f.slipping), np.array(list(f.anchor))))
         return out
 
     def points(self) -> np.ndarray:

@@ -177,7 +177,6 @@ static void drag_anchor(const lrt_plant_params *p, lrt_plant_state *s)
 }
 
 enum { MAX_EVENTS_PER_SUBSTEP = 4, EVENT_ITERATIONS = 20 };
-#define EVENT_TOLERANCE_M 1e-12 /* |y_f| at a located touchdown or liftoff */
 
 /* A step of length h from s takes the foot from height y0 to y1 (m), across y_f = 0: locate
  * the crossing inside the step (Illinois regula falsi on the step fraction). Returns the
@@ -192,7 +191,7 @@ static double locate_event(const lrt_plant_params *p, const lrt_plant_state *s, 
         theta = lo + (hi - lo) * ylo / (ylo - yhi);
         rk4_step(p, s, tau, theta * h, q_out, dq_out);
         y = foot_height(p, q_out);
-        if (fabs(y) < EVENT_TOLERANCE_M) break;
+        if (fabs(y) < LRT_EVENT_TOLERANCE_M) break;
         if (leaves_mode(s->in_contact, y)) {
             hi = theta;
             yhi = y;

@@ -65,6 +65,9 @@ double lrt_plant_com_velocity(const lrt_plant_params *p, const lrt_plant_state *
 #define LRT_PLANT_MAX_SPEED_MPS 1e4       /* |dy_b| */
 #define LRT_PLANT_MAX_JOINT_RATE_RADPS 1e4 /* |dq1|, |dq2| */
 
+/* |foot height| (m) at a located touchdown or liftoff: the single leg's and the tripod's. */
+#define LRT_EVENT_TOLERANCE_M 1e-12
+
 /* 1 if every coordinate and rate is finite and inside the bounds above, else 0. */
 int32_t lrt_plant_state_valid(const lrt_plant_state *s);
 

@@ -137,10 +137,30 @@ static void leg_geometry(const lrt_tripod_params *p, int i, const double q[2], c
     }
 }
 
+/* The friction spring's stretch (foot minus anchor, world), from nearby differences:
+ * (p - p_a) + R B(F - F_a) + (R - R_a) B(F_a) - offset, and the anchor's world point. */
+static void anchor_stretch(const double r[9], const double pos[3], const leg_plane *g,
+                           const lrt_tripod_anchor *a, double world[3], double stretch[3])
+{
+    const double moved[2] = {g->foot[0] - a->foot[0], g->foot[1] - a->foot[1]};
+    double b_moved[3], b_then[3], turn[3], then[3], dr[9];
+    int k;
+    to_body(g->c, g->s, moved, b_moved);
+    to_body(g->c, g->s, a->foot, b_then);
+    for (k = 0; k < 9; ++k) dr[k] = r[k] - a->attitude[k];
+    rotate(r, b_moved, stretch);
+    rotate(dr, b_then, turn);
+    rotate(a->attitude, b_then, then);
+    for (k = 0; k < 3; ++k) {
+        stretch[k] += (pos[k] - a->body_position[k]) + turn[k] - a->offset[k];
+        world[k] = a->body_position[k] + then[k] + a->offset[k];
+    }
+}
+
 /* The foot force of one foot in a given mode (world), and what lrt_tripod_foot reports. */
 static void foot_contact(const lrt_tripod_params *p, int i, const double r[9], const double pos[3],
                          const double vel_b[3], const double rate[3], const leg_plane *g, int32_t in_contact,
-                         const double anchor[3], lrt_tripod_foot *out)
+                         const lrt_tripod_anchor *anchor, lrt_tripod_foot *out)
 {
     const lrt_tripod_foot_ground *ground = &p->foot[i];
     const double *n = p->ground_normal;
@@ -156,13 +176,13 @@ static void foot_contact(const lrt_tripod_params *p, int i, const double r[9], c
     out->penetration = ground->height_offset - dot3(n, out->position);
     out->in_contact = in_contact;
     out->slipping = 0;
-    for (k = 0; k < 3; ++k) out->force[k] = 0.0;
+    for (k = 0; k < 3; ++k) out->force[k] = out->anchor[k] = 0.0;
     if (in_contact) {
         const double vn = dot3(n, out->velocity);
         double f_n = ground->contact_stiffness * out->penetration - ground->contact_damping * vn;
         double stretch[3], f_t[3], sn, ft2, bound;
         if (p->contact_law == LRT_CONTACT_KELVIN_VOIGT_CLIPPED && f_n < 0.0) f_n = 0.0;
-        for (k = 0; k < 3; ++k) stretch[k] = out->position[k] - anchor[k];
+        anchor_stretch(r, pos, g, anchor, out->anchor, stretch);
         sn = dot3(n, stretch);
         for (k = 0; k < 3; ++k) {
             f_t[k] = -ground->friction_stiffness * (stretch[k] - sn * n[k])
@@ -519,22 +539,22 @@ static void geometry(const lrt_tripod_params *p, const double x[X_SIZE], evaluat
 
 /* The feet's forces in the modes given, on the geometry already in e. */
 static void contacts(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                     const double anchor[3][3], evaluation *e)
+                     const lrt_tripod_anchor anchor[3], evaluation *e)
 {
     int i;
     for (i = 0; i < 3; ++i) {
-        foot_contact(p, i, e->r, x + X_POS, x + X_VEL, x + X_RATE, &e->legs[i], mode[i], anchor[i], &e->feet[i]);
+        foot_contact(p, i, e->r, x + X_POS, x + X_VEL, x + X_RATE, &e->legs[i], mode[i], &anchor[i], &e->feet[i]);
     }
 }
 
 /* The feet's forces only (a foot in the air has none: where it is is not needed). */
 static void contact_forces(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                           const double anchor[3][3], evaluation *e)
+                           const lrt_tripod_anchor anchor[3], evaluation *e)
 {
     int i;
     for (i = 0; i < 3; ++i) {
         if (mode[i]) {
-            foot_contact(p, i, e->r, x + X_POS, x + X_VEL, x + X_RATE, &e->legs[i], mode[i], anchor[i], &e->feet[i]);
+            foot_contact(p, i, e->r, x + X_POS, x + X_VEL, x + X_RATE, &e->legs[i], mode[i], &anchor[i], &e->feet[i]);
         } else {
             e->feet[i].in_contact = 0;
         }
@@ -542,7 +562,7 @@ static void contact_forces(const lrt_tripod_params *p, const double x[X_SIZE], c
 }
 
 static void evaluate(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                     const double anchor[3][3], evaluation *e)
+                     const lrt_tripod_anchor anchor[3], evaluation *e)
 {
     geometry(p, x, e);
     contacts(p, x, mode, anchor, e);
@@ -550,7 +570,7 @@ static void evaluate(const lrt_tripod_params *p, const double x[X_SIZE], const i
 
 /* dx/dt at x, evaluated into e (its geometry computed first unless `geometry_known`). */
 static void derivative(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                       const double anchor[3][3], const double tau[6], evaluation *e, int geometry_known,
+                       const lrt_tripod_anchor anchor[3], const double tau[6], evaluation *e, int geometry_known,
                        double dx[X_SIZE])
 {
     mass_blocks m;
@@ -607,7 +627,7 @@ static void unpack(const double x[X_SIZE], lrt_tripod_state *s)
 /* One RK4 step of length h from x in the modes given (`known`: x's geometry, or NULL); the end
  * state's attitude quaternion renormalised. */
 static void rk4_step(const lrt_tripod_params *p, const double x[X_SIZE], evaluation *known,
-                     const int32_t mode[3], const double anchor[3][3], const double tau[6], double h,
+                     const int32_t mode[3], const lrt_tripod_anchor anchor[3], const double tau[6], double h,
                      double out[X_SIZE])
 {
     double k1[X_SIZE], k2[X_SIZE], k3[X_SIZE], k4[X_SIZE], xt[X_SIZE], norm;
@@ -658,7 +678,6 @@ static double beyond_mode(int32_t in_contact, double height)
 }
 
 enum { MAX_EVENTS_PER_SUBSTEP = 12, EVENT_ITERATIONS = 20 };
-#define EVENT_TOLERANCE_M 1e-12 /* lrt_plant's: |height| at a located touchdown or liftoff */
 
 /* The largest beyond_mode over the feet in `which` at a state vector. */
 static double first_event(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
@@ -678,17 +697,24 @@ static double first_event(const lrt_tripod_params *p, const double x[X_SIZE], co
 
 /* lrt_plant's locate_event on the earliest of the feet that left their mode over the step. */
 static double locate_event(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                           const double anchor[3][3], const double tau[6], double h, const int which[3],
+                           const lrt_tripod_anchor anchor[3], const double tau[6], double h, const int which[3],
                            double f0, double f1, double out[X_SIZE])
 {
     double lo = 0.0, flo = f0, hi = 1.0, fhi = f1, theta = 1.0;
-    int it, side = 0;
+    int it, side = 0, n;
+    if (!(f0 < 0.0)) {
+        /* A foot is at or past its boundary already at the step's start (switched there within
+         * the tolerance): the event is now, and nothing is integrated. */
+        for (n = 0; n < X_SIZE; ++n) out[n] = x[n];
+        return 0.0;
+    }
     for (it = 0; it < EVENT_ITERATIONS; ++it) {
         double fm;
         theta = lo + (hi - lo) * flo / (flo - fhi);
+        if (!(theta > lo && theta <= hi)) theta = 0.5 * (lo + hi);  /* never outside the bracket */
         rk4_step(p, x, NULL, mode, anchor, tau, theta * h, out);
         fm = first_event(p, out, mode, which);
-        if (fabs(fm) < EVENT_TOLERANCE_M) break;
+        if (fabs(fm) < LRT_EVENT_TOLERANCE_M) break;
         if (fm > 0.0) {
             hi = theta;
             fhi = fm;
@@ -712,15 +738,31 @@ static void normalise_attitude(lrt_tripod_state *s)
     for (n = 0; n < 4; ++n) s->attitude[n] /= norm;
 }
 
+/* Anchor foot i's friction spring where the foot is now, plus a world offset. */
+static void set_anchor(lrt_tripod_state *s, int i, const evaluation *e, const double offset[3])
+{
+    lrt_tripod_anchor *a = &s->anchor[i];
+    int k;
+    for (k = 0; k < 3; ++k) {
+        a->body_position[k] = s->position[k];
+        a->offset[k] = offset[k];
+    }
+    for (k = 0; k < 9; ++k) a->attitude[k] = e->r[k];
+    a->foot[0] = e->legs[i].foot[0];
+    a->foot[1] = e->legs[i].foot[1];
+}
+
 /* Switch foot i's mode: a touchdown anchors its friction spring where the foot is. */
 static void switch_mode(const lrt_tripod_params *p, lrt_tripod_state *s, int i)
 {
     s->in_contact[i] = !s->in_contact[i];
     if (s->in_contact[i]) {
-        lrt_tripod_foot feet[3];
-        int k;
-        lrt_tripod_feet(p, s, feet);
-        for (k = 0; k < 3; ++k) s->anchor[i][k] = feet[i].position[k];
+        const double none[3] = {0.0, 0.0, 0.0};
+        double x[X_SIZE];
+        evaluation e;
+        pack(s, x);
+        geometry(p, x, &e);
+        set_anchor(s, i, &e, none);
     }
 }
 
@@ -729,7 +771,7 @@ static void switch_mode(const lrt_tripod_params *p, lrt_tripod_state *s, int i)
 static void drag_anchors(const lrt_tripod_params *p, lrt_tripod_state *s, const double x[X_SIZE], evaluation *e)
 {
     int i, k;
-    contacts(p, x, s->in_contact, (const double(*)[3])s->anchor, e);
+    contacts(p, x, s->in_contact, s->anchor, e);
     for (i = 0; i < 3; ++i) {
         const lrt_tripod_foot_ground *ground = &p->foot[i];
         const lrt_tripod_foot *foot = &e->feet[i];
@@ -737,12 +779,13 @@ static void drag_anchors(const lrt_tripod_params *p, lrt_tripod_state *s, const 
         if (!s->in_contact[i] || ground->friction_stiffness <= 0.0 || !foot->slipping) continue;
         {
             const double fn = dot3(n, foot->force), vn = dot3(n, foot->velocity);
+            double offset[3];
             for (k = 0; k < 3; ++k) {
                 const double f_t = foot->force[k] - fn * n[k];
                 const double v_t = foot->velocity[k] - vn * n[k];
-                s->anchor[i][k] = foot->position[k] + (f_t + ground->friction_damping * v_t)
-                                                      / ground->friction_stiffness;
+                offset[k] = (f_t + ground->friction_damping * v_t) / ground->friction_stiffness;
             }
+            set_anchor(s, i, e, offset);   /* the foot is at p + R B(F): the new anchor, decomposed */
         }
     }
 }
@@ -789,15 +832,16 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
             known = 1;
         }
         heights_of(p, x, here, heights);
-        /* A state placed in the ground from outside (a reset) starts in contact. */
+        /* A state placed beyond its mode from outside (a reset) changes mode; a foot switched at
+         * an event sits within the tolerance of its boundary and keeps the mode it was given. */
         for (i = 0; i < 3; ++i) {
-            if (beyond_mode(s->in_contact[i], heights[i]) > 0.0) switch_mode(p, s, i);
+            if (beyond_mode(s->in_contact[i], heights[i]) > LRT_EVENT_TOLERANCE_M) switch_mode(p, s, i);
         }
         while (remaining > 0.0) {
             double x1[X_SIZE], h1[3];
             int which[3], any = 0;
             pack(s, x);
-            rk4_step(p, x, known ? here : NULL, s->in_contact, (const double(*)[3])s->anchor, tau, remaining, x1);
+            rk4_step(p, x, known ? here : NULL, s->in_contact, s->anchor, tau, remaining, x1);
             geometry(p, x1, end);
             heights_of(p, x1, end, h1);
             for (i = 0; i < 3; ++i) {
@@ -808,13 +852,13 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
                 /* Stop at the first touchdown or liftoff, change those feet's modes, integrate the rest. */
                 const double f0 = first_event(p, x, s->in_contact, which);
                 const double f1 = first_event(p, x1, s->in_contact, which);
-                const double theta = locate_event(p, x, s->in_contact, (const double(*)[3])s->anchor, tau, remaining,
+                const double theta = locate_event(p, x, s->in_contact, s->anchor, tau, remaining,
                                                   which, f0, f1, x1);
                 double hm[3], vn[3];
                 int located = -1;
                 double worst = -HUGE_VAL;
                 unpack(x1, s);
-                evaluate(p, x1, s->in_contact, (const double(*)[3])s->anchor, here);
+                evaluate(p, x1, s->in_contact, s->anchor, here);
                 heights_of(p, x1, here, hm);
                 for (i = 0; i < 3; ++i) {
                     vn[i] = dot3(p->ground_normal, here->feet[i].velocity);
@@ -828,7 +872,7 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
                     /* the located foot, and any other at its boundary moving across it */
                     const double rate_out = s->in_contact[i] ? vn[i] : -vn[i];
                     if (i == located
-                        || (beyond_mode(s->in_contact[i], hm[i]) > -EVENT_TOLERANCE_M && rate_out > 0.0)) {
+                        || (beyond_mode(s->in_contact[i], hm[i]) > -LRT_EVENT_TOLERANCE_M && rate_out > 0.0)) {
                         switch_mode(p, s, i);
                     }
                 }
@@ -956,11 +1000,13 @@ void lrt_tripod_points(const lrt_tripod_params *p, const lrt_tripod_state *s, do
 
 int32_t lrt_tripod_state_valid(const lrt_tripod_state *s)
 {
-    int n;
+    int n, i;
     double speed2 = 0.0, rate2 = 0.0;
     for (n = 0; n < 3; ++n) {
         if (!(isfinite(s->position[n]) && isfinite(s->velocity[n]) && isfinite(s->rate[n]))) return 0;
-        if (!(isfinite(s->anchor[0][n]) && isfinite(s->anchor[1][n]) && isfinite(s->anchor[2][n]))) return 0;
+        for (i = 0; i < 3; ++i) {
+            if (!(isfinite(s->anchor[i].body_position[n]) && isfinite(s->anchor[i].offset[n]))) return 0;
+        }
         speed2 += s->velocity[n] * s->velocity[n];
         rate2 += s->rate[n] * s->rate[n];
     }
@@ -971,8 +1017,13 @@ int32_t lrt_tripod_state_valid(const lrt_tripod_state *s)
         if (!(isfinite(s->q[n]) && isfinite(s->dq[n]))) return 0;
         if (fabs(s->dq[n]) > LRT_PLANT_MAX_JOINT_RATE_RADPS) return 0;
     }
+    {
+        const double *q = s->attitude;
+        const double norm2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+        if (!(fabs(norm2 - 1.0) <= 1e-6)) return 0;
+    }
     return fabs(s->position[1]) <= LRT_PLANT_MAX_HEIGHT_M && speed2 <= LRT_PLANT_MAX_SPEED_MPS * LRT_PLANT_MAX_SPEED_MPS
-           && rate2 <= LRT_PLANT_MAX_JOINT_RATE_RADPS * LRT_PLANT_MAX_JOINT_RATE_RADPS;
+           && rate2 <= LRT_TRIPOD_MAX_RATE_RADPS * LRT_TRIPOD_MAX_RATE_RADPS;
 }
 
 void lrt_tripod_init(lrt_tripod_state *s, const double position[3], const double attitude[4],
@@ -981,7 +1032,12 @@ void lrt_tripod_init(lrt_tripod_state *s, const double position[3], const double
     double r[9];
     int i, n;
     for (n = 0; n < 4; ++n) s->attitude[n] = attitude[n];
-    normalise_attitude(s);
+    if (!(attitude[0] * attitude[0] + attitude[1] * attitude[1] + attitude[2] * attitude[2]
+          + attitude[3] * attitude[3] > 0.0)) {
+        s->attitude[0] = NAN;   /* no attitude: lrt_tripod_state_valid() says so */
+    } else {
+        normalise_attitude(s);
+    }
     rotation(s->attitude, r);
     rotate_t(r, world_velocity, s->velocity);
     for (n = 0; n < 3; ++n) {
@@ -993,7 +1049,13 @@ void lrt_tripod_init(lrt_tripod_state *s, const double position[3], const double
         s->dq[n] = 0.0;
     }
     for (i = 0; i < 3; ++i) {
+        lrt_tripod_anchor *a = &s->anchor[i];
         s->in_contact[i] = 0;
-        for (n = 0; n < 3; ++n) s->anchor[i][n] = 0.0;
+        for (n = 0; n < 3; ++n) {
+            a->body_position[n] = 0.0;
+            a->offset[n] = 0.0;
+        }
+        for (n = 0; n < 9; ++n) a->attitude[n] = (n % 4 == 0) ? 1.0 : 0.0;
+        a->foot[0] = a->foot[1] = 0.0;
     }
 }

@@ -41,8 +41,10 @@
 #include <stdint.h>
 
 #include "lrt_model.h"
+#include "lrt_plant.h"   /* LRT_CONTACT_*, LRT_PLANT_MAX_*, LRT_EVENT_TOLERANCE_M */
 
-enum { LRT_TRIPOD_LEGS = 3, LRT_TRIPOD_JOINTS = 6 };
+/* Beyond this |angular rate| of the body (rad/s) the integration has diverged. */
+#define LRT_TRIPOD_MAX_RATE_RADPS 1e4
 
 /* The ground under one foot. */
 typedef struct {
@@ -61,12 +63,24 @@ typedef struct {
     double segment_axial_inertia[2]; /* about each segment's long axis, kg m^2 */
     double segment_third_inertia[2]; /* about each segment's axis normal to the long axis and the joint axis */
     double hip_radius;               /* r_h, m */
-    double ground_normal[3];         /* unit, world: the ground plane's upward normal */
+    double ground_normal[3];         /* world, unit length (the caller normalises): the plane's upward normal */
     lrt_tripod_foot_ground foot[3];  /* per foot: leg 0, 1, 2 */
     int32_t contact_law;             /* LRT_CONTACT_* of lrt_plant.h */
     double tick_s;                   /* control period, s (torques held over it) */
     int32_t substeps;                /* RK4 steps per tick */
 } lrt_tripod_params;
+
+/* A foot's friction anchor: a world point, kept as where the body and the foot were when it was
+ * set (at touchdown, or where the last slip dragged it) plus a tangential offset, so that the
+ * spring's stretch is formed from differences of nearby quantities (the foot's motion in its leg's
+ * plane, the body's since then), not of coordinates metres from the origin:
+ *   anchor = body_position + attitude * (the foot's point in its leg's plane) + offset. */
+typedef struct {
+    double body_position[3];         /* m, world */
+    double attitude[9];              /* body-to-world rotation then, row-major */
+    double foot[2];                  /* m: the foot then, in its leg's plane (leg-frame x, y) */
+    double offset[3];                /* m, world */
+} lrt_tripod_anchor;
 
 typedef struct {
     double position[3];              /* body CoM, world, m */
@@ -76,7 +90,7 @@ typedef struct {
     double q[6];                     /* [hip 0, knee 0, hip 1, knee 1, hip 2, knee 2], rad */
     double dq[6];                    /* rad/s */
     int32_t in_contact[3];           /* each foot in the ground at the last substep boundary */
-    double anchor[3][3];             /* world points: rest of each friction spring while in contact */
+    lrt_tripod_anchor anchor[3];     /* rest of each foot's friction spring while in contact */
 } lrt_tripod_state;
 
 /* What one foot feels and where it is, at a state (its contact mode as the state holds it). */
@@ -86,6 +100,7 @@ typedef struct {
     double penetration;              /* m along the normal, > 0 in the ground */
     double force[3];                 /* the ground's force on the foot, world, N */
     double leg_frame_force[3];       /* the same in leg-frame components: [f_f (+x), f_imp (+y), out of plane (+z)] */
+    double anchor[3];                /* world, m: the friction spring's rest point (while in contact) */
     int32_t in_contact;
     int32_t slipping;                /* the tangential force is at the cone */
 } lrt_tripod_foot;
@@ -113,11 +128,13 @@ void lrt_tripod_points(const lrt_tripod_params *p, const lrt_tripod_state *s, do
 void lrt_tripod_accelerations(const lrt_tripod_params *p, const lrt_tripod_state *s, const double tau[6],
                               double dv[3], double domega[3], double ddq[6]);
 
-/* 1 if every coordinate is finite and the body's height, speed, rate and joint rates are
- * inside lrt_plant's bounds, else 0. */
+/* 1 if every coordinate is finite, the attitude a unit quaternion (to 1e-6), the body's height,
+ * speed and joint rates inside lrt_plant's bounds and its rate inside LRT_TRIPOD_MAX_RATE_RADPS,
+ * else 0. */
 int32_t lrt_tripod_state_valid(const lrt_tripod_state *s);
 
-/* A state at rest in its joints, in the air: body at position with attitude (normalised here),
+/* A state at rest in its joints, in the air: body at position with attitude (normalised here; a
+ * zero quaternion gives a state that lrt_tripod_state_valid() refuses),
  * world velocity (m/s) and body-frame angular velocity (rad/s), joints at q. */
 void lrt_tripod_init(lrt_tripod_state *s, const double position[3], const double attitude[4],
                      const double world_velocity[3], const double rate[3],

@@ -75,10 +75,10 @@ def test_a_level_vertical_landing_equals_the_single_leg_with_a_third_of_the_body
     assert all(relative[k] <= 1e-9 for k in ("y_b", "q1", "q2", "tau_hip", "tau_knee", "f_imp")), relative
     assert relative["f_f"] <= 1e-8, relative
     assert rate <= 1e-12
-    # The out-of-plane force is k_fr (1e4 N/m) times the rounding of the 1.6 m foot coordinates
-    # along legs 1 and 2 (cos 120 deg and sin 120 deg are not binary fractions): a few 1e-12 N
-    # (docs/tripod.md, "The exact reduction").
-    assert out_of_plane <= 1e-11
+    # k_fr (1e4 N/m) times a stretch formed from world coordinates 1.6 m from the axis would be
+    # ~3e-12 N of rounding along legs 1 and 2 (sin 120 deg is no binary fraction); the anchor is
+    # kept relative to the body and the leg's plane instead (docs/tripod.md, "The exact reduction").
+    assert out_of_plane <= 1e-12
 
 
 # ---------------------------------------------------------------------- energy
@@ -116,13 +116,15 @@ def attitude_difference_rad(a, b) -> float:
     return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(float(w)))
 
 
-def _fly_both(m: TripodModel, attitude, sideways: float, ticks: int, substeps: int = 2, check=None):
-    """The C tripod and MuJoCo's, each under the Case A law on its own state; the largest differences."""
+def _fly_both(m: TripodModel, attitude, sideways, ticks: int, substeps: int = 2, check=None):
+    """The C tripod and MuJoCo's, each under the Case A law on its own state, released at the short
+    drop's speed plus a horizontal `sideways` velocity (x, z; m/s), the lowest foot 0.01 m above its
+    ground; the largest differences and each foot's first tick in contact."""
     from mujoco_tripod import MujocoTripod
 
     c = TripodPlant(m, substeps=substeps)
     j = MujocoTripod(m, substeps=substeps)
-    velocity = (sideways, RELEASE[1], 0.0)
+    velocity = (sideways[0], RELEASE[1], sideways[1])
     c.reset((0.0, 2.0, 0.0), attitude, velocity, (0.0, 0.0, 0.0), [Q0] * 6)
     lowest = max(f.penetration_m for f in c.feet())  # the least negative: the lowest foot
     start = (0.0, 2.0 + (lowest + 0.01) / m.ground_normal[1], 0.0)
@@ -149,13 +151,17 @@ def _fly_both(m: TripodModel, attitude, sideways: float, ticks: int, substeps: i
     return worst, first_touch
 
 
+# Tilted 10 degrees toward leg 0 (its foot lowest) and drifting 0.05 m/s sideways along +z, across
+# the plane of the tilt: no mirror symmetry is left (legs 1 and 2 move and touch apart).
+ASYMMETRIC = {"attitude": quaternion_about((0.0, 0.0, 1.0), -math.radians(10.0)), "sideways": (0.0, 0.05)}
+
+
 def test_mujoco_flies_the_same_asymmetric_landing():
-    """10 degrees of tilt toward leg 0 (its foot lowest), 0.05 m/s sideways along +x, foot 0 first;
-    2 s at h = 0.5 ms."""
-    tilt = quaternion_about((0.0, 0.0, 1.0), -math.radians(10.0))
-    worst, first_touch = _fly_both(model(), tilt, 0.05, 2000)
+    """10 degrees of tilt, 0.05 m/s sideways, foot 0 first; 2 s at h = 0.5 ms."""
+    worst, first_touch = _fly_both(model(), ASYMMETRIC["attitude"], ASYMMETRIC["sideways"], 2000)
     print({**worst, "first_touch_ticks": first_touch})
-    assert first_touch[0] is not None and first_touch[1] is not None and first_touch[0] < first_touch[1]
+    assert None not in first_touch and first_touch[0] < min(first_touch[1:])
+    assert first_touch[1] != first_touch[2]  # not a mirror image
     assert worst["position_m"] <= 1e-7
     assert worst["attitude_rad"] <= 1e-7
     assert worst["joints_rad"] <= 1e-7
@@ -163,16 +169,18 @@ def test_mujoco_flies_the_same_asymmetric_landing():
 
 
 def test_a_sideways_landing_on_a_20_degree_slope_slips_inside_the_friction_cone():
-    """0.1 m/s sideways down a 20-degree slope (descending along +x), body level: the feet slip.
+    """0.1 m/s sideways across a 20-degree slope (descending along +x; the drift along +z), body
+    level: the feet slip.
     At every tick |f_t| <= mu f_n; while a foot slips its anchor (the contact point on the ground)
     moves against the tangential force; and MuJoCo flies the same landing."""
     m = model(slope_deg=20.0)
     n = np.asarray(m.ground_normal)
-    seen = {"slip_ticks": 0, "cone_excess_n": -math.inf, "worst_cos": -1.0}
+    seen = {"slip_ticks": 0, "cone_excess_n": -math.inf, "worst_cos": -1.0, "legs_1_2_apart_rad": 0.0}
     previous: dict = {}
 
     def check(c: TripodPlant, j, feet) -> None:
         anchors = c.anchors
+        seen["legs_1_2_apart_rad"] = max(seen["legs_1_2_apart_rad"], float(np.abs(c.q[2:4] - c.q[4:6]).max()))
         for i, f in enumerate(feet):
             if not f.in_contact:
                 previous.pop(i, None)
@@ -189,9 +197,9 @@ def test_a_sideways_landing_on_a_20_degree_slope_slips_inside_the_friction_cone(
                     seen["worst_cos"] = max(seen["worst_cos"], cos)
             previous[i] = anchors[i].copy()
 
-    worst, first_touch = _fly_both(m, (1.0, 0.0, 0.0, 0.0), 0.1, 3000, check=check)
+    worst, first_touch = _fly_both(m, (1.0, 0.0, 0.0, 0.0), (0.0, 0.1), 3000, check=check)
     print({**worst, **seen, "first_touch_ticks": first_touch})
-    assert seen["slip_ticks"] > 100
+    assert seen["slip_ticks"] > 100 and seen["legs_1_2_apart_rad"] > 1e-3  # slipping, and not a mirror image
     assert seen["cone_excess_n"] <= 1e-9
     assert seen["worst_cos"] <= -0.999  # anti-parallel within 2.6 degrees
     assert worst["position_m"] <= 1e-7 and worst["joints_rad"] <= 1e-7 and worst["foot_force_n"] <= 1e-2
@@ -219,3 +227,11 @@ def test_check_and_schema_cover_the_tripod(capsys):
     assert cli.main(["schema", "tripod"]) == 0
     out = capsys.readouterr().out
     assert "hip_radius_m" in out and "segments.axial_inertia_kgm2" in out and "body.inertia_kgm2" in out
+
+
+def test_a_state_without_an_attitude_is_not_a_valid_state():
+    plant = TripodPlant(model())
+    plant.reset((0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 0.0), q=[Q0] * 6)
+    assert not plant.state_valid()
+    plant.reset((0.0, 1.0, 0.0), (2.0, 0.0, 0.0, 0.0), q=[Q0] * 6)  # normalised on the way in
+    assert plant.state_valid() and np.allclose(plant.attitude, (1.0, 0.0, 0.0, 0.0))
