@@ -3,9 +3,10 @@ udp_multicast (no kernel CAN needed), with figures; it claims only what it wrote
 from __future__ import annotations
 
 import json
+import os
 import pathlib
-import subprocess
 import signal
+import subprocess
 import sys
 import time
 
@@ -95,3 +96,25 @@ def test_a_node_or_plant_stopped_by_a_signal_writes_its_outputs_and_says_so(tmp_
         assert json.loads((tmp_path / "node.json").read_text())["ended_by"] == "stop"
     else:
         assert json.loads((tmp_path / "plant" / "plant.json").read_text())["plant"]["ended_by"] == "stop"
+
+
+def test_ctrl_c_on_a_demo_stops_both_processes_and_leaves_no_half_folder(tmp_path):
+    scenario = tmp_path / "long.yaml"
+    scenario.write_text(short_scenario(tmp_path).read_text().replace("duration_s: 0.5", "duration_s: 60.0"))
+    out = tmp_path / "o"
+    proc = subprocess.Popen([EXE, "demo", str(scenario), "--lockstep", "--output", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        lines = _wait_for_line(proc, "plant: ready")
+        time.sleep(0.5)  # flying
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the terminal's whole process group
+        rest, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = "".join(lines) + rest
+    assert proc.returncode == 130, text
+    assert "Traceback" not in text and "lander-rt demo: interrupted" in text
+    assert not out.exists() and not list(tmp_path.glob(".o.*"))  # no folder, no staging left behind
+    left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert left == [], f"processes left running: {left}"

@@ -171,6 +171,7 @@ def test_an_interrupted_two_worker_sweep_stops_at_once_keeps_its_landings_and_re
     out, _ = proc.communicate(timeout=30)
     stopped_s = time.monotonic() - t0
     assert proc.returncode == code, out
+    print(f"stopped in {stopped_s:.2f} s")
     assert stopped_s < 3.0, f"took {stopped_s:.1f} s to stop"
     assert "Traceback" not in out and f"the same command resumes: lander-rt sweep {path}" in out
     left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True).stdout.split()
