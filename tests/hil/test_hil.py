@@ -149,7 +149,9 @@ def test_corrupt_replayed_out_of_range_and_stale_frames_are_rejected(transport, 
 
 @pytest.mark.vcan
 def test_demo_command_runs_both_processes_on_vcan(tmp_path):
-    """`lander-rt demo`: node and plant as two processes on vcan0, lockstep, a short landing."""
+    """`lander-rt demo`: node and plant as two processes on vcan0, lockstep, a short landing. Without
+    the figures: drawing them in the emulated VM costs a minute, and tests/sim/test_demo.py checks
+    them natively."""
     import subprocess
 
     from harness import VcanTransport, cli
@@ -159,7 +161,7 @@ def test_demo_command_runs_both_processes_on_vcan(tmp_path):
     scenario = t._scenario_file(sc, tmp_path)
     out = tmp_path / "demo"
     proc = subprocess.run(cli("demo", str(scenario), "--lockstep", "--interface", "socketcan", "--channel", "vcan0",
-                              "--output", str(out)),
+                              "--output", str(out), "--no-figures"),
                           capture_output=True, text=True, timeout=WAIT_S * 5, cwd=t.root)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out / "series.csv").is_file() and (out / "plant.json").is_file() and (out / "node.json").is_file()
