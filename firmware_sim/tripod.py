@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 from typing import Annotated, Sequence
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from firmware_sim.plant import CONTACT_LAWS, DEFAULT_SUBSTEPS, ffi, lib
 from lander_rt import config
@@ -36,8 +36,17 @@ class TripodBody(Schema):
     height_m: float = quantity("m", "its height along the body axis", default=0.5, ge=1e-3, le=100.0)
     inertia_kgm2: list[Inertia] | None = Field(
         None, min_length=3, max_length=3,
-        description="principal inertias about the body's x, y (its axis) and z through its CoM, kg m^2 "
-                    "(default: the cylinder's)")
+        description="three principal inertias, kg m^2, about the body's x, y (its axis) and z through its CoM, "
+                    "each at most the sum of the other two (none: the cylinder's)")
+
+    @model_validator(mode="after")
+    def _a_rigid_body(self) -> "TripodBody":
+        if self.inertia_kgm2 is not None:
+            a, b, c = sorted(self.inertia_kgm2)
+            if c > a + b + 1e-12 * c:
+                raise ValueError(f"inertia_kgm2 {list(self.inertia_kgm2)} kg m^2 breaks the triangle inequality "
+                                 f"(each at most the sum of the other two): no rigid body has it")
+        return self
 
     def principal_inertia(self) -> tuple[float, float, float]:
         """kg m^2 about the body's x, y (axis), z."""
@@ -53,8 +62,9 @@ class TripodSegments(Schema):
 
     axial_inertia_kgm2: float = quantity("kg m^2", "about each segment's long axis", default=0.1, ge=0.0, le=1e6)
     third_inertia_kgm2: float | None = quantity(
-        "kg m^2", "about each segment's axis normal to its long axis and its joint axis (default: the segment's "
-        "I_i, so that the triangle inequality holds)", default=None, ge=0.0, le=1e6)
+        "kg m^2", "about each segment's axis normal to its long axis and its joint axis (none: the segment's "
+        "I_i); with the lander's I_i each segment's three must meet the triangle inequality, checked when the "
+        "model is built", default=None, ge=0.0, le=1e6)
 
 
 class TripodConfig(Schema):

@@ -209,9 +209,9 @@ def test_a_sideways_landing_on_a_20_degree_slope_slips_inside_the_friction_cone(
 def test_the_tripod_config_refuses_inertias_no_body_has(tmp_path):
     bad = tmp_path / "tripod.yaml"
     bad.write_text("body:\n  inertia_kgm2: [1.0, 10.0, 1.0]\n")
-    with pytest.raises(config.ConfigError, match=r"tripod: body: principal inertias \(1.0, 10.0, 1.0\)"):
-        TripodModel.build(LANDER.leg, load_tripod(bad), GROUND)
-    bad.write_text("segments:\n  axial_inertia_kgm2: 25.0\n")
+    with pytest.raises(config.ConfigError, match=r"'body': inertia_kgm2 \[1.0, 10.0, 1.0\] kg m\^2 breaks the"):
+        load_tripod(bad)
+    bad.write_text("segments:\n  axial_inertia_kgm2: 25.0\n")  # 25, 10, 10 with the lander's I_i
     with pytest.raises(config.ConfigError, match="segment 1"):
         TripodModel.build(LANDER.leg, load_tripod(bad), GROUND)
     bad.write_text("hip_radius_m: -1\n")
@@ -235,3 +235,13 @@ def test_a_state_without_an_attitude_is_not_a_valid_state():
     assert not plant.state_valid()
     plant.reset((0.0, 1.0, 0.0), (2.0, 0.0, 0.0, 0.0), q=[Q0] * 6)  # normalised on the way in
     assert plant.state_valid() and np.allclose(plant.attitude, (1.0, 0.0, 0.0, 0.0))
+
+
+def test_check_tripod_refuses_body_inertias_no_rigid_body_has(tmp_path, capsys):
+    from lander_rt import cli
+
+    bad = tmp_path / "tripod.yaml"
+    bad.write_text("body:\n  inertia_kgm2: [1.0, 10.0, 1.0]\n")
+    assert cli.main(["check", "tripod", str(bad)]) == cli.EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'body': inertia_kgm2 [1.0, 10.0, 1.0] kg m^2 breaks the triangle" in err
