@@ -330,23 +330,25 @@ def cmd_demo(args: argparse.Namespace) -> int:
         node = subprocess.Popen([*exe, "node", *common, *mode, "--arm", "--lander", str(args.lander), "--gains",
                                  str(args.gains), "--allow-fault", "--stats", str(staging / "node.json")],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        plant = None
         try:
             _wait_until_ready(node, args.start_timeout)
             relay = threading.Thread(target=lambda: [print(line, end="", flush=True) for line in node.stdout],
                                      daemon=True)
             relay.start()
-            plant = subprocess.run([*exe, "plant", str(args.scenario), *common, *mode, "--output",
-                                    str(staging / "plant")])
-            if plant.returncode == 2:
+            plant = subprocess.Popen([*exe, "plant", str(args.scenario), *common, *mode, "--output",
+                                      str(staging / "plant")])
+            if plant.wait() == 2:
                 raise CommandError("the plant refused to run (its message is above)")
             if node.poll() is None:
                 node.terminate()
             node.wait(timeout=60)
             relay.join(timeout=5)
-        finally:
-            if node.poll() is None:
-                node.kill()
-                node.wait()
+        finally:  # Ctrl-C, a refusal, a timeout: neither process outlives the demo, and both are reaped
+            for child in (plant, node):
+                if child is not None and child.poll() is None:
+                    child.kill()
+                    child.wait()
         if (staging / "plant").is_dir():  # the plant's files beside the node's (the plant swaps in its own folder)
             for f in (staging / "plant").iterdir():
                 f.rename(staging / f.name)
