@@ -90,7 +90,6 @@ static void rotate_t(const double r[9], const double v[3], double out[3])
 /* One leg at a state, in its plane (leg-frame X, Y; origin on the body axis at the CoM). */
 typedef struct {
     double c, s;                 /* azimuth */
-    double axis[3];              /* the joint axis a = -z, body components */
     double d[2][2];              /* unit directions of segments 1, 2 (hip to knee, knee to foot) */
     double hip[2], knee[2], foot[2], com[2][2];
     double w[2];                 /* angular rates of the segments relative to the body: dq1, dq1 + dq2 */
@@ -108,9 +107,6 @@ static void leg_geometry(const lrt_tripod_params *p, int i, const double q[2], c
     double rate1[2], rate2[2];
     int k;
     azimuth(i, &g->c, &g->s);
-    g->axis[0] = g->s;
-    g->axis[1] = 0.0;
-    g->axis[2] = g->c;
     g->d[0][0] = -s1;
     g->d[0][1] = -c1;
     g->d[1][0] = -s12;
@@ -821,16 +817,12 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
     int32_t step;
     double heights[3], x[X_SIZE];
     evaluation buffers[2];
-    evaluation *here = &buffers[0], *end = &buffers[1];   /* the state's geometry (while `known`), the step end's */
-    int known = 0;
+    evaluation *here = &buffers[0], *end = &buffers[1];   /* the state's geometry, the step end's */
     for (step = 0; step < p->substeps; ++step) {
         double remaining = h;
         int events = 0, i, touching = 0;
         pack(s, x);
-        if (!known) {
-            geometry(p, x, here);
-            known = 1;
-        }
+        if (step == 0) geometry(p, x, here);   /* afterwards each step leaves its end's geometry here */
         heights_of(p, x, here, heights);
         /* A state placed beyond its mode from outside (a reset) changes mode; a foot switched at
          * an event sits within the tolerance of its boundary and keeps the mode it was given. */
@@ -841,7 +833,7 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
             double x1[X_SIZE], h1[3];
             int which[3], any = 0;
             pack(s, x);
-            rk4_step(p, x, known ? here : NULL, s->in_contact, s->anchor, tau, remaining, x1);
+            rk4_step(p, x, here, s->in_contact, s->anchor, tau, remaining, x1);
             geometry(p, x1, end);
             heights_of(p, x1, end, h1);
             for (i = 0; i < 3; ++i) {
