@@ -21,15 +21,17 @@ HEADERS = [ROOT / "csrc" / h for h in _core_builder.HEADERS] + [
     ROOT / "firmware_sim" / "csrc" / "lrt_plant.h",
     ROOT / "firmware_sim" / "csrc" / "lrt_sim.h",
     ROOT / "firmware_sim" / "csrc" / "lrt_tripod.h",
+    ROOT / "firmware_sim" / "csrc" / "lrt_tripod_sim.h",
 ]
 
 ffibuilder = FFI()
 ffibuilder.cdef(_core_builder.cdef_from_headers(HEADERS))
 ffibuilder.set_source(
     "firmware_sim._plant",
-    '#include "lrt_plant.h"\n#include "lrt_sim.h"\n#include "lrt_tripod.h"\n',
+    '#include "lrt_plant.h"\n#include "lrt_sim.h"\n#include "lrt_tripod.h"\n#include "lrt_tripod_sim.h"\n',
     sources=[f"csrc/{name}" for name in _core_builder.SOURCES]
-    + ["firmware_sim/csrc/lrt_plant.c", "firmware_sim/csrc/lrt_sim.c", "firmware_sim/csrc/lrt_tripod.c"],
+    + ["firmware_sim/csrc/lrt_plant.c", "firmware_sim/csrc/lrt_sim.c", "firmware_sim/csrc/lrt_tripod.c",
+       "firmware_sim/csrc/lrt_tripod_sim.c"],
     depends=sorted(str(p.relative_to(ROOT)) for d in ("csrc", "firmware_sim/csrc") for p in (ROOT / d).glob("*.h")),
     include_dirs=["csrc", "firmware_sim/csrc"],
     extra_compile_args=["-O2", "-std=c99"],

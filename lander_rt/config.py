@@ -175,6 +175,14 @@ class SupervisorSettings(Schema):
         False, description="NEAR_SINGULAR latches FAULT at once (else reported only: the guard bounds the torque)")
 
 
+class TripodLifecycleSettings(Schema):
+    """What one leg's fault does to the other two on a tripod (lrt_tripod_lifecycle.h, docs/supervisor.md)."""
+
+    leg_fault_policy: Literal["isolate", "all"] = Field(
+        "isolate", description="isolate: the faulted leg to zero torque, the lander DEGRADED, the others go on; "
+        "all: every leg to zero torque, the lander FAULT until a reset (docs/supervisor.md says why isolate)")
+
+
 class LanderConfig(Schema):
     """configs/lander.yaml: the leg model, the controller settings, the limits and the supervisor."""
 
@@ -184,6 +192,8 @@ class LanderConfig(Schema):
     joint_limits: JointLimits
     supervisor: SupervisorSettings = Field(default_factory=SupervisorSettings,
                                            description="the lifecycle's reactions (docs/supervisor.md)")
+    tripod_lifecycle: TripodLifecycleSettings = Field(
+        default_factory=TripodLifecycleSettings, description="three legs' lifecycles as one (a tripod only)")
 
     @model_validator(mode="after")
     def _reference_inside_limits(self) -> "LanderConfig":

@@ -15,7 +15,7 @@ import numpy as np
 
 from lander_rt import _core
 from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, SUPERVISOR_FIELDS, struct_values
-from lander_rt.config import GainsConfig, LanderConfig, Leg, SupervisorSettings
+from lander_rt.config import GainsConfig, LanderConfig, Leg, SupervisorSettings, TripodLifecycleSettings
 
 ffi = _core.ffi
 lib = _core.lib
@@ -35,6 +35,8 @@ __all__ = [
     "gains_crc32",
     "leg_struct_values",
     "supervisor_struct_values",
+    "tripod_lifecycle_struct_values",
+    "LEG_FAULT_POLICIES",
     "FORCE_CONVENTIONS",
 ]
 
@@ -65,11 +67,13 @@ class Status(enum.IntFlag):
 
 
 class Lifecycle(enum.IntEnum):
-    """The leg's lifecycle (lrt_supervisor.h; the DBC's ControllerStatus.State)."""
+    """A leg's lifecycle (lrt_supervisor.h; the DBC's ControllerStatus.State), and DEGRADED, which
+    only a tripod's lander takes (lrt_tripod_lifecycle.h)."""
 
     INACTIVE = lib.LRT_LIFECYCLE_INACTIVE
     ACTIVE = lib.LRT_LIFECYCLE_ACTIVE
     FAULT = lib.LRT_LIFECYCLE_FAULT
+    DEGRADED = lib.LRT_LIFECYCLE_DEGRADED
 
 
 class Fault(enum.IntEnum):
@@ -96,6 +100,11 @@ class Request(enum.IntFlag):
 FORCE_CONVENTIONS = {
     "compress_under_load": lib.LRT_FORCE_COMPRESS_UNDER_LOAD,
     "paper_literal": lib.LRT_FORCE_PAPER_LITERAL,
+}
+
+LEG_FAULT_POLICIES = {
+    "isolate": lib.LRT_LEG_FAULT_ISOLATE,
+    "all": lib.LRT_LEG_FAULT_ALL,
 }
 
 _CONFIG_ERRORS = {
@@ -340,6 +349,11 @@ class Supervisor:
         i.requests = requests
         lib.lrt_supervisor_step(self._cfg, self._ctl, self._state, i, self._tau_law, self._tau)
         return self._tau[0], self._tau[1]
+
+
+def tripod_lifecycle_struct_values(settings: TripodLifecycleSettings) -> dict:
+    """An lrt_tripod_lifecycle_config initializer (for any cffi module built from the core's headers)."""
+    return {"leg_fault_policy": LEG_FAULT_POLICIES[settings.leg_fault_policy]}
 
 
 def supervisor_struct_values(settings: SupervisorSettings) -> dict:

@@ -5,7 +5,7 @@
 
 #include <math.h>
 
-static double quantize(double x, double resolution)
+double lrt_quantize(double x, double resolution)
 {
     return resolution > 0.0 ? resolution * nearbyint(x / resolution) : x;
 }
@@ -48,15 +48,15 @@ void lrt_sensors_sample(const lrt_sensor_params *p, lrt_sensor_state *s, const d
     double *slot = s->history[s->next];
     int32_t delay = p->delay_ticks, back;
     int i;
-    slot[0] = quantize(truth[0], p->angle_resolution);
-    slot[1] = quantize(truth[1], p->angle_resolution);
-    slot[2] = quantize(truth[2], p->rate_resolution);
-    slot[3] = quantize(truth[3], p->rate_resolution);
+    slot[0] = lrt_quantize(truth[0], p->angle_resolution);
+    slot[1] = lrt_quantize(truth[1], p->angle_resolution);
+    slot[2] = lrt_quantize(truth[2], p->rate_resolution);
+    slot[3] = lrt_quantize(truth[3], p->rate_resolution);
     slot[4] = truth[4] + p->normal_bias + (p->normal_noise_std > 0.0 ? p->normal_noise_std * gaussian(&s->rng) : 0.0);
     slot[5] = truth[5] + p->friction_bias
               + (p->friction_noise_std > 0.0 ? p->friction_noise_std * gaussian(&s->rng) : 0.0);
-    slot[4] = quantize(slot[4], p->force_resolution);
-    slot[5] = quantize(slot[5], p->force_resolution);
+    slot[4] = lrt_quantize(slot[4], p->force_resolution);
+    slot[5] = lrt_quantize(slot[5], p->force_resolution);
     if (s->count < size) ++s->count;
     /* Before delay_ticks samples exist, the oldest one is delivered. */
     if (delay > s->count - 1) delay = s->count - 1;
@@ -228,45 +228,53 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
  * foot force (f_imp, f_f). */
 static const int INPUT_COMPONENTS[LRT_INPUT_KINDS][2] = {{0, 2}, {1, 3}, {4, 5}};
 
-/* The controller's tick as the node runs it: take each input's valid sample (an input silent
- * from its silent_from_tick keeps its last one), the law on the held samples, then the
- * supervisor. Writes the command (quantized) and returns the law's status while it is commanded. */
+void lrt_sim_leg_inputs(const lrt_controller *ctl, const lrt_sensor_params *sp, int64_t tick, const double meas[6],
+                        double held[6], int64_t last_valid[LRT_INPUT_KINDS], lrt_supervisor_input *in,
+                        double tau_law[2])
+{
+    int k, c;
+    in->law_evaluated = 1;
+    for (k = 0; k < LRT_INPUT_KINDS; ++k) {
+        if (tick < sp->silent_from_tick[k]) {
+            for (c = 0; c < 2; ++c) held[INPUT_COMPONENTS[k][c]] = meas[INPUT_COMPONENTS[k][c]];
+            last_valid[k] = tick;
+        }
+        if (last_valid[k] < 0) {
+            in->input_age[k] = -1;
+            in->law_evaluated = 0;
+        } else {
+            const int64_t age = tick - last_valid[k];
+            in->input_age[k] = age < INT32_MAX ? (int32_t)age : INT32_MAX;
+        }
+    }
+    in->status = 0;
+    tau_law[0] = tau_law[1] = 0.0;
+    if (in->law_evaluated) {
+        const lrt_joint_state js = {{held[0], held[1]}, {held[2], held[3]}};
+        const lrt_foot_force mf = {held[4], held[5]};
+        lrt_impedance_output out;
+        in->status = lrt_impedance_torque(ctl, &js, &mf, &out);
+        tau_law[0] = out.tau[0];
+        tau_law[1] = out.tau[1];
+    }
+    in->q[0] = held[0];
+    in->q[1] = held[1];
+}
+
+/* The controller's tick as the node runs it: the held inputs and the law (lrt_sim_leg_inputs),
+ * then the supervisor. Writes the command (quantized) and returns the law's status while it is
+ * commanded. */
 static uint32_t controller_tick(const lrt_sim_config *cfg, lrt_sim_state *st, const double meas[6],
                                 double tau[2])
 {
     lrt_supervisor_input in;
-    double tau_law[2] = {0.0, 0.0}, tau_out[2];
-    int k, c;
-    in.law_evaluated = 1;
-    for (k = 0; k < LRT_INPUT_KINDS; ++k) {
-        if (st->tick < cfg->sensors.silent_from_tick[k]) {
-            for (c = 0; c < 2; ++c) st->held[INPUT_COMPONENTS[k][c]] = meas[INPUT_COMPONENTS[k][c]];
-            st->last_valid[k] = st->tick;
-        }
-        if (st->last_valid[k] < 0) {
-            in.input_age[k] = -1;
-        } else {
-            const int64_t age = st->tick - st->last_valid[k];
-            in.input_age[k] = age < INT32_MAX ? (int32_t)age : INT32_MAX;
-        }
-        if (st->last_valid[k] < 0) in.law_evaluated = 0;
-    }
-    in.status = 0;
-    if (in.law_evaluated) {
-        const lrt_joint_state js = {{st->held[0], st->held[1]}, {st->held[2], st->held[3]}};
-        const lrt_foot_force mf = {st->held[4], st->held[5]};
-        lrt_impedance_output out;
-        in.status = lrt_impedance_torque(&cfg->controller, &js, &mf, &out);
-        tau_law[0] = out.tau[0];
-        tau_law[1] = out.tau[1];
-    }
-    in.q[0] = st->held[0];
-    in.q[1] = st->held[1];
+    double tau_law[2], tau_out[2];
+    lrt_sim_leg_inputs(&cfg->controller, &cfg->sensors, st->tick, meas, st->held, st->last_valid, &in, tau_law);
     in.peer_alive = 1;
     in.requests = st->tick == cfg->arm_tick ? LRT_REQUEST_ARM : 0u;
     lrt_supervisor_step(&cfg->supervisor, &cfg->controller, &st->supervisor, &in, tau_law, tau_out);
-    tau[0] = quantize(tau_out[0], cfg->torque_resolution);
-    tau[1] = quantize(tau_out[1], cfg->torque_resolution);
+    tau[0] = lrt_quantize(tau_out[0], cfg->torque_resolution);
+    tau[1] = lrt_quantize(tau_out[1], cfg->torque_resolution);
     return st->supervisor.lifecycle == LRT_LIFECYCLE_ACTIVE ? in.status : 0u;
 }
 

@@ -166,6 +166,18 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
 void lrt_sim_metrics_reset(lrt_sim_metrics *m);
 void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const double row[]);
 
+/* One leg's inputs at a tick, as the controller takes them: each input's valid sample from meas
+ * into held (an input silent from its sp->silent_from_tick keeps its last one, last_valid its
+ * tick), the ages, law_evaluated and q into in; then the law on the held samples: in->status and
+ * tau_law (zero while an input has had no valid sample). in's peer_alive and requests are the
+ * caller's. */
+void lrt_sim_leg_inputs(const lrt_controller *ctl, const lrt_sensor_params *sp, int64_t tick, const double meas[6],
+                        double held[6], int64_t last_valid[LRT_INPUT_KINDS], lrt_supervisor_input *in,
+                        double tau_law[2]);
+
+/* x rounded to the nearest multiple of resolution (resolution 0: x itself). */
+double lrt_quantize(double x, double resolution);
+
 /* One sensor sample in, the delayed, quantized, noisy one out (exposed for tests). */
 void lrt_sensors_sample(const lrt_sensor_params *p, lrt_sensor_state *s, const double truth[6],
                         double measured[6]);

@@ -1,0 +1,339 @@
+"""A tripod landing in lockstep: a tripod scenario in, a time series, a summary and a verdict out.
+
+The whole tick loop (the tripod plant, each leg's sensors and law, the lander's lifecycle,
+logging, metrics) runs in C (firmware_sim/csrc/lrt_tripod_sim.c); :class:`TripodRun` hands it
+preallocated arrays a chunk of ticks at a time, ``simulate_tripod`` makes a whole run a
+:class:`~firmware_sim.landing.Landing`, and an envelope sweep runs the same loop without a log and
+with early verdicts.
+
+Verdicts, in order of precedence (docs/tripod.md, "Verdicts"): *diverged* (the integration left
+lrt_tripod_state_valid: not a landing), *no_touchdown*, *escape* (while every foot was off the
+ground after a touchdown, the whole CoM rose faster than the escape velocity), *tip_over* (the
+body axis beyond tip_angle_deg from the ground normal, or the CoM's projection along gravity
+outside the feet's triangle for longer than tip_time_s while a foot was down), *bounce*, *soft*
+(the CoM never rose more than max_com_rise_m above its height at the first touchdown, no foot
+lifted more than max_foot_lift_m after its own first touchdown, and at the end every foot is
+down, |v_CoM| < settle_speed_mps and |omega| < settle_rate_radps).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from firmware_sim.landing import LOG_LIMIT_BYTES, Landing, _free_memory_bytes
+from firmware_sim.plant import ffi, lib
+from firmware_sim.sensors import sensor_struct_values
+from firmware_sim.tripod import LEGS, TripodPlant
+from firmware_sim.tripod_scenario import LoadedTripodScenario
+from lander_rt import config
+from lander_rt.core import LEG_FAULT_POLICIES, Controller, Fault, Lifecycle, supervisor_struct_values
+from lander_rt.loop import PERIOD_S
+
+VERDICTS = ("diverged", "no_touchdown", "escape", "tip_over", "bounce", "soft")  # in order of precedence
+STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_TRIPOD_STOP_TIP_OVER: "tip_over",
+         lib.LRT_STOP_SETTLED: "settled", lib.LRT_STOP_DIVERGED: "diverged"}
+TIP_OVER_RULES = {0: None, 1: "tilt", 2: "outside_triangle"}
+
+# The series' public column names (series.csv) and their LRT_TRIPOD_LOG_* index; leg i's block
+# is named leg<i>_<name>.
+BODY_COLUMNS = (
+    ("t_s", lib.LRT_TRIPOD_LOG_T),
+    ("body_x_m", lib.LRT_TRIPOD_LOG_BODY_X), ("body_y_m", lib.LRT_TRIPOD_LOG_BODY_Y),
+    ("body_z_m", lib.LRT_TRIPOD_LOG_BODY_Z),
+    ("attitude_w", lib.LRT_TRIPOD_LOG_QW), ("attitude_x", lib.LRT_TRIPOD_LOG_QX),
+    ("attitude_y", lib.LRT_TRIPOD_LOG_QY), ("attitude_z", lib.LRT_TRIPOD_LOG_QZ),
+    ("rate_x_radps", lib.LRT_TRIPOD_LOG_RATE_X), ("rate_y_radps", lib.LRT_TRIPOD_LOG_RATE_Y),
+    ("rate_z_radps", lib.LRT_TRIPOD_LOG_RATE_Z),
+    ("tilt_rad", lib.LRT_TRIPOD_LOG_TILT),
+    ("com_x_m", lib.LRT_TRIPOD_LOG_COM_X), ("com_y_m", lib.LRT_TRIPOD_LOG_COM_Y), ("com_z_m", lib.LRT_TRIPOD_LOG_COM_Z),
+    ("com_vx_mps", lib.LRT_TRIPOD_LOG_COM_VX), ("com_vy_mps", lib.LRT_TRIPOD_LOG_COM_VY),
+    ("com_vz_mps", lib.LRT_TRIPOD_LOG_COM_VZ),
+    ("lifecycle", lib.LRT_TRIPOD_LOG_LIFECYCLE),
+)
+LEG_COLUMNS = (
+    ("q1_rad", lib.LRT_TRIPOD_LEG_Q1), ("q2_rad", lib.LRT_TRIPOD_LEG_Q2),
+    ("dq1_radps", lib.LRT_TRIPOD_LEG_DQ1), ("dq2_radps", lib.LRT_TRIPOD_LEG_DQ2),
+    ("foot_x_m", lib.LRT_TRIPOD_LEG_FOOT_X), ("foot_y_m", lib.LRT_TRIPOD_LEG_FOOT_Y),
+    ("foot_z_m", lib.LRT_TRIPOD_LEG_FOOT_Z), ("foot_lift_m", lib.LRT_TRIPOD_LEG_FOOT_LIFT),
+    ("f_normal_n", lib.LRT_TRIPOD_LEG_F_IMP), ("f_friction_n", lib.LRT_TRIPOD_LEG_F_F),
+    ("f_out_of_plane_n", lib.LRT_TRIPOD_LEG_F_OUT),
+    ("tau_hip_nm", lib.LRT_TRIPOD_LEG_TAU_HIP), ("tau_knee_nm", lib.LRT_TRIPOD_LEG_TAU_KNEE),
+    ("status", lib.LRT_TRIPOD_LEG_STATUS), ("lifecycle", lib.LRT_TRIPOD_LEG_LIFECYCLE),
+    ("fault", lib.LRT_TRIPOD_LEG_FAULT),
+)
+COLUMNS = BODY_COLUMNS + tuple((f"leg{i}_{name}", lib.LRT_TRIPOD_LOG_LEG0 + i * lib.LRT_TRIPOD_LEG_COLUMNS + c)
+                               for i in range(LEGS) for name, c in LEG_COLUMNS)
+N_COLUMNS = lib.LRT_TRIPOD_LOG_COLUMNS
+INTEGER_COLUMNS = {"lifecycle": np.int32, **{f"leg{i}_{n}": t for i in range(LEGS)
+                                             for n, t in (("status", np.uint32), ("lifecycle", np.int32),
+                                                          ("fault", np.int32))}}
+if sorted(c for _, c in COLUMNS) != list(range(N_COLUMNS)):
+    raise ImportError("lrt_tripod_sim.h's log columns and tripod_landing.COLUMNS differ")
+
+
+@dataclass(frozen=True)
+class TripodEarlyVerdict:
+    """End an envelope landing once its verdict is certain (lrt_tripod_sim.h says why each is)."""
+
+    settle_hold_s: float
+
+
+def policy_of(sc: LoadedTripodScenario, policy: str | None) -> str:
+    return sc.lander.tripod_lifecycle.leg_fault_policy if policy is None else policy
+
+
+def release_com_height_m(sc: LoadedTripodScenario) -> float:
+    r = sc.release()
+    plant = TripodPlant(sc.model())
+    plant.reset(r["position"], r["attitude"], r["velocity"], q=r["q"])
+    return float(plant.com()[0][1])
+
+
+def sim_config(sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None, policy: str | None = None):
+    """The lrt_tripod_sim_config of a scenario (policy: the lander file's leg_fault_policy unless given)."""
+    s, v = sc.scenario, sc.scenario.verdict
+    cfg = ffi.new("lrt_tripod_sim_config *", {
+        "plant": sc.model().struct_values(s.substeps_per_tick, PERIOD_S),
+        "supervisor": supervisor_struct_values(sc.lander.supervisor),
+        "lifecycle": {"leg_fault_policy": LEG_FAULT_POLICIES[policy_of(sc, policy)]},
+        "sensors": [sensor_struct_values(s.leg_sensors(i)) for i in range(LEGS)],
+        "torque_resolution": s.torque_resolution_nm,
+        "arm_tick": s.arm_delay_ticks,
+        "settle_speed": v.settle_speed_mps,
+        "settle_rate": v.settle_rate_radps,
+        "tip_angle": math.radians(v.tip_angle_deg),
+        "tip_time": v.tip_time(s.gravity_mps2),
+        "release_height": release_com_height_m(sc),
+        "fall_height": math.nan if v.fall_height_m is None else v.fall_height_m,
+        "escape_velocity": math.nan if v.escape_velocity_mps is None else v.escape_velocity_mps,
+    })
+    if lib.lrt_tripod_lifecycle_check(ffi.addressof(cfg[0], "lifecycle")) != lib.LRT_CONFIG_OK:
+        raise config.ConfigError(str(sc.path), ["tripod_lifecycle.leg_fault_policy: refused by the C core"])
+    data = Controller(sc.lander, sc.gains).struct_bytes()
+    if len(data) != ffi.sizeof("lrt_controller"):
+        raise RuntimeError("lrt_controller differs between the core and the plant module")
+    ffi.memmove(ffi.addressof(cfg[0], "controller"), data, len(data))
+    if early is not None:
+        cfg.early_verdict = 1
+        cfg.settle_hold_s = early.settle_hold_s
+    return cfg
+
+
+class TripodRun:
+    """A tripod scenario's run in the C loop, advanced a chunk of ticks at a time."""
+
+    def __init__(self, sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None, policy: str | None = None):
+        self.scenario = sc
+        self.policy = policy_of(sc, policy)
+        self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
+        self.ticks = 0
+        self._cfg = sim_config(sc, early, policy)
+        self._state = ffi.new("lrt_tripod_sim_state *")
+        r = sc.release()
+        lib.lrt_tripod_sim_init(self._cfg, self._state, list(r["position"]), list(r["attitude"]),
+                                list(r["velocity"]), list(r["rate"]), list(r["q"]))
+
+    def run(self, n_ticks: int, log: np.ndarray | None = None) -> int:
+        """Run up to n_ticks; log (n_ticks x N_COLUMNS, C-contiguous), if given, gets their rows."""
+        out = ffi.NULL if log is None else ffi.cast("double *", ffi.from_buffer(log))
+        ran = lib.lrt_tripod_sim_run(self._cfg, self._state, n_ticks, out)
+        self.ticks += ran
+        return ran
+
+    @property
+    def stop(self) -> str:
+        """Why the run stopped: end, escape, tip_over, settled or diverged."""
+        return STOPS[self._state.stop_reason]
+
+    @property
+    def diverged_at_s(self) -> float | None:
+        return self.ticks * PERIOD_S if self._state.stop_reason == lib.LRT_STOP_DIVERGED else None
+
+    def last_row(self) -> np.ndarray:
+        return np.frombuffer(ffi.buffer(self._state.last_row), dtype=np.float64).copy()
+
+    def metrics(self) -> dict:
+        return metrics_dict(self._state.metrics)
+
+    def summary(self) -> dict:
+        return summarize(self.scenario, self.metrics(), self.last_row(), self.policy, self.diverged_at_s)
+
+
+def metrics_dict(m) -> dict:
+    """An lrt_tripod_metrics struct as a dict (arrays as lists)."""
+    out = {}
+    for name, field in ffi.typeof("lrt_tripod_metrics").fields:
+        v = getattr(m, name)
+        if field.type.kind == "array":
+            v = [list(x) if ffi.typeof(x).kind == "array" else x for x in v] if field.type.item.kind == "array" \
+                else list(v)
+        out[name] = v
+    return out
+
+
+def allocate_log(sc: LoadedTripodScenario) -> np.ndarray:
+    """The empty series of a whole run, or ConfigError if it would not fit (as the single leg's)."""
+    n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
+    row_bytes = N_COLUMNS * 8
+    free = _free_memory_bytes()
+    limit = LOG_LIMIT_BYTES if free is None else min(LOG_LIMIT_BYTES, free // 2)
+    if n_ticks * row_bytes > limit:
+        raise config.ConfigError(str(sc.path), [
+            f"duration_s: {sc.scenario.duration_s:g} s would need a {n_ticks * row_bytes / 2**30:.1f} GiB series "
+            f"({row_bytes} B per 1 ms tick); at most {limit // row_bytes * PERIOD_S:.0f} s fit here. Shorten "
+            f"duration_s, or sweep it: a sweep keeps no series"])
+    return np.zeros((n_ticks, N_COLUMNS), dtype=np.float64)
+
+
+def series_of(log: np.ndarray) -> dict[str, np.ndarray]:
+    series = {name: log[:, col].copy() for name, col in COLUMNS}
+    for name, dtype in INTEGER_COLUMNS.items():
+        series[name] = series[name].astype(dtype)
+    return series
+
+
+def escape_velocity(sc: LoadedTripodScenario, m: dict, release_com_height: float) -> tuple[float, float]:
+    """(H, escape velocity): sqrt(2 g H), H the CoM's release height above its first-touchdown height,
+    unless the verdict settings name H or the escape velocity."""
+    s, v = sc.scenario, sc.scenario.verdict
+    touched = bool(m["touched"])
+    h = v.fall_height_m if v.fall_height_m is not None else (
+        release_com_height - m["touchdown_com_height"] if touched else math.nan)
+    if v.escape_velocity_mps is not None:
+        return h, v.escape_velocity_mps
+    return h, math.sqrt(2.0 * s.gravity_mps2 * max(h, 0.0)) if touched else math.nan
+
+
+def _final(row: np.ndarray) -> dict:
+    col = dict(COLUMNS)
+    q = row[[col["attitude_w"], col["attitude_x"], col["attitude_y"], col["attitude_z"]]]
+    w, x, y, z = q / np.linalg.norm(q)
+    axis_up = 1.0 - 2.0 * (x * x + z * z)  # the body axis's world-y component
+    return {
+        "lifts": [float(row[col[f"leg{i}_foot_lift_m"]]) for i in range(LEGS)],
+        "com_speed": float(np.linalg.norm(row[[col["com_vx_mps"], col["com_vy_mps"], col["com_vz_mps"]]])),
+        "rate": float(np.linalg.norm(row[[col["rate_x_radps"], col["rate_y_radps"], col["rate_z_radps"]]])),
+        "tilt_deg": math.degrees(float(row[col["tilt_rad"]])),
+        "tilt_from_vertical_deg": math.degrees(math.acos(max(-1.0, min(1.0, axis_up)))),
+        "attitude": [float(v) for v in q],
+        "body_height": float(row[col["body_y_m"]]),
+        "com_height": float(row[col["com_y_m"]]),
+        "lifecycle": int(row[col["lifecycle"]]),
+    }
+
+
+def verdict(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, release_com_height: float,
+            diverged: bool = False) -> str:
+    """One of VERDICTS, the first that applies (the module docstring states each)."""
+    v = sc.scenario.verdict
+    if diverged:
+        return "diverged"
+    if not m["touched"]:
+        return "no_touchdown"
+    if m["flights"] > 0 and m["max_airborne_com_velocity"] > escape_velocity(sc, m, release_com_height)[1]:
+        return "escape"
+    if m["tip_over_rule"]:
+        return "tip_over"
+    end = _final(final_row)
+    if (m["max_com_rise"] <= v.max_com_rise_m and max(m["max_foot_lift"]) <= v.max_foot_lift_m
+            and all(lift < 0.0 for lift in end["lifts"]) and end["com_speed"] < v.settle_speed_mps
+            and end["rate"] < v.settle_rate_radps):
+        return "soft"
+    return "bounce"
+
+
+def _nan(v: float) -> float:
+    return v if math.isfinite(v) else math.nan
+
+
+def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: str,
+              diverged_at_s: float | None = None, release_com_height: float | None = None) -> dict:
+    """The summary of a tripod landing (summary.json's keys)."""
+    s, i = sc.scenario, sc.scenario.initial
+    h0 = release_com_height_m(sc) if release_com_height is None else release_com_height
+    fall_height, v_escape = escape_velocity(sc, m, h0)
+    end = _final(final_row)
+    t_end = float(final_row[0])
+    settled = bool(m["touched"]) and m["last_unsettled_time"] < t_end
+    fault_leg = m["first_fault_leg"]
+    return {
+        "scenario": sc.name,
+        "kind": "tripod",
+        "gains": s.gains,
+        "contact_law": s.contact_law,
+        "leg_fault_policy": policy,
+        "release_com_height_m": h0,
+        "release_velocity_mps": [i.sideways_velocity_mps, i.descent_velocity_mps, 0.0],
+        "release_tilt_deg": i.tilt_deg,
+        "release_tilt_toward": i.tilt_toward,
+        "slope_deg": s.slope_deg,
+        "touchdown_time_s": m["touchdown_time"],
+        "first_leg_down": m["first_leg"],
+        "foot_touchdown_time_s": m["foot_touchdown_time"],
+        "descent_velocity_mps": m["touchdown_com_velocity"],
+        "touchdown_com_height_m": m["touchdown_com_height"],
+        "max_com_rise_m": m["max_com_rise"],
+        "max_foot_lift_m": [_nan(v) for v in m["max_foot_lift"]],
+        "liftoffs": m["liftoffs"],
+        "flights": m["flights"],
+        "max_airborne_com_velocity_mps": m["max_airborne_com_velocity"] if m["flights"] else math.nan,
+        "fall_height_m": fall_height,
+        "escape_velocity_mps": v_escape,
+        "max_tilt_deg": math.degrees(m["max_tilt"]),
+        "max_tilt_time_s": m["max_tilt_time"],
+        "max_outside_triangle_s": m["max_outside_time"],
+        "tip_over_rule": TIP_OVER_RULES[m["tip_over_rule"]],
+        "tip_over_time_s": m["tip_over_time"],
+        "max_slip_m": m["max_slip"],
+        "peak_tau_hip_nm": m["peak_torque"][0::2],
+        "peak_tau_knee_nm": m["peak_torque"][1::2],
+        "peak_tau_hip_time_s": m["peak_torque_time"][0::2],
+        "peak_tau_knee_time_s": m["peak_torque_time"][1::2],
+        "peak_normal_force_n": m["peak_f_imp"],
+        "peak_normal_force_time_s": m["peak_f_imp_time"],
+        "min_normal_force_n": m["min_f_imp"],
+        "settle_time_s": m["last_unsettled_time"] + PERIOD_S - m["touchdown_time"] if settled else math.nan,
+        "final_feet_down": [lift < 0.0 for lift in end["lifts"]],
+        "final_com_speed_mps": end["com_speed"],
+        "final_rate_radps": end["rate"],
+        "final_tilt_deg": end["tilt_deg"],
+        "final_tilt_from_vertical_deg": end["tilt_from_vertical_deg"],
+        "final_attitude": end["attitude"],
+        "final_body_height_m": end["body_height"],
+        "final_com_height_m": end["com_height"],
+        "final_lifecycle": Lifecycle(end["lifecycle"]).name,
+        "saturated_ticks": m["saturated_ticks"],
+        "activation_time_s": m["activation_time"],
+        "degraded_time_s": m["degraded_time"],
+        "first_fault_time_s": m["first_fault_time"],
+        "first_fault_leg": None if fault_leg < 0 else fault_leg,
+        "first_fault": Fault(m["first_fault"]).name,
+        "status_union": m["status_union"],
+        "duration_s": s.duration_s,
+        "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,
+        "verdict": verdict(sc, m, final_row, h0, diverged_at_s is not None),
+    }
+
+
+def simulate_tripod(sc: LoadedTripodScenario, *, policy: str | None = None, progress: bool = False,
+                    chunk_ticks: int = 1000) -> Landing:
+    """Run a tripod scenario in lockstep, far faster than real time."""
+    log = allocate_log(sc)
+    run = TripodRun(sc, policy=policy)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(sc.scenario.duration_s, 3), unit="sim s", desc=sc.name, leave=False)
+    while run.ticks < run.n_ticks:
+        start = run.ticks
+        n = run.run(min(chunk_ticks, run.n_ticks - start), log[start:])
+        if bar is not None:
+            bar.update(n * PERIOD_S)
+        if run.stop == "diverged":
+            break
+    if bar is not None:
+        bar.close()
+    return Landing(sc, series_of(log[:run.ticks]), run.summary())

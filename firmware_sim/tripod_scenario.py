@@ -1,0 +1,244 @@
+"""Tripod landing scenarios: configs/scenarios/tripod_*.yaml (docs/tripod.md, "Landings").
+
+A tripod scenario names what a single-leg one does (the controller's lander and gains, the
+ground) and the tripod file, and sets what only the world knows: the release (the body's
+attitude, its velocity, how far the first foot falls before it touches), the ground's slope
+and what lies under each foot, each leg's sensors, and the verdict thresholds.
+
+Every leg runs the single leg's controller unchanged (the lander file's model, m_b = m_l / 3);
+the true body is the tripod file's.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import pathlib
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from firmware_sim.plant import DEFAULT_SUBSTEPS
+from firmware_sim.scenario import load_named
+from firmware_sim.sensors import SensorSettings
+from firmware_sim.tripod import LEGS, FootGround, TripodConfig, TripodModel, load_tripod, quaternion_about
+from lander_rt import config
+from lander_rt.config import Schema, quantity
+
+# Tilt toward leg 0 (its foot lowest) or toward the gap between legs 1 and 2 (theirs lowest):
+# a rotation about the world's z axis, through the CoM (leg 0's hip lies on the body's +x).
+TILT_SIGNS = {"leg0": -1.0, "gap12": 1.0}
+
+
+class TripodRelease(Schema):
+    """The release: the body's attitude, height and velocity; the joints at rest."""
+
+    first_foot_clearance_m: float = quantity(
+        "m", "the lowest foot this far above its ground, along gravity: the fall before the first contact "
+        "(ignored where body_height_m is given)", default=0.01, gt=0.0, le=1e5)
+    body_height_m: float | None = quantity(
+        "m", "the body CoM's height instead (above the ground's plane through the origin; none: from "
+        "first_foot_clearance_m)", default=None, gt=0.0, le=1e5)
+    descent_velocity_mps: float = quantity("m/s", "vertical velocity at release (negative: down)", ge=-100.0, le=100.0)
+    sideways_velocity_mps: float = quantity("m/s", "horizontal velocity along +X at release", default=0.0,
+                                            ge=-100.0, le=100.0)
+    tilt_deg: float = quantity("deg", "the body axis tilted this far from the vertical, about a horizontal axis "
+                               "through the CoM", default=0.0, ge=0.0, le=90.0)
+    tilt_toward: Literal["leg0", "gap12"] = Field(
+        "leg0", description="leg0: leg 0's foot lowest; gap12: toward the gap between legs 1 and 2 (theirs lowest)")
+    hip_rad: float | None = quantity("rad", "every hip at release (none: the controller's reference pose)",
+                                     default=None, ge=-math.pi, le=math.pi)
+    knee_rad: float | None = quantity("rad", "every knee at release (none: the reference pose)", default=None,
+                                      ge=-math.pi, le=math.pi)
+
+
+class FootGroundSettings(Schema):
+    """What lies under one foot: the scenario's ground unless this says otherwise."""
+
+    height_offset_m: float = quantity("m", "the ground under this foot raised along the normal: > 0 a rock (a "
+                                      "plateau), < 0 a hole", default=0.0, ge=-100.0, le=100.0)
+    ground: str | None = Field(None, description="another ground file under this foot (default: the scenario's)")
+
+
+class TripodLegSettings(Schema):
+    """One leg's own settings."""
+
+    sensors: dict[str, Any] = Field(default_factory=dict, description="this leg's changes to the scenario's "
+                                    "sensors: section (any of its keys); leg i's noise seed is sensors.seed + i "
+                                    "unless given")
+
+
+class TripodVerdictSettings(Schema):
+    """Thresholds of the verdicts (firmware_sim/tripod_landing.py): diverged, escape, tip-over, bounce, soft."""
+
+    max_com_rise_m: float = quantity("m", "soft: the whole CoM never rises more above its height at the first "
+                                     "touchdown", default=0.05, gt=0.0, le=100.0)
+    max_foot_lift_m: float = quantity("m", "soft: no foot lifts higher after its own first touchdown",
+                                      default=0.05, gt=0.0, le=100.0)
+    settle_speed_mps: float = quantity("m/s", "settled: every foot down, |v_CoM| below this ...", default=0.001,
+                                       gt=0.0, le=10.0)
+    settle_rate_radps: float = quantity("rad/s", "... and |omega| below this", default=0.001, gt=0.0, le=10.0)
+    tip_angle_deg: float = quantity("deg", "tip-over: the body axis beyond this from the ground normal",
+                                    default=60.0, gt=0.0, le=180.0)
+    tip_time_s: float | None = quantity(
+        "s", "tip-over: the CoM's projection along gravity outside the feet's triangle this long, a foot down "
+        "(none: 10 s at 1e-3 m/s^2, scaled as 1/sqrt(g))", default=None, gt=0.0, le=1e6)
+    fall_height_m: float | None = quantity("m", "H of the escape velocity sqrt(2 g H); default: the CoM's release "
+                                           "height above its height at the first touchdown", default=None, gt=0.0,
+                                           le=1e7)
+    escape_velocity_mps: float | None = quantity("m/s", "the escape velocity itself (default: sqrt(2 g H))",
+                                                 default=None, gt=0.0, le=1e5)
+
+    def tip_time(self, gravity_mps2: float) -> float:
+        if self.tip_time_s is not None:
+            return self.tip_time_s
+        return math.inf if gravity_mps2 <= 0.0 else 10.0 * math.sqrt(1e-3 / gravity_mps2)
+
+
+def _merged(base: dict, change: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in change.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+class TripodScenario(Schema):
+    """configs/scenarios/tripod_*.yaml. Paths are relative to the scenario file."""
+
+    description: str = Field("", description="what the scenario is for")
+    lander: str = Field(..., description="the controller's lander file (each leg's model, limits, lifecycle)")
+    gains: str = Field(..., description="the impedance gains file (every leg's)")
+    ground: str = Field(..., description="the ground file (under every foot unless feet: says otherwise)")
+    tripod: str = Field(..., description="the tripod file (the body, the hips, the segments' inertias)")
+    gravity_mps2: float = quantity("m/s^2", "true gravity along -y", ge=0.0, le=100.0)
+    initial: TripodRelease
+    duration_s: float = quantity("s", "simulated time", gt=0.0, le=1e5)
+    contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
+        ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
+    slope_deg: float = quantity("deg", "the ground descends along +X at this angle (the lander is not told)",
+                                default=0.0, ge=0.0, le=60.0)
+    feet: list[FootGroundSettings] = Field(default_factory=lambda: [FootGroundSettings() for _ in range(LEGS)],
+                                           min_length=LEGS, max_length=LEGS,
+                                           description="under leg 0's, 1's and 2's foot")
+    arm_delay_ticks: int = quantity("tick", "the arm request arrives at this tick; the legs arm together once every "
+                                    "input of each has been fresh for supervisor.arm_fresh_ticks", default=0, ge=0,
+                                    le=10**7)
+    torque_resolution_nm: float = quantity("N m", "command resolution (0: exact)", default=0.0, ge=0.0, le=100.0)
+    substeps_per_tick: int = quantity("1", "RK4 steps of the plant per 1 ms tick", default=DEFAULT_SUBSTEPS, ge=1,
+                                      le=1000)
+    sensors: SensorSettings = Field(default_factory=SensorSettings, description="every leg's sensor model")
+    legs: list[TripodLegSettings] = Field(default_factory=lambda: [TripodLegSettings() for _ in range(LEGS)],
+                                          min_length=LEGS, max_length=LEGS, description="leg 0's, 1's and 2's own")
+    verdict: TripodVerdictSettings = Field(default_factory=TripodVerdictSettings, description="verdict thresholds")
+
+    @model_validator(mode="after")
+    def _legs_sensors_valid(self) -> "TripodScenario":
+        for i in range(LEGS):
+            try:
+                self.leg_sensors(i)
+            except config.ConfigError as err:
+                raise ValueError(f"legs.{i}.sensors: " + "; ".join(err.problems)) from None
+        return self
+
+    def leg_sensors(self, i: int) -> SensorSettings:
+        """Leg i's sensor model: the scenario's with the leg's changes; seed + i unless it names one."""
+        change = dict(self.legs[i].sensors)
+        change.setdefault("seed", self.sensors.seed + i)
+        return config.parse(SensorSettings, _merged(self.sensors.model_dump(), change), f"legs.{i}.sensors")
+
+
+@dataclass(frozen=True)
+class LoadedTripodScenario:
+    """A tripod scenario with the files it names, all validated."""
+
+    path: pathlib.Path
+    scenario: TripodScenario
+    lander: config.LanderConfig
+    gains: config.GainsConfig
+    ground: config.GroundConfig
+    tripod: TripodConfig
+    foot_grounds: tuple[config.GroundConfig, config.GroundConfig, config.GroundConfig]
+
+    @property
+    def name(self) -> str:
+        return self.path.stem
+
+    def true_leg(self) -> config.Leg:
+        """Each true leg: the controller's model under the scenario's gravity."""
+        return self.lander.leg.model_copy(update={"gravity_mps2": self.scenario.gravity_mps2})
+
+    def model(self) -> TripodModel:
+        s = self.scenario
+        feet = [dataclasses.asdict(FootGround.from_ground(g, height_offset_m=f.height_offset_m))
+                for f, g in zip(s.feet, self.foot_grounds)]
+        return TripodModel.build(self.true_leg(), self.tripod, self.ground, s.contact_law, s.slope_deg, feet,
+                                 source=str(self.path))
+
+    def joints(self) -> tuple[float, float]:
+        i, ref = self.scenario.initial, self.lander.controller.reference_pose
+        return (ref.hip_rad if i.hip_rad is None else i.hip_rad, ref.knee_rad if i.knee_rad is None else i.knee_rad)
+
+    def attitude(self) -> tuple[float, float, float, float]:
+        i = self.scenario.initial
+        return quaternion_about((0.0, 0.0, 1.0), TILT_SIGNS[i.tilt_toward] * math.radians(i.tilt_deg))
+
+    def release(self) -> dict:
+        """The plant's initial state: position, attitude, world velocity, rate, joints (lrt_tripod_init)."""
+        from firmware_sim.tripod import TripodPlant
+
+        i, model = self.scenario.initial, self.model()
+        q = self.joints() * LEGS
+        attitude = self.attitude()
+        if i.body_height_m is not None:
+            height = i.body_height_m
+        else:
+            plant = TripodPlant(model)
+            plant.reset((0.0, 0.0, 0.0), attitude, q=q)
+            n = np.asarray(model.ground_normal)
+            n = n / np.linalg.norm(n)
+            drops = [(float(n @ f.position_m) - g.height_offset_m) / n[1] for f, g in zip(plant.feet(), model.feet)]
+            height = i.first_foot_clearance_m - min(drops)
+        return {"position": (0.0, height, 0.0), "attitude": attitude,
+                "velocity": (i.sideways_velocity_mps, i.descent_velocity_mps, 0.0), "rate": (0.0, 0.0, 0.0), "q": q}
+
+
+def load_tripod_scenario(path: str | pathlib.Path) -> LoadedTripodScenario:
+    """Read a tripod scenario and every file it names (ConfigError on any problem)."""
+    path = pathlib.Path(path)
+    s = config.load(TripodScenario, path)
+    ground = load_named(path, "ground", s.ground, config.load_ground)
+    feet = tuple(ground if f.ground is None else load_named(path, f"feet.{k}.ground", f.ground, config.load_ground)
+                 for k, f in enumerate(s.feet))
+    sc = LoadedTripodScenario(path, s, load_named(path, "lander", s.lander, config.load_lander),
+                              load_named(path, "gains", s.gains, config.load_gains), ground,
+                              load_named(path, "tripod", s.tripod, load_tripod), feet)
+    sc.model()  # the inertias' triangle inequalities, with the lander's I_i
+    return checked(sc)
+
+
+def checked(sc: LoadedTripodScenario) -> LoadedTripodScenario:
+    """The scenario, if what no single file can say holds: every foot starts above its ground."""
+    from firmware_sim.tripod import TripodPlant
+
+    r = sc.release()
+    plant = TripodPlant(sc.model())
+    plant.reset(r["position"], r["attitude"], r["velocity"], q=r["q"])
+    low = [k for k, f in enumerate(plant.feet()) if f.penetration_m >= 0.0]
+    if low:
+        raise config.ConfigError(str(sc.path), [
+            f"initial: foot {low[0]} starts in its ground (penetration {plant.feet()[low[0]].penetration_m:.4g} m): "
+            f"raise initial.body_height_m or use first_foot_clearance_m"])
+    return sc
+
+
+def is_tripod_scenario(path: str | pathlib.Path) -> bool:
+    """Whether a scenario file names a tripod (its top level has a `tripod:` key)."""
+    from lander_rt import strict_yaml
+
+    try:
+        data = strict_yaml.read(pathlib.Path(path))
+    except (OSError, strict_yaml.YamlProblem):
+        return False  # the single-leg loader says what is wrong
+    return isinstance(data, dict) and "tripod" in data
