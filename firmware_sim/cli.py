@@ -82,10 +82,23 @@ def register_simulate(sub) -> None:
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default: out/SCENARIO)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a tqdm bar on stderr)")
+    p.add_argument("--animate", action="store_true", help="a tripod scenario: also write tripod.gif (body and legs "
+                   "in 3D, at most 300 frames) and a still (default: no animation)")
+    p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod scenario: what one "
+                   "leg's fault does to the others, instead of the lander file's tripod_lifecycle.leg_fault_policy "
+                   "(default: the lander file's)")
     p.set_defaults(func=cmd_simulate)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from firmware_sim.tripod_scenario import is_tripod_scenario
+
+    if is_tripod_scenario(args.scenario):
+        return simulate_tripod_command(args)
+    for option, given in (("--animate", args.animate), ("--leg-fault-policy", args.leg_fault_policy is not None)):
+        if given:
+            raise CommandError(f"{option} needs a tripod scenario (one with a tripod: key, "
+                               f"configs/scenarios/tripod_*.yaml); {args.scenario} is a single leg's")
     require_extra(*_figure_and_progress_modules(args))
     from firmware_sim import report
     from firmware_sim.scenario import load_scenario
@@ -106,6 +119,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     if landing.summary["verdict"] == "diverged":
         print(f"lander-rt simulate: {diverged_message(sc, landing.summary['diverged_at_s'])}", file=sys.stderr)
+        return EXIT_FAULT
+    return 0
+
+
+def simulate_tripod_command(args: argparse.Namespace) -> int:
+    """``simulate`` of a tripod scenario: the lockstep tripod, its figures and (--animate) its GIF."""
+    require_extra(*_figure_and_progress_modules(args), *(["PIL"] if args.animate else []))
+    from firmware_sim import report
+    from firmware_sim.tripod_landing import simulate_tripod
+    from firmware_sim.tripod_scenario import load_tripod_scenario
+    from lander_rt.loop import PERIOD_S
+
+    sc = load_tripod_scenario(args.scenario)
+    outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
+    folder = output_folder(outdir, report.TRIPOD_FILES)
+    t0 = time.perf_counter()
+    landing = simulate_tripod(sc, policy=args.leg_fault_policy, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    written = folder.write(lambda staging: report.write_tripod_all(landing, staging, figures=not args.no_figures,
+                                                                   animate=args.animate))
+    print(report.tripod_summary_text(landing))
+    simulated_s = len(landing.series["t_s"]) * PERIOD_S
+    print(f"simulated {simulated_s:g} s in {wall:.2f} s of wall clock ({simulated_s / wall:.0f}x real time)")
+    print(f"wrote {', '.join(str(outdir / p.name) for p in written.values())}")
+    if landing.summary["verdict"] == "diverged":
+        print(f"lander-rt simulate: the integration diverged at {landing.summary['diverged_at_s']:.3f} s: not a "
+              f"landing. Raise substeps_per_tick (now {sc.scenario.substeps_per_tick}) in {sc.path}", file=sys.stderr)
         return EXIT_FAULT
     return 0
 

@@ -13,11 +13,11 @@ from firmware_sim.landing import INTEGER_COLUMNS, Landing
 
 
 
-def write_series_csv(landing: Landing, path: pathlib.Path) -> None:
+def write_series_csv(landing: Landing, path: pathlib.Path, integer_columns=INTEGER_COLUMNS) -> None:
     """Every tick, one row; column names carry their units (t_s, y_b_m, tau_hip_nm, ...)."""
     names = list(landing.series)
     data = np.column_stack([landing.series[n].astype(np.float64) for n in names])
-    fmt = ["%d" if n in INTEGER_COLUMNS else "%.10g" for n in names]
+    fmt = ["%d" if n in integer_columns else "%.10g" for n in names]
     np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
 
 
@@ -29,6 +29,8 @@ def read_series_csv(path: pathlib.Path) -> dict[str, np.ndarray]:
 def _json_value(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
+    if isinstance(v, (list, tuple)):
+        return [_json_value(x) for x in v]
     return v
 
 
@@ -99,3 +101,76 @@ def write_plant_run(landing: Landing | None, log: np.ndarray, plant_report: dict
     summary = None if landing is None else {k: _json_value(v) for k, v in landing.summary.items()}
     out = {"plant": plant_report, "summary": summary}
     (outdir / "plant.json").write_text(json.dumps(out, indent=2, default=str) + "\n")
+
+
+# ---------------------------------------------------------------------- a tripod's run
+TRIPOD_FILES = ("series.csv", "summary.json", "summary.txt", "tripod.gif", "tripod_still.png",
+                *(f"{k}.png" for k in ("tripod_body", "tripod_feet", "tripod_torques")))
+
+
+def _legs(values, fmt: str, unit: str) -> str:
+    return " / ".join("-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:{fmt}}" for v in values) \
+        + f" {unit} (legs 0 / 1 / 2)"
+
+
+def tripod_summary_text(landing: Landing) -> str:
+    s = landing.summary
+
+    def f(key: str, unit: str, fmt: str = ".4g") -> str:
+        v = s[key]
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:{fmt}} {unit}"
+
+    lines = [
+        f"scenario            {s['scenario']} (tripod, {s['contact_law']}, leg fault policy {s['leg_fault_policy']})",
+        f"verdict             {s['verdict'].upper()}"
+        + (f" at {f('diverged_at_s', 's', '.3f')}" if s["verdict"] == "diverged" else "")
+        + (f" ({s['tip_over_rule']} at {f('tip_over_time_s', 's', '.2f')})" if s["verdict"] == "tip_over" else ""),
+        f"release             CoM at {f('release_com_height_m', 'm')}, velocity {s['release_velocity_mps']} m/s, "
+        f"tilt {s['release_tilt_deg']:g} deg toward {s['release_tilt_toward']}, slope {s['slope_deg']:g} deg",
+        f"first touchdown     leg {s['first_leg_down']} at {f('touchdown_time_s', 's', '.3f')}, CoM at "
+        f"{f('descent_velocity_mps', 'm/s')}; feet at {_legs(s['foot_touchdown_time_s'], '.3f', 's')}",
+        f"max CoM rise        {s['max_com_rise_m'] * 1e3:.1f} mm above its first-touchdown height",
+        f"max foot lift       {_legs([v * 1e3 if v is not None else None for v in s['max_foot_lift_m']], '.1f', 'mm')}",
+        f"liftoffs            {s['liftoffs']} per foot, {s['flights']} flight(s) with every foot up",
+        f"tilt                at most {f('max_tilt_deg', 'deg', '.1f')} from the ground normal; CoM outside the "
+        f"feet's triangle at most {f('max_outside_triangle_s', 's', '.2f')} at a stretch",
+        f"slip                {_legs(s['max_slip_m'], '.3f', 'm')}",
+        f"peak hip torque     {_legs(s['peak_tau_hip_nm'], '.0f', 'N m')}",
+        f"peak knee torque    {_legs(s['peak_tau_knee_nm'], '.0f', 'N m')}",
+        f"peak normal force   {_legs(s['peak_normal_force_n'], '.0f', 'N')}",
+        f"settle time         {f('settle_time_s', 's', '.3f')} after the first touchdown",
+        f"controller          active from {f('activation_time_s', 's', '.3f')}"
+        + (f", leg {s['first_fault_leg']} FAULT {s['first_fault']} at {f('first_fault_time_s', 's', '.3f')}"
+           if s["first_fault"] != "NONE" else ", no fault") + f", at the end {s['final_lifecycle']}",
+        f"airborne CoM speed  {f('max_airborne_com_velocity_mps', 'm/s')} against escape "
+        f"{f('escape_velocity_mps', 'm/s')} (H = {f('fall_height_m', 'm')})",
+        f"rest                tilted {f('final_tilt_deg', 'deg', '.2f')} from the ground normal "
+        f"({f('final_tilt_from_vertical_deg', 'deg', '.2f')} from the vertical), CoM at {f('final_com_height_m', 'm')}, "
+        f"|v| = {f('final_com_speed_mps', 'm/s', '.3g')}, |omega| = {f('final_rate_radps', 'rad/s', '.3g')}, feet down "
+        f"{s['final_feet_down']}",
+    ]
+    if s["verdict"] != "soft" and s["not_soft_because"]:
+        lines.append("not soft because    " + "; ".join(s["not_soft_because"]))
+    return "\n".join(lines)
+
+
+def write_tripod_all(landing: Landing, outdir: pathlib.Path, figures: bool = True,
+                     animate: bool = False) -> dict[str, pathlib.Path]:
+    """series.csv, summary.json, summary.txt, the figures and (animate) tripod.gif with a still."""
+    from firmware_sim.tripod_figures import write_animation, write_still, write_tripod_figures
+    from firmware_sim.tripod_landing import INTEGER_COLUMNS as TRIPOD_INTEGER_COLUMNS
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    out = {"series": outdir / "series.csv", "summary": outdir / "summary.json", "text": outdir / "summary.txt"}
+    write_series_csv(landing, out["series"], TRIPOD_INTEGER_COLUMNS)
+    write_summary_json(landing, out["summary"])
+    out["text"].write_text(tripod_summary_text(landing) + "\n")
+    if figures:
+        for p in write_tripod_figures(landing, outdir):
+            out[p.stem] = p
+    if animate:
+        out["animation"] = write_animation(landing, outdir / "tripod.gif")
+        t_td = landing.summary["touchdown_time_s"]
+        out["still"] = write_still(landing, outdir / "tripod_still.png",
+                                   (t_td if math.isfinite(t_td) else 0.0) + 1.0)
+    return out

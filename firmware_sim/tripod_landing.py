@@ -244,6 +244,26 @@ def verdict(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, release_co
     return "bounce"
 
 
+def not_soft_because(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray) -> list[str]:
+    """Which of the soft verdict's conditions failed, each with its value and bound (empty: all held)."""
+    v, end, out = sc.scenario.verdict, _final(final_row), []
+    if m["max_com_rise"] > v.max_com_rise_m:
+        out.append(f"the CoM rose {m['max_com_rise'] * 1e3:.1f} mm above its touchdown height "
+                   f"(max_com_rise_m {v.max_com_rise_m:g} m)")
+    for i, lift in enumerate(m["max_foot_lift"]):
+        if lift > v.max_foot_lift_m:
+            out.append(f"foot {i} lifted {lift * 1e3:.1f} mm after its touchdown (max_foot_lift_m {v.max_foot_lift_m:g} m)")
+    up = [i for i, lift in enumerate(end["lifts"]) if not lift < 0.0]
+    if up:
+        out.append(f"at the end foot {', '.join(map(str, up))} {'is' if len(up) == 1 else 'are'} off the ground")
+    if not end["com_speed"] < v.settle_speed_mps:
+        out.append(f"at the end |v_CoM| = {end['com_speed']:.3g} m/s (settle_speed_mps {v.settle_speed_mps:g})"
+                   + (f": still sliding, foot slip up to {max(m['max_slip']):.2f} m" if not up else ""))
+    if not end["rate"] < v.settle_rate_radps:
+        out.append(f"at the end |omega| = {end['rate']:.3g} rad/s (settle_rate_radps {v.settle_rate_radps:g})")
+    return out
+
+
 def _nan(v: float) -> float:
     return v if math.isfinite(v) else math.nan
 
@@ -314,6 +334,7 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "duration_s": s.duration_s,
         "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,
         "verdict": verdict(sc, m, final_row, h0, diverged_at_s is not None),
+        "not_soft_because": not_soft_because(sc, m, final_row) if m["touched"] else ["no foot touched down"],
     }
 
 

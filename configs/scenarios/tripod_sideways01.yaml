@@ -1,0 +1,17 @@
+description: >-
+  Case A, the short drop, body level, drifting sideways at 0.1 m/s along +X (toward leg 0).
+lander: ../lander.yaml
+gains: ../gains/case_a.yaml
+ground: ../ground.yaml
+tripod: ../tripod.yaml
+gravity_mps2: 0.001
+contact_law: kelvin_voigt
+duration_s: 60.0
+initial:
+  first_foot_clearance_m: 0.01
+  descent_velocity_mps: -0.4243
+  sideways_velocity_mps: 0.1
+# The short drop: the first foot 0.01 m above its contact at -0.4243 m/s, the velocity the
+# 10.85 m fall reaches; it stands for the 10 m fall (H = 10 m).
+verdict:
+  fall_height_m: 10.0
