@@ -217,13 +217,12 @@ class _Scene:
         self.gy = -(n[0] * self.gx + n[2] * self.gz) / n[1]
 
     def draw(self, ax, j: int, title: str) -> None:
-        c, h, p = self.centre, self.span, self.points[j]
-        ax.cla()
+        """The first frame: the ground, the axes, one line per leg and the body (later frames: update)."""
+        c, h = self.centre, self.span
         ax.plot_surface(self.gx, self.gz, self.gy, color="0.75", alpha=0.35)  # matplotlib's z is up: (x, z, y)
-        hips = np.vstack([p[:, 0], p[:1, 0]])
-        ax.plot(hips[:, 0], hips[:, 2], hips[:, 1], color="k", lw=2.5, label="body (the hips)")
-        for i, color in enumerate(LEG_COLORS):
-            ax.plot(p[i, :, 0], p[i, :, 2], p[i, :, 1], color=color, lw=2, marker="o", ms=3, label=f"leg {i}")
+        self.lines = [ax.plot([], [], [], color="k", lw=2.5, label="body (the hips)")[0]]
+        self.lines += [ax.plot([], [], [], color=color, lw=2, marker="o", ms=3, label=f"leg {i}")[0]
+                       for i, color in enumerate(LEG_COLORS)]
         ax.set_xlim(c[0] - h, c[0] + h)
         ax.set_ylim(c[2] - h, c[2] + h)
         ax.set_zlim(c[1] - h, c[1] + h)
@@ -232,6 +231,14 @@ class _Scene:
         ax.set_ylabel("z [m]")
         ax.set_zlabel("y, up [m]")
         ax.legend(fontsize=7, loc="upper left")
+        self.update(ax, j, title)
+
+    def update(self, ax, j: int, title: str) -> None:
+        p = self.points[j]
+        hips = np.vstack([p[:, 0], p[:1, 0]])
+        self.lines[0].set_data_3d(hips[:, 0], hips[:, 2], hips[:, 1])
+        for i in range(LEGS):
+            self.lines[i + 1].set_data_3d(p[i, :, 0], p[i, :, 2], p[i, :, 1])
         ax.set_title(title, fontsize=9)
 
 
@@ -248,11 +255,11 @@ def write_animation(landing: Landing, path: pathlib.Path) -> pathlib.Path:
     ax = fig.add_subplot(projection="3d")
     t = landing.series["t_s"]
 
-    def draw(j: int):
-        scene.draw(ax, j, f"{landing.summary['scenario']}: t = {t[frames[j]]:.2f} s ({speed})")
-        return []
+    def title(j: int) -> str:
+        return f"{landing.summary['scenario']}: t = {t[frames[j]]:.2f} s ({speed})"
 
-    anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    scene.draw(ax, 0, title(0))
+    anim = FuncAnimation(fig, lambda j: scene.update(ax, j, title(j)), frames=len(frames), blit=False)
     partial = path.with_name(f".{path.name}.{os.getpid()}.tmp.gif")
     try:
         anim.save(partial, writer=PillowWriter(fps=round(1 / FRAME_S)))

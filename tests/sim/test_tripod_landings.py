@@ -1,0 +1,195 @@
+"""Tripod landings (firmware_sim/csrc/lrt_tripod_sim.c, firmware_sim/tripod_landing.py): every
+scenario's verdict, the mirror symmetry, both fault policies, the single leg recovered, and what
+`lander-rt simulate` writes for a tripod."""
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+from firmware_sim.tripod_landing import LEG_COLUMNS, TripodRun, simulate_tripod
+from firmware_sim.tripod_scenario import load_tripod_scenario
+from lander_rt.loop import PERIOD_S
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+
+# Each scenario's verdict (docs/tripod.md, "Landings", says why each is what it is).
+VERDICTS = {
+    "tripod_case_a": "soft",
+    "tripod_tilt5": "soft",
+    "tripod_tilt10": "soft",
+    "tripod_tilt20": "soft",
+    "tripod_tilt5_gap": "bounce",        # still sliding at the end: the two first feet's impulse
+    "tripod_tilt10_gap": "bounce",
+    "tripod_tilt20_gap": "bounce",
+    "tripod_sideways005": "bounce",      # a foot lifts more than 50 mm
+    "tripod_sideways01": "bounce",
+    "tripod_slope10": "bounce",          # still sliding down the slope: mu g is 0.5 mm/s^2
+    "tripod_slope20": "bounce",
+    "tripod_rock_leg0": "soft",
+    "tripod_soft_ground_leg0": "tip_over",  # the soft patch throws leg 0 up: the lander turns over
+    "tripod_leg_fault": "bounce",
+    "tripod_tip_over": "tip_over",
+}
+
+_cache: dict = {}
+
+
+def tripod(name: str, policy: str | None = None):
+    key = (name, policy)
+    if key not in _cache:
+        _cache[key] = simulate_tripod(load_tripod_scenario(SCENARIOS / f"{name}.yaml"), policy=policy)
+    return _cache[key]
+
+
+def test_every_tripod_scenario_is_pinned():
+    assert sorted(p.stem for p in SCENARIOS.glob("tripod_*.yaml")) == sorted(VERDICTS)
+
+
+@pytest.mark.parametrize("name", sorted(VERDICTS))
+def test_each_tripod_scenario_has_its_verdict(name):
+    s = tripod(name).summary
+    assert s["verdict"] == VERDICTS[name], (s["verdict"], s["not_soft_because"])
+    assert s["diverged_at_s"] != s["diverged_at_s"]  # NaN: no scenario diverges
+    if s["verdict"] == "soft":
+        assert s["not_soft_because"] == [] and all(s["final_feet_down"])
+    else:
+        assert s["not_soft_because"], "a landing that is not soft says why"
+
+
+def test_the_tip_over_scenario_turns_over():
+    s = tripod("tripod_tip_over").summary
+    assert s["tip_over_rule"] == "tilt" and s["max_tilt_deg"] > 60.0
+    assert s["final_tilt_deg"] > 90.0, "it rests on its top"
+
+
+@pytest.mark.parametrize("name", ["tripod_tilt10", "tripod_tilt10_gap", "tripod_sideways01"])
+def test_a_mirror_symmetric_landing_gives_legs_1_and_2_mirrored_trajectories(name):
+    """Tilting about z and moving along x keep the plane z = 0 a mirror: leg 1 is leg 2's image."""
+    s = tripod(name).series
+    mirrored = {"foot_z_m": -1.0, "f_out_of_plane_n": -1.0}
+    for column, _ in LEG_COLUMNS:
+        a, b = s[f"leg1_{column}"].astype(float), s[f"leg2_{column}"].astype(float)
+        scale = max(1.0, float(np.abs(a).max()))
+        assert np.abs(a - mirrored.get(column, 1.0) * b).max() <= 1e-9 * scale, column
+    assert np.abs(s["body_z_m"]).max() < 1e-9
+
+
+def test_tripod_case_a_is_the_single_leg_case_a(landing):
+    """Level, each leg carrying a third: the body falls, lands and settles as the single leg's does."""
+    single, three = landing("case_a"), tripod("tripod_case_a")
+    assert len(single.series["t_s"]) == len(three.series["t_s"])
+    y = single.series["y_b_m"]
+    assert np.abs(three.series["body_y_m"] - y).max() <= 1e-9 * np.abs(y).max()
+    for i in range(3):
+        for joint in ("hip", "knee"):
+            ref = single.series[f"tau_{joint}_nm"]
+            assert np.abs(three.series[f"leg{i}_tau_{joint}_nm"] - ref).max() <= 1e-9 * np.abs(ref).max()
+        assert np.abs(three.series[f"leg{i}_f_normal_n"] - single.series["f_normal_n"]).max() <= 1e-9 * 1e3
+    assert three.summary["verdict"] == single.summary["verdict"] == "soft"
+    # The single leg settles on its body's |dy_b|, the tripod on the whole CoM's |v| and |omega|.
+    assert three.summary["settle_time_s"] == pytest.approx(single.summary["settle_time_s"], abs=0.01)
+
+
+def _fault_tick(sc) -> int:
+    return sc.scenario.legs[0].sensors["foot_force"]["silent_from_s"] / PERIOD_S
+
+
+@pytest.mark.parametrize("policy", ["isolate", "all"])
+def test_a_leg_fault_zeroes_what_its_policy_says_from_the_stale_budget_on(policy):
+    """Leg 0's force sensor silent from tick s: its input is stale from s + stale_budget, the tick
+    its leg faults; isolate zeroes that leg's torque from then on and the others keep theirs; all
+    zeroes every leg's."""
+    lnd = tripod("tripod_leg_fault", policy)
+    sc, s = lnd.scenario, lnd.series
+    fault = round(_fault_tick(sc)) + sc.lander.supervisor.stale_budget_ticks
+    assert s["leg0_lifecycle"][fault - 1] == 1 and s["leg0_lifecycle"][fault] == 2, "leg 0 faults at s + budget"
+    assert s["leg0_fault"][fault] == 1  # STALE_INPUT
+    torque = {i: np.abs(np.column_stack([s[f"leg{i}_tau_hip_nm"], s[f"leg{i}_tau_knee_nm"]])) for i in range(3)}
+    assert torque[0][fault - 1].max() > 0.0
+    assert (torque[0][fault:] == 0.0).all()
+    if policy == "isolate":
+        assert (s["lifecycle"][fault:] == 3).all(), "DEGRADED"
+        for i in (1, 2):
+            assert (torque[i][fault:].max(axis=1) > 0.0).mean() > 0.5, f"leg {i} goes on commanding"
+    else:
+        assert (s["lifecycle"][fault:] == 2).all(), "FAULT"
+        for i in (1, 2):
+            assert torque[i][fault - 1].max() > 0.0 and (torque[i][fault:] == 0.0).all()
+    assert lnd.summary["first_fault_leg"] == 0 and lnd.summary["first_fault_time_s"] == pytest.approx(fault * PERIOD_S)
+
+
+def test_isolate_is_the_default_because_it_keeps_the_lander_down():
+    """docs/supervisor.md: under all, three limp legs throw the lander back up at nearly the escape
+    velocity; under isolate two working legs keep it within a metre of the ground."""
+    default = load_tripod_scenario(SCENARIOS / "tripod_leg_fault.yaml").lander.tripod_lifecycle.leg_fault_policy
+    assert default == "isolate"
+    isolate, every = tripod("tripod_leg_fault", "isolate").summary, tripod("tripod_leg_fault", "all").summary
+    assert isolate["max_com_rise_m"] < every["max_com_rise_m"] / 4
+    assert isolate["max_airborne_com_velocity_mps"] < every["max_airborne_com_velocity_mps"] / 2
+
+
+def test_an_envelope_run_stops_early_with_the_full_runs_verdict():
+    from firmware_sim.tripod_landing import TripodEarlyVerdict
+
+    for name in ("tripod_tilt10", "tripod_tip_over"):
+        sc = load_tripod_scenario(SCENARIOS / f"{name}.yaml")
+        run = TripodRun(sc, TripodEarlyVerdict(settle_hold_s=2.0))
+        run.run(run.n_ticks)
+        assert run.ticks < run.n_ticks and run.stop in ("settled", "tip_over")
+        assert run.summary()["verdict"] == tripod(name).summary["verdict"]
+
+
+def _cli(capsys, *args) -> tuple[int, str, str]:
+    from lander_rt import cli
+
+    code = cli.main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_simulate_flies_a_tripod_and_writes_its_figures_and_animation(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "run"
+    short = tmp_path / "tripod_tilt10.yaml"  # 0.1 s: a few dozen frames (every frame costs ~0.1 s of matplotlib)
+    short.write_text((SCENARIOS / "tripod_tilt10.yaml").read_text().replace("duration_s: 60.0", "duration_s: 0.1")
+                     .replace("../", f"{SCENARIOS.parent}/"))
+    code, stdout, stderr = _cli(capsys, "simulate", short, "-o", out, "--animate", "--no-progress")
+    assert code == 0, stderr
+    assert "verdict             BOUNCE" in stdout and "not soft because" in stdout  # 0.1 s: not yet settled
+    summary = json.loads((out / "summary.json").read_text())  # strict JSON: no NaN
+    assert summary["verdict"] == "bounce" and summary["kind"] == "tripod"
+    for name in ("tripod_body.png", "tripod_feet.png", "tripod_torques.png", "tripod_still.png"):
+        assert Image.open(out / name).size[0] > 300
+    gif = Image.open(out / "tripod.gif")
+    assert gif.format == "GIF" and gif.n_frames == 100  # a 0.1 s run: a frame for each of its 100 ticks
+    header = (out / "series.csv").open().readline().strip().split(",")
+    assert header[:2] == ["t_s", "body_x_m"] and "leg2_tau_knee_nm" in header and "rate_z_radps" in header
+
+
+def test_tripod_only_options_on_a_single_leg_scenario_are_one_line(tmp_path, capsys):
+    code, _, stderr = _cli(capsys, "simulate", SCENARIOS / "short_drop_case_a.yaml", "--animate", "-o", tmp_path / "x")
+    assert code == 2 and "--animate needs a tripod scenario" in stderr and len(stderr.strip().splitlines()) == 1
+
+
+def test_a_bad_tripod_scenario_key_is_named(tmp_path, capsys):
+    text = (SCENARIOS / "tripod_tilt10.yaml").read_text().replace("tilt_deg: 10", "tilt_deg: 120")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("../", f"{SCENARIOS.parent}/"))
+    code, _, stderr = _cli(capsys, "simulate", bad, "-o", tmp_path / "x", "--no-figures")
+    assert code == 2 and "initial.tilt_deg" in stderr and "120" in stderr
+
+
+def test_an_animation_has_at_most_300_frames_evenly_spaced_from_before_touchdown():
+    from firmware_sim.tripod_figures import MAX_FRAMES, _frames, slow_motion_factor
+
+    lnd = tripod("tripod_tilt10")
+    frames = _frames(lnd)
+    t = lnd.series["t_s"][frames]
+    assert len(frames) == MAX_FRAMES == 300
+    assert t[0] == 0.0 and t[-1] == lnd.series["t_s"][-1]  # touchdown at 0.024 s: from the start
+    assert np.ptp(np.diff(t)) <= 2 * PERIOD_S
+    assert slow_motion_factor(lnd, frames) == pytest.approx(0.1 / np.diff(t).mean())
