@@ -15,6 +15,7 @@
 #include "lrt_impedance.h"
 #include "lrt_model.h"
 #include "lrt_supervisor.h"
+#include "lrt_tripod_lifecycle.h"
 
 static int passed, failed;
 
@@ -225,12 +226,96 @@ static void test_supervisor(void)
     CHECK(s.fault == LRT_FAULT_TORQUE_SATURATED);
 }
 
+/* Three legs' inputs: every input fresh, the peer alive; leg `stale` (or none, -1) with its
+ * force sensor `age` ticks old. */
+static void tripod_inputs(lrt_supervisor_input in[3], int stale, int32_t age)
+{
+    int i, k;
+    for (i = 0; i < 3; ++i) {
+        in[i].law_evaluated = 1;
+        in[i].status = 0u;
+        in[i].q[0] = in[i].q[1] = 0.7;
+        for (k = 0; k < LRT_INPUT_KINDS; ++k) in[i].input_age[k] = 0;
+        in[i].peer_alive = 1;
+        in[i].requests = 0u;
+    }
+    if (stale >= 0) in[stale].input_age[LRT_INPUT_FOOT_FORCE] = age;
+}
+
+static int all_zero(const double tau[], int from, int to)
+{
+    int i;
+    for (i = from; i < to; ++i) {
+        if (tau[i] != 0.0) return 0;
+    }
+    return 1;
+}
+
+static void test_tripod_lifecycle(void)
+{
+    const lrt_controller c = paper_controller();
+    const lrt_supervisor_config leg = {3, 10, 0.08726646259971647, 10, 0, 0};
+    lrt_tripod_lifecycle_config cfg = {LRT_LEG_FAULT_ISOLATE};
+    const lrt_tripod_lifecycle_config bad = {7};
+    lrt_tripod_lifecycle_state s;
+    lrt_supervisor_input in[3];
+    const double law[6] = {10.0, -5.0, 20.0, -6.0, 30.0, -7.0};
+    double tau[6];
+    int i;
+
+    CHECK(lrt_tripod_lifecycle_check(&cfg) == LRT_CONFIG_OK);
+    CHECK(lrt_tripod_lifecycle_check(&bad) == LRT_CONFIG_BAD_SUPERVISOR);
+
+    /* The legs arm together: leg 2's force sensor is late for its first 5 ticks, so no leg arms
+     * before leg 2 has been fresh for arm_fresh ticks; then all three at once. */
+    lrt_tripod_lifecycle_init(&s, 0);
+    for (i = 0; i < 20; ++i) {
+        int32_t lifecycle;
+        tripod_inputs(in, i < 5 ? 2 : -1, 1);
+        lifecycle = lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, i == 0 ? (uint32_t)LRT_REQUEST_ARM : 0u, law, tau);
+        CHECK(lifecycle == (i >= 14 ? LRT_LIFECYCLE_ACTIVE : LRT_LIFECYCLE_INACTIVE));
+        CHECK(i >= 14 ? tau[0] == 10.0 && tau[3] == -6.0 && tau[4] == 30.0 : all_zero(tau, 0, 6));
+    }
+    /* isolate: leg 1's force sensor stale beyond the budget faults leg 1 alone; DEGRADED. */
+    tripod_inputs(in, 1, 4);
+    CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, 0u, law, tau) == LRT_LIFECYCLE_DEGRADED);
+    CHECK(s.leg[1].fault == LRT_FAULT_STALE_INPUT && all_zero(tau, 2, 4) && tau[0] == 10.0 && tau[5] == -7.0);
+    tripod_inputs(in, -1, 0);
+    CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, 0u, law, tau) == LRT_LIFECYCLE_DEGRADED);
+    CHECK(all_zero(tau, 2, 4) && tau[4] == 30.0);
+    /* A reset brings leg 1 back INACTIVE; a new ARM arms it beside the two still ACTIVE. */
+    CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, LRT_REQUEST_RESET, law, tau) == LRT_LIFECYCLE_DEGRADED);
+    CHECK(s.leg[1].lifecycle == LRT_LIFECYCLE_INACTIVE && s.leg[0].lifecycle == LRT_LIFECYCLE_ACTIVE);
+    for (i = 0; i < 11; ++i) lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, i == 0 ? (uint32_t)LRT_REQUEST_ARM : 0u, law, tau);
+    CHECK(s.lifecycle == LRT_LIFECYCLE_ACTIVE && tau[2] == 20.0);
+
+    /* all: one leg's fault zeroes every leg from that tick, latched (the others disarmed) until a reset. */
+    cfg.leg_fault_policy = LRT_LEG_FAULT_ALL;
+    lrt_tripod_lifecycle_init(&s, 1);
+    tripod_inputs(in, -1, 0);
+    for (i = 0; i < 10; ++i) lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, 0u, law, tau);
+    CHECK(s.lifecycle == LRT_LIFECYCLE_ACTIVE);
+    tripod_inputs(in, 0, 4);
+    CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, 0u, law, tau) == LRT_LIFECYCLE_FAULT && all_zero(tau, 0, 6));
+    tripod_inputs(in, -1, 0);
+    for (i = 0; i < 20; ++i) {
+        CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, i == 5 ? (uint32_t)LRT_REQUEST_ARM : 0u, law, tau)
+              == LRT_LIFECYCLE_FAULT);
+        CHECK(all_zero(tau, 0, 6));
+    }
+    CHECK(s.leg[1].lifecycle == LRT_LIFECYCLE_INACTIVE && s.leg[2].lifecycle == LRT_LIFECYCLE_INACTIVE);
+    CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, LRT_REQUEST_RESET, law, tau) == LRT_LIFECYCLE_INACTIVE);
+    for (i = 0; i < 10; ++i) lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, i == 0 ? (uint32_t)LRT_REQUEST_ARM : 0u, law, tau);
+    CHECK(s.lifecycle == LRT_LIFECYCLE_ACTIVE && tau[1] == -5.0);
+}
+
 int main(void)
 {
     test_gain_table_crc();
     test_closed_loop_identity();
     test_guards();
     test_supervisor();
+    test_tripod_lifecycle();
     printf("gains %s: %d passed, %d failed\n", LRT_GAINS_SOURCE, passed, failed);
     return failed == 0 ? 0 : 1;
 }
