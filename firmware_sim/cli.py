@@ -180,7 +180,11 @@ def register_sweep(sub) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from firmware_sim.tripod_sweep import is_envelope
+
     require_extra(*_figure_and_progress_modules(args))
+    if is_envelope(args.sweep):
+        return envelope_command(args)
     from firmware_sim import sweep as sw
     from firmware_sim.figures import SWEEP_FIGURES, write_sweep_figures
     from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
@@ -222,6 +226,50 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         f"{summary['admissible']} admissible")
     say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
     say(f"wrote {outdir}/landings.csv, summary.json" + "".join(f", {p.name}" for p in figures))
+    return 0
+
+
+def envelope_command(args: argparse.Namespace) -> int:
+    """``sweep`` of a tripod envelope file: verdicts over two release parameters, and their map."""
+    from firmware_sim import sweep as sw
+    from firmware_sim import tripod_sweep as ts
+    from firmware_sim.tripod_figures import write_envelope_figures
+    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
+
+    env = ts.load_envelope(args.sweep)
+    outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / env.path.stem
+    c = env.config
+    say(f"envelope {env.path.name}: {len(c.x.grid())} {c.x.key} x {len(c.y.grid())} {c.y.key} = "
+        f"{len(env.points())} tripod landings -> {outdir}")
+    t0 = time.perf_counter()
+    done = sw.SweepProgress()
+    written: dict = {}
+
+    def finish(rows: list[dict]) -> None:
+        written["summary"] = ts.envelope_summary(env, rows, time.perf_counter() - t0)
+        write_atomically(outdir / "summary.json", json.dumps(written["summary"], indent=2) + "\n")
+        if args.no_figures:
+            (outdir / "envelope.png").unlink(missing_ok=True)
+            written["figures"] = []
+        else:
+            written["figures"] = write_envelope_figures(rows, env, outdir)
+
+    try:
+        rows = ts.run_envelope(env, outdir, workers=args.workers, scheduler=args.scheduler,
+                               progress=not args.no_progress, report=done, finish=finish)
+    except (KeyboardInterrupt, Terminated) as stop:
+        say(f"sweep: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
+            f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
+            f"the same command resumes: lander-rt sweep {args.sweep}" + (f" -o {outdir}" if args.output else ""))
+        return EXIT_INTERRUPTED if isinstance(stop, KeyboardInterrupt) else EXIT_TERMINATED
+    finally:
+        if done.torn_row is not None:
+            say(f"sweep: the record's last row was cut short ({done.torn_row!r}...): dropped; a landing it held is flown again")
+    if done.reused:
+        say(f"sweep: {done.reused} landings reused from {outdir}/landings.partial.csv, {done.flown} flown")
+    summary = written["summary"]
+    say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}")
+    say(f"wrote {outdir}/landings.csv, summary.json" + "".join(f", {p.name}" for p in written["figures"]))
     return 0
 
 

@@ -102,14 +102,14 @@ def read_table(path: pathlib.Path) -> list[dict]:
     return _parse(text, path)
 
 
-def write_table(path: pathlib.Path, rows: list[dict]) -> None:
+def write_table(path: pathlib.Path, rows: list[dict], columns: tuple[str, ...] = RESULT_COLUMNS) -> None:
     """landings.csv: rows in order, written to a temporary name and renamed into place."""
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "w", newline="") as f:
         writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(RESULT_COLUMNS)
+        writer.writerow(columns)
         for r in rows:
-            writer.writerow([_fmt(r[k]) for k in RESULT_COLUMNS])
+            writer.writerow([_fmt(r[k]) for k in columns])
     os.replace(tmp, path)
 
 
@@ -122,8 +122,9 @@ class LandingRecord:
     NAME = "landings.partial.csv"
     LOCK = "sweep.lock"
 
-    def __init__(self, folder: pathlib.Path, what: str):
+    def __init__(self, folder: pathlib.Path, what: str, columns: tuple[str, ...] = RESULT_COLUMNS):
         self.folder = pathlib.Path(folder)
+        self.columns = columns
         self.path = self.folder / self.NAME
         self.what = what  # who holds the lock, for the message a second sweep gets
         self.torn: str | None = None
@@ -158,7 +159,7 @@ class LandingRecord:
             self._release()
             raise
         if new:
-            csv.writer(self._file, lineterminator="\n").writerow(RESULT_COLUMNS)
+            csv.writer(self._file, lineterminator="\n").writerow(self.columns)
             self._sync()
         return self
 
@@ -180,12 +181,12 @@ class LandingRecord:
         if not text:
             self.path.unlink()
             return
-        self.rows = _parse(text, self.path, RESULT_COLUMNS)
+        self.rows = _parse(text, self.path, self.columns)
 
     def append(self, rows: list[dict]) -> None:
         writer = csv.writer(self._file, lineterminator="\n")
         for r in rows:
-            writer.writerow([_fmt(r[k]) for k in RESULT_COLUMNS])
+            writer.writerow([_fmt(r[k]) for k in self.columns])
         self._sync()
         self.rows.extend(rows)
 

@@ -315,11 +315,27 @@ def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, sc
     judged by its criteria, and call ``finish(rows)`` (the summary, the figures) while the folder is
     still locked, so that no other sweep's table meets this one's summary. An interruption
     (KeyboardInterrupt, SIGTERM) stops the workers and keeps every landing recorded; rerunning resumes."""
-    report = report if report is not None else SweepProgress()
     points = sweep.points()
     keys = [landing_key(sweep, v, g) for _, v, g in points]
+
+    def table(known: dict[str, dict]) -> list[dict]:
+        return [{**known[k], "index": i, "descent_velocity_mps": v, **g,
+                 "admissible": admissible(known[k], sweep.config.criteria)} for (i, v, g), k in zip(points, keys)]
+
+    return fly(outdir, str(sweep.path), points, keys, RESULT_COLUMNS, table, workers=workers, scheduler=scheduler,
+               progress=progress, chunk_size=chunk_size, report=report, finish=finish)
+
+
+def fly(outdir: pathlib.Path, path: str, points: list[tuple], keys: list[str], columns: tuple[str, ...],
+        table: Callable[[dict[str, dict]], list[dict]], run: Callable | None = None, workers: int | None = None,
+        scheduler: str | None = None, progress: bool = True, chunk_size: int | None = None,
+        report: SweepProgress | None = None, finish: Callable[[list[dict]], object] | None = None) -> list[dict]:
+    """The resumable, interruptible flying of any sweep's points (each (index, ...), its landing_key
+    beside it) by ``run(path, chunk)`` (default run_chunk) into outdir's record of these columns;
+    ``table(rows by key)`` makes landings.csv's rows, written with ``finish`` under the folder's lock."""
+    report = report if report is not None else SweepProgress()
     report.total = len(points)
-    with LandingRecord(outdir, f"{sweep.path}") as record:
+    with LandingRecord(outdir, path, columns) as record:
         report.torn_row = record.torn
         known = {r["landing_key"]: r for r in record.rows}
         todo = [(p, k) for p, k in zip(points, keys) if k not in known]
@@ -329,11 +345,11 @@ def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, sc
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=len(points), initial=report.reused, unit="landing", desc=sweep.path.stem)
+            bar = tqdm(total=len(points), initial=report.reused, unit="landing", desc=pathlib.Path(path).stem)
         try:
             size = chunk_size or (4 if scheduler else 1)
-            for rows in _execute(str(sweep.path.resolve()), list(_chunks([p for p, _ in todo], size)), workers,
-                                 scheduler):
+            for rows in _execute(str(pathlib.Path(path).resolve()), list(_chunks([p for p, _ in todo], size)),
+                                 workers, scheduler, run):
                 rows = [{**r, "landing_key": key_of[r["index"]]} for r in rows]
                 with signals_held():  # recorded and counted together: the count said on Ctrl-C is the record's
                     record.append(rows)
@@ -344,9 +360,8 @@ def run_sweep(sweep: Sweep, outdir: pathlib.Path, workers: int | None = None, sc
         finally:
             if bar is not None:
                 bar.close()
-        rows = [{**known[k], "index": i, "descent_velocity_mps": v, **g,
-                 "admissible": admissible(known[k], sweep.config.criteria)} for (i, v, g), k in zip(points, keys)]
-        write_table(pathlib.Path(outdir) / "landings.csv", rows)
+        rows = table(known)
+        write_table(pathlib.Path(outdir) / "landings.csv", rows, columns)
         if finish is not None:
             finish(rows)
     return rows
@@ -365,21 +380,25 @@ def _worker_start() -> None:
 
 
 def _run_chunk_args(args: tuple) -> list[dict]:
-    return run_chunk(*args)
+    run, path, chunk = args
+    return run(path, chunk)
 
 
-def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None) -> Iterable[list[dict]]:
-    """Chunks' results as they complete: on a Dask cluster, a local process pool, or inline. Leaving
-    early (an exception, Ctrl-C) stops the local workers at once and cancels the cluster's tasks."""
+def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None,
+             run: Callable | None = None) -> Iterable[list[dict]]:
+    """Chunks' results (``run(path, chunk)``, default run_chunk) as they complete: on a Dask cluster,
+    a local process pool, or inline. Leaving early (an exception, Ctrl-C) stops the local workers at
+    once and cancels the cluster's tasks."""
+    run = run or run_chunk
     if not chunks:
         return
     if scheduler is not None:
-        yield from _execute_on_dask(path, chunks, scheduler)
+        yield from _execute_on_dask(path, chunks, scheduler, run)
         return
     workers = workers or os.cpu_count() or 1
     if workers == 1:
         for c in chunks:
-            yield run_chunk(path, c)
+            yield run(path, c)
         return
     import multiprocessing
 
@@ -388,7 +407,7 @@ def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     pool = multiprocessing.get_context(method).Pool(min(workers, len(chunks)), initializer=_worker_start)
     try:
-        yield from pool.imap_unordered(_run_chunk_args, [(path, c) for c in chunks])
+        yield from pool.imap_unordered(_run_chunk_args, [(run, path, c) for c in chunks])
         pool.close()
     finally:
         pool.terminate()  # at once: a finished landing is already recorded, one in flight is flown again
@@ -398,7 +417,7 @@ def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None
 SCHEDULER_TIMEOUT_S = 5.0
 
 
-def _execute_on_dask(path: str, chunks: list, scheduler: str) -> Iterable[list[dict]]:
+def _execute_on_dask(path: str, chunks: list, scheduler: str, run: Callable) -> Iterable[list[dict]]:
     from distributed import Client, as_completed
 
     try:
@@ -408,7 +427,7 @@ def _execute_on_dask(path: str, chunks: list, scheduler: str) -> Iterable[list[d
                                    f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: {str(err)[:80]})") from None
     futures = []
     try:
-        futures = [client.submit(run_chunk, path, c, pure=False) for c in chunks]
+        futures = [client.submit(run, path, c, pure=False) for c in chunks]
         for fut in as_completed(futures):
             yield fut.result()
     finally:

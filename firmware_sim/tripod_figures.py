@@ -280,3 +280,34 @@ def write_still(landing: Landing, path: pathlib.Path, t_s: float) -> pathlib.Pat
     ax = fig.add_subplot(projection="3d")
     scene.draw(ax, 0, f"t = {t[k]:.2f} s")
     return _save(fig, "Tripod", f"{landing.summary['scenario']}: {landing.summary['verdict']}", path)
+
+
+# ---------------------------------------------------------------------- the envelope
+VERDICT_STYLE = {"soft": ("tab:green", "o"), "bounce": ("tab:orange", "s"), "tip_over": ("tab:purple", "X"),
+                 "escape": ("tab:red", "^"), "no_touchdown": ("0.6", "."), "diverged": ("k", "x")}
+
+
+def envelope_map(rows: list[dict], env):
+    """The tripod's Figure 3: each point's verdict over the two swept parameters; soft drawn on top."""
+    from firmware_sim.tripod_sweep import AXIS_LABELS
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for verdict, (color, marker) in VERDICT_STYLE.items():
+        pts = [r for r in rows if r["verdict"] == verdict]
+        if pts:
+            ax.scatter([r["x"] for r in pts], [r["y"] for r in pts], c=color, marker=marker, s=60,
+                       zorder=4 if verdict == "soft" else 3, label=f"{verdict} ({len(pts)})")
+    ax.set_xlabel(AXIS_LABELS[env.config.x.key])
+    ax.set_ylabel(AXIS_LABELS[env.config.y.key])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="verdict (points)")
+    base = env.base
+    ax.set_title(f"{env.path.stem}: {base.name} with Case A gains, toward {base.scenario.initial.tilt_toward}"
+                 f" where tilted", fontsize=9)
+    return fig
+
+
+def write_envelope_figures(rows: list[dict], env, outdir: pathlib.Path) -> list[pathlib.Path]:
+    return [_save(envelope_map(rows, env), "Tripod landing envelope (the counterpart of Figure 3)",
+                  f"{len(rows)} landings", outdir / "envelope.png")]

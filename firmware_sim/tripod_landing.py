@@ -73,6 +73,11 @@ if sorted(c for _, c in COLUMNS) != list(range(N_COLUMNS)):
     raise ImportError("lrt_tripod_sim.h's log columns and tripod_landing.COLUMNS differ")
 
 
+# Bump when the tripod loop (firmware_sim/csrc/lrt_tripod_sim.c, the plant, the law) or a metric
+# changes what a landing gives: an envelope's record is then not reused across the change.
+ENGINE_VERSION = 1
+
+
 @dataclass(frozen=True)
 class TripodEarlyVerdict:
     """End an envelope landing once its verdict is certain (lrt_tripod_sim.h says why each is)."""

@@ -9,6 +9,7 @@ import pathlib
 import numpy as np
 import pytest
 
+from firmware_sim.landing_table import read_table
 from firmware_sim.tripod_landing import LEG_COLUMNS, TripodRun, simulate_tripod
 from firmware_sim.tripod_scenario import load_tripod_scenario
 from lander_rt.loop import PERIOD_S
@@ -193,3 +194,53 @@ def test_an_animation_has_at_most_300_frames_evenly_spaced_from_before_touchdown
     assert t[0] == 0.0 and t[-1] == lnd.series["t_s"][-1]  # touchdown at 0.024 s: from the start
     assert np.ptp(np.diff(t)) <= 2 * PERIOD_S
     assert slow_motion_factor(lnd, frames) == pytest.approx(0.1 / np.diff(t).mean())
+
+
+def _small_envelope(tmp_path, x="tilt_deg", xs=(0.0, 35.0), ys=(-0.3, -0.7)):
+    text = (f"tripod_scenario: {SCENARIOS}/tripod_tilt10.yaml\n"
+            f"x: {{key: {x}, values: {list(xs)}}}\ny: {{key: descent_velocity_mps, values: {list(ys)}}}\n"
+            "after_touchdown_s: 30.0\n")
+    path = tmp_path / "envelope.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_an_envelope_maps_each_points_verdict_as_its_own_landing_and_resumes(tmp_path, capsys):
+    from firmware_sim import tripod_sweep as ts
+
+    path = _small_envelope(tmp_path)
+    code, _, stderr = _cli(capsys, "sweep", path, "-o", tmp_path / "out", "--no-progress", "--workers", "2")
+    assert code == 0, stderr
+    rows = read_table(tmp_path / "out" / "landings.csv")
+    assert [(r["x"], r["y"]) for r in rows] == [(0.0, -0.3), (35.0, -0.3), (0.0, -0.7), (35.0, -0.7)]
+    env = ts.load_envelope(path)
+    for r in rows:  # the table's verdict is the full landing's (early verdicts are certain)
+        sc = ts.point_scenario(env, r["x"], r["y"])
+        full = simulate_tripod(sc).summary
+        assert r["verdict"] == full["verdict"], (r, full["not_soft_because"])
+        assert full["descent_velocity_mps"] == pytest.approx(r["y"], abs=2e-6)  # reached at touchdown
+    assert {r["verdict"] for r in rows} >= {"soft", "tip_over"}
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["soft_y_by_x"]["0"] == [-0.3] and (tmp_path / "out" / "envelope.png").stat().st_size > 10_000
+    first = (tmp_path / "out" / "landings.csv").read_text()
+    code, stdout, stderr = _cli(capsys, "sweep", path, "-o", tmp_path / "out", "--no-progress")
+    assert code == 0 and "4 landings reused" in stdout + stderr and "0 flown" in stdout + stderr
+    assert (tmp_path / "out" / "landings.csv").read_text() == first
+
+
+def test_an_envelope_on_a_dask_cluster_gives_the_same_table(tmp_path):
+    from distributed import LocalCluster
+
+    from firmware_sim import tripod_sweep as ts
+
+    env = ts.load_envelope(_small_envelope(tmp_path, "sideways_velocity_mps", (0.0, 0.1), (-0.4,)))
+    ts.run_envelope(env, tmp_path / "local", workers=1, progress=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        ts.run_envelope(env, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
+    assert (tmp_path / "dask" / "landings.csv").read_text() == (tmp_path / "local" / "landings.csv").read_text()
+
+
+def test_envelope_file_errors_are_one_line(tmp_path, capsys):
+    path = _small_envelope(tmp_path, xs=(0.0, 95.0))
+    code, _, stderr = _cli(capsys, "sweep", path, "-o", tmp_path / "out", "--no-progress")
+    assert code == 2 and len(stderr.strip().splitlines()) == 1 and "tilt_deg" in stderr and "95" in stderr and "Traceback" not in stderr

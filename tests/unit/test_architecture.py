@@ -22,7 +22,7 @@ FLIGHT = pathlib.Path(lander_rt.__file__).parent
 GROUND = pathlib.Path(firmware_sim.__file__).parent
 TESTS = pathlib.Path(__file__).resolve().parents[1]
 ROOT = TESTS.parent
-C_STRUCT_WRAPPERS = {"plant.py", "sensors.py", "landing.py", "simulate.py", "tripod.py"}
+C_STRUCT_WRAPPERS = {"plant.py", "sensors.py", "landing.py", "simulate.py", "tripod.py", "tripod_landing.py"}
 
 
 def imported_modules(path: pathlib.Path) -> set[str]:

@@ -153,7 +153,7 @@ def test_config_objects_are_immutable(case_a):
 
 def test_schema_rows_cover_every_leaf_with_unit_and_meaning():
     rows = list(config.schema_rows(config.LanderConfig))
-    assert len(rows) == 24  # leg 8, controller 4, torque limits 2, joint limits 4, supervisor 6
+    assert len(rows) == 25  # leg 8, controller 4, torque limits 2, joint limits 4, supervisor 6, tripod_lifecycle 1
     for key, unit, allowed, meaning in rows:
         assert unit and allowed and meaning, key
 
