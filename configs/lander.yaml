@@ -51,3 +51,10 @@ supervisor:
   joint_limit_hold_ticks: 10     # ... for 10 consecutive ticks: FAULT JOINT_LIMIT
   latch_torque_saturated: false
   latch_near_singular: false
+
+# A tripod's three legs as one lander (docs/supervisor.md, "Three legs"). all: one leg's fault
+# sends every leg to zero torque; isolate: only that leg. tripod_leg_fault.yaml under both:
+# isolate lets the two working legs lever the body over the limp one (it turns over), all lets
+# the lander settle onto its body upright (a harder belly strike, a lower rebound).
+tripod_lifecycle:
+  leg_fault_policy: all

@@ -13,3 +13,10 @@ body:
 hip_radius_m: 0.5
 segments:
   axial_inertia_kgm2: 0.1     # about each segment's long axis; about the third axis: its I_i
+# Each hip and knee stops mechanically at lander.yaml's joint_limits (the controller's limits
+# are the hardware's): beyond a stop a one-sided spring-damper pushes the joint back, critically
+# damped for a leg's ~25 kg m^2 about its hip. A limp leg (zero torque: a fault) folds onto its
+# stops, not through them.
+joint_stops:
+  stiffness_nmprad: 10000.0
+  damping_nmsprad: 1000.0

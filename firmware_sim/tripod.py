@@ -31,9 +31,9 @@ class TripodBody(Schema):
     """The lumped body: a uniform cylinder about its axis unless its principal inertias are given."""
 
     mass_kg: float = quantity("kg", "body mass m_l (the paper's lumped 3 x 30 kg)", default=90.0, ge=1e-3, le=1e6)
-    radius_m: float = quantity("m", "radius of the uniform cylinder that gives the default inertia tensor",
-                               default=0.5, ge=1e-3, le=100.0)
-    height_m: float = quantity("m", "its height along the body axis", default=0.5, ge=1e-3, le=100.0)
+    radius_m: float = quantity("m", "radius of the body's cylinder: its shape where it meets the ground, and the "
+                               "uniform cylinder's default inertia tensor", default=0.5, ge=1e-3, le=100.0)
+    height_m: float = quantity("m", "its height along the body axis, centred on the CoM", default=0.5, ge=1e-3, le=100.0)
     inertia_kgm2: list[Inertia] | None = Field(
         None, min_length=3, max_length=3,
         description="three principal inertias, kg m^2, about the body's x, y (its axis) and z through its CoM, "
@@ -67,6 +67,15 @@ class TripodSegments(Schema):
         "model is built", default=None, ge=0.0, le=1e6)
 
 
+class JointStops(Schema):
+    """The legs' mechanical stops, at the lander file's joint_limits: a one-sided spring-damper beyond them."""
+
+    stiffness_nmprad: float = quantity("N m/rad", "a joint beyond a stop is pushed back by this spring ...",
+                                       default=1e4, ge=0.0, le=1e8)
+    damping_nmsprad: float = quantity("N m s/rad", "... and this damper (never pulling it in; 0 and 0: no stops)",
+                                      default=1e3, ge=0.0, le=1e8)
+
+
 class TripodConfig(Schema):
     """configs/tripod.yaml: what three legs add to lander.yaml's one (docs/tripod.md)."""
 
@@ -74,6 +83,7 @@ class TripodConfig(Schema):
     hip_radius_m: float = quantity("m", "the hips on a circle of this radius about the body axis, at the CoM's "
                                    "height", default=0.5, ge=0.0, le=100.0)
     segments: TripodSegments = Field(default_factory=TripodSegments, description="segment inertias")
+    joint_stops: JointStops = Field(default_factory=JointStops, description="the legs' mechanical stops")
 
 
 def load_tripod(path) -> TripodConfig:
@@ -96,6 +106,13 @@ class FootGround:
         base = cls(0.0, ground.contact.stiffness_npm, ground.contact.damping_nspm, ground.friction.coefficient,
                    ground.friction.stiffness_npm, ground.friction.damping_nspm)
         return replace(base, **changes)
+
+
+def _foot_ground_values(f: FootGround) -> dict:
+    """An lrt_tripod_foot_ground initializer."""
+    return {"height_offset": f.height_offset_m, "contact_stiffness": f.stiffness_npm, "contact_damping": f.damping_nspm,
+            "friction_coefficient": f.friction_coefficient, "friction_stiffness": f.friction_stiffness_npm,
+            "friction_damping": f.friction_damping_nspm}
 
 
 def slope_normal(slope_deg: float) -> tuple[float, float, float]:
@@ -124,13 +141,21 @@ class TripodModel:
     ground_normal: tuple[float, float, float]
     feet: tuple[FootGround, FootGround, FootGround]
     contact_law: str = "kelvin_voigt"
+    joint_limits: tuple[tuple[float, float], tuple[float, float]] | None = None  # rad, (min, max) hip, knee: stops
+    stop_stiffness_nmprad: float = 0.0
+    stop_damping_nmsprad: float = 0.0
+    body_radius_m: float = 0.0          # the body's cylinder, for its contact with the ground (0: never touches)
+    body_height_m: float = 0.0
+    body_ground: FootGround | None = None  # the ground the body meets (default: the ground file's)
 
     @classmethod
     def build(cls, leg: config.Leg, tripod: TripodConfig, ground: config.GroundConfig,
               contact_law: str = "kelvin_voigt", slope_deg: float = 0.0,
-              feet: Sequence[dict] = ({}, {}, {}), source: str = "tripod") -> "TripodModel":
+              feet: Sequence[dict] = ({}, {}, {}), source: str = "tripod",
+              joint_limits: config.JointLimits | None = None) -> "TripodModel":
         """The model of a tripod config on a ground: the ground file's contact under every foot
-        with each foot's own changes (FootGround fields), the plane sloped by slope_deg."""
+        with each foot's own changes (FootGround fields), the plane sloped by slope_deg; with
+        joint_limits (the lander file's), the legs have mechanical stops there (none: no stops)."""
         seg = (leg.hip_segment, leg.knee_segment)
         third = tuple(tripod.segments.third_inertia_kgm2 if tripod.segments.third_inertia_kgm2 is not None
                       else s.inertia_kgm2 for s in seg)
@@ -140,9 +165,15 @@ class TripodModel:
             _triangle((tripod.segments.axial_inertia_kgm2, s.inertia_kgm2, third[k]),
                       f"{source}: segment {k + 1} (segments.axial_inertia_kgm2, the lander's inertia_kgm2, "
                       f"segments.third_inertia_kgm2)")
+        stops = {} if joint_limits is None else {
+            "joint_limits": ((joint_limits.hip_min_rad, joint_limits.hip_max_rad),
+                             (joint_limits.knee_min_rad, joint_limits.knee_max_rad)),
+            "stop_stiffness_nmprad": tripod.joint_stops.stiffness_nmprad,
+            "stop_damping_nmsprad": tripod.joint_stops.damping_nmsprad}
         return cls(leg, tripod.body.mass_kg, body, tripod.hip_radius_m, (tripod.segments.axial_inertia_kgm2,) * 2,
                    third, slope_normal(slope_deg), tuple(FootGround.from_ground(ground, **f) for f in feet),
-                   contact_law)
+                   contact_law, **stops, body_radius_m=tripod.body.radius_m, body_height_m=tripod.body.height_m,
+                   body_ground=FootGround.from_ground(ground))
 
     def struct_values(self, substeps: int = DEFAULT_SUBSTEPS, tick_s: float = PERIOD_S) -> dict:
         """An lrt_tripod_params initializer."""
@@ -156,11 +187,15 @@ class TripodModel:
             "segment_third_inertia": list(self.segment_third_inertia_kgm2),
             "hip_radius": self.hip_radius_m,
             "ground_normal": [float(v) for v in n],
-            "foot": [{"height_offset": f.height_offset_m, "contact_stiffness": f.stiffness_npm,
-                      "contact_damping": f.damping_nspm, "friction_coefficient": f.friction_coefficient,
-                      "friction_stiffness": f.friction_stiffness_npm, "friction_damping": f.friction_damping_nspm}
-                     for f in self.feet],
+            "foot": [_foot_ground_values(f) for f in self.feet],
             "contact_law": CONTACT_LAWS[self.contact_law],
+            "joint_min": [-math.inf, -math.inf] if self.joint_limits is None else [lim[0] for lim in self.joint_limits],
+            "joint_max": [math.inf, math.inf] if self.joint_limits is None else [lim[1] for lim in self.joint_limits],
+            "stop_stiffness": self.stop_stiffness_nmprad,
+            "stop_damping": self.stop_damping_nmsprad,
+            "body_radius": self.body_radius_m,
+            "body_height": self.body_height_m,
+            "body_ground": _foot_ground_values(self.body_ground or self.feet[0]),
             "tick_s": tick_s,
             "substeps": substeps,
         }
@@ -290,6 +325,13 @@ class TripodPlant:
                             np.array(list(f.force)), f.leg_frame_force[0], f.leg_frame_force[1],
                             f.leg_frame_force[2], bool(f.in_contact), bool(f.slipping), np.array(list(f.anchor))))
         return out
+
+    def body_contact(self) -> tuple[np.ndarray, float, float]:
+        """The ground's force on the body (world, N), its normal part's sum (N) and the body's lowest
+        point above the ground plane (m, < 0: in it)."""
+        force, normal, lowest = ffi.new("double[3]"), ffi.new("double *"), ffi.new("double *")
+        lib.lrt_tripod_body_contact(self._params, self._state, force, normal, lowest)
+        return np.array(list(force)), normal[0], lowest[0]
 
     def points(self) -> np.ndarray:
         """World positions [leg][hip, knee, foot][xyz] (m)."""

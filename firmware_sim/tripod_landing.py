@@ -11,7 +11,8 @@ lrt_tripod_state_valid: not a landing), *no_touchdown*, *escape* (while every fo
 ground after a touchdown, the whole CoM rose faster than the escape velocity), *tip_over* (the
 body axis beyond tip_angle_deg from the ground normal, or the CoM's projection along gravity
 outside the feet's triangle for longer than tip_time_s while a foot was down), *bounce*, *soft*
-(the CoM never rose more than max_com_rise_m above its height at the first touchdown, no foot
+(the body never struck the ground, the CoM never rose more than max_com_rise_m above its height
+at the first touchdown, no foot
 lifted more than max_foot_lift_m after its own first touchdown, and at the end every foot is
 down, |v_CoM| < settle_speed_mps and |omega| < settle_rate_radps).
 """
@@ -51,6 +52,7 @@ BODY_COLUMNS = (
     ("com_vx_mps", lib.LRT_TRIPOD_LOG_COM_VX), ("com_vy_mps", lib.LRT_TRIPOD_LOG_COM_VY),
     ("com_vz_mps", lib.LRT_TRIPOD_LOG_COM_VZ),
     ("lifecycle", lib.LRT_TRIPOD_LOG_LIFECYCLE),
+    ("body_ground_force_n", lib.LRT_TRIPOD_LOG_BODY_FORCE), ("body_lowest_m", lib.LRT_TRIPOD_LOG_BODY_LOWEST),
 )
 LEG_COLUMNS = (
     ("q1_rad", lib.LRT_TRIPOD_LEG_Q1), ("q2_rad", lib.LRT_TRIPOD_LEG_Q2),
@@ -242,7 +244,7 @@ def verdict(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, release_co
     if m["tip_over_rule"]:
         return "tip_over"
     end = _final(final_row)
-    if (m["max_com_rise"] <= v.max_com_rise_m and max(m["max_foot_lift"]) <= v.max_foot_lift_m
+    if (math.isnan(m["body_strike_time"]) and m["max_com_rise"] <= v.max_com_rise_m and max(m["max_foot_lift"]) <= v.max_foot_lift_m
             and all(lift < 0.0 for lift in end["lifts"]) and end["com_speed"] < v.settle_speed_mps
             and end["rate"] < v.settle_rate_radps):
         return "soft"
@@ -252,6 +254,8 @@ def verdict(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, release_co
 def not_soft_because(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray) -> list[str]:
     """Which of the soft verdict's conditions failed, each with its value and bound (empty: all held)."""
     v, end, out = sc.scenario.verdict, _final(final_row), []
+    if not math.isnan(m["body_strike_time"]):
+        out.append(f"the body struck the ground at {m['body_strike_time']:.3f} s (up to {m['peak_body_force']:.0f} N)")
     if m["max_com_rise"] > v.max_com_rise_m:
         out.append(f"the CoM rose {m['max_com_rise'] * 1e3:.1f} mm above its touchdown height "
                    f"(max_com_rise_m {v.max_com_rise_m:g} m)")
@@ -329,6 +333,8 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "final_body_height_m": end["body_height"],
         "final_com_height_m": end["com_height"],
         "final_lifecycle": Lifecycle(end["lifecycle"]).name,
+        "body_strike_time_s": m["body_strike_time"],
+        "peak_body_ground_force_n": m["peak_body_force"],
         "saturated_ticks": m["saturated_ticks"],
         "activation_time_s": m["activation_time"],
         "degraded_time_s": m["degraded_time"],

@@ -174,7 +174,7 @@ class LoadedTripodScenario:
         feet = [dataclasses.asdict(FootGround.from_ground(g, height_offset_m=f.height_offset_m))
                 for f, g in zip(s.feet, self.foot_grounds)]
         return TripodModel.build(self.true_leg(), self.tripod, self.ground, s.contact_law, s.slope_deg, feet,
-                                 source=str(self.path))
+                                 source=str(self.path), joint_limits=self.lander.joint_limits)
 
     def joints(self) -> tuple[float, float]:
         i, ref = self.scenario.initial, self.lander.controller.reference_pose

@@ -179,8 +179,8 @@ class TripodLifecycleSettings(Schema):
     """What one leg's fault does to the other two on a tripod (lrt_tripod_lifecycle.h, docs/supervisor.md)."""
 
     leg_fault_policy: Literal["isolate", "all"] = Field(
-        "isolate", description="isolate: the faulted leg to zero torque, the lander DEGRADED, the others go on; "
-        "all: every leg to zero torque, the lander FAULT until a reset (docs/supervisor.md says why isolate)")
+        "all", description="all: every leg to zero torque, the lander FAULT until a reset; isolate: the faulted leg "
+        "to zero torque, the lander DEGRADED, the others go on (docs/supervisor.md, \"Three legs\", says why all)")
 
 
 class LanderConfig(Schema):

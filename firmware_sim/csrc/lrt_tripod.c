@@ -565,18 +565,99 @@ static void evaluate(const lrt_tripod_params *p, const double x[X_SIZE], const i
 }
 
 /* dx/dt at x, evaluated into e (its geometry computed first unless `geometry_known`). */
+/* The torque of joint n's mechanical stop at angle q (rad) and rate dq: a one-sided spring-damper
+ * beyond joint_min or joint_max that pushes the joint back and never pulls it. */
+static double stop_torque(const lrt_tripod_params *p, int n, double q, double dq)
+{
+    const int j = n % 2;
+    if (q > p->joint_max[j]) {
+        const double t = -p->stop_stiffness * (q - p->joint_max[j]) - p->stop_damping * dq;
+        return t < 0.0 ? t : 0.0;
+    }
+    if (q < p->joint_min[j]) {
+        const double t = -p->stop_stiffness * (q - p->joint_min[j]) - p->stop_damping * dq;
+        return t > 0.0 ? t : 0.0;
+    }
+    return 0.0;
+}
+
+/* The ground's force on the body (world, N) at position pos, rotation r, body-frame velocity vel and
+ * rate, and its moment about the CoM (body frame): the sum over the rim points (lrt_tripod.h). */
+static void body_contact(const lrt_tripod_params *p, const double pos[3], const double r[9], const double vel[3],
+                         const double rate[3], double force_world[3], double force_body[3], double moment_body[3],
+                         double *normal_sum, double *lowest)
+{
+    const double *nrm = p->ground_normal;
+    const lrt_tripod_foot_ground *g = &p->body_ground;
+    const double reach = sqrt(p->body_radius * p->body_radius + 0.25 * p->body_height * p->body_height);
+    const double centre = dot3(nrm, pos);
+    int j, n;
+    for (n = 0; n < 3; ++n) force_world[n] = force_body[n] = moment_body[n] = 0.0;
+    *normal_sum = 0.0;
+    *lowest = centre - reach;
+    if (p->body_radius <= 0.0 || centre > reach) return;  /* no point can reach the ground: nothing to add */
+    *lowest = INFINITY;
+    for (j = 0; j < LRT_TRIPOD_BODY_POINTS; ++j) {
+        const double a = 6.283185307179586 * (double)(j % LRT_TRIPOD_BODY_RIM_POINTS) / LRT_TRIPOD_BODY_RIM_POINTS;
+        const double c[3] = {p->body_radius * cos(a), (j < LRT_TRIPOD_BODY_RIM_POINTS ? -0.5 : 0.5) * p->body_height,
+                             -p->body_radius * sin(a)};
+        double rc[3], wc[3], vb[3], vw[3], f[3], fb[3], m[3], vt[3];
+        double height, vn, fn, speed_t, ft;
+        rotate(r, c, rc);
+        height = centre + dot3(nrm, rc);
+        if (height < *lowest) *lowest = height;
+        if (height >= 0.0) continue;
+        cross3(rate, c, wc);
+        for (n = 0; n < 3; ++n) vb[n] = vel[n] + wc[n];
+        rotate(r, vb, vw);
+        vn = dot3(nrm, vw);
+        fn = -g->contact_stiffness * height - g->contact_damping * vn;
+        if (fn <= 0.0) continue;                                  /* clipped: the body is never pulled */
+        for (n = 0; n < 3; ++n) vt[n] = vw[n] - vn * nrm[n];
+        speed_t = sqrt(dot3(vt, vt));
+        ft = g->friction_damping * speed_t;
+        if (ft > g->friction_coefficient * fn) ft = g->friction_coefficient * fn;
+        for (n = 0; n < 3; ++n) f[n] = fn * nrm[n] - (speed_t > 0.0 ? ft * vt[n] / speed_t : 0.0);
+        rotate_t(r, f, fb);
+        cross3(c, fb, m);
+        for (n = 0; n < 3; ++n) {
+            force_world[n] += f[n];
+            force_body[n] += fb[n];
+            moment_body[n] += m[n];
+        }
+        *normal_sum += fn;
+    }
+}
+
+void lrt_tripod_body_contact(const lrt_tripod_params *p, const lrt_tripod_state *s, double force[3],
+                             double *normal_force, double *lowest)
+{
+    double r[9], fb[3], mb[3];
+    rotation(s->attitude, r);
+    body_contact(p, s->position, r, s->velocity, s->rate, force, fb, mb, normal_force, lowest);
+}
+
 static void derivative(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
                        const lrt_tripod_anchor anchor[3], const double tau[6], evaluation *e, int geometry_known,
                        double dx[X_SIZE])
 {
     mass_blocks m;
-    double f[12], ud[12];
+    double f[12], ud[12], joint_tau[6];
     const double *qt = x + X_QUAT, *w = x + X_RATE;
     int n;
     if (!geometry_known) geometry(p, x, e);
     contact_forces(p, x, mode, anchor, e);
     mass_matrix(p, e->legs, &m);
-    generalized_force(p, e->legs, e->r, x + X_VEL, w, tau, e->feet, f);
+    for (n = 0; n < 6; ++n) joint_tau[n] = tau[n] + stop_torque(p, n, x[X_Q + n], x[X_DQ + n]);
+    generalized_force(p, e->legs, e->r, x + X_VEL, w, joint_tau, e->feet, f);
+    {
+        double fw[3], fb[3], mb[3], fn, low;
+        body_contact(p, x + X_POS, e->r, x + X_VEL, w, fw, fb, mb, &fn, &low);
+        for (n = 0; n < 3; ++n) {
+            f[n] += fb[n];
+            f[3 + n] += mb[n];
+        }
+    }
     solve_blocks(&m, f, ud);
     rotate(e->r, x + X_VEL, dx + X_POS);
     dx[X_QUAT + 0] = -0.5 * (qt[1] * w[0] + qt[2] * w[1] + qt[3] * w[2]);

@@ -33,6 +33,15 @@
  * fixed for a whole RK4 step; touchdown and liftoff are located inside the
  * step as lrt_plant does, foot by foot.
  *
+ * The body meets the ground too: LRT_TRIPOD_BODY_POINTS points on its cylinder's rims (bottom
+ * and top), each with the normal law clipped at zero (it never pulls) and a viscous tangential
+ * force bounded by mu f_n (no anchor: the body does not stick), continuous in the state (no
+ * event is located for them). A body that strikes the ground is logged and judged.
+ *
+ * Joints: each hip and knee has mechanical stops at joint_min / joint_max; beyond one a
+ * one-sided spring-damper (stop_stiffness, stop_damping) adds its torque to the command, pushing
+ * the joint back, never pulling it in (a limp leg folds onto its stops, not through them).
+ *
  * Pure functions of caller-owned structs: no globals, no allocation, no I/O.
  */
 #ifndef LRT_TRIPOD_H
@@ -42,6 +51,10 @@
 
 #include "lrt_model.h"
 #include "lrt_plant.h"   /* LRT_CONTACT_*, LRT_PLANT_MAX_*, LRT_EVENT_TOLERANCE_M */
+
+/* The body's contact points: this many on each rim of its cylinder. */
+#define LRT_TRIPOD_BODY_RIM_POINTS 8
+#define LRT_TRIPOD_BODY_POINTS (2 * LRT_TRIPOD_BODY_RIM_POINTS)
 
 /* Beyond this |angular rate| of the body (rad/s) the integration has diverged. */
 #define LRT_TRIPOD_MAX_RATE_RADPS 1e4
@@ -66,6 +79,13 @@ typedef struct {
     double ground_normal[3];         /* world, unit length (the caller normalises): the plane's upward normal */
     lrt_tripod_foot_ground foot[3];  /* per foot: leg 0, 1, 2 */
     int32_t contact_law;             /* LRT_CONTACT_* of lrt_plant.h */
+    double joint_min[2];             /* rad: each leg's mechanical stops, hip and knee ... */
+    double joint_max[2];
+    double stop_stiffness;           /* N m/rad: ... a joint beyond one is pushed back by this spring ... */
+    double stop_damping;             /* N m s/rad: ... and damper, never pulled (0 and 0: no stops) */
+    double body_radius;              /* m: the body's shape for its contact with the ground, a cylinder ... */
+    double body_height;              /* m: ... about its axis through the CoM (0: the body never touches) */
+    lrt_tripod_foot_ground body_ground; /* the ground the body meets (height_offset unused: the plane's) */
     double tick_s;                   /* control period, s (torques held over it) */
     int32_t substeps;                /* RK4 steps per tick */
 } lrt_tripod_params;
@@ -104,6 +124,11 @@ typedef struct {
     int32_t in_contact;
     int32_t slipping;                /* the tangential force is at the cone */
 } lrt_tripod_foot;
+
+/* The ground's force on the body at a state (world, N; its normal part's sum in normal_force) and
+ * the lowest body point's height above the plane along its normal (m, < 0: in the ground). */
+void lrt_tripod_body_contact(const lrt_tripod_params *p, const lrt_tripod_state *s, double force[3],
+                             double *normal_force, double *lowest);
 
 /* Each foot at a state. */
 void lrt_tripod_feet(const lrt_tripod_params *p, const lrt_tripod_state *s, lrt_tripod_foot feet[3]);

@@ -51,6 +51,8 @@ void lrt_tripod_metrics_reset(lrt_tripod_metrics *m)
     m->tip_over_time = NAN;
     m->tip_over_rule = 0;
     m->last_unsettled_time = NAN;
+    m->body_strike_time = NAN;
+    m->peak_body_force = 0.0;
     m->activation_time = m->degraded_time = m->first_fault_time = NAN;
     m->first_fault_leg = -1;
     m->first_fault = 0;
@@ -161,6 +163,8 @@ void lrt_tripod_metrics_update(const lrt_tripod_sim_config *cfg, lrt_tripod_metr
     if (!(m->touched && down == LRT_TRIPOD_LEGS && speed < cfg->settle_speed && rate < cfg->settle_rate)) {
         m->last_unsettled_time = t;
     }
+    if (row[LRT_TRIPOD_LOG_BODY_FORCE] > 0.0 && isnan(m->body_strike_time)) m->body_strike_time = t;
+    if (row[LRT_TRIPOD_LOG_BODY_FORCE] > m->peak_body_force) m->peak_body_force = row[LRT_TRIPOD_LOG_BODY_FORCE];
     if (isnan(m->activation_time) && row[LRT_TRIPOD_LOG_LIFECYCLE] == (double)LRT_LIFECYCLE_ACTIVE) m->activation_time = t;
     if (isnan(m->degraded_time) && row[LRT_TRIPOD_LOG_LIFECYCLE] == (double)LRT_LIFECYCLE_DEGRADED) m->degraded_time = t;
     if (saturated) ++m->saturated_ticks;
@@ -228,6 +232,11 @@ static void log_row(const lrt_tripod_sim_config *cfg, const lrt_tripod_sim_state
     for (n = 0; n < 4; ++n) row[LRT_TRIPOD_LOG_QW + n] = s->attitude[n];
     row[LRT_TRIPOD_LOG_TILT] = tilt_from_normal(s->attitude, cfg->plant.ground_normal);
     row[LRT_TRIPOD_LOG_LIFECYCLE] = (double)st->lifecycle.lifecycle;
+    {
+        double body_force[3];
+        lrt_tripod_body_contact(&cfg->plant, s, body_force, &row[LRT_TRIPOD_LOG_BODY_FORCE],
+                                &row[LRT_TRIPOD_LOG_BODY_LOWEST]);
+    }
     for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
         row[LEG_COLUMN(i, LRT_TRIPOD_LEG_Q1)] = s->q[2 * i];
         row[LEG_COLUMN(i, LRT_TRIPOD_LEG_Q2)] = s->q[2 * i + 1];

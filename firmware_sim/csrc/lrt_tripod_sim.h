@@ -70,6 +70,8 @@ enum {
     LRT_TRIPOD_LOG_COM_VY,
     LRT_TRIPOD_LOG_COM_VZ,
     LRT_TRIPOD_LOG_LIFECYCLE,     /* the lander's LRT_LIFECYCLE_* after the tick */
+    LRT_TRIPOD_LOG_BODY_FORCE,    /* N: the ground's normal force on the body (0: it does not touch) */
+    LRT_TRIPOD_LOG_BODY_LOWEST,   /* m: its lowest point above the ground plane (< 0: in it) */
     LRT_TRIPOD_LOG_LEG0,
     LRT_TRIPOD_LOG_COLUMNS = LRT_TRIPOD_LOG_LEG0 + LRT_TRIPOD_LEGS * LRT_TRIPOD_LEG_COLUMNS
 };
@@ -132,6 +134,8 @@ typedef struct {
     double min_f_imp[LRT_TRIPOD_LEGS];   /* N: most pulling */
     double max_slip[LRT_TRIPOD_LEGS];    /* m: the foot's largest horizontal distance from its first touchdown point */
     double touchdown_foot[LRT_TRIPOD_LEGS][3];
+    double body_strike_time;            /* s: the first tick the body itself touched the ground (NaN: never) */
+    double peak_body_force;             /* N: the ground's largest normal force on the body */
     double activation_time;             /* s: the first tick the lander was ACTIVE (NaN: never) */
     double degraded_time;               /* s: the first tick DEGRADED (NaN: never) */
     double first_fault_time;            /* s: the first tick a leg was in FAULT (NaN: never) */

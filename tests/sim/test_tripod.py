@@ -85,10 +85,13 @@ def test_a_level_vertical_landing_equals_the_single_leg_with_a_third_of_the_body
 def test_energy_is_conserved_without_dampers_friction_or_control():
     """g = 9.81, mu = 0, every damper zero, no torque; released tilted 10 degrees and spinning at
     0.5 rad/s onto the ground: T + V + the contact springs stay within 1e-6 of the largest kinetic
-    energy over 10 s."""
+    energy over 10 s. (The body's own contact, clipped and damped, is off: the limp legs fold and
+    the body would reach the ground.)"""
+    import dataclasses
+
     leg = LANDER.leg.model_copy(update={"gravity_mps2": 9.81})
     frictionless = {"damping_nspm": 0.0, "friction_coefficient": 0.0, "friction_damping_nspm": 0.0}
-    tripod = TripodPlant(model(leg, feet=(frictionless,) * 3))
+    tripod = TripodPlant(dataclasses.replace(model(leg, feet=(frictionless,) * 3), body_radius_m=0.0))
     tripod.reset((0.0, 1.15, 0.0), quaternion_about((0.0, 0.0, 1.0), math.radians(10.0)), (0.0, 0.0, 0.0),
                  (0.0, 0.5, 0.0), [Q0] * 6)
     e0 = sum(tripod.energy())
@@ -245,3 +248,29 @@ def test_check_tripod_refuses_body_inertias_no_rigid_body_has(tmp_path, capsys):
     assert cli.main(["check", "tripod", str(bad)]) == cli.EXIT_CONFIG
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "'body': inertia_kgm2 [1.0, 10.0, 1.0] kg m^2 breaks the triangle" in err
+
+
+def test_limp_legs_fold_onto_their_stops_and_the_body_comes_to_rest_on_the_ground():
+    """No torque at all, g = 9.81 (quick): each joint stops at lander.yaml's joint limits (the stops
+    push back, never pull), the body reaches the ground and rests on it and on the feet, and the
+    ground carries the whole weight."""
+    leg = LANDER.leg.model_copy(update={"gravity_mps2": 9.81})
+    m = model(leg, joint_limits=LANDER.joint_limits)
+    tripod = TripodPlant(m)
+    tripod.reset((0.0, 0.86, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, -0.4, 0.0), q=[Q0] * 6)
+    lim = LANDER.joint_limits
+    worst_beyond = 0.0
+    for _ in range(8000):
+        tripod.advance([0.0] * 6)
+        q = tripod.q
+        worst_beyond = max(worst_beyond, *(q[0::2] - lim.hip_max_rad), *(q[1::2] - lim.knee_max_rad),
+                           *(lim.hip_min_rad - q[0::2]), *(lim.knee_min_rad - q[1::2]))
+    force, normal, lowest = tripod.body_contact()
+    weight = m.total_mass_kg * 9.81
+    carried = force[1] + sum(f.force_n[1] for f in tripod.feet())
+    print({"beyond_stop_rad": worst_beyond, "body_normal_n": normal, "weight_n": weight, "lowest_m": lowest})
+    assert worst_beyond < 0.1, "a joint went through its stop"
+    assert normal > 0.2 * weight, "the body rests on the ground"
+    assert carried == pytest.approx(weight, rel=1e-3)
+    assert -0.2 < lowest < 0.0
+    assert np.linalg.norm(tripod.velocity) < 1e-3

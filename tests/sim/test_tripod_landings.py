@@ -122,14 +122,18 @@ def test_a_leg_fault_zeroes_what_its_policy_says_from_the_stale_budget_on(policy
     assert lnd.summary["first_fault_leg"] == 0 and lnd.summary["first_fault_time_s"] == pytest.approx(fault * PERIOD_S)
 
 
-def test_isolate_is_the_default_because_it_keeps_the_lander_down():
-    """docs/supervisor.md: under all, three limp legs throw the lander back up at nearly the escape
-    velocity; under isolate two working legs keep it within a metre of the ground."""
+def test_all_is_the_default_because_isolate_turns_the_lander_over():
+    """docs/supervisor.md, "Three legs": with leg 0 limp, isolate's two working legs keep pushing the
+    body toward their pose while it falls onto the limp leg's side: it strikes the ground tilted,
+    spins and turns over. Under all the three limp legs fold onto their stops together and the body
+    settles onto the ground level, strikes harder, rebounds less, and stays upright."""
     default = load_tripod_scenario(SCENARIOS / "tripod_leg_fault.yaml").lander.tripod_lifecycle.leg_fault_policy
-    assert default == "isolate"
+    assert default == "all"
     isolate, every = tripod("tripod_leg_fault", "isolate").summary, tripod("tripod_leg_fault", "all").summary
-    assert isolate["max_com_rise_m"] < every["max_com_rise_m"] / 4
-    assert isolate["max_airborne_com_velocity_mps"] < every["max_airborne_com_velocity_mps"] / 2
+    assert isolate["verdict"] == "tip_over" and every["verdict"] == "bounce"
+    assert every["max_tilt_deg"] < 30.0 < 90.0 < isolate["max_tilt_deg"]
+    assert every["max_com_rise_m"] < isolate["max_com_rise_m"] / 2
+    assert every["peak_body_ground_force_n"] > isolate["peak_body_ground_force_n"]  # the price: a harder strike
 
 
 def test_an_envelope_run_stops_early_with_the_full_runs_verdict():
