@@ -66,6 +66,29 @@ def tripod_kind():
                       f"{t.hip_radius_m:g} m")
 
 
+def tripod_scenario_kind():
+    """``lander-rt check tripod-scenario`` / ``schema tripod-scenario``: a tripod scenario and its files."""
+    from firmware_sim.tripod_scenario import TripodScenario, load_tripod_scenario
+    from lander_rt.config import ConfigKind
+
+    def said(sc) -> str:
+        r = sc.release()
+        return (f"lander {sc.scenario.lander}, gains {sc.scenario.gains}, ground {sc.scenario.ground}, tripod "
+                f"{sc.scenario.tripod}; body CoM released at {r['position'][1]:.4g} m, tilted "
+                f"{sc.scenario.initial.tilt_deg:g} deg toward {sc.scenario.initial.tilt_toward}")
+
+    return ConfigKind(TripodScenario, load_tripod_scenario, said)
+
+
+def envelope_kind():
+    """``lander-rt check envelope`` / ``schema envelope``: a tripod envelope and every point's scenario."""
+    from firmware_sim.tripod_sweep import EnvelopeConfig, load_envelope
+    from lander_rt.config import ConfigKind
+
+    return ConfigKind(EnvelopeConfig, load_envelope, lambda env: f"{len(env.config.x.grid())} {env.config.x.key} x "
+                      f"{len(env.config.y.grid())} {env.config.y.key} = {len(env.points())} tripod landings")
+
+
 def sweep_kind():
     """``lander-rt check sweep`` / ``schema sweep``: a sweep, its base scenario and every gain set it makes."""
     from firmware_sim.sweep import SweepConfig, load_sweep

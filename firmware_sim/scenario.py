@@ -144,7 +144,13 @@ def load_named(path: pathlib.Path, key: str, name: str, load):
 
 def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
     """Read a scenario and the lander, gains and ground files it names (ConfigError on any problem)."""
+    from firmware_sim.tripod_scenario import is_tripod_scenario
+
     path = pathlib.Path(path)
+    if is_tripod_scenario(path):
+        raise config.ConfigError(str(path), [
+            "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
+            "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])
     scenario = config.load(Scenario, path)
     return checked(LoadedScenario(path, scenario, load_named(path, "lander", scenario.lander, config.load_lander),
                                   load_named(path, "gains", scenario.gains, config.load_gains),
