@@ -176,7 +176,12 @@ def _from_unit(r: ParameterRange, u: float) -> float:
 def load_sweep(path: str | pathlib.Path) -> Sweep:
     """A sweep file and its base scenario, validated: every gain the sweep can reach (each
     fixed value, each range's ends) within the schema's bounds (ConfigError naming the key)."""
+    from firmware_sim.tripod_sweep import is_envelope
+
     path = pathlib.Path(path)
+    if is_envelope(path):
+        raise config.ConfigError(str(path), ["a tripod envelope (it names tripod_scenario:), not a gain sweep: "
+                                             "`lander-rt sweep` flies it, `lander-rt check envelope` checks it"])
     cfg = config.load(SweepConfig, path)
     base = load_named(path, "scenario", cfg.scenario, load_scenario)
     for end in ("min", "max"):

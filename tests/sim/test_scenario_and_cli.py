@@ -15,10 +15,12 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios
 
 
 def test_every_shipped_scenario_loads():
+    from firmware_sim.tripod_scenario import is_tripod_scenario, load_tripod_scenario
+
     names = {p.stem for p in SCENARIOS.glob("*.yaml")}
     assert {"case_a", "case_b", "short_drop_case_a"} <= names
     for p in SCENARIOS.glob("*.yaml"):
-        sc = load_scenario(p)
+        sc = load_tripod_scenario(p) if is_tripod_scenario(p) else load_scenario(p)
         assert sc.scenario.duration_s > 0 and sc.gains.m_fx_kg > 0
 
 
@@ -119,9 +121,12 @@ def test_a_missing_named_file_names_the_key_and_the_path_it_resolved_to(tmp_path
 
 
 def test_check_and_schema_cover_scenarios_and_sweeps(tmp_path, capsys):
-    sweeps = sorted((SCENARIOS.parent / "sweeps").glob("*.yaml"))
-    assert cli.main(["check", "scenario", *map(str, sorted(SCENARIOS.glob("*.yaml")))]) == 0
+    sweeps = sorted(p for p in (SCENARIOS.parent / "sweeps").glob("*.yaml") if not p.stem.startswith("tripod_"))
+    single = sorted(p for p in SCENARIOS.glob("*.yaml") if not p.stem.startswith("tripod_"))
+    assert cli.main(["check", "scenario", *map(str, single)]) == 0
     assert cli.main(["check", "sweep", *map(str, sweeps)]) == 0
+    assert cli.main(["check", "tripod-scenario", *map(str, sorted(SCENARIOS.glob("tripod_*.yaml")))]) == 0
+    assert cli.main(["check", "envelope", *map(str, sorted((SCENARIOS.parent / "sweeps").glob("tripod_*.yaml")))]) == 0
     out = capsys.readouterr().out
     assert "case_b.yaml: ok (scenario: lander ../lander.yaml" in out and "m above ground at release" in out
     assert "figure2_map.yaml: ok (sweep: 150 gain sets x 11 velocities = 1650 landings)" in out
