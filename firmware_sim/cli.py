@@ -73,9 +73,12 @@ def tripod_scenario_kind():
 
     def said(sc) -> str:
         r = sc.release()
+        m_b, share = sc.lander.leg.body_mass_kg, sc.tripod.body.mass_kg / 3.0
         return (f"lander {sc.scenario.lander}, gains {sc.scenario.gains}, ground {sc.scenario.ground}, tripod "
                 f"{sc.scenario.tripod}; body CoM released at {r['position'][1]:.4g} m, tilted "
-                f"{sc.scenario.initial.tilt_deg:g} deg toward {sc.scenario.initial.tilt_toward}")
+                f"{sc.scenario.initial.tilt_deg:g} deg toward {sc.scenario.initial.tilt_toward}; each leg's model "
+                f"carries m_b = {m_b:g} kg" + ("" if abs(m_b - share) <= 1e-9 * share else
+                                               f", NOT the true body's third {share:g} kg (a model mismatch)"))
 
     return ConfigKind(TripodScenario, load_tripod_scenario, said)
 
@@ -148,7 +151,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def simulate_tripod_command(args: argparse.Namespace) -> int:
     """``simulate`` of a tripod scenario: the lockstep tripod, its figures and (--animate) its GIF."""
-    require_extra(*_figure_and_progress_modules(args), *(["PIL"] if args.animate else []))
+    require_extra(*_figure_and_progress_modules(args), *(["matplotlib", "PIL"] if args.animate else []))
     from firmware_sim import report
     from firmware_sim.tripod_landing import simulate_tripod
     from firmware_sim.tripod_scenario import load_tripod_scenario

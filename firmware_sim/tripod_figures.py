@@ -303,8 +303,8 @@ def envelope_map(rows: list[dict], env):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="verdict (points)")
     base = env.base
-    ax.set_title(f"{env.path.stem}: {base.name} with Case A gains, toward {base.scenario.initial.tilt_toward}"
-                 f" where tilted", fontsize=9)
+    ax.set_title(f"{env.path.stem}: {base.name}, gains {pathlib.Path(base.scenario.gains).name}, tilted toward "
+                 f"{base.scenario.initial.tilt_toward}", fontsize=9)
     return fig
 
 

@@ -144,6 +144,10 @@ class TripodRun:
 
     def run(self, n_ticks: int, log: np.ndarray | None = None) -> int:
         """Run up to n_ticks; log (n_ticks x N_COLUMNS, C-contiguous), if given, gets their rows."""
+        if log is not None and not (log.dtype == np.float64 and log.flags.c_contiguous and log.ndim == 2
+                                    and log.shape[1] == N_COLUMNS and log.shape[0] >= n_ticks):
+            raise ValueError(f"log must be a C-contiguous float64 array of at least {n_ticks} x {N_COLUMNS}, "
+                             f"got {log.dtype} {log.shape}")
         out = ffi.NULL if log is None else ffi.cast("double *", ffi.from_buffer(log))
         ran = lib.lrt_tripod_sim_run(self._cfg, self._state, n_ticks, out)
         self.ticks += ran
@@ -293,6 +297,8 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "gains": s.gains,
         "contact_law": s.contact_law,
         "leg_fault_policy": policy,
+        "controller_body_mass_kg": sc.lander.leg.body_mass_kg,       # each leg's model: m_b
+        "true_body_mass_per_leg_kg": sc.tripod.body.mass_kg / 3.0,   # m_l / 3: equal unless a mismatch is meant
         "release_com_height_m": h0,
         "release_velocity_mps": [i.sideways_velocity_mps, i.descent_velocity_mps, 0.0],
         "release_tilt_deg": i.tilt_deg,

@@ -67,7 +67,7 @@ class TripodLegSettings(Schema):
 
     sensors: dict[str, Any] = Field(default_factory=dict, description="this leg's changes to the scenario's "
                                     "sensors: section (any of its keys); leg i's noise seed is sensors.seed + i "
-                                    "unless given")
+                                    "(mod 2^63) unless given")
 
 
 class TripodVerdictSettings(Schema):
@@ -145,7 +145,7 @@ class TripodScenario(Schema):
     def leg_sensors(self, i: int) -> SensorSettings:
         """Leg i's sensor model: the scenario's with the leg's changes; seed + i unless it names one."""
         change = dict(self.legs[i].sensors)
-        change.setdefault("seed", self.sensors.seed + i)
+        change.setdefault("seed", (self.sensors.seed + i) % 2**63)
         return config.parse(SensorSettings, _merged(self.sensors.model_dump(), change), f"legs.{i}.sensors")
 
 

@@ -53,8 +53,8 @@ class Axis(Schema):
     @model_validator(mode="after")
     def _one_form(self) -> "Axis":
         ranged = (self.start, self.stop, self.step)
-        if (self.values is None) == (None in ranged):
-            raise ValueError(f"{self.key}: give either values: [...] or all of start, stop, step")
+        if not ((self.values is None and None not in ranged) or (self.values is not None and ranged == (None,) * 3)):
+            raise ValueError(f"{self.key}: give either values: [...] or all of start, stop, step (not both)")
         lo, hi = AXIS_BOUNDS[self.key]
         bad = [v for v in self.grid() if not (lo <= v <= hi and math.isfinite(v))]
         if bad:
@@ -104,6 +104,11 @@ def load_envelope(path: str | pathlib.Path) -> Envelope:
     path = pathlib.Path(path)
     cfg = config.load(EnvelopeConfig, path)
     env = Envelope(path, cfg, load_named(path, "tripod_scenario", cfg.tripod_scenario, load_tripod_scenario))
+    if env.base.scenario.initial.body_height_m is not None:
+        raise config.ConfigError(str(path), [
+            f"tripod_scenario: {cfg.tripod_scenario!r} releases at initial.body_height_m; an envelope's points are "
+            f"released at initial.first_foot_clearance_m (their descent velocity is the one at touchdown): take a "
+            f"base scenario that gives first_foot_clearance_m"])
     for _, x, y in env.points():
         point_scenario(env, x, y)
     return env

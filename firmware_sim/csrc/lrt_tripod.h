@@ -126,7 +126,8 @@ typedef struct {
 } lrt_tripod_foot;
 
 /* The ground's force on the body at a state (world, N; its normal part's sum in normal_force) and
- * the lowest body point's height above the plane along its normal (m, < 0: in the ground). */
+ * the lowest body point's height above the plane along its normal (m, < 0: in the ground; while
+ * no point can reach the plane, a lower bound: the CoM's height less the body's reach). */
 void lrt_tripod_body_contact(const lrt_tripod_params *p, const lrt_tripod_state *s, double force[3],
                              double *normal_force, double *lowest);
 

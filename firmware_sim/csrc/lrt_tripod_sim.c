@@ -134,7 +134,8 @@ void lrt_tripod_metrics_update(const lrt_tripod_sim_config *cfg, lrt_tripod_metr
     if (!m->touched) m->touchdown_com_velocity = v_up; /* the last tick before contact */
     if (m->touched) {
         const double rise = com_height - m->touchdown_com_height;
-        const int airborne = down == 0;
+        /* In flight: no foot and not the body on the ground (then the whole CoM is ballistic). */
+        const int airborne = down == 0 && !(row[LRT_TRIPOD_LOG_BODY_FORCE] > 0.0);
         if (rise > m->max_com_rise) m->max_com_rise = rise;
         if (airborne && !m->airborne_after_touchdown) ++m->flights;
         m->airborne_after_touchdown = airborne;
@@ -155,7 +156,7 @@ void lrt_tripod_metrics_update(const lrt_tripod_sim_config *cfg, lrt_tripod_metr
         m->outside_time += dt;
         if (m->outside_time > m->max_outside_time) m->max_outside_time = m->outside_time;
     }
-    if (m->tip_over_rule == 0) {
+    if (m->tip_over_rule == 0 && m->touched) { /* a release tilted beyond the angle is not yet a tip-over */
         if (row[LRT_TRIPOD_LOG_TILT] > cfg->tip_angle) m->tip_over_rule = 1;
         else if (m->outside_time > cfg->tip_time) m->tip_over_rule = 2;
         if (m->tip_over_rule != 0) m->tip_over_time = t;

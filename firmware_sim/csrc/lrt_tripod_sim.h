@@ -71,7 +71,9 @@ enum {
     LRT_TRIPOD_LOG_COM_VZ,
     LRT_TRIPOD_LOG_LIFECYCLE,     /* the lander's LRT_LIFECYCLE_* after the tick */
     LRT_TRIPOD_LOG_BODY_FORCE,    /* N: the ground's normal force on the body (0: it does not touch) */
-    LRT_TRIPOD_LOG_BODY_LOWEST,   /* m: its lowest point above the ground plane (< 0: in it) */
+    LRT_TRIPOD_LOG_BODY_LOWEST,   /* m: its lowest point above the ground plane (< 0: in it); while no
+                                     point can reach the plane, a lower bound (the CoM's height less the
+                                     body's reach) */
     LRT_TRIPOD_LOG_LEG0,
     LRT_TRIPOD_LOG_COLUMNS = LRT_TRIPOD_LOG_LEG0 + LRT_TRIPOD_LEGS * LRT_TRIPOD_LEG_COLUMNS
 };
@@ -117,8 +119,8 @@ typedef struct {
     int32_t liftoffs[LRT_TRIPOD_LEGS];  /* ground -> air after its touchdown */
     int32_t feet_down;                  /* feet in the ground at the last tick */
     int32_t airborne_after_touchdown;   /* every foot in the air after a touchdown (now) */
-    int32_t flights;                    /* times every foot left the ground after a touchdown */
-    double max_airborne_com_velocity;   /* m/s: highest upward CoM velocity with every foot in the air */
+    int32_t flights;                    /* times the lander left the ground (every foot and the body) after a touchdown */
+    double max_airborne_com_velocity;   /* m/s: highest upward CoM velocity in flight */
     double max_airborne_com_velocity_time;
     double max_tilt;                    /* rad: from the ground normal */
     double max_tilt_time;

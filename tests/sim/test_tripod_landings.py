@@ -63,7 +63,7 @@ def test_each_tripod_scenario_has_its_verdict(name):
 def test_the_tip_over_scenario_turns_over():
     s = tripod("tripod_tip_over").summary
     assert s["tip_over_rule"] == "tilt" and s["max_tilt_deg"] > 60.0
-    assert s["final_tilt_deg"] > 90.0, "it rests on its top"
+    assert s["final_tilt_deg"] > 90.0, "it ends upside down"
 
 
 @pytest.mark.parametrize("name", ["tripod_tilt10", "tripod_tilt10_gap", "tripod_sideways01"])
@@ -257,3 +257,40 @@ def test_a_tripod_scenario_given_to_a_single_legs_command_is_one_line(capsys):
         assert "a tripod scenario" in stderr and "check tripod-scenario" in stderr
     code, stdout, stderr = _cli(capsys, "check", "tripod-scenario", SCENARIOS / "tripod_tilt10.yaml")
     assert code == 0 and "ok" in stdout + stderr
+
+
+def test_a_release_tilted_beyond_the_tip_angle_is_judged_from_touchdown_alike_early_or_not(tmp_path):
+    from firmware_sim.tripod_landing import TripodEarlyVerdict
+
+    text = (SCENARIOS / "tripod_tip_over.yaml").read_text().replace("tilt_deg: 50", "tilt_deg: 65")
+    path = tmp_path / "tilt65.yaml"
+    path.write_text(text.replace("../", f"{SCENARIOS.parent}/"))
+    sc = load_tripod_scenario(path)
+    full = simulate_tripod(sc).summary
+    run = TripodRun(sc, TripodEarlyVerdict(settle_hold_s=2.0))
+    run.run(run.n_ticks)
+    assert full["verdict"] == run.summary()["verdict"] == "tip_over"
+    assert full["tip_over_time_s"] >= full["touchdown_time_s"]
+
+
+def test_envelope_files_that_cannot_be_flown_are_refused_in_one_line(tmp_path, capsys):
+    both = _small_envelope(tmp_path)
+    both.write_text(both.read_text().replace("values: [0.0, 35.0]", "values: [0.0, 35.0], start: 1.0"))
+    code, _, stderr = _cli(capsys, "sweep", both, "-o", tmp_path / "a", "--no-progress")
+    assert code == 2 and "not both" in stderr and len(stderr.strip().splitlines()) == 1
+    height = tmp_path / "height.yaml"
+    height.write_text(f"tripod_scenario: {SCENARIOS}/tripod_case_a.yaml\nx: {{key: tilt_deg, values: [0.0]}}\n"
+                      "y: {key: descent_velocity_mps, values: [-0.4]}\n")
+    code, _, stderr = _cli(capsys, "sweep", height, "-o", tmp_path / "b", "--no-progress")
+    assert code == 2 and "first_foot_clearance_m" in stderr and len(stderr.strip().splitlines()) == 1
+
+
+def test_a_log_too_small_for_the_ticks_asked_is_refused_before_c_writes_it():
+    from firmware_sim.tripod_landing import N_COLUMNS
+
+    run = TripodRun(load_tripod_scenario(SCENARIOS / "tripod_tilt10.yaml"))
+    with pytest.raises(ValueError, match=f"at least 10 x {N_COLUMNS}"):
+        run.run(10, np.zeros((5, N_COLUMNS)))
+    with pytest.raises(ValueError):
+        run.run(10, np.zeros((10, N_COLUMNS), dtype=np.float32))
+    assert run.ticks == 0
