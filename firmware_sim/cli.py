@@ -112,7 +112,9 @@ def register_simulate(sub) -> None:
                    "in 3D, at most 300 frames) and a still (default: no animation)")
     p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod scenario: what one "
                    "leg's fault does to the others, instead of the lander file's tripod_lifecycle.leg_fault_policy "
-                   "(default: the lander file's)")
+                   "(default: the lander file's; the output folder then defaults to out/SCENARIO_POLICY)")
+    p.add_argument("--duration-s", type=positive_float, default=None, help="simulate this long instead of the "
+                   "scenario's duration_s, s (default: the scenario's)")
     p.set_defaults(func=cmd_simulate)
 
 
@@ -132,6 +134,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from lander_rt.loop import PERIOD_S
 
     sc = load_scenario(args.scenario)
+    if args.duration_s is not None:
+        sc = sc.with_overrides(duration_s=args.duration_s)
     outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
     folder = output_folder(outdir, report.SIMULATION_FILES)
     t0 = time.perf_counter()
@@ -158,13 +162,17 @@ def simulate_tripod_command(args: argparse.Namespace) -> int:
     from lander_rt.loop import PERIOD_S
 
     sc = load_tripod_scenario(args.scenario)
-    outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
+    if args.duration_s is not None:
+        sc = sc.with_duration(args.duration_s)
+    default_name = sc.name + (f"_{args.leg_fault_policy}" if args.leg_fault_policy else "")
+    outdir = args.output if args.output is not None else pathlib.Path("out") / default_name
     folder = output_folder(outdir, report.TRIPOD_FILES)
     t0 = time.perf_counter()
     landing = simulate_tripod(sc, policy=args.leg_fault_policy, progress=not args.no_progress)
     wall = time.perf_counter() - t0
     written = folder.write(lambda staging: report.write_tripod_all(landing, staging, figures=not args.no_figures,
-                                                                   animate=args.animate))
+                                                                   animate=args.animate,
+                                                                   progress=not args.no_progress))
     print(report.tripod_summary_text(landing))
     simulated_s = len(landing.series["t_s"]) * PERIOD_S
     print(f"simulated {simulated_s:g} s in {wall:.2f} s of wall clock ({simulated_s / wall:.0f}x real time)")
@@ -193,8 +201,10 @@ def diverged_message(sc, at_s: float) -> str:
 
 # ---------------------------------------------------------------------- sweep, sweep-query
 def register_sweep(sub) -> None:
-    p = sub.add_parser("sweep", help="the Section 4 parameter search, with Figures 2-3 (ground side)")
-    p.add_argument("sweep", type=pathlib.Path, help="a sweep YAML file (configs/sweeps/*.yaml)")
+    p = sub.add_parser("sweep", help="the Section 4 parameter search, with Figures 2-3, or a tripod's landing "
+                       "envelope (ground side)")
+    p.add_argument("sweep", type=pathlib.Path, help="a sweep YAML file (configs/sweeps/*.yaml): a gain sweep, or a "
+                   "tripod envelope (configs/sweeps/tripod_*_envelope.yaml)")
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/sweeps/NAME)")
     p.add_argument("--workers", type=positive_int, default=None, help="local processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "

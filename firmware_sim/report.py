@@ -125,7 +125,8 @@ def tripod_summary_text(landing: Landing) -> str:
         f"verdict             {s['verdict'].upper()}"
         + (f" at {f('diverged_at_s', 's', '.3f')}" if s["verdict"] == "diverged" else "")
         + (f" ({s['tip_over_rule']} at {f('tip_over_time_s', 's', '.2f')})" if s["verdict"] == "tip_over" else ""),
-        f"release             CoM at {f('release_com_height_m', 'm')}, velocity {s['release_velocity_mps']} m/s, "
+        f"release             body at {f('release_body_height_m', 'm')} (whole CoM {f('release_com_height_m', 'm')}), "
+        f"velocity {s['release_velocity_mps']} m/s, "
         f"tilt {s['release_tilt_deg']:g} deg toward {s['release_tilt_toward']}, slope {s['slope_deg']:g} deg",
         f"first touchdown     leg {s['first_leg_down']} at {f('touchdown_time_s', 's', '.3f')}, CoM at "
         f"{f('descent_velocity_mps', 'm/s')}; feet at {_legs(s['foot_touchdown_time_s'], '.3f', 's')}",
@@ -144,7 +145,8 @@ def tripod_summary_text(landing: Landing) -> str:
            if s["first_fault"] != "NONE" else ", no fault") + f", at the end {s['final_lifecycle']}",
         f"airborne CoM speed  {f('max_airborne_com_velocity_mps', 'm/s')} against escape "
         f"{f('escape_velocity_mps', 'm/s')} (H = {f('fall_height_m', 'm')})",
-        f"rest                tilted {f('final_tilt_deg', 'deg', '.2f')} from the ground normal "
+        f"{'rest' if s['settle_time_s'] == s['settle_time_s'] else 'end (not at rest)'}".ljust(20)
+        + f"tilted {f('final_tilt_deg', 'deg', '.2f')} from the ground normal "
         f"({f('final_tilt_from_vertical_deg', 'deg', '.2f')} from the vertical), CoM at {f('final_com_height_m', 'm')}, "
         f"|v| = {f('final_com_speed_mps', 'm/s', '.3g')}, |omega| = {f('final_rate_radps', 'rad/s', '.3g')}, feet down "
         f"{s['final_feet_down']}",
@@ -155,7 +157,7 @@ def tripod_summary_text(landing: Landing) -> str:
 
 
 def write_tripod_all(landing: Landing, outdir: pathlib.Path, figures: bool = True,
-                     animate: bool = False) -> dict[str, pathlib.Path]:
+                     animate: bool = False, progress: bool = False) -> dict[str, pathlib.Path]:
     """series.csv, summary.json, summary.txt, the figures and (animate) tripod.gif with a still."""
     from firmware_sim.tripod_figures import write_animation, write_still, write_tripod_figures
     from firmware_sim.tripod_landing import INTEGER_COLUMNS as TRIPOD_INTEGER_COLUMNS
@@ -169,7 +171,7 @@ def write_tripod_all(landing: Landing, outdir: pathlib.Path, figures: bool = Tru
         for p in write_tripod_figures(landing, outdir):
             out[p.stem] = p
     if animate:
-        out["animation"] = write_animation(landing, outdir / "tripod.gif")
+        out["animation"] = write_animation(landing, outdir / "tripod.gif", progress)
         t_td = landing.summary["touchdown_time_s"]
         out["still"] = write_still(landing, outdir / "tripod_still.png",
                                    (t_td if math.isfinite(t_td) else 0.0) + 1.0)

@@ -28,7 +28,7 @@ from firmware_sim.landing import Landing
 from firmware_sim.tripod import LEGS
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
-TORQUE_ZOOM_S = (-0.01, 0.08)   # around the first touchdown, s
+TORQUE_ZOOM_S = (-0.01, 0.08)   # around the first touchdown, s (90 ms)
 MAX_FRAMES = 300
 FRAME_S = 0.1                   # each frame shown this long (10 frames/s)
 
@@ -37,7 +37,14 @@ def _finite(v) -> float | None:
     return v if v is not None and isinstance(v, (int, float)) and math.isfinite(v) else None
 
 
-def _marks(ax, landing: Landing, legend_loc: str = "best") -> None:
+LEG_STYLES = ({"color": "tab:blue", "ls": "-"}, {"color": "tab:orange", "ls": "-"},
+              {"color": "tab:green", "ls": (0, (4, 3))})  # leg 2 dashed: over a mirror-identical leg 1, both show
+TIME_TICKS = (0.0, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
+
+
+def _marks(ax, landing: Landing, legend_loc: str = "best", log_time: bool = True) -> None:
+    """The first touchdown and a fault marked; the time axis linear to 1 s, then logarithmic (the
+    impacts and the settling both show); the x label, a grid, a legend naming what is marked."""
     s = landing.summary
     t_td = _finite(s["touchdown_time_s"])
     if t_td is not None:
@@ -46,9 +53,25 @@ def _marks(ax, landing: Landing, legend_loc: str = "best") -> None:
     if t_fault is not None:
         ax.axvline(t_fault, color="tab:red", lw=0.8, ls=":",
                    label=f"leg {s['first_fault_leg']} FAULT {s['first_fault']} {t_fault:.3f} s")
-    ax.set_xlabel("time [s]")
+    if log_time:
+        ax.set_xscale("symlog", linthresh=1.0, linscale=1.0)
+        t_end = float(landing.series["t_s"][-1])
+        ticks = [v for v in TIME_TICKS if v <= t_end / 1.3 or v == 0.0] + [t_end]  # no two labels on one spot
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([f"{v:g}" if v != t_end else f"{t_end:.0f}" for v in ticks], fontsize=7)
+        ax.set_xlim(0.0, t_end)
+    ax.set_xlabel("time [s] (linear to 1 s, then logarithmic)" if log_time else "time [s]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc=legend_loc)
+
+
+def _settled(landing: Landing) -> bool:
+    return _finite(landing.summary.get("settle_time_s")) is not None
+
+
+def _end_words(landing: Landing) -> str:
+    """'at rest' only for a landing that settled; otherwise what the end is: 'at the end'."""
+    return "at rest" if _settled(landing) else "at the end (not at rest)"
 
 
 def body(landing: Landing):
@@ -60,10 +83,13 @@ def body(landing: Landing):
     ax1.plot(t, s["com_y_m"], lw=1.0, label="whole lander's CoM height")
     h_td = _finite(m["touchdown_com_height_m"])
     if h_td is not None:
-        ax1.axhline(h_td + 0.0, color="0.3", lw=0.6, ls="-.", label=f"CoM at first touchdown {h_td:.3f} m")
-        i = int(np.argmax(s["com_y_m"] * (t >= m["touchdown_time_s"])))
+        ax1.axhline(h_td, color="0.3", lw=0.6, ls="-.", label=f"CoM at first touchdown {h_td:.3f} m")
+        i = int(np.argmax(np.where(t >= m["touchdown_time_s"], s["com_y_m"], -np.inf)))
         ax1.plot(t[i], s["com_y_m"][i], "v", color="tab:red", ms=7,
-                 label=f"largest CoM rise {m['max_com_rise_m'] * 1e3:.1f} mm")
+                 label=f"largest CoM rise {m['max_com_rise_m'] * 1e3:.1f} mm at {t[i]:.2f} s")
+    strike = _finite(m.get("body_strike_time_s"))
+    if strike is not None:
+        ax1.axvline(strike, color="tab:brown", lw=0.8, ls="-.", label=f"body strikes the ground {strike:.2f} s")
     ax1.set_ylabel("height [m]")
     ax1.set_title("(a) heights", fontsize=9)
     _marks(ax1, landing)
@@ -71,7 +97,8 @@ def body(landing: Landing):
     ax2.axhline(landing.scenario.scenario.verdict.tip_angle_deg, color="tab:red", lw=0.8, ls="--",
                 label=f"tip-over angle {landing.scenario.scenario.verdict.tip_angle_deg:g} deg")
     ax2.set_ylabel("tilt [deg]")
-    ax2.set_title(f"(b) tilt: at most {m['max_tilt_deg']:.1f} deg, at rest {m['final_tilt_deg']:.2f} deg", fontsize=9)
+    ax2.set_title(f"(b) tilt: at most {m['max_tilt_deg']:.1f} deg, {_end_words(landing)} {m['final_tilt_deg']:.2f} deg",
+                  fontsize=9)
     _marks(ax2, landing)
     for axis, color in zip("xyz", LEG_COLORS):
         ax3.plot(t, s[f"rate_{axis}_radps"] * 1e3, lw=0.9, color=color, label=rf"$\omega_{axis}$ (body frame)")
@@ -91,60 +118,68 @@ def feet(landing: Landing):
     """(a) each foot's normal force, its peak marked; (b) each foot's lift above its ground."""
     plt, s, m = _pyplot(), landing.series, landing.summary
     t = s["t_s"]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 7))
-    for i, color in enumerate(LEG_COLORS):
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 7.5))
+    for i, style in enumerate(LEG_STYLES):
         f = s[f"leg{i}_f_normal_n"]
-        ax1.plot(t, f, lw=1.0, color=color, label=f"foot {i}")
+        ax1.plot(t, f, lw=1.0, **style, label=f"foot {i}")
         k = int(np.argmax(f))
-        ax1.plot(t[k], f[k], "o", color=color, ms=5, label=f"peak {f[k]:.0f} N at {t[k]:.3f} s")
-    ax1.set_xscale("symlog", linthresh=1.0)
+        ax1.plot(t[k], f[k], "o", color=style["color"], ms=6 - i, label=f"foot {i} peak {f[k]:.0f} N at {t[k]:.3f} s")
     ax1.set_ylabel("normal force $f_{imp}$ [N]")
-    ax1.set_title("(a) normal force on each foot (time axis linear to 1 s, then logarithmic)", fontsize=9)
+    ax1.set_title("(a) normal force on each foot", fontsize=9)
     _marks(ax1, landing)
     bound = landing.scenario.scenario.verdict.max_foot_lift_m * 1e3
-    for i, color in enumerate(LEG_COLORS):
-        ax2.plot(t, s[f"leg{i}_foot_lift_m"] * 1e3, lw=1.0, color=color,
+    for i, style in enumerate(LEG_STYLES):
+        ax2.plot(t, s[f"leg{i}_foot_lift_m"] * 1e3, lw=1.0, **style,
                  label=f"foot {i}: at most {m['max_foot_lift_m'][i] * 1e3:.1f} mm after its touchdown")
     ax2.axhline(0.0, color="k", lw=0.6)
     ax2.axhline(bound, color="tab:red", lw=0.8, ls="--", label=f"soft bound {bound:g} mm")
-    lo, hi = _landing_window(landing)
-    ax2.set_xlim(lo, hi)
-    after = t >= lo
-    lifts = np.concatenate([s[f"leg{i}_foot_lift_m"][after] for i in range(LEGS)]) * 1e3
+    # The range holds each foot's lift after its own touchdown: its descent before would squash the lifts.
+    lifts = np.concatenate([s[f"leg{i}_foot_lift_m"][t >= m["foot_touchdown_time_s"][i]] for i in range(LEGS)
+                            if _finite(m["foot_touchdown_time_s"][i]) is not None] or [np.zeros(1)]) * 1e3
     ax2.set_ylim(min(-5.0, 1.1 * lifts.min()), max(2 * bound, min(1.1 * lifts.max(), 20 * bound)))
     ax2.set_ylabel("foot lift [mm]")
-    ax2.set_title("(b) each foot above its ground (< 0: in it)", fontsize=9)
+    ax2.set_title("(b) each foot above its ground (< 0: in it); the range: each after its own touchdown", fontsize=9)
     _marks(ax2, landing)
     return fig
 
 
 def torques(landing: Landing):
-    """The six torques: hip and knee over the run (a, b) and around the first touchdown (c, d)."""
+    """The six torques: hip and knee over the run with each leg's peak (a, b), and 90 ms around the
+    first touchdown (c, d); an actuator limit drawn where a torque comes within half of it."""
     plt, s, m = _pyplot(), landing.series, landing.summary
     t = s["t_s"]
     limits = landing.scenario.lander.torque_limits
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
     t_td = _finite(m["touchdown_time_s"])
     for col, (joint, limit) in enumerate((("hip", limits.hip_nm), ("knee", limits.knee_nm))):
+        peak = max(np.abs(s[f"leg{i}_tau_{joint}_nm"]).max() for i in range(LEGS))
         for row, zoomed in enumerate((False, True)):
             ax = axes[row][col]
-            for i, color in enumerate(LEG_COLORS):
+            window = (t >= t_td + TORQUE_ZOOM_S[0]) & (t <= t_td + TORQUE_ZOOM_S[1]) if zoomed and t_td is not None \
+                else np.ones_like(t, dtype=bool)
+            for i, style in enumerate(LEG_STYLES):
                 tau = s[f"leg{i}_tau_{joint}_nm"]
-                ax.plot(t, tau, lw=1.0, color=color, label=f"leg {i}")
-                if zoomed:
-                    k = int(np.argmax(np.abs(tau)))
-                    ax.plot(t[k], tau[k], "o", color=color, ms=5, label=f"leg {i} peak {abs(tau[k]):.0f} N m at {t[k]:.3f} s")
-            for sign in (1, -1):
-                ax.axhline(sign * limit, color="tab:red", lw=0.8, ls="--",
-                           label=f"limit {limit:g} N m" if sign == 1 else None)
-            peak = max(np.abs(s[f"leg{i}_tau_{joint}_nm"]).max() for i in range(LEGS))
-            ax.set_ylim(-1.2 * max(peak, 1.0), 1.2 * max(peak, 1.0))
+                ax.plot(t, tau, lw=1.0, **style, label=f"leg {i}")
+                if window.any():
+                    k = int(np.flatnonzero(window)[np.argmax(np.abs(tau[window]))])
+                    ax.plot(t[k], tau[k], "o", color=style["color"], ms=6 - i,
+                            label=f"leg {i} peak {abs(tau[k]):.0f} N m at {t[k]:.3f} s"
+                            + (" (in this window)" if zoomed else ""))
+            if peak >= 0.5 * limit:
+                for sign in (1, -1):
+                    ax.axhline(sign * limit, color="tab:red", lw=0.8, ls="--",
+                               label=f"actuator limit {limit:g} N m" if sign == 1 else None)
+            ax.set_ylim(-1.25 * max(peak, 1.0, limit if peak >= 0.5 * limit else 0.0),
+                        1.25 * max(peak, 1.0, limit if peak >= 0.5 * limit else 0.0))
+            ax.set_ylabel(rf"$\tau_{{{joint}}}$ [N m]")
+            note = "" if peak >= 0.5 * limit else f"; limit {limit:g} N m, not approached"
             if zoomed and t_td is not None:
                 ax.set_xlim(t_td + TORQUE_ZOOM_S[0], t_td + TORQUE_ZOOM_S[1])
-            ax.set_ylabel(rf"$\tau_{{{joint}}}$ [N m]")
-            ax.set_title(f"({'abcd'[2 * row + col]}) {joint}, " + ("around the first touchdown" if zoomed else "the run"),
-                         fontsize=9)
-            _marks(ax, landing, "upper right")
+                ax.set_title(f"({'abcd'[2 * row + col]}) {joint}, 90 ms around the first touchdown{note}", fontsize=9)
+                _marks(ax, landing, "lower right", log_time=False)
+            else:
+                ax.set_title(f"({'abcd'[2 * row + col]}) {joint}, the run{note}", fontsize=9)
+                _marks(ax, landing, "upper right")
     return fig
 
 
@@ -157,8 +192,8 @@ TRIPOD_FIGURES = {
 
 def _title(landing: Landing) -> str:
     m = landing.summary
-    return (f"{m['scenario']}: {m['verdict']} ({m['leg_fault_policy']}); at rest tilted {m['final_tilt_deg']:.2f} deg "
-            f"from the ground normal, CoM at {m['final_com_height_m']:.3f} m")
+    return (f"{m['scenario']}: {m['verdict']} ({m['leg_fault_policy']}); {_end_words(landing)} tilted "
+            f"{m['final_tilt_deg']:.2f} deg from the ground normal, CoM at {m['final_com_height_m']:.3f} m")
 
 
 def write_tripod_figures(landing: Landing, outdir: pathlib.Path) -> list[pathlib.Path]:
@@ -242,7 +277,7 @@ class _Scene:
         ax.set_title(title, fontsize=9)
 
 
-def write_animation(landing: Landing, path: pathlib.Path) -> pathlib.Path:
+def write_animation(landing: Landing, path: pathlib.Path, progress: bool = False) -> pathlib.Path:
     """The landing as a GIF (Pillow): body and legs in 3D, the time and slow-motion factor on every frame."""
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
@@ -262,7 +297,15 @@ def write_animation(landing: Landing, path: pathlib.Path) -> pathlib.Path:
     anim = FuncAnimation(fig, lambda j: scene.update(ax, j, title(j)), frames=len(frames), blit=False)
     partial = path.with_name(f".{path.name}.{os.getpid()}.tmp.gif")
     try:
-        anim.save(partial, writer=PillowWriter(fps=round(1 / FRAME_S)))
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(frames), unit="frame", desc="tripod.gif", leave=False)
+        anim.save(partial, writer=PillowWriter(fps=round(1 / FRAME_S)),
+                  progress_callback=(lambda i, n: bar.update(1)) if bar is not None else None)
+        if bar is not None:
+            bar.close()
         os.replace(partial, path)
     finally:
         plt.close(fig)
@@ -303,8 +346,9 @@ def envelope_map(rows: list[dict], env):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="verdict (points)")
     base = env.base
-    ax.set_title(f"{env.path.stem}: {base.name}, gains {pathlib.Path(base.scenario.gains).name}, tilted toward "
-                 f"{base.scenario.initial.tilt_toward}", fontsize=9)
+    tilted = "tilt_deg" in (env.config.x.key, env.config.y.key) or base.scenario.initial.tilt_deg > 0.0
+    ax.set_title(f"{env.path.stem}: {base.name}, gains {pathlib.Path(base.scenario.gains).name}"
+                 + (f", tilted toward {base.scenario.initial.tilt_toward}" if tilted else ", level"), fontsize=9)
     return fig
 
 

@@ -299,6 +299,7 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "leg_fault_policy": policy,
         "controller_body_mass_kg": sc.lander.leg.body_mass_kg,       # each leg's model: m_b
         "true_body_mass_per_leg_kg": sc.tripod.body.mass_kg / 3.0,   # m_l / 3: equal unless a mismatch is meant
+        "release_body_height_m": sc.release()["position"][1],
         "release_com_height_m": h0,
         "release_velocity_mps": [i.sideways_velocity_mps, i.descent_velocity_mps, 0.0],
         "release_tilt_deg": i.tilt_deg,

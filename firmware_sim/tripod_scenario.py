@@ -37,7 +37,7 @@ class TripodRelease(Schema):
 
     first_foot_clearance_m: float = quantity(
         "m", "the lowest foot this far above its ground, along gravity: the fall before the first contact "
-        "(ignored where body_height_m is given)", default=0.01, gt=0.0, le=1e5)
+        "(or body_height_m, not both)", default=0.01, gt=0.0, le=1e5)
     body_height_m: float | None = quantity(
         "m", "the body CoM's height instead (above the ground's plane through the origin; none: from "
         "first_foot_clearance_m)", default=None, gt=0.0, le=1e5)
@@ -48,6 +48,13 @@ class TripodRelease(Schema):
                                "through the CoM", default=0.0, ge=0.0, le=90.0)
     tilt_toward: Literal["leg0", "gap12"] = Field(
         "leg0", description="leg0: leg 0's foot lowest; gap12: toward the gap between legs 1 and 2 (theirs lowest)")
+    @model_validator(mode="after")
+    def _one_height(self) -> "TripodRelease":
+        if self.body_height_m is not None and "first_foot_clearance_m" in self.model_fields_set:
+            raise ValueError(f"give first_foot_clearance_m ({self.first_foot_clearance_m:g}) or body_height_m "
+                             f"({self.body_height_m:g}), not both")
+        return self
+
     hip_rad: float | None = quantity("rad", "every hip at release (none: the controller's reference pose)",
                                      default=None, ge=-math.pi, le=math.pi)
     knee_rad: float | None = quantity("rad", "every knee at release (none: the reference pose)", default=None,
@@ -121,7 +128,7 @@ class TripodScenario(Schema):
                                 default=0.0, ge=0.0, le=60.0)
     feet: list[FootGroundSettings] = Field(default_factory=lambda: [FootGroundSettings() for _ in range(LEGS)],
                                            min_length=LEGS, max_length=LEGS,
-                                           description="under leg 0's, 1's and 2's foot")
+                                           description="a list of 3: what lies under leg 0's, 1's and 2's foot")
     arm_delay_ticks: int = quantity("tick", "the arm request arrives at this tick; the legs arm together once every "
                                     "input of each has been fresh for supervisor.arm_fresh_ticks", default=0, ge=0,
                                     le=10**7)
@@ -130,7 +137,8 @@ class TripodScenario(Schema):
                                       le=1000)
     sensors: SensorSettings = Field(default_factory=SensorSettings, description="every leg's sensor model")
     legs: list[TripodLegSettings] = Field(default_factory=lambda: [TripodLegSettings() for _ in range(LEGS)],
-                                          min_length=LEGS, max_length=LEGS, description="leg 0's, 1's and 2's own")
+                                          min_length=LEGS, max_length=LEGS,
+                                          description="a list of 3: leg 0's, 1's and 2's own settings")
     verdict: TripodVerdictSettings = Field(default_factory=TripodVerdictSettings, description="verdict thresholds")
 
     @model_validator(mode="after")
@@ -175,6 +183,13 @@ class LoadedTripodScenario:
                 for f, g in zip(s.feet, self.foot_grounds)]
         return TripodModel.build(self.true_leg(), self.tripod, self.ground, s.contact_law, s.slope_deg, feet,
                                  source=str(self.path), joint_limits=self.lander.joint_limits)
+
+    def with_duration(self, duration_s: float) -> "LoadedTripodScenario":
+        """A copy simulated for duration_s instead (validated again)."""
+        data = self.scenario.model_dump()
+        data["duration_s"] = duration_s
+        scenario = config.parse(TripodScenario, data, f"{self.path} (--duration-s)")
+        return dataclasses.replace(self, scenario=scenario)
 
     def joints(self) -> tuple[float, float]:
         i, ref = self.scenario.initial, self.lander.controller.reference_pose

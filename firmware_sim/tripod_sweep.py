@@ -102,6 +102,9 @@ class Envelope:
 def load_envelope(path: str | pathlib.Path) -> Envelope:
     """Read an envelope file and its base scenario; every point's scenario is checked (ConfigError)."""
     path = pathlib.Path(path)
+    if not is_envelope(path) and _names(path, "scenario"):
+        raise config.ConfigError(str(path), ["a gain sweep (it names scenario:), not a tripod envelope: "
+                                             "`lander-rt check sweep` checks it"])
     cfg = config.load(EnvelopeConfig, path)
     env = Envelope(path, cfg, load_named(path, "tripod_scenario", cfg.tripod_scenario, load_tripod_scenario))
     if env.base.scenario.initial.body_height_m is not None:
@@ -114,14 +117,20 @@ def load_envelope(path: str | pathlib.Path) -> Envelope:
     return env
 
 
-def is_envelope(path: str | pathlib.Path) -> bool:
+def _names(path: str | pathlib.Path, key: str) -> bool:
+    """Whether a YAML file's top level has this key (False for a file that cannot be read: its
+    loader says what is wrong)."""
     from lander_rt import strict_yaml
 
     try:
         data = strict_yaml.read(pathlib.Path(path))
     except (OSError, strict_yaml.YamlProblem):
         return False
-    return isinstance(data, dict) and "tripod_scenario" in data
+    return isinstance(data, dict) and key in data
+
+
+def is_envelope(path: str | pathlib.Path) -> bool:
+    return _names(path, "tripod_scenario")
 
 
 def point_scenario(env: Envelope, x: float, y: float) -> LoadedTripodScenario:

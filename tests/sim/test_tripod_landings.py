@@ -294,3 +294,28 @@ def test_a_log_too_small_for_the_ticks_asked_is_refused_before_c_writes_it():
     with pytest.raises(ValueError):
         run.run(10, np.zeros((10, N_COLUMNS), dtype=np.float32))
     assert run.ticks == 0
+
+
+def test_duration_and_policy_options_and_the_folder_they_default_to(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, stdout, stderr = _cli(capsys, "simulate", SCENARIOS / "tripod_leg_fault.yaml", "--duration-s", "0.5",
+                                "--leg-fault-policy", "isolate", "--no-figures", "--no-progress")
+    assert code == 0, stderr
+    summary = json.loads((tmp_path / "out" / "tripod_leg_fault_isolate" / "summary.json").read_text())
+    assert summary["leg_fault_policy"] == "isolate" and summary["duration_s"] == 0.5
+    assert "end (not at rest)" in stdout  # 0.5 s: not settled, and said so
+    code, _, stderr = _cli(capsys, "simulate", SCENARIOS / "short_drop_case_a.yaml", "--duration-s", "0.2",
+                           "--no-figures", "--no-progress")
+    assert code == 0 and json.loads((tmp_path / "out" / "short_drop_case_a" / "summary.json").read_text())[
+        "duration_s"] == 0.2
+
+
+def test_a_release_given_two_ways_and_a_gain_sweep_checked_as_an_envelope_are_one_line(tmp_path, capsys):
+    text = (SCENARIOS / "tripod_tilt10.yaml").read_text().replace(
+        "first_foot_clearance_m: 0.01", "first_foot_clearance_m: 0.01\n  body_height_m: 2.0")
+    both = tmp_path / "both.yaml"
+    both.write_text(text.replace("../", f"{SCENARIOS.parent}/"))
+    code, _, stderr = _cli(capsys, "check", "tripod-scenario", both)
+    assert code == 2 and "not both" in stderr and len(stderr.strip().splitlines()) == 1
+    code, _, stderr = _cli(capsys, "check", "envelope", SCENARIOS.parent / "sweeps" / "figure2_map.yaml")
+    assert code == 2 and "a gain sweep" in stderr and len(stderr.strip().splitlines()) == 1
