@@ -421,7 +421,24 @@ def _form_text(ann: Any) -> str:
         return f"{{name: {_form_text(args[1])}}}"
     if isinstance(ann, type) and issubclass(ann, BaseModel):
         return "{" + ", ".join(ann.model_fields) + "}"
-    return {str: "text", bool: "true | false", float: "number", int: "integer"}.get(ann, getattr(ann, "__name__", str(ann)))
+    return {str: "text", bool: "true | false", float: "number", int: "integer", type(None): "none"}.get(
+        ann, getattr(ann, "__name__", str(ann)))
+
+
+def _default_text(info: Any) -> str:
+    """' (default V)' for the schema listing: a section as its keys' values, nothing where the
+    meaning already says what the default is."""
+    if info.is_required() or "default" in (info.description or "").lower():
+        return ""
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, BaseModel):
+            return v.model_dump()
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+
+    return f" (default {plain(info.get_default(call_default_factory=True))!r})"
 
 
 def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str, str, str, str]]:
@@ -430,7 +447,7 @@ def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str,
     for name, info in model.model_fields.items():
         key = f"{prefix}{name}"
         ann = info.annotation
-        default = "" if info.is_required() else f" (default {info.get_default(call_default_factory=True)!r})"
+        default = _default_text(info)
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             yield from schema_rows(ann, key + ".")
         elif (info.json_schema_extra or {}).get("unit") is not None:
