@@ -343,18 +343,18 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- bus-load
 def register_bus_load(sub) -> None:
-    p = sub.add_parser("bus-load", help="worst-case bus load of the DBC")
+    p = sub.add_parser("bus-load", help="worst-case load of each bus the DBC names")
     p.add_argument("--bitrate", type=positive_int, default=1_000_000, help="the bus's bit rate, bit/s (default 1000000)")
     p.add_argument("--rate", type=positive_float, default=1000.0, help="the control rate, Hz (default 1000)")
     p.set_defaults(func=cmd_bus_load)
 
 
 def cmd_bus_load(args: argparse.Namespace) -> int:
-    from lander_rt.protocol.busload import BusOverloaded, bus_load, check_bus_load
+    from lander_rt.protocol.busload import BusOverloaded, bus_loads, check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
     protocol = default_protocol()
-    print(bus_load(protocol, args.bitrate, args.rate).table())
+    print("\n\n".join(load.table() for load in bus_loads(protocol, args.bitrate, args.rate)))
     try:
         check_bus_load(protocol, args.bitrate, args.rate)
     except BusOverloaded as err:

@@ -23,6 +23,20 @@ E2E_SIGNALS = ("Crc", "Counter")
 STATE_FRAMES = ("HipState", "KneeState", "FootForce")
 
 
+# The DBC attribute naming the buses a frame travels on ("0,1,2": every leg's; leg i on bus i).
+BUSES_ATTRIBUTE = "Buses"
+
+
+def _bus_list(text: str, what: str) -> tuple[int, ...]:
+    try:
+        buses = tuple(int(b) for b in str(text).split(","))
+    except ValueError:
+        raise ValueError(f"lander.dbc: {what}'s {BUSES_ATTRIBUTE} {text!r} is not a list of bus numbers") from None
+    if not buses or min(buses) < 0:
+        raise ValueError(f"lander.dbc: {what}'s {BUSES_ATTRIBUTE} {text!r} is not a list of bus numbers")
+    return buses
+
+
 class FrameError(ValueError):
     """A received frame that must not be acted on; ``reason``: LENGTH, CRC or RANGE."""
 
@@ -51,11 +65,12 @@ class SignalCodec:
 class MessageCodec:
     """One DBC message: its E2E header and its physical signals, in DBC order."""
 
-    def __init__(self, message):
+    def __init__(self, message, buses: tuple[int, ...] = (0,)):
         self.name: str = message.name
         self.frame_id: int = message.frame_id
         self.length: int = message.length
         self.cycle_time_ms: int | None = message.cycle_time
+        self.buses: tuple[int, ...] = buses  # the legs' buses it travels on (the DBC's "Buses" attribute)
         names = [s.name for s in message.signals]
         if names[:2] != list(E2E_SIGNALS):
             raise ValueError(f"{self.name}: the first two signals must be Crc and Counter")
@@ -142,8 +157,16 @@ class Protocol:
         self.path = pathlib.Path(dbc_path)
         # Values travel in the DBC file's signal order (cantools would sort them by start bit).
         self.database = cantools.database.load_file(str(self.path), sort_signals=None)
-        self.messages = {m.name: MessageCodec(m) for m in self.database.messages}
+        default = self.database.dbc.attribute_definitions[BUSES_ATTRIBUTE].default_value
+        self.buses: tuple[int, ...] = _bus_list(default, "the default")  # every leg's bus: leg i on bus i
+        self.messages = {m.name: MessageCodec(m, _bus_list(m.dbc.attributes[BUSES_ATTRIBUTE].value, m.name)
+                                              if BUSES_ATTRIBUTE in m.dbc.attributes else self.buses)
+                         for m in self.database.messages}
         self.by_id = {m.frame_id: m for m in self.messages.values()}
+
+    def on_bus(self, bus: int) -> list[MessageCodec]:
+        """The messages the DBC puts on one bus."""
+        return [m for m in self.messages.values() if bus in m.buses]
 
     def __getitem__(self, name: str) -> MessageCodec:
         return self.messages[name]

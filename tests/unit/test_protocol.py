@@ -183,21 +183,55 @@ def test_state_frames_are_the_dbcs_1_ms_plant_frames_in_order():
 
 
 def test_dbc_cycle_times_follow_the_control_period_and_status_cadence():
+    imu = {"ImuAttitude", "ImuRate"}
     for m in DB.messages:
-        if m.cycle_time:
+        if m.cycle_time and m.name not in imu:
             assert m.cycle_time in (PERIOD_S * 1e3, STATUS_EVERY_TICKS * PERIOD_S * 1e3), m.name
     assert PROTOCOL["TorqueCommand"].cycle_time_ms == PERIOD_S * 1e3
     assert PROTOCOL["ControllerStatus"].cycle_time_ms == STATUS_EVERY_TICKS * PERIOD_S * 1e3
+    assert {PROTOCOL[n].cycle_time_ms for n in imu} == {10}  # the IMU at 100 Hz
 
 
-def test_bus_load_of_the_dbc_fits_one_bus():
+def test_each_frame_names_its_buses_and_the_imu_travels_on_bus_0_only():
+    assert DB.version == "lander_rt 3"
+    assert PROTOCOL.buses == (0, 1, 2)  # leg i on bus i
+    for name, m in PROTOCOL.messages.items():
+        assert m.buses == ((0,) if name.startswith("Imu") else (0, 1, 2)), name
+    assert {m.name for m in PROTOCOL.on_bus(1)} == set(PROTOCOL.messages) - {"ImuAttitude", "ImuRate"}
+
+
+@given(st.tuples(*[st.floats(-1.0, 1.0) for _ in range(4)]).filter(lambda q: sum(v * v for v in q) > 1e-6))
+def test_the_imu_attitude_travels_as_a_vector_part_with_w_non_negative(q):
+    import math
+
+    from lander_rt.protocol.imu import attitude_from_signals, attitude_signals
+
+    codec = PROTOCOL["ImuAttitude"]
+    _, values = codec.decode(codec.encode(attitude_signals(q), 0))
+    got = attitude_from_signals(*values)
+    norm = math.sqrt(sum(v * v for v in q))
+    want = [v / norm * (-1.0 if q[0] < 0 else 1.0) for v in q]
+    assert got[0] >= 0.0
+    # quantization 1/32767 per component (so that +-1 fit); w from 1 - |v|^2 loses accuracy only as w -> 0
+    assert max(abs(a - b) for a, b in zip(got[1:], want[1:])) <= 1.6e-5
+    # |w'^2 - w^2| = ||v|^2 - |v'|^2| <= D, so |w' - w| <= min(sqrt(D), D / w)
+    eps = 0.5 / 32767
+    d = 2.0 * math.sqrt(3.0) * eps + 3.0 * eps * eps
+    assert abs(got[0] - want[0]) <= min(math.sqrt(d), d / max(want[0], 1e-300)) * (1 + 1e-9)
+
+
+def test_bus_load_of_the_dbc_fits_each_bus():
     assert frame_bits(8) == 135
-    load = bus_load(PROTOCOL)
-    # Every frame of the DBC: four at 1 kHz, two heartbeats at 10 Hz, NodeCommand (on demand) at 10 Hz.
-    assert {name for name, *_ in load.rows} == set(PROTOCOL.messages)
-    assert load.load == pytest.approx((4 * 1000 + 3 * 10) * 135 / 1e6)
-    assert load.load <= 0.70
-    assert "54.4 %" in load.table()
+    # Every frame the DBC puts on a leg's bus: four at 1 kHz, two heartbeats at 10 Hz, NodeCommand
+    # (on demand) at 10 Hz; on bus 0 also the IMU's two frames at 100 Hz.
+    for bus in (0, 1, 2):
+        load = bus_load(PROTOCOL, bus=bus)
+        imu = 2 if bus == 0 else 0
+        assert {name for name, *_ in load.rows} == {m.name for m in PROTOCOL.on_bus(bus)}
+        assert load.load == pytest.approx((4 * 1000 + imu * 100 + 3 * 10) * 135 / 1e6)
+        assert load.load <= 0.70
+    assert "bus 0: worst-case load 57.1 %" in bus_load(PROTOCOL, bus=0).table()
+    assert check_bus_load(PROTOCOL).bus == 0  # the most loaded
 
 
 def test_bus_load_refuses_a_configuration_that_does_not_fit():
