@@ -26,7 +26,7 @@
 /* The inputs of one leg, in the order of their frames: hip encoder, knee encoder, foot force. */
 enum { LRT_INPUT_HIP = 0, LRT_INPUT_KNEE = 1, LRT_INPUT_FOOT_FORCE = 2, LRT_INPUT_KINDS = 3 };
 
-/* Lifecycle states (the DBC's ControllerStatus.State; 3 is reserved for a tripod's DEGRADED). */
+/* Lifecycle states (the DBC's ControllerStatus.State; 3 is a tripod's DEGRADED: lrt_tripod_lifecycle.h). */
 enum { LRT_LIFECYCLE_INACTIVE = 0, LRT_LIFECYCLE_ACTIVE = 1, LRT_LIFECYCLE_FAULT = 2 };
 
 /* Why FAULT latched (ControllerStatus.Fault). */

@@ -223,7 +223,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return envelope_command(args)
     from firmware_sim import sweep as sw
     from firmware_sim.figures import SWEEP_FIGURES, write_sweep_figures
-    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
+    from lander_rt.cli import write_atomically
 
     sweep = sw.load_sweep(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
@@ -243,9 +243,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         else:
             written["figures"] = write_sweep_figures(rows, sweep, outdir)
 
+    rows = fly_resumably(args, outdir, done, lambda: sw.run_sweep(
+        sweep, outdir, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress, report=done,
+        finish=finish))
+    if isinstance(rows, int):
+        return rows
+    summary, figures = written["summary"], written["figures"]
+    say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}; "
+        f"{summary['admissible']} admissible")
+    say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
+    say(f"wrote {outdir}/landings.csv, summary.json" + "".join(f", {p.name}" for p in figures))
+    return 0
+
+
+def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly):
+    """``fly()`` (a sweep's run_sweep / run_envelope reporting into done): its rows, or on Ctrl-C or
+    SIGTERM the exit code, with what was recorded and the command that resumes said; a torn last
+    row and the reused landings said."""
+    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+
     try:
-        rows = sw.run_sweep(sweep, outdir, workers=args.workers, scheduler=args.scheduler,
-                            progress=not args.no_progress, report=done, finish=finish)
+        rows = fly()
     except (KeyboardInterrupt, Terminated) as stop:
         say(f"sweep: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
             f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
@@ -257,12 +275,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if done.reused:
         say(f"sweep: {done.reused} landings reused from {outdir}/landings.partial.csv (same key: the same landing), "
             f"{done.flown} flown")
-    summary, figures = written["summary"], written["figures"]
-    say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}; "
-        f"{summary['admissible']} admissible")
-    say(f"admissible descent velocities (any gains): {summary['admissible_velocities']} m/s")
-    say(f"wrote {outdir}/landings.csv, summary.json" + "".join(f", {p.name}" for p in figures))
-    return 0
+    return rows
 
 
 def envelope_command(args: argparse.Namespace) -> int:
@@ -270,7 +283,7 @@ def envelope_command(args: argparse.Namespace) -> int:
     from firmware_sim import sweep as sw
     from firmware_sim import tripod_sweep as ts
     from firmware_sim.tripod_figures import write_envelope_figures
-    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, write_atomically
+    from lander_rt.cli import write_atomically
 
     env = ts.load_envelope(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / env.path.stem
@@ -290,19 +303,11 @@ def envelope_command(args: argparse.Namespace) -> int:
         else:
             written["figures"] = write_envelope_figures(rows, env, outdir)
 
-    try:
-        rows = ts.run_envelope(env, outdir, workers=args.workers, scheduler=args.scheduler,
-                               progress=not args.no_progress, report=done, finish=finish)
-    except (KeyboardInterrupt, Terminated) as stop:
-        say(f"sweep: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
-            f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
-            f"the same command resumes: lander-rt sweep {args.sweep}" + (f" -o {outdir}" if args.output else ""))
-        return EXIT_INTERRUPTED if isinstance(stop, KeyboardInterrupt) else EXIT_TERMINATED
-    finally:
-        if done.torn_row is not None:
-            say(f"sweep: the record's last row was cut short ({done.torn_row!r}...): dropped; a landing it held is flown again")
-    if done.reused:
-        say(f"sweep: {done.reused} landings reused from {outdir}/landings.partial.csv, {done.flown} flown")
+    rows = fly_resumably(args, outdir, done, lambda: ts.run_envelope(
+        env, outdir, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress, report=done,
+        finish=finish))
+    if isinstance(rows, int):
+        return rows
     summary = written["summary"]
     say(f"{len(rows)} landings in {summary['wall_s']:.1f} s: {summary['verdicts']}")
     say(f"wrote {outdir}/landings.csv, summary.json" + "".join(f", {p.name}" for p in written["figures"]))

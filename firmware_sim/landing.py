@@ -67,20 +67,26 @@ def _free_memory_bytes() -> int | None:
         return None
 
 
-def allocate_log(sc: LoadedScenario) -> np.ndarray:
-    """The empty series of a whole flown run (ticks x N_COLUMNS), or ConfigError if it would not fit."""
-    n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
-    row_bytes = N_COLUMNS * 8
+def allocate_series(path, duration_s: float, n_columns: int) -> np.ndarray:
+    """The empty series of a whole flown run (ticks x n_columns) of the scenario at path, or
+    ConfigError if it would not fit."""
+    n_ticks = int(round(duration_s / PERIOD_S))
+    row_bytes = n_columns * 8
     free = _free_memory_bytes()
     limit = LOG_LIMIT_BYTES if free is None else min(LOG_LIMIT_BYTES, free // 2)
     if n_ticks * row_bytes > limit:
         fits_s = limit // row_bytes * PERIOD_S
-        raise config.ConfigError(str(sc.path), [
-            f"duration_s: {sc.scenario.duration_s:g} s would need a {n_ticks * row_bytes / 2**30:.1f} GiB series "
+        raise config.ConfigError(str(path), [
+            f"duration_s: {duration_s:g} s would need a {n_ticks * row_bytes / 2**30:.1f} GiB series "
             f"({row_bytes} B per 1 ms tick); at most {fits_s:.0f} s fit here (the smaller of "
             f"{LOG_LIMIT_BYTES >> 30} GiB and half the free memory). Shorten duration_s, or sweep it: a sweep keeps "
             f"no series"])
-    return np.zeros((n_ticks, N_COLUMNS), dtype=np.float64)
+    return np.zeros((n_ticks, n_columns), dtype=np.float64)
+
+
+def allocate_log(sc: LoadedScenario) -> np.ndarray:
+    """The empty series of a single leg's whole flown run (ticks x N_COLUMNS), or ConfigError."""
+    return allocate_series(sc.path, sc.scenario.duration_s, N_COLUMNS)
 
 
 @dataclass

@@ -38,12 +38,17 @@ def write_summary_json(landing: Landing, path: pathlib.Path) -> None:
     path.write_text(json.dumps({k: _json_value(v) for k, v in landing.summary.items()}, indent=2) + "\n")
 
 
+def _quantity(s: dict, key: str, unit: str, fmt: str = ".4g") -> str:
+    """A summary's value with its unit, '-' where there is none."""
+    v = s[key]
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:{fmt}} {unit}"
+
+
 def summary_text(landing: Landing) -> str:
     s = landing.summary
 
     def f(key: str, unit: str, fmt: str = ".4g") -> str:
-        v = s[key]
-        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:{fmt}} {unit}"
+        return _quantity(s, key, unit, fmt)
 
     lines = [
         f"scenario            {s['scenario']} ({s['contact_law']})",
@@ -117,8 +122,7 @@ def tripod_summary_text(landing: Landing) -> str:
     s = landing.summary
 
     def f(key: str, unit: str, fmt: str = ".4g") -> str:
-        v = s[key]
-        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:{fmt}} {unit}"
+        return _quantity(s, key, unit, fmt)
 
     lines = [
         f"scenario            {s['scenario']} (tripod, {s['contact_law']}, leg fault policy {s['leg_fault_policy']})",

@@ -130,6 +130,18 @@ def checked(sc: LoadedScenario, source: str) -> LoadedScenario:
     return sc
 
 
+def names_top_level_key(path: str | pathlib.Path, key: str) -> bool:
+    """Whether a YAML file's top level has this key (False for a file that cannot be read: its
+    loader then says what is wrong). How a file says its kind: `tripod:`, `tripod_scenario:`."""
+    from lander_rt import strict_yaml
+
+    try:
+        data = strict_yaml.read(pathlib.Path(path))
+    except (OSError, strict_yaml.YamlProblem):
+        return False
+    return isinstance(data, dict) and key in data
+
+
 def load_named(path: pathlib.Path, key: str, name: str, load):
     """The file that ``path`` names under ``key`` (relative to path's folder), loaded; a missing one is
     named with the key and where it was looked for (ConfigError)."""

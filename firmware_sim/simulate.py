@@ -105,15 +105,15 @@ class LockstepRun:
         return summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)
 
 
-def simulate(sc: LoadedScenario, *, progress: bool = False, chunk_ticks: int = 1000) -> Landing:
-    """Run a scenario in lockstep, far faster than real time."""
-    log = allocate_log(sc)
-    run = LockstepRun(sc)
+def fly_logged(run, log: np.ndarray, name: str, progress: bool = False, chunk_ticks: int = 1000) -> int:
+    """Run a lockstep run (LockstepRun, TripodRun: ``ticks``, ``n_ticks``, ``run(n, log)``, ``stop``)
+    to its end or its divergence, a chunk at a time, into log; a tqdm bar of simulated seconds when
+    progress. Returns the ticks run."""
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(sc.scenario.duration_s, 3), unit="sim s", desc=sc.name, leave=False)
+        bar = tqdm(total=round(run.n_ticks * PERIOD_S, 3), unit="sim s", desc=name, leave=False)
     while run.ticks < run.n_ticks:
         start = run.ticks
         n = run.run(min(chunk_ticks, run.n_ticks - start), log[start:])
@@ -123,4 +123,12 @@ def simulate(sc: LoadedScenario, *, progress: bool = False, chunk_ticks: int = 1
             break
     if bar is not None:
         bar.close()
-    return Landing(sc, series_of(log[:run.ticks]), run.summary())
+    return run.ticks
+
+
+def simulate(sc: LoadedScenario, *, progress: bool = False, chunk_ticks: int = 1000) -> Landing:
+    """Run a scenario in lockstep, far faster than real time."""
+    log = allocate_log(sc)
+    run = LockstepRun(sc)
+    ticks = fly_logged(run, log, sc.name, progress, chunk_ticks)
+    return Landing(sc, series_of(log[:ticks]), run.summary())

@@ -116,6 +116,13 @@ class SweepConfig(Schema):
         return self
 
 
+def range_values(start: float, stop: float, step: float) -> list[float]:
+    """start, start +- step, ... up to stop inclusive (step > 0, toward stop), rounded to 1e-12."""
+    n = int(math.floor(abs(stop - start) / step + 1e-9)) + 1
+    sign = -1.0 if stop < start else 1.0
+    return [round(start + sign * i * step, 12) for i in range(n)]
+
+
 @dataclass(frozen=True)
 class Sweep:
     path: pathlib.Path
@@ -126,9 +133,7 @@ class Sweep:
         v = self.config.descent_velocities
         if isinstance(v, list):
             return [float(x) for x in v]
-        n = int(math.floor(abs(v.stop_mps - v.start_mps) / v.step_mps + 1e-9)) + 1
-        sign = -1.0 if v.stop_mps < v.start_mps else 1.0
-        return [round(v.start_mps + sign * i * v.step_mps, 12) for i in range(n)]
+        return range_values(v.start_mps, v.stop_mps, v.step_mps)
 
     def gain_sets(self) -> list[dict[str, float]]:
         """Every gain set of the sweep: each a value for every key of GAIN_KEYS."""

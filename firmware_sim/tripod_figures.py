@@ -218,12 +218,9 @@ def slow_motion_factor(landing: Landing, frames: np.ndarray) -> float:
     return FRAME_S / simulated if simulated > 0 else 1.0
 
 
-def _points(landing: Landing, k: int, plant=None) -> np.ndarray:
+def _points(landing: Landing, k: int, plant) -> np.ndarray:
     """[leg][hip, knee, foot][xyz] at tick k: the plant's own kinematics at the logged pose."""
-    from firmware_sim.tripod import TripodPlant
-
     s = landing.series
-    plant = plant or TripodPlant(landing.scenario.model())
     plant.reset([s[f"body_{a}_m"][k] for a in "xyz"], [s[f"attitude_{a}"][k] for a in "wxyz"],
                 q=[s[f"leg{i}_q{j}_rad"][k] for i in range(LEGS) for j in (1, 2)])
     return plant.points()
@@ -246,7 +243,7 @@ class _Scene:
         every = self.points.reshape(-1, 3)
         self.span = np.ptp(every, axis=0).max() / 2 + 0.3
         self.centre = (every.max(axis=0) + every.min(axis=0)) / 2
-        n = np.asarray(landing.scenario.model().ground_normal)
+        n = np.asarray(plant.model.ground_normal)
         c, h = self.centre, self.span
         self.gx, self.gz = np.meshgrid(np.linspace(c[0] - h, c[0] + h, 2), np.linspace(c[2] - h, c[2] + h, 2))
         self.gy = -(n[0] * self.gx + n[2] * self.gz) / n[1]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_sim.landing import LOG_LIMIT_BYTES, Landing, _free_memory_bytes
+from firmware_sim.landing import Landing, allocate_series
 from firmware_sim.plant import ffi, lib
 from firmware_sim.sensors import sensor_struct_values
 from firmware_sim.tripod import LEGS, TripodPlant
@@ -91,18 +91,20 @@ def policy_of(sc: LoadedTripodScenario, policy: str | None) -> str:
     return sc.lander.tripod_lifecycle.leg_fault_policy if policy is None else policy
 
 
-def release_com_height_m(sc: LoadedTripodScenario) -> float:
-    r = sc.release()
-    plant = TripodPlant(sc.model())
-    plant.reset(r["position"], r["attitude"], r["velocity"], q=r["q"])
+def release_com_height_m(model, release: dict) -> float:
+    """The whole CoM's height (m) at a release (TripodScenario.release) of a model."""
+    plant = TripodPlant(model)
+    plant.reset(release["position"], release["attitude"], release["velocity"], q=release["q"])
     return float(plant.com()[0][1])
 
 
-def sim_config(sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None, policy: str | None = None):
-    """The lrt_tripod_sim_config of a scenario (policy: the lander file's leg_fault_policy unless given)."""
+def sim_config(sc: LoadedTripodScenario, model, release_com_height: float, early: TripodEarlyVerdict | None = None,
+               policy: str | None = None):
+    """The lrt_tripod_sim_config of a scenario and its model (policy: the lander file's
+    leg_fault_policy unless given)."""
     s, v = sc.scenario, sc.scenario.verdict
     cfg = ffi.new("lrt_tripod_sim_config *", {
-        "plant": sc.model().struct_values(s.substeps_per_tick, PERIOD_S),
+        "plant": model.struct_values(s.substeps_per_tick, PERIOD_S),
         "supervisor": supervisor_struct_values(sc.lander.supervisor),
         "lifecycle": {"leg_fault_policy": LEG_FAULT_POLICIES[policy_of(sc, policy)]},
         "sensors": [sensor_struct_values(s.leg_sensors(i)) for i in range(LEGS)],
@@ -112,7 +114,7 @@ def sim_config(sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None
         "settle_rate": v.settle_rate_radps,
         "tip_angle": math.radians(v.tip_angle_deg),
         "tip_time": v.tip_time(s.gravity_mps2),
-        "release_height": release_com_height_m(sc),
+        "release_height": release_com_height,
         "fall_height": math.nan if v.fall_height_m is None else v.fall_height_m,
         "escape_velocity": math.nan if v.escape_velocity_mps is None else v.escape_velocity_mps,
     })
@@ -136,9 +138,11 @@ class TripodRun:
         self.policy = policy_of(sc, policy)
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
         self.ticks = 0
-        self._cfg = sim_config(sc, early, policy)
+        model = sc.model()
+        r = self.release = sc.release(model)
+        self.release_com_height_m = release_com_height_m(model, r)
+        self._cfg = sim_config(sc, model, self.release_com_height_m, early, policy)
         self._state = ffi.new("lrt_tripod_sim_state *")
-        r = sc.release()
         lib.lrt_tripod_sim_init(self._cfg, self._state, list(r["position"]), list(r["attitude"]),
                                 list(r["velocity"]), list(r["rate"]), list(r["q"]))
 
@@ -169,7 +173,8 @@ class TripodRun:
         return metrics_dict(self._state.metrics)
 
     def summary(self) -> dict:
-        return summarize(self.scenario, self.metrics(), self.last_row(), self.policy, self.diverged_at_s)
+        return summarize(self.scenario, self.metrics(), self.last_row(), self.policy, self.release["position"][1],
+                         self.release_com_height_m, self.diverged_at_s)
 
 
 def metrics_dict(m) -> dict:
@@ -182,20 +187,6 @@ def metrics_dict(m) -> dict:
                 else list(v)
         out[name] = v
     return out
-
-
-def allocate_log(sc: LoadedTripodScenario) -> np.ndarray:
-    """The empty series of a whole run, or ConfigError if it would not fit (as the single leg's)."""
-    n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
-    row_bytes = N_COLUMNS * 8
-    free = _free_memory_bytes()
-    limit = LOG_LIMIT_BYTES if free is None else min(LOG_LIMIT_BYTES, free // 2)
-    if n_ticks * row_bytes > limit:
-        raise config.ConfigError(str(sc.path), [
-            f"duration_s: {sc.scenario.duration_s:g} s would need a {n_ticks * row_bytes / 2**30:.1f} GiB series "
-            f"({row_bytes} B per 1 ms tick); at most {limit // row_bytes * PERIOD_S:.0f} s fit here. Shorten "
-            f"duration_s, or sweep it: a sweep keeps no series"])
-    return np.zeros((n_ticks, N_COLUMNS), dtype=np.float64)
 
 
 def series_of(log: np.ndarray) -> dict[str, np.ndarray]:
@@ -281,11 +272,11 @@ def _nan(v: float) -> float:
     return v if math.isfinite(v) else math.nan
 
 
-def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: str,
-              diverged_at_s: float | None = None, release_com_height: float | None = None) -> dict:
+def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: str, release_body_height: float,
+              release_com_height: float, diverged_at_s: float | None = None) -> dict:
     """The summary of a tripod landing (summary.json's keys)."""
     s, i = sc.scenario, sc.scenario.initial
-    h0 = release_com_height_m(sc) if release_com_height is None else release_com_height
+    h0 = release_com_height
     fall_height, v_escape = escape_velocity(sc, m, h0)
     end = _final(final_row)
     t_end = float(final_row[0])
@@ -299,7 +290,7 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "leg_fault_policy": policy,
         "controller_body_mass_kg": sc.lander.leg.body_mass_kg,       # each leg's model: m_b
         "true_body_mass_per_leg_kg": sc.tripod.body.mass_kg / 3.0,   # m_l / 3: equal unless a mismatch is meant
-        "release_body_height_m": sc.release()["position"][1],
+        "release_body_height_m": release_body_height,
         "release_com_height_m": h0,
         "release_velocity_mps": [i.sideways_velocity_mps, i.descent_velocity_mps, 0.0],
         "release_tilt_deg": i.tilt_deg,
@@ -359,20 +350,9 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
 def simulate_tripod(sc: LoadedTripodScenario, *, policy: str | None = None, progress: bool = False,
                     chunk_ticks: int = 1000) -> Landing:
     """Run a tripod scenario in lockstep, far faster than real time."""
-    log = allocate_log(sc)
-    run = TripodRun(sc, policy=policy)
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    from firmware_sim.simulate import fly_logged
 
-        bar = tqdm(total=round(sc.scenario.duration_s, 3), unit="sim s", desc=sc.name, leave=False)
-    while run.ticks < run.n_ticks:
-        start = run.ticks
-        n = run.run(min(chunk_ticks, run.n_ticks - start), log[start:])
-        if bar is not None:
-            bar.update(n * PERIOD_S)
-        if run.stop == "diverged":
-            break
-    if bar is not None:
-        bar.close()
-    return Landing(sc, series_of(log[:run.ticks]), run.summary())
+    log = allocate_series(sc.path, sc.scenario.duration_s, N_COLUMNS)
+    run = TripodRun(sc, policy=policy)
+    ticks = fly_logged(run, log, sc.name, progress, chunk_ticks)
+    return Landing(sc, series_of(log[:ticks]), run.summary())

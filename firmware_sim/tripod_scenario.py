@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from firmware_sim.plant import DEFAULT_SUBSTEPS
-from firmware_sim.scenario import load_named
+from firmware_sim.scenario import load_named, names_top_level_key
 from firmware_sim.sensors import SensorSettings
 from firmware_sim.tripod import LEGS, FootGround, TripodConfig, TripodModel, load_tripod, quaternion_about
 from lander_rt import config
@@ -199,11 +199,12 @@ class LoadedTripodScenario:
         i = self.scenario.initial
         return quaternion_about((0.0, 0.0, 1.0), TILT_SIGNS[i.tilt_toward] * math.radians(i.tilt_deg))
 
-    def release(self) -> dict:
-        """The plant's initial state: position, attitude, world velocity, rate, joints (lrt_tripod_init)."""
+    def release(self, model: TripodModel | None = None) -> dict:
+        """The plant's initial state: position, attitude, world velocity, rate, joints (lrt_tripod_init);
+        model: this scenario's, if already built."""
         from firmware_sim.tripod import TripodPlant
 
-        i, model = self.scenario.initial, self.model()
+        i, model = self.scenario.initial, model or self.model()
         q = self.joints() * LEGS
         attitude = self.attitude()
         if i.body_height_m is not None:
@@ -237,8 +238,9 @@ def checked(sc: LoadedTripodScenario) -> LoadedTripodScenario:
     """The scenario, if what no single file can say holds: every foot starts above its ground."""
     from firmware_sim.tripod import TripodPlant
 
-    r = sc.release()
-    plant = TripodPlant(sc.model())
+    model = sc.model()
+    r = sc.release(model)
+    plant = TripodPlant(model)
     plant.reset(r["position"], r["attitude"], r["velocity"], q=r["q"])
     low = [k for k, f in enumerate(plant.feet()) if f.penetration_m >= 0.0]
     if low:
@@ -250,10 +252,4 @@ def checked(sc: LoadedTripodScenario) -> LoadedTripodScenario:
 
 def is_tripod_scenario(path: str | pathlib.Path) -> bool:
     """Whether a scenario file names a tripod (its top level has a `tripod:` key)."""
-    from lander_rt import strict_yaml
-
-    try:
-        data = strict_yaml.read(pathlib.Path(path))
-    except (OSError, strict_yaml.YamlProblem):
-        return False  # the single-leg loader says what is wrong
-    return isinstance(data, dict) and "tripod" in data
+    return names_top_level_key(path, "tripod")

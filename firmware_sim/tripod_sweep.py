@@ -21,7 +21,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from firmware_sim import sweep as gain_sweep
-from firmware_sim.scenario import load_named
+from firmware_sim.scenario import load_named, names_top_level_key
 from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
 from firmware_sim.tripod_scenario import LoadedTripodScenario, load_tripod_scenario
 from lander_rt import config
@@ -64,9 +64,7 @@ class Axis(Schema):
     def grid(self) -> list[float]:
         if self.values is not None:
             return [float(v) for v in self.values]
-        n = int(math.floor(abs(self.stop - self.start) / self.step + 1e-9)) + 1
-        sign = -1.0 if self.stop < self.start else 1.0
-        return [round(self.start + sign * k * self.step, 12) for k in range(n)]
+        return gain_sweep.range_values(self.start, self.stop, self.step)
 
 
 class EnvelopeConfig(Schema):
@@ -102,7 +100,7 @@ class Envelope:
 def load_envelope(path: str | pathlib.Path) -> Envelope:
     """Read an envelope file and its base scenario; every point's scenario is checked (ConfigError)."""
     path = pathlib.Path(path)
-    if not is_envelope(path) and _names(path, "scenario"):
+    if not is_envelope(path) and names_top_level_key(path, "scenario"):
         raise config.ConfigError(str(path), ["a gain sweep (it names scenario:), not a tripod envelope: "
                                              "`lander-rt check sweep` checks it"])
     cfg = config.load(EnvelopeConfig, path)
@@ -117,20 +115,8 @@ def load_envelope(path: str | pathlib.Path) -> Envelope:
     return env
 
 
-def _names(path: str | pathlib.Path, key: str) -> bool:
-    """Whether a YAML file's top level has this key (False for a file that cannot be read: its
-    loader says what is wrong)."""
-    from lander_rt import strict_yaml
-
-    try:
-        data = strict_yaml.read(pathlib.Path(path))
-    except (OSError, strict_yaml.YamlProblem):
-        return False
-    return isinstance(data, dict) and key in data
-
-
 def is_envelope(path: str | pathlib.Path) -> bool:
-    return _names(path, "tripod_scenario")
+    return names_top_level_key(path, "tripod_scenario")
 
 
 def point_scenario(env: Envelope, x: float, y: float) -> LoadedTripodScenario:
