@@ -23,8 +23,8 @@ import threading
 import time
 
 from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
-                           add_settings_arguments, bus_options, check_outputs, config, finite_float, positive_float,
-                           positive_int, say, settings_from, signal_exit, stop_on_signals)
+                           add_settings_arguments, bus_where, check_outputs, config, finite_float, open_frame_io,
+                           positive_float, positive_int, say, settings_from, signal_exit, stop_on_signals)
 
 EXTRA = "sim"
 
@@ -348,8 +348,9 @@ def cmd_sweep_query(args: argparse.Namespace) -> int:
 def register_plant(sub) -> None:
     from firmware_sim.emulator import PlantSettings
 
-    p = sub.add_parser("plant", help="the plant emulator on a CAN bus (ground side)")
-    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
+    p = sub.add_parser("plant", help="the plant emulator on a CAN bus, a tripod's on three (ground side)")
+    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml); a tripod "
+                   "scenario (tripod_*.yaml) needs --channels")
     add_bus_arguments(p)
     add_settings_arguments(p, PlantSettings)
     p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv, log.npy, plant.json into this "
@@ -361,17 +362,31 @@ def cmd_plant(args: argparse.Namespace) -> int:
     from firmware_sim import report
     from firmware_sim.emulator import PlantEmulator, PlantSettings
     from firmware_sim.scenario import load_scenario
-    from lander_rt import bus as canbus
+    from firmware_sim.tripod_scenario import is_tripod_scenario, load_tripod_scenario
     from lander_rt.protocol.codec import default_protocol
 
-    sc = load_scenario(args.scenario)
+    tripod = is_tripod_scenario(args.scenario)
+    if tripod and not args.channels:
+        raise CommandError(f"{args.scenario} is a tripod scenario: give its three buses, leg i on the i-th, with "
+                           f"--channels (e.g. --channels vcan0,vcan1,vcan2)")
+    if args.channels and not tripod:
+        raise CommandError(f"--channels serves a tripod's three legs; {args.scenario} is a single leg's scenario "
+                           f"(give its bus with --channel)")
+    if tripod:
+        from firmware_sim.tripod_emulator import TripodPlantEmulator
+        from firmware_sim.tripod_landing import INTEGER_COLUMNS
+
+        sc, emulator_class, files = load_tripod_scenario(args.scenario), TripodPlantEmulator, {
+            "integer_columns": INTEGER_COLUMNS}
+    else:
+        sc, emulator_class, files = load_scenario(args.scenario), PlantEmulator, {}
+    settings = settings_from(PlantSettings, args)
     check_outputs(args)
     folder = output_folder(args.output, report.PLANT_FILES) if args.output else None
     stopping = stop_on_signals()
-    with canbus.open_bus(args.interface, args.channel, **bus_options(args)) as bus, \
-            canbus.frame_io(bus, record=args.record, fast=not args.generic_io) as io:
-        emulator = PlantEmulator(sc, io, default_protocol(), settings_from(PlantSettings, args))
-        say(f"plant: ready on {args.interface} {args.channel} ({'lockstep' if args.lockstep else 'real time'}), "
+    with open_frame_io(args) as io:
+        emulator = emulator_class(sc, io, default_protocol(), settings)
+        say(f"plant: ready on {bus_where(args)} ({'lockstep' if args.lockstep else 'real time'}), "
             f"{emulator.n_ticks} ticks")
         timeouts_said = [0]
 
@@ -385,17 +400,20 @@ def cmd_plant(args: argparse.Namespace) -> int:
         stop()
     if rep.ended_by == "peer_limit":  # no landing to judge: the run did not end
         if folder:
-            folder.write(lambda staging: report.write_plant_run(None, emulator.log[: rep.ticks], rep.as_dict(), staging))
+            folder.write(lambda staging: report.write_plant_run(None, emulator.log[: rep.ticks], rep.as_dict(), staging,
+                                                                **files))
         say(f"plant: {rep.ticks} ticks, {rep.commands} commands; no command for {emulator.settings.peer_limit_s:g} s "
-            f"(--peer-limit): zero torque, no verdict")
+            f"(--peer-limit): zero torque{' on every leg' if tripod else ''}, no verdict")
         return EXIT_PEER_LOST
     landing = emulator.landing()
     if folder:
-        folder.write(lambda staging: report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), staging))
+        folder.write(lambda staging: report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), staging,
+                                                            **files))
     say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
         f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
     if rep.ended_by == "diverged":
-        say(f"plant: {diverged_message(sc, landing.summary['diverged_at_s'])}")
+        say(f"plant: {diverged_message(sc, landing.summary['diverged_at_s'])}" if not tripod else
+            f"plant: the integration diverged at {landing.summary['diverged_at_s']:.3f} s: not a landing")
         return EXIT_FAULT
     if (code := signal_exit(stopping)) is not None:
         say(f"plant: stopped by {signal.Signals(stopping[0]).name} at tick {rep.ticks} of {emulator.n_ticks}: "

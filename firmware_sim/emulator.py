@@ -79,105 +79,144 @@ class PlantReport:
     mode: str = "lockstep"
     ended_by: str = "running"        # end, stop, peer_limit, diverged
     diverged_at_tick: int | None = None
+    legs: list = field(default_factory=list)  # a tripod: each leg's (bus's) commands, timeouts, rejections
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
+        if not self.legs:
+            del out["legs"]
         out["rejected"] = self.rejected.by_frame()
         out["rejected_by_reason"] = self.rejected.by_reason()
         return out
 
 
-class PlantEmulator:
-    def __init__(self, sc: LoadedScenario, io, protocol: Protocol, settings: PlantSettings = PlantSettings()):
-        self.sc = sc
+def send_state_frames(io, bus: int, codecs, m, counter: int, silent, lockstep: bool) -> None:
+    """One leg's sensor frames of a tick on its bus from a sample m = [q1, q2, dq1, dq2, f_imp, f_f],
+    one alive counter for the three; a silent input's frame is left out (real time) or sent with
+    a broken CRC (lockstep, so that the node's tick still closes)."""
+    values = ((m[0], m[2]), (m[1], m[3]), (m[4], m[5]))  # (q1, dq1), (q2, dq2), (f_imp, f_f)
+    for codec, v, quiet in zip(codecs, values, silent):
+        frame = codec.encode(codec.saturate(v), counter)
+        if quiet:
+            if not lockstep:
+                continue
+            frame = bytes((frame[0] ^ 0xFF,)) + frame[1:]
+        io.send_on(bus, codec.frame_id, frame)
+
+
+class CommandHold:
+    """One leg's torque command as the plant's motor driver takes it: the newest valid
+    TorqueCommand; after a rejected or missing one, the last valid command held for at most the
+    stale budget, then zero torque (as a motor driver's watchdog would)."""
+
+    def __init__(self, codec, stale_budget_ticks: int, rejected: RejectionCounts, lost: dict):
+        self.stale_budget_ticks = stale_budget_ticks
+        self.acceptance = Acceptance(codec, rejected, lost, max_delta=stale_budget_ticks + 1)
+        self.newest: tuple[float, ...] | None = None  # the newest valid command's values, not yet applied
+        self.held = (0.0, 0.0)                        # the last valid command applied
+        self.status_bits = (0.0, 0.0, 0.0, 0.0)       # its status bits (lander.dbc's order)
+        self.since_valid: int | None = None           # ticks since a valid command was applied
+        self.timed_out = False
+        self.timeouts = 0                             # transitions into zero torque
+        self.commands = 0                             # valid commands taken
+
+    def take(self, data: bytes) -> None:
+        values = self.acceptance.accept(data)
+        if values is not None:
+            self.newest = values
+            self.commands += 1
+
+    def for_tick(self) -> tuple[float, float]:
+        """The newest valid command; else the last one for at most the stale budget; else zero."""
+        if self.newest is not None:
+            self.held, self.status_bits = (self.newest[0], self.newest[1]), tuple(self.newest[2:])
+            self.newest, self.since_valid = None, 0
+        elif self.since_valid is not None:
+            self.since_valid += 1
+        holding = self.since_valid is not None and self.since_valid <= self.stale_budget_ticks
+        if not holding and self.since_valid is not None and not self.timed_out:
+            self.timed_out = True
+            self.timeouts += 1
+        if holding:
+            self.timed_out = False
+        return self.held if holding else (0.0, 0.0)
+
+
+class BusPlant:
+    """What every plant emulator does on its buses (one leg on bus 0, or a tripod's leg i on bus i),
+    whatever its plant: command holds, the PlantStatus heartbeat, the lockstep and real-time
+    drivers. A subclass gives ``publish_state`` (this tick's sensor frames) and ``advance`` (log
+    this tick's row with the torques, advance one tick; False once diverged), and sets n_ticks.
+    ``io``: a FrameIO (one bus) or a MultiFrameIO: ``send_on`` and ``recv_any`` either way."""
+
+    legs = 1
+    n_ticks: int
+
+    def __init__(self, lander: config.LanderConfig, io, protocol: Protocol, settings: PlantSettings, budget: int):
         self.io = io
         self.protocol = protocol
         self.settings = settings
-        self.stale_budget_ticks = settings.budget(sc)
-        self.plant = Plant.released(sc)
-        self.sensors = Sensors(sc.scenario.sensors)
-        self._codecs = [protocol[n] for n in STATE_FRAMES]
+        self.stale_budget_ticks = budget
         self._command = protocol[COMMAND]
         self._status = protocol["PlantStatus"]
-        self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
-        self.log = allocate_log(sc)
-        self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
+        self._status_buses = [b for b in protocol["PlantStatus"].buses if b < self.legs]
         self.report = PlantReport()
-        self._commands = Acceptance(self._command, self.report.rejected, self.report.lost,
-                                    max_delta=self.stale_budget_ticks + 1)
+        self._holds = [CommandHold(self._command, budget, self.report.rejected if self.legs == 1
+                                   else RejectionCounts(self.report.rejected), self.report.lost if self.legs == 1 else {})
+                       for _ in range(self.legs)]
         self._counter = 0
         self._status_counter = 0
-        self._newest: tuple[float, float] | None = None  # the newest valid command not yet applied
-        self._held = (0.0, 0.0)                          # the last valid command applied
-        self._since_valid: int | None = None             # ticks since a valid command was applied
-        self.tau = (0.0, 0.0)                            # the torque applied at the last tick
+        self.tau: tuple[float, ...] = (0.0,) * (2 * self.legs)  # the torques applied at the last tick
         self.last_heard_ns: int | None = None            # the last TorqueCommand frame, valid or not
-        self.timed_out = False
+
+    @property
+    def timed_out(self) -> bool:
+        """Whether some leg's command has timed out (its torque is zero)."""
+        return any(h.timed_out for h in self._holds)
 
     # ------------------------------------------------------------------ frames
-    def publish_state(self, lockstep: bool) -> None:
-        """The sensor frames of the current tick, one alive counter for the three; a silent
-        input's frame is left out (real time) or sent with a broken CRC (lockstep)."""
-        m = self.sensors.sample(self.plant.sensor_truth())
-        values = ((m[0], m[2]), (m[1], m[3]), (m[4], m[5]))  # (q1, dq1), (q2, dq2), (f_imp, f_f)
-        for i, (codec, v) in enumerate(zip(self._codecs, values)):
-            frame = codec.encode(codec.saturate(v), self._counter)
-            if self.sensors.silent(i, self.report.ticks):
-                if not lockstep:
-                    continue
-                frame = bytes((frame[0] ^ 0xFF,)) + frame[1:]
-            self.io.send(codec.frame_id, frame)
-
     def publish_status(self, lockstep: bool, end_of_run: bool = False) -> None:
         rejected = min(self.report.rejected.total, 65535)
         frame = self._status.encode((1 if lockstep else 0, 1 if self.timed_out else 0, self.report.ticks % (1 << 32),
                                      rejected, 1 if end_of_run else 0,
                                      1 if self.report.diverged_at_tick is not None else 0), self._status_counter)
         self._status_counter = (self._status_counter + 1) % e2e.COUNTER_MODULO
-        self.io.send(self._status.frame_id, frame)
+        for bus in self._status_buses:
+            self.io.send_on(bus, self._status.frame_id, frame)
 
-    def take_command(self, frame) -> bool:
-        """A TorqueCommand frame, valid or not (in lockstep it closes the tick); a valid one
-        becomes the newest command. Returns True if it was a TorqueCommand frame."""
+    def take_command(self, frame, bus: int = 0) -> bool:
+        """A TorqueCommand frame on ``bus``, valid or not (in lockstep it closes that bus's part of the
+        tick); a valid one becomes that leg's newest command. Returns True if it was a TorqueCommand frame."""
         if frame.frame_id != self._command.frame_id:
+            self.heard(frame, bus)
             return False
         self.last_heard_ns = monotonic_ns()
-        values = self._commands.accept(frame.data)
-        if values is not None:
-            self._newest = (values[0], values[1])
-            self.report.commands += 1
+        self._holds[bus].take(frame.data)
+        self.report.commands = sum(h.commands for h in self._holds)
         return True
 
-    def _command_for_tick(self) -> tuple[float, float]:
-        """The newest valid command; else the last one for at most the stale budget; else zero."""
-        if self._newest is not None:
-            self._held, self._newest, self._since_valid = self._newest, None, 0
-        elif self._since_valid is not None:
-            self._since_valid += 1
-        holding = self._since_valid is not None and self._since_valid <= self.stale_budget_ticks
-        if not holding and self._since_valid is not None and not self.timed_out:
-            self.timed_out = True
-            self.report.command_timeouts += 1
-        if holding:
-            self.timed_out = False
-        return self._held if holding else (0.0, 0.0)
+    def heard(self, frame, bus: int) -> None:
+        """Another of the node's frames (a tripod logs its ControllerStatus)."""
 
     # ------------------------------------------------------------------ one tick
     def step(self) -> bool:
-        """Log this tick's row with its command, update the metrics, advance one tick. Returns
-        False once the state has diverged (the run ends)."""
+        """Each leg's command for this tick, then ``advance``. Returns False once the state has diverged."""
         k = self.report.ticks
-        self.tau = self._command_for_tick()
-        row = self.log[k]
-        self.plant.log_row(self.tau[0], self.tau[1], row)
-        self.metrics.update(row)
-        self.plant.advance(*self.tau)
+        taus = [h.for_tick() for h in self._holds]
+        self.tau = tuple(v for tau in taus for v in tau)
+        self.report.command_timeouts = sum(h.timeouts for h in self._holds)
+        ok = self.advance(k)
         self.report.ticks = k + 1
         self._counter = (self._counter + 1) % e2e.COUNTER_MODULO
-        if not self.plant.state_valid():
+        if not ok:
             self.report.diverged_at_tick = k + 1
-            return False
-        return True
+        return ok
+
+    def publish_state(self, lockstep: bool) -> None:
+        raise NotImplementedError
+
+    def advance(self, tick: int) -> bool:
+        raise NotImplementedError
 
     def _peer_lost(self, now_ns: int) -> bool:
         return self.last_heard_ns is not None and now_ns - self.last_heard_ns > self.settings.peer_limit_s * 1e9
@@ -185,35 +224,50 @@ class PlantEmulator:
     def _finish(self, lockstep: bool, ended_by: str) -> PlantReport:
         self.report.ended_by = ended_by
         if ended_by == "peer_limit":
-            self.tau = (0.0, 0.0)
+            self.tau = (0.0,) * (2 * self.legs)
         if ended_by in ("end", "diverged"):
             self.publish_status(lockstep, end_of_run=True)
-        self.report.zero_torque_at_end = self.tau == (0.0, 0.0)
+        self.report.zero_torque_at_end = not any(self.tau)
+        if self.legs > 1:
+            self.report.legs = [{"bus": bus, "commands": h.commands, "command_timeouts": h.timeouts,
+                                 "rejected": h.acceptance.rejected.by_frame(), "lost": dict(h.acceptance.lost),
+                                 "zero_torque_at_end": not any(self.tau[2 * bus:2 * bus + 2])}
+                                for bus, h in enumerate(self._holds)]
         return self.report
 
     # ------------------------------------------------------------------ drivers
     def run_lockstep(self, stop=lambda: False, poll_s: float = 0.2) -> PlantReport:
-        """One tick per TorqueCommand frame. The first tick is published once the node says it is
-        here (its ControllerStatus), so that it is published once, to a node that listens."""
+        """One tick once a TorqueCommand frame has arrived on every bus, valid or not. The first tick
+        is published once the node says it is here (its ControllerStatus, on any bus), so that it is
+        published once, to a node that listens."""
         self.report.mode = "lockstep"
         node_status_id = self.protocol["ControllerStatus"].frame_id
         started = False
+        arrived: set[int] = set()
         while self.report.ticks < self.n_ticks:
             if stop():
                 return self._finish(True, "stop")
-            frame = self.io.recv(poll_s)
-            if frame is not None and not started and frame.frame_id == node_status_id:
-                started = True
-                self.publish_state(True)
-                continue
-            if frame is not None and started and self.take_command(frame):
-                if not self.step():
-                    return self._finish(True, "diverged")
-                if self.report.ticks < self.n_ticks:
-                    self.publish_state(True)
-                if self.report.ticks % STATUS_EVERY_TICKS == 0:
-                    self.publish_status(True)
-                continue
+            got = self.io.recv_any(poll_s)
+            if got is not None:
+                bus, frame = got
+                if not started:
+                    if frame.frame_id == node_status_id:
+                        started = True
+                        self.heard(frame, bus)
+                        self.publish_state(True)
+                    continue
+                if self.take_command(frame, bus):
+                    arrived.add(bus)
+                    if len(arrived) < self.legs:
+                        continue
+                    arrived.clear()
+                    if not self.step():
+                        return self._finish(True, "diverged")
+                    if self.report.ticks < self.n_ticks:
+                        self.publish_state(True)
+                    if self.report.ticks % STATUS_EVERY_TICKS == 0:
+                        self.publish_status(True)
+                    continue
             if self._peer_lost(monotonic_ns()):
                 return self._finish(True, "peer_limit")
         return self._finish(True, "end")
@@ -230,8 +284,8 @@ class PlantEmulator:
         while self.report.ticks < self.n_ticks:
             if stop():
                 return self._finish(False, "stop")
-            while (frame := self.io.recv(0.0)) is not None:
-                self.take_command(frame)
+            while (got := self.io.recv_any(0.0)) is not None:
+                self.take_command(got[1], got[0])
             now = monotonic_ns()
             if self._peer_lost(now):
                 return self._finish(False, "peer_limit")
@@ -247,6 +301,35 @@ class PlantEmulator:
                 next_status += STATUS_EVERY_TICKS * period
             sleep_until_ns(t0 + self.report.ticks * period)
         return self._finish(False, "end")
+
+
+class PlantEmulator(BusPlant):
+    """The single leg's plant (firmware_sim/plant.py) behind one bus."""
+
+    def __init__(self, sc: LoadedScenario, io, protocol: Protocol, settings: PlantSettings = PlantSettings()):
+        super().__init__(sc.lander, io, protocol, settings, settings.budget(sc))
+        self.sc = sc
+        self.plant = Plant.released(sc)
+        self.sensors = Sensors(sc.scenario.sensors)
+        self._codecs = [protocol[n] for n in STATE_FRAMES]
+        self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
+        self.log = allocate_log(sc)
+        self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
+
+    def publish_state(self, lockstep: bool) -> None:
+        """The sensor frames of the current tick, one alive counter for the three; a silent
+        input's frame is left out (real time) or sent with a broken CRC (lockstep)."""
+        m = self.sensors.sample(self.plant.sensor_truth())
+        send_state_frames(self.io, 0, self._codecs, m, self._counter,
+                          [self.sensors.silent(i, self.report.ticks) for i in range(len(self._codecs))], lockstep)
+
+    def advance(self, tick: int) -> bool:
+        """Log this tick's row with its command, update the metrics, advance one tick."""
+        row = self.log[tick]
+        self.plant.log_row(self.tau[0], self.tau[1], row)
+        self.metrics.update(row)
+        self.plant.advance(*self.tau)
+        return self.plant.state_valid()
 
     def landing(self) -> Landing:
         """The run so far as a Landing (series and summary), like ``simulate``'s."""

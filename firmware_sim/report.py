@@ -95,14 +95,16 @@ def write_all(landing: Landing, outdir: pathlib.Path, figures: bool = True) -> d
     return out
 
 
-def write_plant_run(landing: Landing | None, log: np.ndarray, plant_report: dict, outdir: pathlib.Path) -> None:
+def write_plant_run(landing: Landing | None, log: np.ndarray, plant_report: dict, outdir: pathlib.Path,
+                    integer_columns=INTEGER_COLUMNS) -> None:
     """A plant emulator's run: log.npy (the exact rows, for comparisons), plant.json (the
     emulator's report and the landing's summary) and series.csv; without a landing (a run the
-    node abandoned) no series and a null summary: no verdict."""
+    node abandoned) no series and a null summary: no verdict. integer_columns: the series'
+    (a tripod's are tripod_landing.INTEGER_COLUMNS)."""
     outdir.mkdir(parents=True, exist_ok=True)
     np.save(outdir / "log.npy", log)
     if landing is not None:
-        write_series_csv(landing, outdir / "series.csv")
+        write_series_csv(landing, outdir / "series.csv", integer_columns)
     summary = None if landing is None else {k: _json_value(v) for k, v in landing.summary.items()}
     out = {"plant": plant_report, "summary": summary}
     (outdir / "plant.json").write_text(json.dumps(out, indent=2, default=str) + "\n")

@@ -145,6 +145,10 @@ class TripodRun:
         self._state = ffi.new("lrt_tripod_sim_state *")
         lib.lrt_tripod_sim_init(self._cfg, self._state, list(r["position"]), list(r["attitude"]),
                                 list(r["velocity"]), list(r["rate"]), list(r["q"]))
+        self._meas = ffi.new(f"double[{LEGS}][6]")
+        self._tau = ffi.new("double[6]")
+        self._status = ffi.new("uint32_t[3]")
+        self._lifecycle = ffi.new("int32_t[7]")
 
     def run(self, n_ticks: int, log: np.ndarray | None = None) -> int:
         """Run up to n_ticks; log (n_ticks x N_COLUMNS, C-contiguous), if given, gets their rows."""
@@ -156,6 +160,29 @@ class TripodRun:
         ran = lib.lrt_tripod_sim_run(self._cfg, self._state, n_ticks, out)
         self.ticks += ran
         return ran
+
+    # The plant's side of a tick for a controller elsewhere (the plant emulator): sense, then apply.
+    def sense(self) -> list[tuple[float, ...]]:
+        """Each leg's sensor sample at this tick: [q1, q2, dq1, dq2, f_imp, f_f] (rad, rad/s, N)."""
+        lib.lrt_tripod_sim_sense(self._cfg, self._state, self._meas)
+        return [tuple(self._meas[i]) for i in range(LEGS)]
+
+    def body(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The body's attitude [w, x, y, z] (body to world) and rate (rad/s, body axes) now: what an IMU gives."""
+        p = self._state.plant
+        return tuple(p.attitude), tuple(p.rate)
+
+    def apply(self, tau: list[float], status: list[int], lifecycle: list[int], row: np.ndarray) -> bool:
+        """Log this tick's row with the commands tau (6, N m), each leg's law status and the
+        controller's lifecycle as heard ([lander, then each leg's lifecycle and fault]); update the
+        metrics; advance one tick. False once the state has diverged."""
+        self._tau[0:6] = tau
+        self._status[0:3] = status
+        self._lifecycle[0:7] = lifecycle
+        ok = lib.lrt_tripod_sim_apply(self._cfg, self._state, self._tau, self._status, self._lifecycle,
+                                      ffi.cast("double *", ffi.from_buffer(row)))
+        self.ticks += 1
+        return bool(ok)
 
     @property
     def stop(self) -> str:

@@ -186,9 +186,14 @@ class LoadedTripodScenario:
 
     def with_duration(self, duration_s: float) -> "LoadedTripodScenario":
         """A copy simulated for duration_s instead (validated again)."""
+        return self.with_overrides(f"{self.path} (--duration-s)", duration_s=duration_s)
+
+    def with_overrides(self, where: str | None = None, **changes) -> "LoadedTripodScenario":
+        """A copy with top-level keys changed (a dict merges into its section), validated again."""
         data = self.scenario.model_dump()
-        data["duration_s"] = duration_s
-        scenario = config.parse(TripodScenario, data, f"{self.path} (--duration-s)")
+        for key, value in changes.items():
+            data[key] = {**data[key], **value} if isinstance(value, dict) else value
+        scenario = config.parse(TripodScenario, data, where or f"{self.path} (overridden)")
         return dataclasses.replace(self, scenario=scenario)
 
     def joints(self) -> tuple[float, float]:

@@ -8,7 +8,9 @@ their ID through) and each transport fills two private hooks:
 - :class:`BusFrameIO`: ``BusABC.send``/``recv``, any interface;
 - :class:`SocketcanFrameIO`: the SocketCAN fast path, the bus's own raw socket and a
   precompiled ``struct`` (python-can's ``SocketcanBus`` exposes it), the hot path at 1 kHz;
-- :class:`ReplayFrameIO`: frames from a recording (any python-can reader), at their pace.
+- :class:`ReplayFrameIO`: frames from a recording (any python-can reader), at their pace;
+
+and :class:`MultiFrameIO` serves several buses at once (a tripod: leg i on bus i).
 
 Transports are context managers; recording uses python-can's writers (candump .log, .blf,
 .asc, ...: ``can.Logger`` picks by extension). Frames here are bytes: the codec
@@ -119,10 +121,23 @@ class FrameIO:
             timestamp=timestamp, arbitration_id=can_id, data=data, is_extended_id=bool(flags & EXTENDED),
             is_remote_frame=bool(flags & REMOTE), is_error_frame=bool(flags & ERROR)))
 
+    # One bus as bus 0 of the drivers' interface (MultiFrameIO is the same for several).
+    def recv_any(self, timeout: float | None) -> tuple[int, Frame] | None:
+        frame = self.recv(timeout)
+        return None if frame is None else (0, frame)
+
+    def send_on(self, bus: int, frame_id: int, data: bytes) -> None:
+        self.send(frame_id, data)
+
     def close(self) -> None:
         if self._logger is not None:
             self._logger.stop()
             self._logger = None
+        bus, self.owned_bus = self.owned_bus, None
+        if bus is not None:
+            bus.shutdown()
+
+    owned_bus: can.BusABC | None = None  # a bus this transport opened, shut down with it (open_frame_io)
 
     def __enter__(self):
         return self
@@ -180,6 +195,133 @@ class SocketcanFrameIO(FrameIO):
             flags = ((EXTENDED if can_id & _CAN_EFF_FLAG else 0) | (REMOTE if can_id & _CAN_RTR_FLAG else 0)
                      | (ERROR if can_id & _CAN_ERR_FLAG else 0))
         return can_id & 0x1FFFFFFF, data[:dlc], time.time(), flags
+
+
+class MultiFrameIO:
+    """Several buses as one transport (a tripod: leg i on bus i): ``recv_any`` gives (bus, frame)
+    from whichever bus has one, ``send_on`` sends on one. On SocketCAN (every bus's raw socket)
+    one ``poll`` waits on all the sockets at once; elsewhere each bus is polled in turn, waiting
+    with ``select`` where every bus has a file descriptor (python-can's ``fileno``) and in short
+    sleeps where not (the virtual bus). The buses are read round robin from the one after the
+    last that gave a frame, so that a busy bus does not starve the others. ``record``: one file
+    for every bus, each frame with its bus's channel."""
+
+    records_received = True
+
+    def __init__(self, ios: list[FrameIO], channels: list[str], record: str | None = None,
+                 buses: list[can.BusABC] = ()):
+        self.ios = ios
+        self.channels = channels
+        self._buses = list(buses)  # shut down on close (open_buses opened them)
+        self._logger = can.Logger(record) if record else None
+        self._next = 0
+        socks = [getattr(io, "sock", None) for io in ios]
+        self._poll = None
+        if all(isinstance(io, SocketcanFrameIO) for io in ios):
+            self._poll = select.poll()
+            for sock in socks:
+                self._poll.register(sock, select.POLLIN)
+        self._fds = None
+        if self._poll is None:
+            try:
+                self._fds = [io.bus.fileno() for io in ios]
+            except (AttributeError, NotImplementedError, OSError):
+                self._fds = None
+            if self._fds is not None and any(not isinstance(fd, int) or fd < 0 for fd in self._fds):
+                self._fds = None
+
+    def send_on(self, bus: int, frame_id: int, data: bytes) -> None:
+        self.ios[bus].send(frame_id, data)
+        if self._logger is not None:
+            self._record(bus, frame_id, data, time.time(), 0)
+
+    def _take(self) -> tuple[int, Frame] | None:
+        n = len(self.ios)
+        for k in range(n):
+            bus = (self._next + k) % n
+            frame = self.ios[bus].recv(0.0)
+            if frame is not None:
+                self._next = (bus + 1) % n
+                return bus, frame
+        return None
+
+    def recv_any(self, timeout: float | None) -> tuple[int, Frame] | None:
+        """The next frame on any bus within timeout s (None: wait; 0: do not), as (bus, frame)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            got = self._take()
+            if got is not None:
+                if self._logger is not None:
+                    bus, frame = got
+                    self._record(bus, frame.frame_id, frame.data, frame.timestamp, 0)
+                return got
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0.0:
+                return None
+            if self._poll is not None:
+                self._poll.poll(-1 if left is None else max(1, int(left * 1000)))
+            elif self._fds is not None:
+                select.select(self._fds, [], [], left)
+            else:
+                time.sleep(0.0002 if left is None else min(left, 0.0002))
+
+    def _record(self, bus: int, frame_id: int, data: bytes, timestamp: float, flags: int) -> None:
+        self._logger.on_message_received(can.Message(
+            timestamp=timestamp, arbitration_id=frame_id, data=data, is_extended_id=False,
+            channel=self.channels[bus]))
+
+    def close(self) -> None:
+        for io in self.ios:
+            io.close()
+        if self._logger is not None:
+            self._logger.stop()
+            self._logger = None
+        while self._buses:
+            self._buses.pop().shutdown()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_frame_io(interface: str, channel: str, bitrate: int | None = None, record: str | None = None,
+                  fast: bool = True, **kwargs) -> FrameIO:
+    """One bus opened (open_bus) and its fastest FrameIO, which shuts it down when closed."""
+    bus = open_bus(interface, channel, bitrate, **kwargs)
+    try:
+        io = frame_io(bus, record, fast)
+    except BaseException:
+        bus.shutdown()
+        raise
+    io.owned_bus = bus
+    return io
+
+
+UDP_MULTICAST_PORT = 43113  # python-can's default port for udp_multicast
+
+
+def open_buses(interface: str, channels: list[str], bitrate: int | None = None, record: str | None = None,
+               fast: bool = True, **kwargs) -> MultiFrameIO:
+    """Bus i on channels[i] (a tripod: leg i on bus i) as one MultiFrameIO, which shuts them down
+    when closed. On udp_multicast bus i uses port P + i (P: the port option, else python-can's
+    43113): a socket bound to a port hears every group joined on that port, so buses on one port
+    would hear each other. BusUnavailable if one cannot be opened (those opened are shut down)."""
+    if len(set(channels)) != len(channels):
+        raise BusUnavailable(f"--channels {','.join(channels)}: each bus needs its own channel")
+    buses: list[can.BusABC] = []
+    try:
+        for i, channel in enumerate(channels):
+            options = dict(kwargs)
+            if interface == "udp_multicast":
+                options["port"] = int(kwargs.get("port", UDP_MULTICAST_PORT)) + i
+            buses.append(open_bus(interface, channel, bitrate, **options))
+    except BaseException:
+        for bus in buses:
+            bus.shutdown()
+        raise
+    return MultiFrameIO([frame_io(bus, fast=fast) for bus in buses], list(channels), record, buses)
 
 
 def _flags(msg: can.Message) -> int:

@@ -160,6 +160,37 @@ def bus_option(text: str) -> tuple[str, object]:
     return key, value
 
 
+TRIPOD_LEGS = 3
+
+
+def channel_list(text: str) -> list[str]:
+    """argparse type of --channels: three comma-separated channels, each its own."""
+    channels = [c.strip() for c in text.split(",")]
+    if len(channels) != TRIPOD_LEGS or not all(channels):
+        raise argparse.ArgumentTypeError(f"{text!r} is not {TRIPOD_LEGS} channels separated by commas "
+                                         "(e.g. vcan0,vcan1,vcan2)")
+    if len(set(channels)) != len(channels):
+        raise argparse.ArgumentTypeError(f"{text!r} names a channel twice: each leg needs its own bus")
+    return channels
+
+
+def bus_where(args: argparse.Namespace) -> str:
+    """The bus or buses a process serves, as said when ready."""
+    if getattr(args, "channels", None):
+        return f"{args.interface} {','.join(args.channels)} (a tripod: leg i on bus i)"
+    return f"{args.interface} {args.channel}"
+
+
+def open_frame_io(args: argparse.Namespace, bitrate: int | None = None):
+    """The transport of the bus arguments: --channel's one bus (a FrameIO) or --channels' three (a
+    MultiFrameIO); either shuts its buses down when closed. BusUnavailable if one cannot be opened."""
+    from lander_rt import bus as canbus
+
+    opener = canbus.open_buses if args.channels else canbus.open_frame_io
+    return opener(args.interface, args.channels or args.channel, bitrate, record=args.record,
+                  fast=not args.generic_io, **bus_options(args))
+
+
 def bus_options(args: argparse.Namespace) -> dict:
     return dict(getattr(args, "bus_option", None) or [])
 
@@ -169,6 +200,10 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
                         "(processes on one machine, no kernel CAN), pcan, kvaser, ... (default socketcan)")
     parser.add_argument("--channel", default="vcan0", help="python-can channel: vcan0, can0, a multicast group "
                         "for udp_multicast (e.g. 239.74.163.2), ... (default vcan0)")
+    parser.add_argument("--channels", type=channel_list, default=None, metavar="CH0,CH1,CH2",
+                        help="a tripod: three buses, leg i on the i-th (vcan0,vcan1,vcan2; can0,can1,can2; for "
+                             "udp_multicast three groups, bus i on port P + i); replaces --channel (default: one "
+                             "bus, a single leg)")
     parser.add_argument("--bus-option", type=bus_option, action="append", metavar="KEY=VALUE",
                         help="a further argument of the python-can bus, e.g. port=43113 for udp_multicast "
                              "(repeatable; default: none)")
@@ -264,6 +299,9 @@ def register_node(sub) -> None:
                    help="the bus's bit rate, bit/s: the load check's, and the adapter's where python-can sets it "
                         "(SocketCAN: set with ip link) (default 1000000)")
     p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT (default: exit 3)")
+    p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod (--channels): "
+                   "what one leg's fault does to the others, instead of the lander file's "
+                   "tripod_lifecycle.leg_fault_policy (default: the lander file's)")
     p.set_defaults(func=cmd_node)
 
 
@@ -271,11 +309,17 @@ def _node_transitions_printer(node):
     """A stop condition that also prints each new lifecycle transition."""
     printed = [len(node.report.transitions)]
 
+    printed_legs = [0]
+
     def print_new() -> None:
         while len(node.report.transitions) > printed[0]:
             tick, state, fault = node.report.transitions[printed[0]]
             say(f"node: tick {tick}: {state} {fault}")
             printed[0] += 1
+        while len(node.report.leg_transitions) > printed_legs[0]:
+            tick, leg, state, fault = node.report.leg_transitions[printed_legs[0]]
+            say(f"node: tick {tick}: leg {leg} {state} {fault}")
+            printed_legs[0] += 1
 
     return print_new
 
@@ -292,8 +336,14 @@ def cmd_node(args: argparse.Namespace) -> int:
     protocol = default_protocol()
     check_bus_load(protocol, args.bitrate)
     check_outputs(args)
+    if args.channels and args.replay:
+        raise CommandError("--replay drives a single leg's node from one bus's recording; it does not go with "
+                           "--channels")
+    if args.leg_fault_policy and not args.channels:
+        raise CommandError("--leg-fault-policy is a tripod's: give the three buses with --channels")
     node = ControllerNode(Controller(config.load_lander(args.lander), config.load_gains(args.gains)), protocol,
-                          settings_from(NodeSettings, args), armed=args.arm)
+                          settings_from(NodeSettings, args), armed=args.arm,
+                          legs=TRIPOD_LEGS if args.channels else 1, policy=args.leg_fault_policy)
     stopping = stop_on_signals()
     print_new = _node_transitions_printer(node)
 
@@ -301,35 +351,41 @@ def cmd_node(args: argparse.Namespace) -> int:
         print_new()
         return bool(stopping) or (args.replay is not None and io.exhausted)
 
-    bus = None if args.replay else canbus.open_bus(args.interface, args.channel, bitrate=args.bitrate,
-                                                   **bus_options(args))
     io = (canbus.ReplayFrameIO(str(args.replay), record=args.record) if args.replay
-          else canbus.frame_io(bus, record=args.record, fast=not args.generic_io))
+          else open_frame_io(args, args.bitrate))
     for warning in getattr(io, "warnings", ()):
         say(f"node: replay {args.replay}: {warning}")
     if not args.lockstep and not args.no_rt:  # once the bus or the recording is open: a failure there asks nothing
         node.report.realtime_notes = request_realtime()
         for note in node.report.realtime_notes:
             say(f"node: {note}")
-    where = f"replay {args.replay}" if args.replay else f"{args.interface} {args.channel}"
+    where = f"replay {args.replay}" if args.replay else bus_where(args)
+    policy = f", leg fault policy {node.supervisor.policy.leg_fault_policy}" if args.channels else ""
     say(f"node: ready on {where} ({'lockstep' if args.lockstep else 'real time'}, "
-        f"{'armed' if args.arm else 'not armed'})")
+        f"{'armed' if args.arm else 'not armed'}{policy})")
     try:
-        with io:
-            if args.lockstep:
-                report = run_lockstep(node, io, args.ticks if args.ticks is not None else 10**12, stop=stop)
-            else:
-                report = run_realtime(node, io, args.ticks, stop=stop)
-            print_new()
+        if args.lockstep:
+            report = run_lockstep(node, io, args.ticks if args.ticks is not None else 10**12, stop=stop)
+        else:
+            report = run_realtime(node, io, args.ticks, stop=stop)
+        print_new()
     finally:
-        if bus is not None:
-            bus.shutdown()
+        io.close()
     result = {**report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
+    if args.channels:
+        result["leg_fault_policy"] = node.supervisor.policy.leg_fault_policy
+        for leg in result["legs"]:
+            leg.update(channel=args.channels[leg["bus"]], final_state=node.supervisor.leg_lifecycle(leg["bus"]).name,
+                       final_fault=node.supervisor.leg_fault(leg["bus"]).name)
     if args.stats:
         write_atomically(args.stats, json.dumps(result, indent=2) + "\n")
     timing = report.timing or {}
     say(f"node: {report.ticks} ticks, {timing.get('misses', 0)} missed, final {node.state.name} "
         f"{node.fault.name}, rejected {report.rejected.by_reason() or 'none'}, ended by {report.ended_by}")
+    for leg in report.legs:
+        bus = leg["bus"]
+        say(f"node: leg {bus} on {args.channels[bus]}: {node.supervisor.leg_lifecycle(bus).name} "
+            f"{node.supervisor.leg_fault(bus).name}, rejected {leg['rejected_by_reason'] or 'none'}")
     if node.peer_diverged:
         say("node: the plant reported that its state diverged (PlantStatus Diverged): the run is not a landing")
     if report.ended_by == "peer_limit":

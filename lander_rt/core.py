@@ -32,6 +32,7 @@ __all__ = [
     "Fault",
     "Request",
     "Supervisor",
+    "TripodLifecycle",
     "gains_crc32",
     "leg_struct_values",
     "supervisor_struct_values",
@@ -349,6 +350,71 @@ class Supervisor:
         i.requests = requests
         lib.lrt_supervisor_step(self._cfg, self._ctl, self._state, i, self._tau_law, self._tau)
         return self._tau[0], self._tau[1]
+
+
+class TripodLifecycle:
+    """The lander's lifecycle over a tripod's three legs (lrt_tripod_lifecycle_step), stepped once per
+    tick after the three laws: the legs arm together, and one leg's fault does to the others what
+    ``policy.leg_fault_policy`` says (isolate or all). The three legs share one controller
+    configuration (they are alike)."""
+
+    legs = 3
+
+    def __init__(self, settings: SupervisorSettings, policy: TripodLifecycleSettings, controller: Controller,
+                 armed: bool = False):
+        self.settings = settings
+        self.policy = policy
+        self._leg_cfg = ffi.new("lrt_supervisor_config *", supervisor_struct_values(settings))
+        self._cfg = ffi.new("lrt_tripod_lifecycle_config *", tripod_lifecycle_struct_values(policy))
+        for code in (lib.lrt_supervisor_check(self._leg_cfg), lib.lrt_tripod_lifecycle_check(self._cfg)):
+            if code != lib.LRT_CONFIG_OK:
+                raise ConfigRejected(f"the C core rejected the {_CONFIG_ERRORS.get(code, code)}")
+        self._ctl = controller._c
+        self._state = ffi.new("lrt_tripod_lifecycle_state *")
+        lib.lrt_tripod_lifecycle_init(self._state, int(armed))
+        self._in = ffi.new(f"lrt_supervisor_input[{self.legs}]")
+        self._tau_law = ffi.new(f"double[{2 * self.legs}]")
+        self._tau = ffi.new(f"double[{2 * self.legs}]")
+
+    @property
+    def lifecycle(self) -> Lifecycle:
+        """The lander's: INACTIVE, ACTIVE, DEGRADED or FAULT."""
+        return Lifecycle(self._state.lifecycle)
+
+    def leg_lifecycle(self, leg: int) -> Lifecycle:
+        return Lifecycle(self._state.leg[leg].lifecycle)
+
+    def leg_fault(self, leg: int) -> Fault:
+        return Fault(self._state.leg[leg].fault)
+
+    @property
+    def fault(self) -> Fault:
+        """The fault of the lowest-numbered leg in FAULT (NONE if none is)."""
+        return next((f for f in map(self.leg_fault, range(self.legs)) if f != Fault.NONE), Fault.NONE)
+
+    def commanding(self, leg: int) -> bool:
+        """Whether the leg's law torque is commanded (its own lifecycle ACTIVE, and no ALL latch)."""
+        return self._state.leg[leg].lifecycle == lib.LRT_LIFECYCLE_ACTIVE and not self._state.all_latched
+
+    def step(self, laws: Sequence[TorqueResult | None], qs: Sequence[tuple[float, float]],
+             ages: Sequence[Sequence[int]], peer_alive: Sequence[bool], requests: int = 0) -> tuple[float, ...]:
+        """One tick: each leg's law (None: an input has had no valid sample yet), joint angles (rad),
+        input ages (ticks) and peer liveness, and the lander's requests. Returns the six commands
+        [hip 0, knee 0, hip 1, knee 1, hip 2, knee 2] (N m)."""
+        for n, (law, q, age, alive) in enumerate(zip(laws, qs, ages, peer_alive)):
+            i = self._in[n]
+            if law is None:
+                i.law_evaluated, i.status = 0, 0
+                self._tau_law[2 * n] = self._tau_law[2 * n + 1] = 0.0
+            else:
+                i.law_evaluated, i.status = 1, law.status
+                self._tau_law[2 * n], self._tau_law[2 * n + 1] = law.tau_hip, law.tau_knee
+            i.q[0], i.q[1] = q
+            i.input_age[0], i.input_age[1], i.input_age[2] = age
+            i.peer_alive = 1 if alive else 0
+        lib.lrt_tripod_lifecycle_step(self._cfg, self._leg_cfg, self._ctl, self._state, self._in, requests,
+                                      self._tau_law, self._tau)
+        return tuple(self._tau[0:2 * self.legs])
 
 
 def tripod_lifecycle_struct_values(settings: TripodLifecycleSettings) -> dict:

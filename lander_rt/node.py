@@ -1,34 +1,40 @@
-"""The controller node of one leg: frames in, the core's law and supervisor, a command out.
+"""The controller node: frames in, the core's law and lifecycle, commands out, for one leg on one
+bus or a tripod's three legs on three buses (leg i on bus i: the bus is the leg's address).
 
-Each tick the node takes the newest valid state frames (hip, knee, foot force; accepted by the
-one rule of ``lander_rt.protocol.acceptance``), runs the core's impedance law and then its
-supervisor step (``lrt_supervisor_step``, the same C function the lockstep simulation runs), and
-sends the command that step decides: the law's torque when ACTIVE, zero torque when INACTIVE
-or in FAULT (docs/supervisor.md). The frame carries the law's status bits of the tick; the
-ControllerStatus heartbeat their union since the last one.
+Each tick the node takes the newest valid state frames of each leg (hip, knee, foot force;
+accepted by the one rule of ``lander_rt.protocol.acceptance``), runs the core's impedance law
+for each, then the lifecycle step (``lrt_supervisor_step`` for one leg, ``lrt_tripod_lifecycle_step``
+over three: the same C functions the lockstep simulations run), and sends on each bus the
+command that step decides: the law's torque while that leg is commanded, zero torque when
+INACTIVE or in FAULT (docs/supervisor.md). The frame carries the law's status bits of the tick;
+the ControllerStatus heartbeat on each bus the lander's lifecycle, that leg's fault, and the
+union of that leg's status bits since the last one. NodeCommand is accepted on any bus and acts
+on the whole lander; the IMU frames (bus 0) are checked and kept, not used by the law.
 
-The node feeds the supervisor the age of each input in ticks (since its last valid frame), the
+The node feeds the lifecycle the age of each input in ticks (since its last valid frame), the
 arm/disarm/reset requests of NodeCommand frames, and whether the peer is alive: in real time,
-a valid frame within ``watchdog_s``; in lockstep the peer is alive until it has been silent for
-``peer_limit_s``. Either way a silence of ``peer_limit_s`` ends the run (exit code 4 on the
-command line), and so does the plant's EndOfRun.
+a valid state frame on that leg's bus within ``watchdog_s``; in lockstep the peer is alive until
+it has been silent for ``peer_limit_s``. Either way a silence of ``peer_limit_s`` ends the run
+(exit code 4 on the command line), and so does the plant's EndOfRun.
 
 Two drivers: ``run_realtime`` at a fixed 1 kHz on absolute deadlines, and ``run_lockstep``,
-where a tick is closed by the arrival of one frame of each state kind, valid or not, and
-never by a timeout, so that no wall clock changes what is computed.
+where a tick is closed by the arrival of one frame of each state kind on every bus, valid or
+not, and never by a timeout, so that no wall clock changes what is computed.
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from lander_rt import config
 from lander_rt.config import setting
-from lander_rt.core import Controller, Fault, Lifecycle, Request, Status, Supervisor, TorqueResult
+from lander_rt.core import Controller, Fault, Lifecycle, Request, Status, Supervisor, TorqueResult, TripodLifecycle
 from lander_rt.loop import PERIOD_S, STATS_CAPACITY, STATUS_EVERY_TICKS, PeriodicLoop, TimingStats, monotonic_ns
 from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance
-from lander_rt.protocol.codec import STATE_FRAMES, Protocol
+from lander_rt.protocol.codec import IMU_FRAMES, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import UNKNOWN_FRAME, Rejection, RejectionCounts
 
 # NodeCommand.Request values (lander.dbc) and the supervisor's request bits.
@@ -38,6 +44,7 @@ COMMAND_STATUS_BITS = (Status.TORQUE_SATURATED, Status.NEAR_SINGULAR, Status.JOI
                        Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT)
 MAX_WAIT_S = 3600.0  # the longest watchdog or peer limit accepted
 MAX_AGE_TICKS = 2**30  # an input's age, capped (the supervisor's int32; any age past the budget is stale)
+AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (the newest)
 
 
 @dataclass(frozen=True)
@@ -86,6 +93,77 @@ class _Kind:
     seen: bool = False
 
 
+class FrameAges:
+    """Real time: how long before its tick's deadline each accepted state frame of one bus was
+    received, s (the newest AGES_CAPACITY kept; the count and the maximum over all)."""
+
+    def __init__(self, capacity: int = AGES_CAPACITY):
+        self._ages = np.zeros(capacity)
+        self.count = 0
+        self.max_s = 0.0
+
+    def record(self, age_s: float) -> None:
+        self._ages[self.count % len(self._ages)] = age_s
+        self.count += 1
+        if age_s > self.max_s:
+            self.max_s = age_s
+
+    def summary(self) -> dict | None:
+        if self.count == 0:
+            return None
+        v = self._ages[: min(self.count, len(self._ages))] * 1e6
+        return {"frames": self.count, "p50_us": float(np.percentile(v, 50)), "p99_us": float(np.percentile(v, 99)),
+                "max_us": self.max_s * 1e6}
+
+
+class BusLink:
+    """One bus's side of the node: the state frames of the leg on it (the bus is the leg's
+    address), the NodeCommand and PlantStatus frames heard on it, and the node's frames out on it,
+    each kind with its own E2E alive counter. Rejections count here and in the node's totals."""
+
+    def __init__(self, protocol: Protocol, bus: int, stale_budget_ticks: int, rejected: RejectionCounts,
+                 lost: dict):
+        self.bus = bus
+        self.rejected = rejected
+        self.lost = lost
+        self.kinds = {name: _Kind(self._acceptance(protocol, name, stale_budget_ticks + 1)) for name in STATE_FRAMES}
+        self.requests = self._acceptance(protocol, "NodeCommand", e2e.COUNTER_MODULO - 1)
+        self.plant_status = self._acceptance(protocol, "PlantStatus", e2e.COUNTER_MODULO - 1)
+        self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
+                    if bus in protocol[name].buses}
+        self.imu_values: dict[str, tuple] = {}   # the newest valid IMU frames (logged, not used by the law)
+        self.ages = FrameAges()
+        self.law_status = 0
+        self.status_union = 0
+        self.command_counter = 0
+        self.status_counter = 0
+        self.peer_seen_ns: int | None = None
+
+    def _acceptance(self, protocol: Protocol, name: str, max_delta: int) -> Acceptance:
+        return Acceptance(protocol[name], self.rejected, self.lost, max_delta)
+
+    def input_ages(self, tick: int) -> list[int]:
+        """Each state input's age in ticks since its last valid frame (-1: none yet)."""
+        return [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in self.kinds.values()]
+
+    def law_inputs(self) -> tuple[float, ...] | None:
+        """(q1, dq1, q2, dq2, f_imp, f_f) of the newest valid frames; None until each kind has one."""
+        kinds = self.kinds.values()
+        if not all(k.seen for k in kinds):
+            return None
+        return tuple(v for k in kinds for v in k.values)
+
+    def restart(self) -> None:
+        for kind in self.kinds.values():
+            kind.acceptance.reset()
+            kind.seen = False
+        self.peer_seen_ns = monotonic_ns()
+
+    def report(self) -> dict:
+        return {"bus": self.bus, "rejected": self.rejected.by_frame(), "rejected_by_reason": self.rejected.by_reason(),
+                "lost": dict(self.lost), "state_frame_age": self.ages.summary()}
+
+
 @dataclass
 class NodeReport:
     """What a run leaves: lifecycle events, rejections, timing. Written to the run's log."""
@@ -99,9 +177,11 @@ class NodeReport:
     ended_by: str = "running"                         # ticks, stop, end_of_run, end_of_recording, peer_limit
     timing: dict | None = None
     realtime_notes: list = field(default_factory=list)
+    legs: list = field(default_factory=list)          # a tripod: each leg's (bus's) BusLink.report()
+    leg_transitions: list = field(default_factory=list)  # a tripod: (tick, leg, lifecycle name, fault name)
 
     def as_dict(self) -> dict:
-        return {
+        out = {
             "ticks": self.ticks,
             "commands_sent": self.commands_sent,
             "activation_tick": self.activation_tick,
@@ -113,38 +193,55 @@ class NodeReport:
             "timing": self.timing,
             "realtime_notes": self.realtime_notes,
         }
+        if self.legs:
+            out["legs"] = self.legs
+            out["leg_transitions"] = self.leg_transitions
+        return out
 
 
 class ControllerNode:
-    """The node's logic, without transport or clock: frames in, commands out."""
+    """The node's logic, without transport or clock: frames in, commands out.
+
+    ``legs=1``: one leg on one bus, its lifecycle ``lrt_supervisor_step``. ``legs=3``: a tripod,
+    leg i on bus i, the lander's lifecycle ``lrt_tripod_lifecycle_step`` over the three laws
+    (the lander file's ``tripod_lifecycle.leg_fault_policy`` unless ``policy`` is given).
+    """
 
     def __init__(self, controller: Controller, protocol: Protocol, settings: NodeSettings = NodeSettings(),
-                 armed: bool = False):
+                 armed: bool = False, legs: int = 1, policy: str | None = None):
+        if legs not in (1, TripodLifecycle.legs):
+            raise ValueError(f"legs = {legs!r}: a node serves one leg or a tripod's {TripodLifecycle.legs}")
         self.controller = controller
         self.protocol = protocol
         self.settings = settings
+        self.legs = legs
         supervision = settings.supervision(controller.lander)
         self.stale_budget_ticks = supervision.stale_budget_ticks
-        self.supervisor = Supervisor(supervision, controller, armed)
+        if legs == 1:
+            self.supervisor = Supervisor(supervision, controller, armed)
+        else:
+            lifecycle = controller.lander.tripod_lifecycle
+            if policy is not None:
+                lifecycle = config.parse(config.TripodLifecycleSettings, {**lifecycle.model_dump(),
+                                                                          "leg_fault_policy": policy},
+                                         "the node's --leg-fault-policy")
+            self.supervisor = TripodLifecycle(supervision, lifecycle, controller, armed)
         self.report = NodeReport()
-        self.kinds = {name: _Kind(self._acceptance(name, self.stale_budget_ticks + 1)) for name in STATE_FRAMES}
+        self.links = [BusLink(protocol, bus, self.stale_budget_ticks,
+                              self.report.rejected if legs == 1 else RejectionCounts(self.report.rejected),
+                              self.report.lost if legs == 1 else {}) for bus in range(legs)]
         self._state_ids = {protocol[name].frame_id: name for name in STATE_FRAMES}
         self._command_codec = protocol["TorqueCommand"]
         self._status_codec = protocol["ControllerStatus"]
         self._node_command_id = protocol["NodeCommand"].frame_id
         self._plant_status_id = protocol["PlantStatus"].frame_id
-        self._requests = self._acceptance("NodeCommand", e2e.COUNTER_MODULO - 1)
-        self._plant_status = self._acceptance("PlantStatus", e2e.COUNTER_MODULO - 1)
+        self._imu_ids = {protocol[name].frame_id: name for name in IMU_FRAMES}
         self._plant_status_fields = [s.name for s in protocol["PlantStatus"].signals]
         self._pending = Request.NONE
-        self._law_status = 0
-        self._status_union = 0
-        self._command_counter = 0
-        self._status_counter = 0
-        self.peer_seen_ns: int | None = None
         self.peer_ended = False       # the plant's PlantStatus said EndOfRun
         self.peer_diverged = False    # ... and Diverged
         self.report.transitions.append((0, self.state.name, self.fault.name))
+        self._leg_states = [self._leg_state(i) for i in range(legs)]
 
     @property
     def state(self) -> Lifecycle:
@@ -154,112 +251,181 @@ class ControllerNode:
     def fault(self) -> Fault:
         return self.supervisor.fault
 
-    def _acceptance(self, name: str, max_delta: int) -> Acceptance:
-        return Acceptance(self.protocol[name], self.report.rejected, self.report.lost, max_delta)
+    @property
+    def kinds(self) -> dict:
+        """The single leg's state kinds (its one bus's)."""
+        return self.links[0].kinds
+
+    @property
+    def peer_seen_ns(self) -> int | None:
+        """The last valid state frame on any bus (monotonic ns), None before the first."""
+        seen = [link.peer_seen_ns for link in self.links if link.peer_seen_ns is not None]
+        return max(seen) if seen else None
+
+    def _leg_state(self, leg: int) -> tuple[Lifecycle, Fault]:
+        if self.legs == 1:
+            return self.state, self.fault
+        return self.supervisor.leg_lifecycle(leg), self.supervisor.leg_fault(leg)
 
     # ------------------------------------------------------------------ frames in
     def ingest(self, frame_id: int, data: bytes, tick: int, rx_wall_s: float | None = None,
-               deadline_wall_s: float | None = None) -> str | None:
-        """Take one received frame at node tick ``tick``. Returns the state kind updated, or None.
+               deadline_wall_s: float | None = None, bus: int = 0) -> str | None:
+        """Take one frame received on ``bus`` at node tick ``tick``. Returns the state kind updated, or None.
 
         In real time, a frame received longer than the stale budget before the tick's
         deadline (rx_wall_s against deadline_wall_s) is late: rejected, never acted on.
         """
+        link = self.links[bus]
         name = self._state_ids.get(frame_id)
         if name is None:
             if frame_id == self._node_command_id:
-                values = self._requests.accept(data)
+                values = link.requests.accept(data)
                 if values is not None:
                     self.request(NODE_COMMAND_REQUESTS[int(values[0])])
             elif frame_id == self._plant_status_id:
-                values = self._plant_status.accept(data)
+                values = link.plant_status.accept(data)
                 if values is not None:
                     status = dict(zip(self._plant_status_fields, values))
                     self.peer_ended = self.peer_ended or bool(status["EndOfRun"])
                     self.peer_diverged = self.peer_diverged or bool(status["Diverged"])
+            elif frame_id in self._imu_ids:
+                imu = link.imu.get(self._imu_ids[frame_id])
+                if imu is None:  # an IMU frame on a bus the DBC does not put it on
+                    link.rejected.count(self._imu_ids[frame_id], Rejection.UNKNOWN_ID)
+                elif (values := imu.accept(data)) is not None:
+                    link.imu_values[self._imu_ids[frame_id]] = values
             elif frame_id not in self.protocol.by_id or frame_id < 0:
-                self.report.rejected.count(UNKNOWN_FRAME, Rejection.UNKNOWN_ID)
+                link.rejected.count(UNKNOWN_FRAME, Rejection.UNKNOWN_ID)
             return None
-        late = (rx_wall_s is not None and deadline_wall_s is not None
-                and deadline_wall_s - rx_wall_s > self.stale_budget_ticks * self.settings.period_s)
-        kind = self.kinds[name]
+        age_s = None if rx_wall_s is None or deadline_wall_s is None else deadline_wall_s - rx_wall_s
+        late = age_s is not None and age_s > self.stale_budget_ticks * self.settings.period_s
+        kind = link.kinds[name]
         values = kind.acceptance.accept(data, late)
         if values is None:
             return None
         kind.values = values
         kind.fresh_tick = tick
         kind.seen = True
-        self.peer_seen_ns = monotonic_ns()
+        link.peer_seen_ns = monotonic_ns()
+        if age_s is not None:
+            link.ages.record(age_s)
         return name
 
     def request(self, request: Request) -> None:
         """Arm, disarm, or reset a latched fault (to INACTIVE: arming is needed again); applied at
         the next update, in the order reset, disarm, arm. A reset of a latched fault restarts the
-        inputs at once: frames from here on start them afresh."""
+        inputs at once: frames from here on start them afresh. A tripod's requests are the lander's."""
         self._pending |= request
         if request & Request.RESET and self.state == Lifecycle.FAULT:
             self._restart_inputs()
 
     # ------------------------------------------------------------------ one tick
-    def update(self, tick: int, now_ns: int | None = None, peer_alive: bool | None = None) -> tuple[float, float]:
-        """The law and the supervisor for one tick: the torques (N m) the command frame will carry.
+    def update(self, tick: int, now_ns: int | None = None, peer_alive: bool | None = None) -> tuple[float, ...]:
+        """The laws and the lifecycle for one tick: the torques (N m) the command frames will carry,
+        (hip, knee) for one leg, (hip 0, knee 0, hip 1, ... knee 2) for a tripod.
 
-        ``peer_alive``: given by the lockstep driver; else the real-time watchdog decides.
+        ``peer_alive``: given by the lockstep driver; else each bus's real-time watchdog decides.
         """
-        kinds = [self.kinds[n] for n in STATE_FRAMES]
         if peer_alive is None:
             now_ns = monotonic_ns() if now_ns is None else now_ns
-            peer_alive = self.peer_seen_ns is None or now_ns - self.peer_seen_ns <= self.settings.watchdog_s * 1e9
-        law: TorqueResult | None = None
-        if all(k.seen for k in kinds):
-            (q1, dq1), (q2, dq2), (f_imp, f_f) = (k.values for k in kinds)
-            law = self.controller.torque(q1, q2, dq1, dq2, f_imp, f_f)
+            limit = self.settings.watchdog_s * 1e9
+            alive = [link.peer_seen_ns is None or now_ns - link.peer_seen_ns <= limit for link in self.links]
         else:
-            q1 = q2 = 0.0
-        ages = [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in kinds]
+            alive = [peer_alive] * self.legs
+        laws: list[TorqueResult | None] = []
+        qs = []
+        for link in self.links:
+            inputs = link.law_inputs()
+            if inputs is None:
+                laws.append(None)
+                qs.append((0.0, 0.0))
+                link.law_status = 0
+                continue
+            q1, dq1, q2, dq2, f_imp, f_f = inputs
+            law = self.controller.torque(q1, q2, dq1, dq2, f_imp, f_f)
+            laws.append(law)
+            qs.append((q1, q2))
+            link.law_status = law.status
+            link.status_union |= law.status
         before = (self.state, self.fault)
-        tau = self.supervisor.step(law, q1, q2, ages, peer_alive, int(self._pending))
+        if self.legs == 1:
+            tau = self.supervisor.step(laws[0], *qs[0], self.links[0].input_ages(tick), alive[0], int(self._pending))
+        else:
+            tau = self.supervisor.step(laws, qs, [link.input_ages(tick) for link in self.links], alive,
+                                       int(self._pending))
         self._pending = Request.NONE
-        self._law_status = law.status if law is not None else 0
-        self._status_union |= self._law_status
         self.report.ticks = tick + 1
         if (self.state, self.fault) != before:
             self.report.transitions.append((tick, self.state.name, self.fault.name))
             if self.state == Lifecycle.ACTIVE and self.report.activation_tick is None:
                 self.report.activation_tick = tick
+        if self.legs > 1:
+            for leg in range(self.legs):
+                now = self._leg_state(leg)
+                if now != self._leg_states[leg]:
+                    self._leg_states[leg] = now
+                    self.report.leg_transitions.append((tick, leg, now[0].name, now[1].name))
         return tau
 
     def _restart_inputs(self) -> None:
         """After a reset of a latched fault: every input starts afresh, and the peer's watchdog
         from now (a plant that stays silent is caught again)."""
-        for kind in self.kinds.values():
-            kind.acceptance.reset()
-            kind.seen = False
-        self.peer_seen_ns = monotonic_ns()
+        for link in self.links:
+            link.restart()
 
     # ------------------------------------------------------------------ frames out
-    def command_frame(self, tau: tuple[float, float]) -> bytes:
-        """The TorqueCommand frame with this tick's status bits; zero torque unless ACTIVE."""
-        if self.state != Lifecycle.ACTIVE:
-            tau = (0.0, 0.0)
+    def command_frame(self, tau: tuple[float, ...], bus: int = 0) -> bytes:
+        """The TorqueCommand frame of the leg on ``bus`` (tau: update()'s torques), with this tick's
+        status bits; zero torque unless that leg's law is commanded."""
+        link = self.links[bus]
+        commanded = self.state == Lifecycle.ACTIVE if self.legs == 1 else self.supervisor.commanding(bus)
+        leg_tau = (tau[2 * bus], tau[2 * bus + 1]) if commanded else (0.0, 0.0)
         codec = self._command_codec
-        bits = tuple(1.0 if self._law_status & b else 0.0 for b in COMMAND_STATUS_BITS)
-        frame = codec.encode(codec.saturate((*tau, *bits)), self._command_counter)
-        self._command_counter = (self._command_counter + 1) % e2e.COUNTER_MODULO
+        bits = tuple(1.0 if link.law_status & b else 0.0 for b in COMMAND_STATUS_BITS)
+        frame = codec.encode(codec.saturate((*leg_tau, *bits)), link.command_counter)
+        link.command_counter = (link.command_counter + 1) % e2e.COUNTER_MODULO
         self.report.commands_sent += 1
         return frame
 
-    def status_frame(self, misses: int = 0) -> bytes:
-        """ControllerStatus: the lifecycle, the fault, the counters, the status union since the last one."""
-        rejected = min(self.report.rejected.total, 65535)
-        frame = self._status_codec.encode((int(self.state), int(self.fault), rejected, min(misses, 65535),
-                                           self._status_union & 0xFF), self._status_counter)
-        self._status_counter = (self._status_counter + 1) % e2e.COUNTER_MODULO
-        self._status_union = 0
+    def status_frame(self, misses: int = 0, bus: int = 0) -> bytes:
+        """ControllerStatus on ``bus``: the lander's lifecycle, that bus's leg's fault, its rejections,
+        the loop's misses, the union of that leg's status bits since the last one."""
+        link = self.links[bus]
+        rejected = min(link.rejected.total, 65535)
+        fault = self.fault if self.legs == 1 else self.supervisor.leg_fault(bus)
+        frame = self._status_codec.encode((int(self.state), int(fault), rejected, min(misses, 65535),
+                                           link.status_union & 0xFF), link.status_counter)
+        link.status_counter = (link.status_counter + 1) % e2e.COUNTER_MODULO
+        link.status_union = 0
         return frame
+
+    def send_tick(self, io, tick: int, tau: tuple[float, ...], status: bool, misses: int = 0) -> None:
+        """This tick's frames out on every bus: the command, and the status if it is due."""
+        cmd_id, status_id = self._command_codec.frame_id, self._status_codec.frame_id
+        for bus in range(self.legs):
+            io.send_on(bus, cmd_id, self.command_frame(tau, bus))
+            if status:
+                io.send_on(bus, status_id, self.status_frame(misses, bus))
+
+    def send_status(self, io) -> None:
+        for bus in range(self.legs):
+            io.send_on(bus, self._status_codec.frame_id, self.status_frame(0, bus))
+
+    def finish_report(self) -> None:
+        """A tripod's per-leg reports, once a run ends."""
+        if self.legs > 1:
+            self.report.legs = [link.report() for link in self.links]
+            lost: dict = {}
+            for link in self.links:
+                for name, n in link.lost.items():
+                    lost[name] = lost.get(name, 0) + n
+            self.report.lost.clear()
+            self.report.lost.update(lost)
 
 
 # ---------------------------------------------------------------------- drivers
+# Both drivers take a FrameIO (one bus) or a MultiFrameIO (leg i on bus i): recv_any() gives
+# (bus, frame), send_on() sends on one bus.
 def _peer_lost(node: ControllerNode, since_ns: int | None, now_ns: int) -> bool:
     return since_ns is not None and now_ns - since_ns > node.settings.peer_limit_s * 1e9
 
@@ -269,24 +435,21 @@ def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lamb
     """The node at a fixed rate on absolute deadlines: drain frames, update, send. Ends after
     n_ticks, on stop(), on the plant's EndOfRun, or when the peer is silent for peer_limit_s."""
     loop = loop or PeriodicLoop(node.settings.period_s, capacity=min(n_ticks or STATS_CAPACITY, STATS_CAPACITY))
-    cmd_id = node.protocol["TorqueCommand"].frame_id
-    status_id = node.protocol["ControllerStatus"].frame_id
     offset_wall = time.time() - monotonic_ns() / 1e9  # deadlines are monotonic; frame times wall
     every = node.settings.status_every_ticks
     ended = []
 
     def read(tick, deadline_ns):
         deadline_wall = deadline_ns / 1e9 + offset_wall
-        while (frame := io.recv(0.0)) is not None:
-            node.ingest(frame.frame_id, frame.data, tick, frame.timestamp, deadline_wall)
+        while (got := io.recv_any(0.0)) is not None:
+            bus, frame = got
+            node.ingest(frame.frame_id, frame.data, tick, frame.timestamp, deadline_wall, bus)
 
     def update(tick, deadline_ns, _):
         return node.update(tick, deadline_ns)
 
     def write(tick, tau):
-        io.send(cmd_id, node.command_frame(tau))
-        if tick % every == 0:
-            io.send(status_id, node.status_frame(loop.stats.misses))
+        node.send_tick(io, tick, tau, tick % every == 0, loop.stats.misses)
         if node.peer_ended:
             ended.append("end_of_run")
         elif _peer_lost(node, node.peer_seen_ns, monotonic_ns()):
@@ -296,40 +459,41 @@ def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lamb
     node.report.ended_by = ended[0] if ended else ("ticks" if n_ticks is not None and stats.ticks >= n_ticks
                                                    else "stop")
     node.report.timing = stats.summary()
+    node.finish_report()
     return node.report
 
 
 def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, poll_s: float = 0.2) -> NodeReport:
-    """The node driven by the plant. The node says it is here (ControllerStatus, repeated until the
-    plant is heard) and the plant publishes its first tick once it hears that, so that tick is
-    published once. A tick is closed by the arrival of one frame of each state kind, valid or not,
-    and answered by one command; no timeout closes a tick. Before the plant
-    is first heard the node waits; once heard, a silence of peer_limit_s latches FAULT
-    PEER_TIMEOUT, sends that tick's zero-torque command and ends the run (``ended_by``
-    "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a replayed recording."""
+    """The node driven by the plant. The node says it is here (ControllerStatus on every bus,
+    repeated until the plant is heard) and the plant publishes its first tick once it hears that,
+    so that tick is published once. A tick is closed by the arrival of one frame of each state
+    kind on every bus, valid or not, and answered by one command on each; no timeout closes a
+    tick. Before the plant is first heard the node waits; once heard, a silence of peer_limit_s
+    latches FAULT PEER_TIMEOUT, sends that tick's zero-torque commands and ends the run
+    (``ended_by`` "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a
+    replayed recording."""
     stats = TimingStats(min(n_ticks, STATS_CAPACITY))
-    cmd_id = node.protocol["TorqueCommand"].frame_id
-    status_id = node.protocol["ControllerStatus"].frame_id
     state_ids = {node.protocol[n].frame_id for n in STATE_FRAMES}
     plant_ids = state_ids | {node.protocol["PlantStatus"].frame_id}  # what says the plant is alive
+    closing = {(bus, i) for bus in range(node.legs) for i in state_ids}
     every = node.settings.status_every_ticks
     heard_ns: int | None = None
     tick = 0
     node.report.ended_by = "ticks"
-    io.send(status_id, node.status_frame())  # here: the plant waits for this before its first tick
+    node.send_status(io)  # here: the plant waits for this before its first tick
     while tick < n_ticks:
-        arrived: set[int] = set()
+        arrived: set[tuple[int, int]] = set()
         read_ns = 0
         peer_alive = True
-        while arrived != state_ids:
+        while arrived != closing:
             if stop():
                 node.report.ended_by = "stop"
                 break
-            frame = io.recv(poll_s)
+            got = io.recv_any(poll_s)
             now = monotonic_ns()
-            if frame is None:
+            if got is None:
                 if heard_ns is None:  # the plant publishes its first tick once it hears the node
-                    io.send(status_id, node.status_frame())
+                    node.send_status(io)
                 if getattr(io, "exhausted", False):  # a replayed recording has ended
                     node.report.ended_by = "end_of_recording"
                     break
@@ -337,29 +501,29 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
                     peer_alive = False
                     break
                 continue
+            bus, frame = got
             if frame.frame_id in plant_ids:
                 heard_ns = now
             if frame.frame_id in state_ids:
-                arrived.add(frame.frame_id)
-            node.ingest(frame.frame_id, frame.data, tick)
+                arrived.add((bus, frame.frame_id))
+            node.ingest(frame.frame_id, frame.data, tick, bus=bus)
             read_ns += monotonic_ns() - now
             if node.peer_ended:
                 break
         if node.report.ended_by in ("stop", "end_of_recording"):
             break
-        if node.peer_ended and arrived != state_ids:
+        if node.peer_ended and arrived != closing:
             node.report.ended_by = "end_of_run"
             break
         t1 = monotonic_ns()
         tau = node.update(tick, peer_alive=peer_alive)
         t2 = monotonic_ns()
-        io.send(cmd_id, node.command_frame(tau))
-        if tick % every == 0 or not peer_alive:
-            io.send(status_id, node.status_frame())
+        node.send_tick(io, tick, tau, tick % every == 0 or not peer_alive)
         stats.record(0, read_ns, t2 - t1, monotonic_ns() - t2)
         tick += 1
         if not peer_alive:
             node.report.ended_by = "peer_limit"
             break
     node.report.timing = stats.summary()
+    node.finish_report()
     return node.report

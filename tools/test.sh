@@ -28,8 +28,13 @@ vcan_rc=$?
 t2=$(date +%s)
 set -e
 
+# The tests that need real time on native vcan (marked native_realtime): named when not run here.
+native_realtime=$(.venv/bin/pytest -p no:cacheprovider --collect-only -q -m native_realtime tests/hil 2>/dev/null \
+                  | grep '::' || true)
+
+LRT_NATIVE_REALTIME="$native_realtime" \
 .venv/bin/python - "$results" "$main_rc" "$vcan_rc" "$((t1 - t0))" "$((t2 - t1))" <<'PY'
-import pathlib, sys, xml.etree.ElementTree as ET
+import os, pathlib, sys, xml.etree.ElementTree as ET
 results, main_rc, vcan_rc = pathlib.Path(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 wall = {"main": int(sys.argv[4]), "vcan": int(sys.argv[5])}
 totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
@@ -53,8 +58,13 @@ for name, path in (("main", results / "main.xml"), ("vcan", results / "vcan" / "
         ok = False
 where = (results / "vcan" / "where").read_text().strip() if (results / "vcan" / "where").exists() else "?"
 if where != "native":
-    print("NOT RUN here: tests/hil/test_realtime.py::test_realtime_short_drop_lands_softly_on_native_vcan "
-          "(needs a kernel with vcan: the emulated VM falls ~1.6 ms per tick behind at 1 kHz)")
+    names = os.environ["LRT_NATIVE_REALTIME"].split()
+    if not names:
+        print("the native_realtime tests could not be listed: that is not a pass")
+        ok = False
+    for name in names:
+        print(f"NOT RUN here: {name} (needs a kernel with vcan: the emulated VM falls ~1.6 ms per tick "
+              f"behind at 1 kHz)")
 ok = ok and main_rc == 0 and vcan_rc == 0
 failed = totals["failures"] + totals["errors"]
 passed = totals["tests"] - failed - totals["skipped"]

@@ -4,10 +4,11 @@
 #   tools/vcan_vm.sh [extra pytest args]
 #   tools/vcan_vm.sh --run CMD...     run CMD instead (e.g. benchmarks/bench_can.py)
 #
-# Natively when this kernel can create vcan0 (a Linux machine with CAN support);
+# Natively when this kernel can create vcan0..vcan2 (a Linux machine with CAN support);
 # otherwise inside a VM: virtme-ng boots Debian's kernel (linux-image-amd64, which has
 # vcan as a module) over the live root filesystem with qemu, without KVM (KVM hangs on
-# these machines), creates vcan0 and runs the suite there. The guest's root is a
+# these machines), creates vcan0..vcan2 (the single leg uses vcan0, the tripod all three,
+# leg i on vcan<i>) and runs the suite there. The guest's root is a
 # throwaway overlay: results go to out/vcan/ (junit.xml, rc), shared read-write.
 # Needs root for apt and for vcan; installs what it lacks. Exit status: the suite's.
 set -euo pipefail
@@ -21,14 +22,21 @@ if [[ "${1:-}" == "--run" ]]; then shift; run_command=1; fi
 suite=(.venv/bin/pytest -p no:cacheprovider -m vcan tests/hil --junitxml "$results/junit.xml" "$@")
 (( run_command )) && suite=("$@")
 
+# vcan0 for the single leg; vcan0..vcan2 for the tripod (leg i on bus i).
+VCANS=(vcan0 vcan1 vcan2)
+make_vcans='for dev in vcan0 vcan1 vcan2; do ip link show $dev >/dev/null 2>&1 || { ip link add dev $dev type vcan && ip link set up $dev; } || exit 1; done'
+
 native_vcan() {
   python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null || return 1
-  ip link show vcan0 >/dev/null 2>&1 && return 0
-  { modprobe vcan 2>/dev/null || true; } && ip link add dev vcan0 type vcan 2>/dev/null && ip link set up vcan0
+  local dev
+  for dev in "${VCANS[@]}"; do
+    ip link show "$dev" >/dev/null 2>&1 && continue
+    { modprobe vcan 2>/dev/null || true; } && ip link add dev "$dev" type vcan 2>/dev/null && ip link set up "$dev" || return 1
+  done
 }
 
 if native_vcan; then
-  echo "vcan: this kernel has SocketCAN: running the suite natively on vcan0"
+  echo "vcan: this kernel has SocketCAN: running the suite natively on ${VCANS[*]}"
   echo native > "$results/where"
   set +e
   PATH="$repo/.venv/bin:$PATH" "${suite[@]}"
@@ -52,7 +60,7 @@ else
   kernel=$(ls -1 /boot/vmlinuz-* | sort -V | tail -n 1)
   echo vm > "$results/where"
   printf -v suite_cmd '%q ' "${suite[@]}"
-  guest="modprobe vcan && ip link add dev vcan0 type vcan && ip link set up vcan0 && cd '$repo' && \
+  guest="modprobe vcan && { $make_vcans; } && cd '$repo' && \
     LRT_IN_VM=1 PATH='$repo/.venv/bin':\$PATH $suite_cmd; echo \$? > '$results/rc'"
   set +e
   PATH="$repo/.venv/bin:$PATH" timeout 3000 vng --run "$kernel" --disable-kvm --force-9p --user root \

@@ -217,7 +217,7 @@ static int32_t early_verdict(const lrt_tripod_sim_config *cfg, const lrt_tripod_
 }
 
 static void log_row(const lrt_tripod_sim_config *cfg, const lrt_tripod_sim_state *st, const lrt_tripod_foot feet[3],
-                    const double tau[6], const uint32_t status[3], double t, double row[])
+                    const double tau[6], const uint32_t status[3], const int32_t lifecycle[7], double t, double row[])
 {
     const lrt_tripod_state *s = &st->plant;
     double com[3], com_v[3];
@@ -232,7 +232,7 @@ static void log_row(const lrt_tripod_sim_config *cfg, const lrt_tripod_sim_state
     }
     for (n = 0; n < 4; ++n) row[LRT_TRIPOD_LOG_QW + n] = s->attitude[n];
     row[LRT_TRIPOD_LOG_TILT] = tilt_from_normal(s->attitude, cfg->plant.ground_normal);
-    row[LRT_TRIPOD_LOG_LIFECYCLE] = (double)st->lifecycle.lifecycle;
+    row[LRT_TRIPOD_LOG_LIFECYCLE] = (double)lifecycle[0];
     {
         double body_force[3];
         lrt_tripod_body_contact(&cfg->plant, s, body_force, &row[LRT_TRIPOD_LOG_BODY_FORCE],
@@ -251,8 +251,8 @@ static void log_row(const lrt_tripod_sim_config *cfg, const lrt_tripod_sim_state
         row[LEG_COLUMN(i, LRT_TRIPOD_LEG_TAU_HIP)] = tau[2 * i];
         row[LEG_COLUMN(i, LRT_TRIPOD_LEG_TAU_KNEE)] = tau[2 * i + 1];
         row[LEG_COLUMN(i, LRT_TRIPOD_LEG_STATUS)] = (double)status[i];
-        row[LEG_COLUMN(i, LRT_TRIPOD_LEG_LIFECYCLE)] = (double)st->lifecycle.leg[i].lifecycle;
-        row[LEG_COLUMN(i, LRT_TRIPOD_LEG_FAULT)] = (double)st->lifecycle.leg[i].fault;
+        row[LEG_COLUMN(i, LRT_TRIPOD_LEG_LIFECYCLE)] = (double)lifecycle[1 + 2 * i];
+        row[LEG_COLUMN(i, LRT_TRIPOD_LEG_FAULT)] = (double)lifecycle[2 + 2 * i];
     }
 }
 
@@ -284,6 +284,51 @@ static void controller_tick(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_sta
     for (i = 0; i < 2 * LRT_TRIPOD_LEGS; ++i) tau[i] = lrt_quantize(tau_out[i], cfg->torque_resolution);
 }
 
+/* The lander's lifecycle, then each leg's lifecycle and fault, as log_row takes them. */
+static void lifecycle_of(const lrt_tripod_lifecycle_state *l, int32_t out[7])
+{
+    int i;
+    out[0] = l->lifecycle;
+    for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
+        out[1 + 2 * i] = l->leg[i].lifecycle;
+        out[2 + 2 * i] = l->leg[i].fault;
+    }
+}
+
+void lrt_tripod_sim_sense(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st,
+                          double meas[LRT_TRIPOD_LEGS][6])
+{
+    const lrt_tripod_state *s = &st->plant;
+    lrt_tripod_foot feet[3];
+    int i;
+    lrt_tripod_feet(&cfg->plant, s, feet);
+    for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
+        const double truth[6] = {s->q[2 * i], s->q[2 * i + 1], s->dq[2 * i], s->dq[2 * i + 1],
+                                 feet[i].leg_frame_force[1], feet[i].leg_frame_force[0]};
+        lrt_sensors_sample(&cfg->sensors[i], &st->sensors[i], truth, meas[i]);
+    }
+}
+
+int32_t lrt_tripod_sim_apply(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st, const double tau[6],
+                             const uint32_t status[3], const int32_t lifecycle[7], double row[])
+{
+    lrt_tripod_foot feet[3];
+    int c;
+    lrt_tripod_feet(&cfg->plant, &st->plant, feet);
+    log_row(cfg, st, feet, tau, status, lifecycle, (double)st->tick * cfg->plant.tick_s, row);
+    if (row != st->last_row) {
+        for (c = 0; c < LRT_TRIPOD_LOG_COLUMNS; ++c) st->last_row[c] = row[c];
+    }
+    lrt_tripod_metrics_update(cfg, &st->metrics, row);
+    lrt_tripod_advance(&cfg->plant, &st->plant, tau);
+    ++st->tick;
+    if (!lrt_tripod_state_valid(&st->plant)) {
+        st->stop_reason = LRT_STOP_DIVERGED;
+        return 0;
+    }
+    return 1;
+}
+
 int64_t lrt_tripod_sim_run(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st, int64_t n_ticks, double *log)
 {
     int64_t k;
@@ -298,8 +343,10 @@ int64_t lrt_tripod_sim_run(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_stat
         int c;
 
         lrt_tripod_feet(&cfg->plant, &st->plant, feet);
+        int32_t lifecycle[7];
         controller_tick(cfg, st, feet, tau, status);
-        log_row(cfg, st, feet, tau, status, t, row);
+        lifecycle_of(&st->lifecycle, lifecycle);
+        log_row(cfg, st, feet, tau, status, lifecycle, t, row);
         if (row != st->last_row) {
             for (c = 0; c < LRT_TRIPOD_LOG_COLUMNS; ++c) st->last_row[c] = row[c];
         }

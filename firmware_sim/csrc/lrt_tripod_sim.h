@@ -170,6 +170,19 @@ void lrt_tripod_sim_init(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state 
 int64_t lrt_tripod_sim_run(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st, int64_t n_ticks,
                            double *log);
 
+/* The plant's side of one tick for a controller elsewhere (the plant emulator over CAN), in
+ * the order of lrt_tripod_sim_run's steps 1-2 and 4-6: lrt_tripod_sim_sense gives each leg's
+ * sensor sample at t_k (meas[i]: q1 q2 dq1 dq2 f_imp f_f of leg i, before any frame
+ * quantization); lrt_tripod_sim_apply logs row k (row: LRT_TRIPOD_LOG_COLUMNS doubles) with the
+ * commands tau [hip 0, knee 0, ... knee 2] (N m), each leg's law status as its command frame
+ * carried it, and the controller's lifecycle as last heard ([lander, leg 0 lifecycle, leg 0
+ * fault, leg 1 ..., leg 2 fault]), updates the metrics and advances to t_{k+1}. Returns 0 once
+ * the state is no longer valid (diverged: stop_reason LRT_STOP_DIVERGED), else 1. */
+void lrt_tripod_sim_sense(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st,
+                          double meas[LRT_TRIPOD_LEGS][6]);
+int32_t lrt_tripod_sim_apply(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st, const double tau[6],
+                             const uint32_t status[3], const int32_t lifecycle[7], double row[]);
+
 /* The metrics, reset once and updated with each row (for a caller that steps the plant itself). */
 void lrt_tripod_metrics_reset(lrt_tripod_metrics *m);
 void lrt_tripod_metrics_update(const lrt_tripod_sim_config *cfg, lrt_tripod_metrics *m, const double row[]);

@@ -21,6 +21,8 @@ DBC_PATH = pathlib.Path(__file__).resolve().parent / "lander.dbc"
 E2E_SIGNALS = ("Crc", "Counter")
 # The plant's sensor frames of one tick, in the order they are sent (one alive counter for the three).
 STATE_FRAMES = ("HipState", "KneeState", "FootForce")
+# The body's IMU frames (the tripod's plant sends them on the buses their Buses attribute names).
+IMU_FRAMES = ("ImuAttitude", "ImuRate")
 
 
 # The DBC attribute naming the buses a frame travels on ("0,1,2": every leg's; leg i on bus i).

@@ -36,11 +36,14 @@ UNKNOWN_FRAME = "unknown"
 class RejectionCounts:
     """Rejected frames counted by (frame name, reason)."""
 
-    def __init__(self) -> None:
+    def __init__(self, parent: RejectionCounts | None = None) -> None:
         self._counts: Counter[tuple[str, Rejection]] = Counter()
+        self._parent = parent  # counts of a whole receiver, of which these (one bus's) are part
 
     def count(self, frame: str, reason: Rejection) -> None:
         self._counts[frame, reason] += 1
+        if self._parent is not None:
+            self._parent.count(frame, reason)
 
     @property
     def total(self) -> int:

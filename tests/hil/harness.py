@@ -20,6 +20,8 @@ import time
 import numpy as np
 
 from firmware_sim.emulator import PlantEmulator, PlantSettings
+from firmware_sim.tripod_emulator import TripodPlantEmulator
+from firmware_sim.tripod_scenario import LoadedTripodScenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.loop import PERIOD_S
@@ -36,7 +38,7 @@ _channels = itertools.count()
 
 def dbc_quantized(sc):
     """The in-process run that a CAN run must equal: the DBC's resolutions (the same supervisor
-    arms both at tick 0 and activates them at the same tick)."""
+    arms both at tick 0 and activates them at the same tick). A single leg's scenario or a tripod's."""
     p = default_protocol()
     hip, force, cmd = p["HipState"].signals, p["FootForce"].signals, p["TorqueCommand"].signals
     return sc.with_overrides(torque_resolution_nm=cmd[0].resolution,
@@ -45,20 +47,38 @@ def dbc_quantized(sc):
                                       "force_resolution_n": force[0].resolution})
 
 
+def is_tripod(sc) -> bool:
+    return isinstance(sc, LoadedTripodScenario)
+
+
+def legs_of(sc) -> int:
+    return 3 if is_tripod(sc) else 1
+
+
 def run_realtime_pair(sc, node_settings: NodeSettings, plant_bus=lambda bus: bus, channel: str | None = None):
     """Node and plant in real time as two threads of this process on the virtual bus (their stale
-    budgets widened to 10 ticks: two 1 kHz loops share one interpreter). plant_bus wraps the
-    plant's bus (a fault injector). Returns (node, plant, the plant's bus)."""
+    budgets widened to 10 ticks: two 1 kHz loops share one interpreter); a tripod's on three
+    virtual buses. plant_bus wraps the plant's bus (a fault injector; a single leg's). Returns
+    (node, plant, the plant's bus or buses)."""
     from lander_rt.node import run_realtime
 
     channel = channel or f"lrt-rt-{next(_channels)}"
+    legs = legs_of(sc)
+    names = [channel] if legs == 1 else [f"{channel}-{i}" for i in range(legs)]
     p = default_protocol()
-    node_bus, pbus = canbus.open_bus("virtual", channel), plant_bus(canbus.open_bus("virtual", channel))
+    node_buses = [canbus.open_bus("virtual", c) for c in names]
+    pbuses = [plant_bus(canbus.open_bus("virtual", c)) for c in names]
     try:
-        node = ControllerNode(Controller(sc.lander, sc.gains), p, node_settings, armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(pbus), p, PlantSettings(stale_budget_ticks=10))
+        if legs == 1:
+            node_io, plant_io = canbus.frame_io(node_buses[0]), canbus.frame_io(pbuses[0])
+        else:
+            node_io = canbus.MultiFrameIO([canbus.frame_io(b) for b in node_buses], names)
+            plant_io = canbus.MultiFrameIO([canbus.frame_io(b) for b in pbuses], names)
+        node = ControllerNode(Controller(sc.lander, sc.gains), p, node_settings, armed=True, legs=legs)
+        emulator = TripodPlantEmulator if legs > 1 else PlantEmulator
+        plant = emulator(sc, plant_io, p, PlantSettings(stale_budget_ticks=10))
         done = threading.Event()
-        th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
+        th = threading.Thread(target=run_realtime, args=(node, node_io),
                               kwargs={"stop": done.is_set}, daemon=True)
         th.start()
         time.sleep(0.05)
@@ -67,9 +87,9 @@ def run_realtime_pair(sc, node_settings: NodeSettings, plant_bus=lambda bus: bus
         done.set()
         th.join(5)
     finally:
-        node_bus.shutdown()
-        pbus.shutdown()
-    return node, plant, pbus
+        for b in node_buses + pbuses:
+            b.shutdown()
+    return node, plant, pbuses[0] if legs == 1 else pbuses
 
 
 class LineReader:
@@ -136,23 +156,32 @@ class VirtualTransport(Transport):
         self.channel = f"lrt-test-{next(_channels)}"
         self._buses = []
 
-    def bus(self):
-        b = canbus.open_bus("virtual", self.channel)
+    def bus(self, index: int = 0):
+        b = canbus.open_bus("virtual", self.channel if index == 0 else f"{self.channel}-{index}")
         self._buses.append(b)
         return b
 
     open_peer_bus = bus
 
+    def io(self, legs: int = 1):
+        """One bus's FrameIO, or a tripod's three buses as one MultiFrameIO."""
+        if legs == 1:
+            return canbus.frame_io(self.bus())
+        return canbus.MultiFrameIO([canbus.frame_io(self.bus(i)) for i in range(legs)],
+                                   [f"{self.channel}-{i}" for i in range(legs)])
+
     def close(self):
         for b in self._buses:
             b.shutdown()
 
-    def start_node(self, sc, ticks: int, tmp: pathlib.Path, settings: NodeSettings | None = None):
+    def start_node(self, sc, ticks: int, tmp: pathlib.Path, settings: NodeSettings | None = None,
+                   policy: str | None = None):
         settings = settings or NodeSettings(watchdog_s=WATCHDOG_S, peer_limit_s=PEER_LIMIT_S)
-        node = ControllerNode(Controller(sc.lander, sc.gains), default_protocol(), settings, armed=True)
+        node = ControllerNode(Controller(sc.lander, sc.gains), default_protocol(), settings, armed=True,
+                              legs=legs_of(sc), policy=policy)
         stop = threading.Event()
-        io = canbus.frame_io(self.bus())
-        th = threading.Thread(target=run_lockstep, args=(node, io, ticks), kwargs={"stop": stop.is_set}, daemon=True)
+        th = threading.Thread(target=run_lockstep, args=(node, self.io(legs_of(sc)), ticks),
+                              kwargs={"stop": stop.is_set}, daemon=True)
         th.start()
         return {"node": node, "thread": th, "stop": stop}
 
@@ -160,16 +189,20 @@ class VirtualTransport(Transport):
         handle["thread"].join(timeout)
         assert not handle["thread"].is_alive(), "the node did not finish"
         node = handle["node"]
-        return {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
+        out = {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
+        for leg in out.get("legs", ()):
+            leg.update(final_state=node.supervisor.leg_lifecycle(leg["bus"]).name,
+                       final_fault=node.supervisor.leg_fault(leg["bus"]).name)
+        return out
 
-    def _emulator(self, sc) -> PlantEmulator:
-        return PlantEmulator(sc, canbus.frame_io(self.bus()), default_protocol(), PlantSettings(peer_limit_s=PEER_LIMIT_S))
+    def _emulator(self, sc, plant_io=lambda io: io):
+        emulator = TripodPlantEmulator if is_tripod(sc) else PlantEmulator
+        return emulator(sc, plant_io(self.io(legs_of(sc))), default_protocol(), PlantSettings(peer_limit_s=PEER_LIMIT_S))
 
-    def run_lockstep_landing(self, sc, tmp: pathlib.Path, plant_io=lambda io: io):
+    def run_lockstep_landing(self, sc, tmp: pathlib.Path, plant_io=lambda io: io, policy: str | None = None):
         """plant_io wraps the plant's transport (a test's delays)."""
-        emulator = PlantEmulator(sc, plant_io(canbus.frame_io(self.bus())), default_protocol(),
-                                 PlantSettings(peer_limit_s=PEER_LIMIT_S))
-        handle = self.start_node(sc, emulator.n_ticks + 1, tmp)
+        emulator = self._emulator(sc, plant_io)
+        handle = self.start_node(sc, emulator.n_ticks + 1, tmp, policy=policy)
         emulator.run_lockstep()
         return emulator.log[: emulator.report.ticks], self.node_report(handle)
 
@@ -225,16 +258,27 @@ class VcanTransport(Transport):
         self._procs.append(p)
         return p
 
-    def start_node(self, sc, ticks: int, tmp: pathlib.Path, settings: NodeSettings | None = None):
+    def _bus_args(self, sc) -> list[str]:
+        """--channel vcan0, or a tripod's --channels vcan0,vcan1,vcan2."""
+        if is_tripod(sc):
+            return ["--channels", ",".join(f"vcan{i}" for i in range(legs_of(sc)))]
+        return ["--channel", self.channel]
+
+    def start_node(self, sc, ticks: int, tmp: pathlib.Path, settings: NodeSettings | None = None,
+                   policy: str | None = None, ready: bool = True):
+        """The node as a process; ready: wait until it says so (a plant started beside it need not:
+        in lockstep either may start first, and starting both at once saves a start-up in the VM)."""
         s = settings or NodeSettings(watchdog_s=WATCHDOG_S, peer_limit_s=PEER_LIMIT_S)
         stats = tmp / f"node-{time.monotonic_ns()}.json"
-        overrides = [arg for option, value in (("--stale-budget", s.stale_budget_ticks), ("--arm-fresh", s.arm_fresh_ticks))
+        overrides = [arg for option, value in (("--stale-budget", s.stale_budget_ticks), ("--arm-fresh", s.arm_fresh_ticks),
+                                               ("--leg-fault-policy", policy))
                      if value is not None for arg in (option, str(value))]
-        p = self._spawn("node", "--lockstep", "--arm", "--channel", self.channel, "--ticks", str(ticks),
+        p = self._spawn("node", "--lockstep", "--arm", *self._bus_args(sc), "--ticks", str(ticks),
                         "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
                         str(sc.path.parent / sc.scenario.gains), "--watchdog", str(s.watchdog_s),
                         "--peer-limit", str(s.peer_limit_s), *overrides, "--stats", str(stats), "--allow-fault")
-        p.wait_for("node: ready")
+        if ready:
+            p.wait_for("node: ready")
         return {"proc": p, "stats": stats}
 
     def node_report(self, handle, timeout=WAIT_S, rc: int = 0) -> dict:
@@ -246,26 +290,29 @@ class VcanTransport(Transport):
         import yaml
 
         data = sc.scenario.model_dump()
-        for key in ("lander", "gains", "ground"):
+        for key in ("lander", "gains", "ground") + (("tripod",) if is_tripod(sc) else ()):
             data[key] = str((sc.path.parent / data[key]).resolve())
+        for foot in data.get("feet", ()):
+            if foot["ground"] is not None:
+                foot["ground"] = str((sc.path.parent / foot["ground"]).resolve())
         path = tmp / f"scenario-{time.monotonic_ns()}.yaml"
         path.write_text(yaml.safe_dump(data))
         return path
 
     def _start_plant(self, sc, tmp, out):
-        return self._spawn("plant", str(self._scenario_file(sc, tmp)), "--lockstep", "--channel", self.channel,
+        return self._spawn("plant", str(self._scenario_file(sc, tmp)), "--lockstep", *self._bus_args(sc),
                            "--peer-limit", str(PEER_LIMIT_S), "--output", str(out))
 
-    def run_lockstep_landing(self, sc, tmp: pathlib.Path):
+    def run_lockstep_landing(self, sc, tmp: pathlib.Path, policy: str | None = None):
         n = int(round(sc.scenario.duration_s / PERIOD_S))
-        handle = self.start_node(sc, n + 1, tmp)
+        handle = self.start_node(sc, n + 1, tmp, policy=policy, ready=False)
         out = tmp / "plant"
         plant = self._start_plant(sc, tmp, out)
         assert plant.finish(WAIT_S * 10) == 0, "\n".join(plant.lines)
         return np.load(out / "log.npy"), self.node_report(handle)
 
     def kill_plant_during_landing(self, sc, tmp):
-        handle = self.start_node(sc, 10**9, tmp)
+        handle = self.start_node(sc, 10**9, tmp, ready=False)
         plant = self._start_plant(sc, tmp, tmp / "plant")
         handle["proc"].wait_for("ACTIVE")
         time.sleep(0.5)
@@ -274,13 +321,13 @@ class VcanTransport(Transport):
         return self.node_report(handle, rc=EXIT_PEER_LOST)
 
     def kill_node_during_landing(self, sc, tmp):
-        handle = self.start_node(sc, 10**9, tmp)
+        handle = self.start_node(sc, 10**9, tmp, ready=False)
         out = tmp / "plant"
         plant = self._start_plant(sc, tmp, out)
         handle["proc"].wait_for("ACTIVE")
         time.sleep(0.5)
         handle["proc"].proc.send_signal(signal.SIGKILL)
-        plant.wait_for("zero torque, no verdict")
+        plant.wait_for("no verdict")
         rc = plant.finish()
         written = json.loads((out / "plant.json").read_text())
         return {**written["plant"], "rc": rc, "summary": written["summary"]}

@@ -1,9 +1,11 @@
-"""Real time at 1 kHz: the Case A short drop with the node and the plant on the wall clock.
+"""Real time at 1 kHz: the Case A short drop with the node and the plant on the wall clock, and
+the tripod's tilted landing on three buses.
 
-On python-can's virtual bus both loops are threads of this process; on native vcan0 they
+On python-can's virtual bus both loops are threads of this process; on native vcan they
 are two processes (a Linux machine with vcan: the emulated VM is far too slow for 1 kHz,
-so there this test is reported as not run). The foot is in the air from about 0.5 s to
-17.7 s, so a run lasts about 25 s. Timing is reported, never a pass/fail criterion.
+so there these tests are reported as not run). The foot is in the air from about 0.5 s to
+17.7 s, so a run lasts about 25 s; the tripod's impact, 3 s. Timing is reported, never a
+pass/fail criterion.
 """
 from __future__ import annotations
 
@@ -14,7 +16,9 @@ import sys
 import pytest
 
 from firmware_sim.scenario import load_scenario
-from harness import run_realtime_pair
+from firmware_sim.tripod_landing import simulate_tripod
+from firmware_sim.tripod_scenario import load_tripod_scenario
+from harness import dbc_quantized, run_realtime_pair
 from lander_rt.node import NodeSettings
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -72,5 +76,67 @@ def test_realtime_short_drop_lands_softly_on_native_vcan(tmp_path):
         assert node.finish(30) == 143  # stopped by SIGTERM, its statistics written first
         summary = json.loads((tmp_path / "plant" / "plant.json").read_text())["summary"]
         check_landing(summary, json.loads(stats.read_text()))
+    finally:
+        t.close()
+
+
+TRIPOD_S = 3.0  # the tilted tripod's touchdown (0.024 s), its impact and its first rebound
+
+
+def tripod_reference() -> dict:
+    sc = load_tripod_scenario(SCENARIOS / "tripod_tilt10.yaml").with_duration(TRIPOD_S)
+    return sc, simulate_tripod(dbc_quantized(sc)).summary
+
+
+def check_tripod_landing(summary: dict, node: dict, ref: dict) -> None:
+    """Real time against lockstep: a command reaches the plant a tick or more after the state it
+    answers. The feet touch down at the same ticks and the contact forces differ by a few per cent;
+    the torque peaks, at the tick a foot strikes, by up to about 15 % (two runs on the same code:
+    legs 1 and 2's knee 892 and 780 N m, lockstep 896), so they are held to 25 %. No leg faults."""
+    assert summary["first_leg_down"] == ref["first_leg_down"] == 0
+    assert summary["foot_touchdown_time_s"] == pytest.approx(ref["foot_touchdown_time_s"], abs=0.003)
+    assert summary["peak_normal_force_n"] == pytest.approx(ref["peak_normal_force_n"], rel=0.1)
+    for key in ("peak_tau_knee_nm", "peak_tau_hip_nm"):
+        assert summary[key] == pytest.approx(ref[key], rel=0.25), key
+    assert summary["max_tilt_deg"] == pytest.approx(ref["max_tilt_deg"], abs=0.5)
+    assert summary["first_fault"] == "NONE"
+    assert node["final_state"] == "ACTIVE" and [leg["final_state"] for leg in node["legs"]] == ["ACTIVE"] * 3
+    assert node["timing"]["ticks"] > TRIPOD_S * 900
+
+
+@pytest.mark.realtime
+def test_realtime_tilted_tripod_lands_on_three_virtual_buses(tmp_path):
+    sys.setswitchinterval(1e-4)  # two 1 kHz loops in one interpreter
+    sc, ref = tripod_reference()
+    node, plant, _ = run_realtime_pair(sc, SETTINGS)
+    assert node.report.ended_by == "end_of_run"
+    report = {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
+    for leg in report["legs"]:
+        leg["final_state"] = node.supervisor.leg_lifecycle(leg["bus"]).name
+    print(json.dumps({"plant": plant.report.as_dict(), "node_timing": report["timing"], "legs": report["legs"]},
+                     indent=1))
+    check_tripod_landing(plant.landing().summary, report, ref)
+
+
+@pytest.mark.vcan
+@pytest.mark.native_realtime
+def test_realtime_tilted_tripod_lands_on_native_vcan0_to_vcan2(tmp_path):
+    from harness import VcanTransport
+
+    t = VcanTransport()
+    try:
+        sc, ref = tripod_reference()
+        stats = tmp_path / "node.json"
+        channels = ["--channels", "vcan0,vcan1,vcan2"]
+        node = t._spawn("node", "--arm", *channels, "--stale-budget", "10", "--watchdog", "0.5",
+                        "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
+                        str(sc.path.parent / sc.scenario.gains), "--stats", str(stats), "--allow-fault")
+        node.wait_for("node: ready")
+        plant = t._spawn("plant", str(t._scenario_file(sc, tmp_path)), *channels, "--stale-budget", "10",
+                         "--output", str(tmp_path / "plant"))
+        assert plant.finish(120) == 0, "\n".join(plant.lines)
+        assert node.finish(30) == 0  # the plant's EndOfRun ended it
+        summary = json.loads((tmp_path / "plant" / "plant.json").read_text())["summary"]
+        check_tripod_landing(summary, json.loads(stats.read_text()), ref)
     finally:
         t.close()

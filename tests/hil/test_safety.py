@@ -77,14 +77,14 @@ class Delayed:
     def __init__(self, io, delays: set[int], delay_s: float):
         self.io, self.delays, self.delay_s, self.sent = io, delays, delay_s, 0
 
-    def send(self, frame_id, data):
+    def send_on(self, bus, frame_id, data):
         if self.sent in self.delays:
             time.sleep(self.delay_s)
         self.sent += 1
-        self.io.send(frame_id, data)
+        self.io.send_on(bus, frame_id, data)
 
-    def recv(self, timeout):
-        return self.io.recv(timeout)
+    def recv_any(self, timeout):
+        return self.io.recv_any(timeout)
 
 
 def test_lockstep_delays_change_nothing_that_is_computed(tmp_path):

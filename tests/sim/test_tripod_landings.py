@@ -251,10 +251,10 @@ def test_envelope_file_errors_are_one_line(tmp_path, capsys):
 
 
 def test_a_tripod_scenario_given_to_a_single_legs_command_is_one_line(capsys):
-    for args in (["check", "scenario"], ["plant"]):
-        code, _, stderr = _cli(capsys, *args, SCENARIOS / "tripod_tilt10.yaml")
-        assert code == 2 and len(stderr.strip().splitlines()) == 1, stderr
-        assert "a tripod scenario" in stderr and "check tripod-scenario" in stderr
+    # (the plant flies both: tests/hil/test_tripod_hil.py checks that it asks a tripod for --channels)
+    code, _, stderr = _cli(capsys, "check", "scenario", SCENARIOS / "tripod_tilt10.yaml")
+    assert code == 2 and len(stderr.strip().splitlines()) == 1, stderr
+    assert "a tripod scenario" in stderr and "check tripod-scenario" in stderr
     code, stdout, stderr = _cli(capsys, "check", "tripod-scenario", SCENARIOS / "tripod_tilt10.yaml")
     assert code == 0 and "ok" in stdout + stderr
 

@@ -1,0 +1,97 @@
+"""The tripod's plant-emulator process: the tripod plant behind three CAN buses, leg i on bus i.
+
+Each tick: each leg's command (the newest valid TorqueCommand on its bus; a rejected or
+missing one holds that leg's last valid command for at most the stale budget, then zero
+torque: the single leg's rule, leg by leg) -> the tripod plant advances -> each leg's sensors
+-> HipState, KneeState, FootForce on that leg's bus (one alive counter per tick); every
+IMU_EVERY_TICKS ticks the body's ImuAttitude and ImuRate on the buses lander.dbc puts them on
+(bus 0); PlantStatus every 100 ms on every bus. The drivers are the single leg's
+(firmware_sim/emulator.py, ``BusPlant``):
+
+- lockstep: the plant publishes its first tick once the node says it is here (ControllerStatus
+  on any bus), then advances a tick once that tick's TorqueCommand has arrived on every bus,
+  valid or not; no timeout advances it;
+- real time: 1 kHz on absolute deadlines, the newest command of each leg applied.
+
+It runs the in-process loop's own plant and sensors (``TripodRun.sense``/``apply``, in C), so its
+rows and metrics are the in-process simulation's, and a run over CAN is compared with
+``simulate`` directly. The plant does not run the controller's lifecycle: its log's lifecycle
+columns are the newest ControllerStatus heard on each bus (the lander's lifecycle and that
+leg's fault, 10 Hz), its status columns the bits each leg's command frame carried.
+"""
+from __future__ import annotations
+
+from firmware_sim.emulator import BusPlant, PlantSettings, send_state_frames
+from firmware_sim.landing import Landing, allocate_series
+from firmware_sim.sensors import INPUTS
+from firmware_sim.tripod import LEGS
+from firmware_sim.tripod_landing import N_COLUMNS, TripodRun, series_of
+from firmware_sim.tripod_scenario import LoadedTripodScenario
+from lander_rt.core import Fault, Lifecycle
+from lander_rt.loop import PERIOD_S
+from lander_rt.node import COMMAND_STATUS_BITS
+from lander_rt.protocol import e2e
+from lander_rt.protocol.acceptance import Acceptance
+from lander_rt.protocol.codec import STATE_FRAMES, Protocol
+from lander_rt.protocol.imu import attitude_signals
+from lander_rt.protocol.rejection import RejectionCounts
+
+IMU_EVERY_TICKS = 10  # ImuAttitude and ImuRate at 100 Hz (lander.dbc's 10 ms)
+
+
+class TripodPlantEmulator(BusPlant):
+    legs = LEGS
+
+    def __init__(self, sc: LoadedTripodScenario, io, protocol: Protocol, settings: PlantSettings = PlantSettings()):
+        super().__init__(sc.lander, io, protocol, settings, settings.budget(sc))
+        self.sc = sc
+        self.run = TripodRun(sc)
+        self.n_ticks = self.run.n_ticks
+        self.log = allocate_series(sc.path, sc.scenario.duration_s, N_COLUMNS)
+        self._codecs = [protocol[n] for n in STATE_FRAMES]
+        self._silent_from = [sc.scenario.leg_sensors(i).silent_from_ticks() for i in range(LEGS)]
+        self._imu = [(protocol[name], protocol[name].buses) for name in ("ImuAttitude", "ImuRate")]
+        self._imu_counter = 0
+        status = protocol["ControllerStatus"]
+        self._node_status = [Acceptance(status, RejectionCounts(self.report.rejected), {}, e2e.COUNTER_MODULO - 1)
+                             for _ in range(LEGS)]
+        self._status_id = status.frame_id
+        # The controller's lifecycle as heard: [lander, leg 0 lifecycle, leg 0 fault, ... leg 2 fault].
+        self.heard_lifecycle = [int(Lifecycle.INACTIVE)] + [int(Lifecycle.INACTIVE), int(Fault.NONE)] * LEGS
+
+    def heard(self, frame, bus: int) -> None:
+        """A ControllerStatus on a leg's bus: the lander's lifecycle and that leg's fault, for the log."""
+        if frame.frame_id != self._status_id:
+            return
+        values = self._node_status[bus].accept(frame.data)
+        if values is None:
+            return
+        lander, fault = int(values[0]), int(values[1])
+        h = self.heard_lifecycle
+        h[0] = lander
+        h[1 + 2 * bus] = int(Lifecycle.FAULT) if fault != Fault.NONE else (
+            int(Lifecycle.ACTIVE) if lander in (Lifecycle.ACTIVE, Lifecycle.DEGRADED) else int(Lifecycle.INACTIVE))
+        h[2 + 2 * bus] = fault
+
+    def publish_state(self, lockstep: bool) -> None:
+        k = self.report.ticks
+        for leg, m in enumerate(self.run.sense()):
+            silent = [k >= self._silent_from[leg][i] for i in range(len(INPUTS))]
+            send_state_frames(self.io, leg, self._codecs, m, self._counter, silent, lockstep)
+        if k % IMU_EVERY_TICKS == 0:
+            attitude, rate = self.run.body()
+            for (codec, buses), values in zip(self._imu, (attitude_signals(attitude), rate)):
+                frame = codec.encode(codec.saturate(values), self._imu_counter)
+                for bus in buses:
+                    self.io.send_on(bus, codec.frame_id, frame)
+            self._imu_counter = (self._imu_counter + 1) % e2e.COUNTER_MODULO
+
+    def advance(self, tick: int) -> bool:
+        status = [sum(b for b, on in zip(COMMAND_STATUS_BITS, h.status_bits) if on) for h in self._holds]
+        return self.run.apply(list(self.tau), status, self.heard_lifecycle, self.log[tick])
+
+    def landing(self) -> Landing:
+        """The run so far as a Landing (series and summary), like ``simulate``'s."""
+        n = self.report.ticks
+        sc = self.sc.with_duration(max(n, 1) * PERIOD_S)
+        return Landing(sc, series_of(self.log[:n]), self.run.summary())

@@ -1,0 +1,109 @@
+"""The tripod's node and plant over three CAN buses (leg i on bus i): the same bodies on the
+virtual bus (node and plant as threads of one process) and on vcan0..vcan2 (two processes,
+started with the ``lander-rt`` command line; in the VM under tools/vcan_vm.sh)."""
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from firmware_sim.tripod_landing import COLUMNS, simulate_tripod
+from firmware_sim.tripod_scenario import load_tripod_scenario
+from harness import IN_VM, dbc_quantized
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+DROP_S = 1.0 if IN_VM else 2.0  # the touchdown (0.024 s) and the impact; the VM is slow
+BAD_FROM_S = 0.2                # bus 1's state frames carry a broken CRC from here on ...
+BAD_RUN_S = 0.5 if IN_VM else DROP_S  # ... to the end of a run this long
+# What the plant cannot see: the controller's lifecycle (heard at 10 Hz) and its law's status bits.
+CONTROLLER_COLUMNS = ("status", "lifecycle", "fault")
+
+
+def tilted():
+    return load_tripod_scenario(SCENARIOS / "tripod_tilt10.yaml").with_duration(DROP_S)
+
+
+def bus_1_corrupt():
+    """Tilted, and every state frame of leg 1 (bus 1) sent with a broken CRC from BAD_FROM_S on: in
+    lockstep the plant sends a silent input's frames so (firmware_sim/sensors.py)."""
+    silent = {name: {"silent_from_s": BAD_FROM_S} for name in ("hip", "knee", "foot_force")}
+    return tilted().with_duration(BAD_RUN_S).with_overrides(legs=[{}, {"sensors": silent}, {}])
+
+
+def physical_columns():
+    return [(name, col) for name, col in COLUMNS if not name.endswith(CONTROLLER_COLUMNS)]
+
+
+def test_tilted_tripod_landing_over_three_buses_equals_the_in_process_simulation(transport, tmp_path):
+    sc = tilted()
+    log, node = transport.run_lockstep_landing(sc, tmp_path)
+    assert node["activation_tick"] == 9  # arm_fresh_ticks = 10 fresh ticks on every bus, from tick 0
+    assert node["rejected"] == {} and node["ended_by"] == "end_of_run"
+    assert [leg["rejected"] for leg in node["legs"]] == [{}, {}, {}]
+    ref = simulate_tripod(dbc_quantized(sc)).series
+    assert np.flatnonzero(ref["lifecycle"] == 1)[0] == node["activation_tick"]  # the same lifecycle, in C
+    assert log.shape[0] == len(ref["t_s"])
+    for name, col in physical_columns():
+        np.testing.assert_array_equal(log[:, col], ref[name], err_msg=name)
+    assert ref["leg0_foot_lift_m"].min() < 0.0 and ref["leg1_foot_lift_m"].min() < 0.0  # the feet did land
+    assert min(np.abs(ref[f"leg{i}_tau_knee_nm"]).max() for i in range(3)) > 20.0     # and every law acted
+    assert np.ptp(ref["tilt_rad"]) > 0.01  # tilted: the legs' motions differ
+
+
+def test_killing_the_plant_faults_every_leg(transport, tmp_path):
+    node = transport.kill_plant_during_landing(tilted().with_duration(30.0), tmp_path)
+    assert ("ACTIVE", "NONE") in [(s, f) for _, s, f in node["transitions"]]
+    assert tuple(node["transitions"][-1][1:]) == ("FAULT", "PEER_TIMEOUT")
+    assert [(leg["final_state"], leg["final_fault"]) for leg in node["legs"]] == [("FAULT", "PEER_TIMEOUT")] * 3
+    assert node["ended_by"] == "peer_limit"  # and the process exited with code 4 (the harness checks)
+
+
+@pytest.mark.parametrize("policy", ["isolate", "all"])
+def test_bad_crcs_on_bus_1_fault_leg_1_and_the_policy_decides_the_others(transport, tmp_path, policy):
+    sc = bus_1_corrupt()
+    log, node = transport.run_lockstep_landing(sc, tmp_path, policy=policy)
+    legs = node["legs"]
+    assert legs[0]["rejected"] == {} and legs[2]["rejected"] == {}  # only bus 1's frames were bad
+    bad_ticks = round((BAD_RUN_S - BAD_FROM_S) * 1000)
+    assert legs[1]["rejected"] == {f"{name}:crc": bad_ticks for name in ("FootForce", "HipState", "KneeState")}
+    budget = sc.lander.supervisor.stale_budget_ticks
+    fault_tick = round(BAD_FROM_S * 1000) + budget  # the last valid frame at BAD_FROM_S - 1 ms, stale after the budget
+    assert [t for t, leg, s, f in node["leg_transitions"] if leg == 1 and s == "FAULT"] == [fault_tick]
+    assert legs[1]["final_state"] == "FAULT" and legs[1]["final_fault"] == "STALE_INPUT"
+    col = dict(COLUMNS)
+    tau = {i: np.abs(log[:, [col[f"leg{i}_tau_hip_nm"], col[f"leg{i}_tau_knee_nm"]]]).max(axis=1) for i in range(3)}
+    after = slice(fault_tick + 1, None)  # the plant applies tick k's command at tick k
+    assert not tau[1][after].any()
+    if policy == "isolate":
+        assert node["final_state"] == "DEGRADED"
+        assert [legs[i]["final_state"] for i in (0, 2)] == ["ACTIVE", "ACTIVE"]
+        assert tau[0][after].min() > 0.0 and tau[2][after].min() > 0.0  # legs 0 and 2 go on
+    else:
+        assert node["final_state"] == "FAULT"
+        assert not tau[0][after].any() and not tau[2][after].any()    # every leg at zero torque
+    # The same fault at the same tick in the in-process simulation, and the same trajectory.
+    ref = simulate_tripod(dbc_quantized(sc), policy=policy).series
+    assert np.flatnonzero(ref["leg1_lifecycle"] == 2)[0] == fault_tick
+    for name, c in physical_columns():
+        np.testing.assert_array_equal(log[:, c], ref[name], err_msg=name)
+
+
+def test_killing_the_node_zeroes_torque_on_every_leg(transport, tmp_path):
+    plant = transport.kill_node_during_landing(tilted().with_duration(30.0), tmp_path)
+    assert plant["ended_by"] == "peer_limit" and plant["rc"] == 4
+    assert plant["zero_torque_at_end"] is True
+    assert [leg["zero_torque_at_end"] for leg in plant["legs"]] == [True] * 3
+    assert plant["summary"] is None  # no verdict for a run the node abandoned
+
+
+@pytest.mark.parametrize("scenario, argv, message", [
+    ("tripod_tilt10.yaml", ["--channel", "vcan0"], "is a tripod scenario: give its three buses"),
+    ("short_drop_case_a.yaml", ["--channels", "vcan0,vcan1,vcan2"], "is a single leg's scenario"),
+])
+def test_the_plant_asks_a_tripod_for_three_buses_and_a_single_leg_for_one(capsys, scenario, argv, message):
+    from lander_rt import cli
+
+    assert cli.main(["plant", str(SCENARIOS / scenario), "--lockstep", *argv]) == cli.EXIT_CONFIG
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and message in captured.err and "Traceback" not in captured.out

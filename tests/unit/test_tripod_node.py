@@ -1,0 +1,123 @@
+"""The tripod's node without a plant: three buses in one transport, the lander's lifecycle over
+three laws, what each bus's ControllerStatus says, and the command line's refusals (flight side)."""
+from __future__ import annotations
+
+import pytest
+
+from lander_rt import bus as canbus, cli
+from lander_rt.core import Controller, Fault, Lifecycle
+from lander_rt.node import ControllerNode, NodeSettings
+from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
+from lander_rt.protocol.imu import attitude_signals
+
+from test_cli_inputs import NODE, one_line_error
+
+P = default_protocol()
+STATE = {"HipState": (0.70, 0.01), "KneeState": (0.71, -0.02), "FootForce": (120.0, 2.0)}
+
+
+def virtual_buses(name: str, n: int = 3):
+    channels = [f"{name}-{i}" for i in range(n)]
+    return canbus.open_buses("virtual", channels), canbus.open_buses("virtual", channels)
+
+
+def test_frames_on_three_buses_arrive_with_their_bus_and_a_busy_bus_starves_none():
+    a, b = virtual_buses("mfio")
+    with a, b:
+        for bus in range(3):
+            a.send_on(bus, 0x200 + bus, bytes([bus]))
+        got = [b.recv_any(1.0) for _ in range(3)]
+        assert sorted((bus, f.frame_id, f.data) for bus, f in got) == [(i, 0x200 + i, bytes([i])) for i in range(3)]
+        assert b.recv_any(0.0) is None and b.recv_any(0.01) is None
+        for k in range(100):  # a flood on bus 0, one frame on bus 2
+            a.send_on(0, 0x100, bytes([k % 256]))
+        a.send_on(2, 0x300, b"x")
+        first = [b.recv_any(1.0)[0] for _ in range(3)]
+        assert 2 in first  # round robin: bus 2's frame within the first three reads
+
+
+def test_three_udp_multicast_buses_on_one_base_port_do_not_hear_each_other():
+    groups = ["239.74.163.12", "239.74.163.13", "239.74.163.14"]
+    a = canbus.open_buses("udp_multicast", groups, port=47311)
+    b = canbus.open_buses("udp_multicast", groups, port=47311)
+    with a, b:
+        a.send_on(1, 0x201, b"\x01")
+        bus, frame = b.recv_any(2.0)
+        assert (bus, frame.frame_id) == (1, 0x201)
+        assert b.recv_any(0.2) is None  # heard once, on its own bus only
+
+
+def fresh_tick(node: ControllerNode, tick: int, legs=(0, 1, 2)) -> tuple[float, ...]:
+    for bus in legs:
+        for name in STATE_FRAMES:
+            node.ingest(P[name].frame_id, P[name].encode(STATE[name], tick % 15), tick, bus=bus)
+    return node.update(tick)
+
+
+@pytest.mark.parametrize("policy", ["isolate", "all"])
+def test_a_stale_bus_faults_its_leg_and_each_bus_status_says_the_lander_and_its_leg(lander, case_a, policy):
+    node = ControllerNode(Controller(lander, case_a), P, NodeSettings(), armed=True, legs=3, policy=policy)
+    law = Controller(lander, case_a).torque(0.70, 0.71, 0.01, -0.02, 120.0, 2.0)
+    for tick in range(20):
+        tau = fresh_tick(node, tick)
+    assert node.state == Lifecycle.ACTIVE and node.report.activation_tick == 9
+    assert tau == (law.tau_hip, law.tau_knee) * 3  # each leg's command is the law's of its own frames
+    budget = node.stale_budget_ticks
+    for tick in range(20, 21 + budget):  # bus 1 falls silent
+        tau = fresh_tick(node, tick, legs=(0, 2))
+    assert node.supervisor.leg_fault(1) == Fault.STALE_INPUT
+    assert [t for t, leg, s, _ in node.report.leg_transitions if leg == 1 and s == "FAULT"] == [20 + budget]
+    status = {bus: P["ControllerStatus"].decode(node.status_frame(bus=bus))[1] for bus in range(3)}
+    lander_state = Lifecycle.DEGRADED if policy == "isolate" else Lifecycle.FAULT
+    assert [int(status[bus][0]) for bus in range(3)] == [lander_state] * 3
+    assert [int(status[bus][1]) for bus in range(3)] == [Fault.NONE, Fault.STALE_INPUT, Fault.NONE]
+    commands = [P["TorqueCommand"].decode(node.command_frame(tau, bus))[1][:2] for bus in range(3)]
+    assert commands[1] == (0.0, 0.0)
+    if policy == "isolate":
+        assert commands[0] != (0.0, 0.0) and commands[2] != (0.0, 0.0)
+    else:
+        assert commands[0] == commands[2] == (0.0, 0.0)
+
+
+def test_imu_frames_are_checked_on_bus_0_and_refused_on_the_others(lander, case_a):
+    node = ControllerNode(Controller(lander, case_a), P, NodeSettings(), armed=True, legs=3)
+    attitude = P["ImuAttitude"]
+    frame = attitude.encode(attitude_signals((0.99, 0.0, 0.0, 0.1)), 0)
+    node.ingest(attitude.frame_id, frame, 0, bus=0)
+    assert node.links[0].imu_values["ImuAttitude"] == pytest.approx(attitude_signals((0.99, 0.0, 0.0, 0.1)), abs=1e-4)
+    node.ingest(attitude.frame_id, frame, 0, bus=1)  # the DBC puts it on bus 0 only
+    node.ingest(attitude.frame_id, bytes([frame[0] ^ 1]) + frame[1:], 1, bus=0)  # a broken CRC
+    assert node.links[1].rejected.by_frame() == {"ImuAttitude:unknown_id": 1}
+    assert node.links[0].rejected.by_frame() == {"ImuAttitude:crc": 1}
+    assert node.report.rejected.total == 2  # and the node's totals count both
+
+
+def test_a_node_command_on_any_bus_acts_on_the_whole_lander(lander, case_a):
+    node = ControllerNode(Controller(lander, case_a), P, NodeSettings(), armed=False, legs=3)
+    for tick in range(12):
+        fresh_tick(node, tick)
+    assert node.state == Lifecycle.INACTIVE
+    node.ingest(P["NodeCommand"].frame_id, P["NodeCommand"].encode((1,), 0), 12, bus=2)  # arm, on bus 2
+    for tick in range(12, 14):
+        fresh_tick(node, tick)
+    assert node.state == Lifecycle.ACTIVE
+    assert [node.supervisor.leg_lifecycle(i) for i in range(3)] == [Lifecycle.ACTIVE] * 3
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--channels", "vcan0,vcan1,vcan2", "--replay", "{rec}"], "--replay drives a single leg's node"),
+    (["--leg-fault-policy", "isolate", "--channel", "vcan0"], "--leg-fault-policy is a tripod's"),
+])
+def test_the_node_refuses_what_a_tripod_does_not_go_with_in_one_line(tmp_path, capsys, argv, message):
+    rec = tmp_path / "r.log"
+    rec.write_text("")
+    err = one_line_error(capsys, [*NODE, *[a.replace("{rec}", str(rec)) for a in argv]])
+    assert message in err
+
+
+@pytest.mark.parametrize("channels, message", [
+    ("vcan0,vcan1", "is not 3 channels"), ("vcan0,vcan0,vcan1", "names a channel twice")])
+def test_channels_are_three_different_buses(capsys, channels, message):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["node", "--channels", channels])
+    assert exit_.value.code == 2 and message in capsys.readouterr().err
