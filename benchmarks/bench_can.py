@@ -56,7 +56,7 @@ def main() -> None:
     db = cantools.database.load_file(str(DBC_PATH))
     lander = config.load_lander(ROOT / "configs/lander.yaml")
     gains = config.load_gains(ROOT / "configs/gains/case_a.yaml")
-    node = ControllerNode(Controller(lander, gains), proto, NodeSettings(watchdog_s=3600.0, stale_budget_ticks=13),
+    node = ControllerNode(Controller(lander, gains), proto, NodeSettings(watchdog_s=3600.0, peer_limit_s=3600.0, stale_budget_ticks=13),
                           armed=True)
     plant = raw_socket(args.channel)
     raw = raw_socket(args.channel)

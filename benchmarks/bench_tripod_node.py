@@ -4,6 +4,9 @@
     .venv/bin/python benchmarks/bench_tripod_node.py                 # natively: python-can's virtual bus
     tools/vcan_vm.sh --run .venv/bin/python benchmarks/bench_tripod_node.py --interface socketcan
 
+On SocketCAN the tripod uses vcan0..vcan2 and the single leg vcan3 (created if missing: every
+socket of an interface hears every frame on it, so the two nodes must not share one).
+
 One process, the two nodes interleaved tick by tick in the same run. The test plays the plant:
 each tick it sends every leg's three state frames on that leg's bus (and, for the tripod, the
 IMU's two frames on bus 0 every 10th tick, as the tripod plant does); then each node does what
@@ -24,6 +27,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 import statistics
+import subprocess
 import time
 
 from lander_rt import bus as canbus
@@ -49,6 +53,17 @@ def state_frames(proto, counter: int, leg: int) -> list[tuple[int, bytes]]:
 def imu_frames(proto, counter: int) -> list[tuple[int, bytes]]:
     return [(proto["ImuAttitude"].frame_id, proto["ImuAttitude"].encode(attitude_signals((1.0, 0.0, 0.0, 0.05)), counter)),
             (proto["ImuRate"].frame_id, proto["ImuRate"].encode((0.001, -0.002, 0.0), counter))]
+
+
+def ensure_vcan(name: str) -> None:
+    """A vcan interface for the single leg (root: tools/vcan_vm.sh runs this as root in its VM)."""
+    if subprocess.run(["ip", "link", "show", name], capture_output=True).returncode == 0:
+        return
+    for cmd in (["ip", "link", "add", "dev", name, "type", "vcan"], ["ip", "link", "set", "up", name]):
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise SystemExit(f"cannot create {name} ({done.stderr.strip()}): create it as root, or give "
+                             f"--single-channel an up vcan interface that the tripod's channels do not use")
 
 
 def open_pair(interface: str, channels: list[str]):
@@ -95,16 +110,21 @@ def main() -> None:
     ap.add_argument("--interface", default="virtual", choices=["virtual", "socketcan"])
     ap.add_argument("--channels", default=None, help="three channels (default: vcan0,vcan1,vcan2 on socketcan; "
                     "three virtual channels otherwise); the single leg uses the first")
+    ap.add_argument("--single-channel", default="vcan3", help="socketcan: the single leg's bus (created as a vcan "
+                    "if missing; default vcan3)")
     ap.add_argument("--ticks", type=int, default=2000, help="ticks per repeat")
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
     channels = (args.channels.split(",") if args.channels else
                 ["vcan0", "vcan1", "vcan2"] if args.interface == "socketcan" else [f"bench-{i}" for i in range(LEGS)])
-    single_channels = channels[:1] if args.interface == "socketcan" else ["bench-single"]
+    # The single leg on a bus of its own (on SocketCAN every socket of an interface hears every frame).
+    single_channels = [args.single_channel] if args.interface == "socketcan" else ["bench-single"]
+    if args.interface == "socketcan":
+        ensure_vcan(args.single_channel)
     proto = default_protocol()
     lander = config.load_lander(ROOT / "configs/lander.yaml")
     gains = config.load_gains(ROOT / "configs/gains/case_a.yaml")
-    settings = NodeSettings(watchdog_s=3600.0, stale_budget_ticks=13)
+    settings = NodeSettings(watchdog_s=3600.0, peer_limit_s=3600.0, stale_budget_ticks=13)
     single_plant, single_io = open_pair(args.interface, single_channels)
     tripod_plant, tripod_io = open_pair(args.interface, channels)
     medians = {"single leg": [], "tripod": []}

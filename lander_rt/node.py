@@ -127,6 +127,7 @@ class BusLink:
         self.rejected = rejected
         self.lost = lost
         self.kinds = {name: _Kind(self._acceptance(protocol, name, stale_budget_ticks + 1)) for name in STATE_FRAMES}
+        self._kinds = tuple(self.kinds.values())  # hip, knee, foot force: the per-tick order
         self.requests = self._acceptance(protocol, "NodeCommand", e2e.COUNTER_MODULO - 1)
         self.plant_status = self._acceptance(protocol, "PlantStatus", e2e.COUNTER_MODULO - 1)
         self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
@@ -144,14 +145,14 @@ class BusLink:
 
     def input_ages(self, tick: int) -> list[int]:
         """Each state input's age in ticks since its last valid frame (-1: none yet)."""
-        return [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in self.kinds.values()]
+        return [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in self._kinds]
 
     def law_inputs(self) -> tuple[float, ...] | None:
         """(q1, dq1, q2, dq2, f_imp, f_f) of the newest valid frames; None until each kind has one."""
-        kinds = self.kinds.values()
-        if not all(k.seen for k in kinds):
+        hip, knee, force = self._kinds
+        if not (hip.seen and knee.seen and force.seen):
             return None
-        return tuple(v for k in kinds for v in k.values)
+        return (*hip.values, *knee.values, *force.values)
 
     def restart(self) -> None:
         for kind in self.kinds.values():
@@ -334,6 +335,7 @@ class ControllerNode:
             alive = [peer_alive] * self.legs
         laws: list[TorqueResult | None] = []
         qs = []
+        torque = self.controller.torque
         for link in self.links:
             inputs = link.law_inputs()
             if inputs is None:
@@ -342,14 +344,15 @@ class ControllerNode:
                 link.law_status = 0
                 continue
             q1, dq1, q2, dq2, f_imp, f_f = inputs
-            law = self.controller.torque(q1, q2, dq1, dq2, f_imp, f_f)
+            law = torque(q1, q2, dq1, dq2, f_imp, f_f)
             laws.append(law)
             qs.append((q1, q2))
             link.law_status = law.status
             link.status_union |= law.status
-        before = (self.state, self.fault)
+        before = (self.supervisor.lifecycle, self.supervisor.fault)
         if self.legs == 1:
-            tau = self.supervisor.step(laws[0], *qs[0], self.links[0].input_ages(tick), alive[0], int(self._pending))
+            q1, q2 = qs[0]
+            tau = self.supervisor.step(laws[0], q1, q2, self.links[0].input_ages(tick), alive[0], int(self._pending))
         else:
             tau = self.supervisor.step(laws, qs, [link.input_ages(tick) for link in self.links], alive,
                                        int(self._pending))
