@@ -57,28 +57,18 @@ def legs_of(sc) -> int:
 
 def run_realtime_pair(sc, node_settings: NodeSettings, plant_bus=lambda bus: bus, channel: str | None = None):
     """Node and plant in real time as two threads of this process on the virtual bus (their stale
-    budgets widened to 10 ticks: two 1 kHz loops share one interpreter); a tripod's on three
-    virtual buses. plant_bus wraps the plant's bus (a fault injector; a single leg's). Returns
-    (node, plant, the plant's bus or buses)."""
+    budgets widened to 10 ticks: two 1 kHz loops share one interpreter). plant_bus wraps the
+    plant's bus (a fault injector). Returns (node, plant, the plant's bus)."""
     from lander_rt.node import run_realtime
 
     channel = channel or f"lrt-rt-{next(_channels)}"
-    legs = legs_of(sc)
-    names = [channel] if legs == 1 else [f"{channel}-{i}" for i in range(legs)]
     p = default_protocol()
-    node_buses = [canbus.open_bus("virtual", c) for c in names]
-    pbuses = [plant_bus(canbus.open_bus("virtual", c)) for c in names]
+    node_bus, pbus = canbus.open_bus("virtual", channel), plant_bus(canbus.open_bus("virtual", channel))
     try:
-        if legs == 1:
-            node_io, plant_io = canbus.frame_io(node_buses[0]), canbus.frame_io(pbuses[0])
-        else:
-            node_io = canbus.MultiFrameIO([canbus.frame_io(b) for b in node_buses], names)
-            plant_io = canbus.MultiFrameIO([canbus.frame_io(b) for b in pbuses], names)
-        node = ControllerNode(Controller(sc.lander, sc.gains), p, node_settings, armed=True, legs=legs)
-        emulator = TripodPlantEmulator if legs > 1 else PlantEmulator
-        plant = emulator(sc, plant_io, p, PlantSettings(stale_budget_ticks=10))
+        node = ControllerNode(Controller(sc.lander, sc.gains), p, node_settings, armed=True)
+        plant = PlantEmulator(sc, canbus.frame_io(pbus), p, PlantSettings(stale_budget_ticks=10))
         done = threading.Event()
-        th = threading.Thread(target=run_realtime, args=(node, node_io),
+        th = threading.Thread(target=run_realtime, args=(node, canbus.frame_io(node_bus)),
                               kwargs={"stop": done.is_set}, daemon=True)
         th.start()
         time.sleep(0.05)
@@ -87,9 +77,24 @@ def run_realtime_pair(sc, node_settings: NodeSettings, plant_bus=lambda bus: bus
         done.set()
         th.join(5)
     finally:
-        for b in node_buses + pbuses:
-            b.shutdown()
-    return node, plant, pbuses[0] if legs == 1 else pbuses
+        node_bus.shutdown()
+        pbus.shutdown()
+    return node, plant, pbus
+
+
+def scenario_file(sc, tmp: pathlib.Path) -> pathlib.Path:
+    """The scenario as a file (with its overrides), naming the same lander, gains, ground."""
+    import yaml
+
+    data = sc.scenario.model_dump()
+    for key in ("lander", "gains", "ground") + (("tripod",) if is_tripod(sc) else ()):
+        data[key] = str((sc.path.parent / data[key]).resolve())
+    for foot in data.get("feet", ()):
+        if foot["ground"] is not None:
+            foot["ground"] = str((sc.path.parent / foot["ground"]).resolve())
+    path = tmp / f"scenario-{time.monotonic_ns()}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
 
 
 class LineReader:
@@ -286,18 +291,7 @@ class VcanTransport(Transport):
         return json.loads(handle["stats"].read_text())
 
     def _scenario_file(self, sc, tmp: pathlib.Path) -> pathlib.Path:
-        """The scenario as a file (with its overrides), naming the same lander, gains, ground."""
-        import yaml
-
-        data = sc.scenario.model_dump()
-        for key in ("lander", "gains", "ground") + (("tripod",) if is_tripod(sc) else ()):
-            data[key] = str((sc.path.parent / data[key]).resolve())
-        for foot in data.get("feet", ()):
-            if foot["ground"] is not None:
-                foot["ground"] = str((sc.path.parent / foot["ground"]).resolve())
-        path = tmp / f"scenario-{time.monotonic_ns()}.yaml"
-        path.write_text(yaml.safe_dump(data))
-        return path
+        return scenario_file(sc, tmp)
 
     def _start_plant(self, sc, tmp, out):
         return self._spawn("plant", str(self._scenario_file(sc, tmp)), "--lockstep", *self._bus_args(sc),

@@ -90,53 +90,68 @@ def tripod_reference() -> dict:
 
 def check_tripod_landing(summary: dict, node: dict, ref: dict) -> None:
     """Real time against lockstep: a command reaches the plant a tick or more after the state it
-    answers. The feet touch down at the same ticks and the contact forces differ by a few per cent;
-    the torque peaks, at the tick a foot strikes, by up to about 15 % (two runs on the same code:
-    legs 1 and 2's knee 892 and 780 N m, lockstep 896), so they are held to 25 %. No leg faults."""
+    answers (more under load: a held command, up to the stale budget), and a node tick may take
+    the newer of two plant ticks' frames. Leg 0 touches down at the same tick; how its impact is
+    met turns the body, so legs 1 and 2 follow at 0.899 s in lockstep and at 0.899-0.910 s in real
+    time (0.910 with another suite running beside this one). A torque peak is the one tick a foot
+    strikes, which real time may not see (leg 0's knee 212 N m once, lockstep 790), so peaks are
+    not compared; the motion is: three runs gave the final body height, tilt and each foot's
+    highest lift within 0.2 mm, 0.003 deg and 0.1 mm of lockstep. Held here to 5 mm, 0.5 deg,
+    5 mm; leg 0's touchdown to 3 ms, the others' to 30 ms, the contact forces to 20 %. No leg
+    faults, and every leg's law acted."""
     assert summary["first_leg_down"] == ref["first_leg_down"] == 0
-    assert summary["foot_touchdown_time_s"] == pytest.approx(ref["foot_touchdown_time_s"], abs=0.003)
-    assert summary["peak_normal_force_n"] == pytest.approx(ref["peak_normal_force_n"], rel=0.1)
-    for key in ("peak_tau_knee_nm", "peak_tau_hip_nm"):
-        assert summary[key] == pytest.approx(ref[key], rel=0.25), key
-    assert summary["max_tilt_deg"] == pytest.approx(ref["max_tilt_deg"], abs=0.5)
+    assert summary["foot_touchdown_time_s"][0] == pytest.approx(ref["foot_touchdown_time_s"][0], abs=0.003)
+    assert summary["foot_touchdown_time_s"] == pytest.approx(ref["foot_touchdown_time_s"], abs=0.03)
+    assert summary["peak_normal_force_n"] == pytest.approx(ref["peak_normal_force_n"], rel=0.2)
+    assert summary["final_body_height_m"] == pytest.approx(ref["final_body_height_m"], abs=0.005)
+    assert summary["max_foot_lift_m"] == pytest.approx(ref["max_foot_lift_m"], abs=0.005)
+    for key in ("max_tilt_deg", "final_tilt_deg"):
+        assert summary[key] == pytest.approx(ref[key], abs=0.5), key
+    assert min(summary["peak_tau_knee_nm"]) > 100.0
     assert summary["first_fault"] == "NONE"
     assert node["final_state"] == "ACTIVE" and [leg["final_state"] for leg in node["legs"]] == ["ACTIVE"] * 3
     assert node["timing"]["ticks"] > TRIPOD_S * 900
 
 
+def fly_tripod_in_real_time(tmp_path, bus_args: list[str]) -> tuple[dict, dict]:
+    """The node and the plant as two processes in real time (each with its own interpreter), on the
+    buses bus_args names. Returns (the plant's summary, the node's --stats)."""
+    from harness import LineReader, cli, scenario_file
+
+    sc, _ = tripod_reference()
+    root = pathlib.Path(__file__).resolve().parents[2]
+    stats = tmp_path / "node.json"
+    node = LineReader(cli("node", "--arm", *bus_args, "--stale-budget", "10", "--watchdog", "0.5",
+                          "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
+                          str(sc.path.parent / sc.scenario.gains), "--stats", str(stats), "--allow-fault"), root)
+    plant = None
+    try:
+        node.wait_for("node: ready")
+        scenario = scenario_file(sc, tmp_path)
+        plant = LineReader(cli("plant", str(scenario), *bus_args, "--stale-budget", "10", "--output",
+                               str(tmp_path / "plant")), root)
+        assert plant.finish(120) == 0, "\n".join(plant.lines)
+        assert node.finish(30) == 0, "\n".join(node.lines)  # the plant's EndOfRun ended it
+    finally:
+        for p in (node, plant):
+            if p is not None and p.proc.poll() is None:
+                p.proc.kill()
+    print("\n".join(node.lines + plant.lines))
+    return json.loads((tmp_path / "plant" / "plant.json").read_text())["summary"], json.loads(stats.read_text())
+
+
 @pytest.mark.realtime
-def test_realtime_tilted_tripod_lands_on_three_virtual_buses(tmp_path):
-    sys.setswitchinterval(1e-4)  # two 1 kHz loops in one interpreter
-    sc, ref = tripod_reference()
-    node, plant, _ = run_realtime_pair(sc, SETTINGS)
-    assert node.report.ended_by == "end_of_run"
-    report = {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
-    for leg in report["legs"]:
-        leg["final_state"] = node.supervisor.leg_lifecycle(leg["bus"]).name
-    print(json.dumps({"plant": plant.report.as_dict(), "node_timing": report["timing"], "legs": report["legs"]},
-                     indent=1))
-    check_tripod_landing(plant.landing().summary, report, ref)
+def test_realtime_tilted_tripod_lands_over_udp_multicast_as_two_processes(tmp_path):
+    from firmware_sim.cli import _free_udp_port
+
+    groups = "239.74.163.22,239.74.163.23,239.74.163.24"
+    summary, node = fly_tripod_in_real_time(tmp_path, ["--interface", "udp_multicast", "--channels", groups,
+                                                       "--bus-option", f"port={_free_udp_port()}"])
+    check_tripod_landing(summary, node, tripod_reference()[1])
 
 
 @pytest.mark.vcan
 @pytest.mark.native_realtime
 def test_realtime_tilted_tripod_lands_on_native_vcan0_to_vcan2(tmp_path):
-    from harness import VcanTransport
-
-    t = VcanTransport()
-    try:
-        sc, ref = tripod_reference()
-        stats = tmp_path / "node.json"
-        channels = ["--channels", "vcan0,vcan1,vcan2"]
-        node = t._spawn("node", "--arm", *channels, "--stale-budget", "10", "--watchdog", "0.5",
-                        "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
-                        str(sc.path.parent / sc.scenario.gains), "--stats", str(stats), "--allow-fault")
-        node.wait_for("node: ready")
-        plant = t._spawn("plant", str(t._scenario_file(sc, tmp_path)), *channels, "--stale-budget", "10",
-                         "--output", str(tmp_path / "plant"))
-        assert plant.finish(120) == 0, "\n".join(plant.lines)
-        assert node.finish(30) == 0  # the plant's EndOfRun ended it
-        summary = json.loads((tmp_path / "plant" / "plant.json").read_text())["summary"]
-        check_tripod_landing(summary, json.loads(stats.read_text()), ref)
-    finally:
-        t.close()
+    summary, node = fly_tripod_in_real_time(tmp_path, ["--channels", "vcan0,vcan1,vcan2"])
+    check_tripod_landing(summary, node, tripod_reference()[1])
