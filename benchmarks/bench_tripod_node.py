@@ -109,7 +109,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--interface", default="virtual", choices=["virtual", "socketcan"])
     ap.add_argument("--channels", default=None, help="three channels (default: vcan0,vcan1,vcan2 on socketcan; "
-                    "three virtual channels otherwise); the single leg uses the first")
+                    "three virtual channels otherwise); the single leg has its own (--single-channel)")
     ap.add_argument("--single-channel", default="vcan3", help="socketcan: the single leg's bus (created as a vcan "
                     "if missing; default vcan3)")
     ap.add_argument("--ticks", type=int, default=2000, help="ticks per repeat")

@@ -229,6 +229,11 @@ class BusPlant:
             self.publish_status(lockstep, end_of_run=True)
         self.report.zero_torque_at_end = not any(self.tau)
         if self.legs > 1:
+            lost: dict = {}
+            for h in self._holds:
+                for name, n in h.acceptance.lost.items():
+                    lost[name] = lost.get(name, 0) + n
+            self.report.lost = lost
             self.report.legs = [{"bus": bus, "commands": h.commands, "command_timeouts": h.timeouts,
                                  "rejected": h.acceptance.rejected.by_frame(), "lost": dict(h.acceptance.lost),
                                  "zero_torque_at_end": not any(self.tau[2 * bus:2 * bus + 2])}

@@ -14,10 +14,13 @@ IMU_EVERY_TICKS ticks the body's ImuAttitude and ImuRate on the buses lander.dbc
 - real time: 1 kHz on absolute deadlines, the newest command of each leg applied.
 
 It runs the in-process loop's own plant and sensors (``TripodRun.sense``/``apply``, in C), so its
-rows and metrics are the in-process simulation's, and a run over CAN is compared with
-``simulate`` directly. The plant does not run the controller's lifecycle: its log's lifecycle
-columns are the newest ControllerStatus heard on each bus (the lander's lifecycle and that
-leg's fault, 10 Hz), its status columns the bits each leg's command frame carried.
+rows' physical columns and the metrics taken from them are the in-process simulation's, and a
+run over CAN is compared with ``simulate`` directly. The plant does not run the controller's
+lifecycle: its log's lifecycle and fault columns are the newest ControllerStatus heard on each
+bus (the lander's lifecycle and that leg's fault, 10 Hz, from the row after the tick it was sent
+with), its status columns the bits each leg's command frame carried; the metrics taken from those
+(activation, degraded and first-fault times, saturated ticks) are as heard, and the summary's
+leg_fault_policy is null (the node's, which the plant does not know).
 """
 from __future__ import annotations
 
@@ -58,20 +61,30 @@ class TripodPlantEmulator(BusPlant):
         self._status_id = status.frame_id
         # The controller's lifecycle as heard: [lander, leg 0 lifecycle, leg 0 fault, ... leg 2 fault].
         self.heard_lifecycle = [int(Lifecycle.INACTIVE)] + [int(Lifecycle.INACTIVE), int(Fault.NONE)] * LEGS
+        self._heard_pending: list[tuple[int, int] | None] = [None] * LEGS
 
     def heard(self, frame, bus: int) -> None:
-        """A ControllerStatus on a leg's bus: the lander's lifecycle and that leg's fault, for the log."""
+        """A ControllerStatus on a leg's bus (the lander's lifecycle, that leg's fault), kept until the
+        next TorqueCommand on that bus: a status the node sends with tick k's command then shows in
+        row k + 1 whatever order the buses' frames are read in, so lockstep logs it deterministically."""
         if frame.frame_id != self._status_id:
             return
         values = self._node_status[bus].accept(frame.data)
-        if values is None:
-            return
-        lander, fault = int(values[0]), int(values[1])
-        h = self.heard_lifecycle
-        h[0] = lander
-        h[1 + 2 * bus] = int(Lifecycle.FAULT) if fault != Fault.NONE else (
-            int(Lifecycle.ACTIVE) if lander in (Lifecycle.ACTIVE, Lifecycle.DEGRADED) else int(Lifecycle.INACTIVE))
-        h[2 + 2 * bus] = fault
+        if values is not None:
+            self._heard_pending[bus] = (int(values[0]), int(values[1]))
+
+    def take_command(self, frame, bus: int = 0) -> bool:
+        is_command = super().take_command(frame, bus)
+        if is_command and self._heard_pending[bus] is not None:
+            (lander, fault), self._heard_pending[bus] = self._heard_pending[bus], None
+            h = self.heard_lifecycle
+            h[0] = lander
+            # Leg i's lifecycle as ControllerStatus tells it: FAULT with a fault, else on while the
+            # lander is ACTIVE or DEGRADED (an approximation where a DEGRADED lander has a leg INACTIVE).
+            h[1 + 2 * bus] = int(Lifecycle.FAULT) if fault != Fault.NONE else (
+                int(Lifecycle.ACTIVE) if lander in (Lifecycle.ACTIVE, Lifecycle.DEGRADED) else int(Lifecycle.INACTIVE))
+            h[2 + 2 * bus] = fault
+        return is_command
 
     def publish_state(self, lockstep: bool) -> None:
         k = self.report.ticks
@@ -94,4 +107,6 @@ class TripodPlantEmulator(BusPlant):
         """The run so far as a Landing (series and summary), like ``simulate``'s."""
         n = self.report.ticks
         sc = self.sc.with_duration(max(n, 1) * PERIOD_S)
-        return Landing(sc, series_of(self.log[:n]), self.run.summary())
+        summary = self.run.summary()
+        summary["leg_fault_policy"] = None  # the node's: the plant does not know it
+        return Landing(sc, series_of(self.log[:n]), summary)

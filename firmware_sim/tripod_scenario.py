@@ -189,7 +189,8 @@ class LoadedTripodScenario:
         return self.with_overrides(f"{self.path} (--duration-s)", duration_s=duration_s)
 
     def with_overrides(self, where: str | None = None, **changes) -> "LoadedTripodScenario":
-        """A copy with top-level keys changed (a dict merges into its section), validated again."""
+        """A copy with top-level keys changed, validated again: a dict merges into its section, anything
+        else (a number, a list such as legs: or feet:) replaces the key's value whole."""
         data = self.scenario.model_dump()
         for key, value in changes.items():
             data[key] = {**data[key], **value} if isinstance(value, dict) else value

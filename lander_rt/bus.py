@@ -119,7 +119,12 @@ class FrameIO:
     def _record(self, can_id: int, data: bytes, timestamp: float, flags: int) -> None:
         self._logger.on_message_received(can.Message(
             timestamp=timestamp, arbitration_id=can_id, data=data, is_extended_id=bool(flags & EXTENDED),
-            is_remote_frame=bool(flags & REMOTE), is_error_frame=bool(flags & ERROR)))
+            is_remote_frame=bool(flags & REMOTE), is_error_frame=bool(flags & ERROR), channel=self.record_channel))
+
+    def share_recording(self, logger, channel: str) -> None:
+        """Record into another's logger (MultiFrameIO's: one file for every bus), each frame with this
+        bus's channel; the logger is its owner's to stop."""
+        self._logger, self.record_channel, self._owns_logger = logger, channel, False
 
     # One bus as bus 0 of the drivers' interface (MultiFrameIO is the same for several).
     def recv_any(self, timeout: float | None) -> tuple[int, Frame] | None:
@@ -127,17 +132,22 @@ class FrameIO:
         return None if frame is None else (0, frame)
 
     def send_on(self, bus: int, frame_id: int, data: bytes) -> None:
+        if bus != 0:
+            raise ValueError(f"bus {bus}: this transport has one bus (a tripod's node needs a MultiFrameIO)")
         self.send(frame_id, data)
 
     def close(self) -> None:
         if self._logger is not None:
-            self._logger.stop()
+            if self._owns_logger:
+                self._logger.stop()
             self._logger = None
         bus, self.owned_bus = self.owned_bus, None
         if bus is not None:
             bus.shutdown()
 
     owned_bus: can.BusABC | None = None  # a bus this transport opened, shut down with it (open_frame_io)
+    record_channel: str | None = None     # the channel a recording names its frames by (None: none)
+    _owns_logger = True
 
     def __enter__(self):
         return self
@@ -206,14 +216,15 @@ class MultiFrameIO:
     last that gave a frame, so that a busy bus does not starve the others. ``record``: one file
     for every bus, each frame with its bus's channel."""
 
-    records_received = True
-
     def __init__(self, ios: list[FrameIO], channels: list[str], record: str | None = None,
                  buses: list[can.BusABC] = ()):
         self.ios = ios
         self.channels = channels
         self._buses = list(buses)  # shut down on close (open_buses opened them)
         self._logger = can.Logger(record) if record else None
+        if self._logger is not None:  # each bus's transport records, as one bus's does, into one file
+            for io, channel in zip(ios, channels):
+                io.share_recording(self._logger, channel)
         self._next = 0
         socks = [getattr(io, "sock", None) for io in ios]
         self._poll = None
@@ -232,8 +243,6 @@ class MultiFrameIO:
 
     def send_on(self, bus: int, frame_id: int, data: bytes) -> None:
         self.ios[bus].send(frame_id, data)
-        if self._logger is not None:
-            self._record(bus, frame_id, data, time.time(), 0)
 
     def _take(self) -> tuple[int, Frame] | None:
         n = len(self.ios)
@@ -251,9 +260,6 @@ class MultiFrameIO:
         while True:
             got = self._take()
             if got is not None:
-                if self._logger is not None:
-                    bus, frame = got
-                    self._record(bus, frame.frame_id, frame.data, frame.timestamp, 0)
                 return got
             left = None if deadline is None else deadline - time.monotonic()
             if left is not None and left <= 0.0:
@@ -264,11 +270,6 @@ class MultiFrameIO:
                 select.select(self._fds, [], [], left)
             else:
                 time.sleep(0.0002 if left is None else min(left, 0.0002))
-
-    def _record(self, bus: int, frame_id: int, data: bytes, timestamp: float, flags: int) -> None:
-        self._logger.on_message_received(can.Message(
-            timestamp=timestamp, arbitration_id=frame_id, data=data, is_extended_id=False,
-            channel=self.channels[bus]))
 
     def close(self) -> None:
         for io in self.ios:
@@ -310,18 +311,28 @@ def open_buses(interface: str, channels: list[str], bitrate: int | None = None, 
     would hear each other. BusUnavailable if one cannot be opened (those opened are shut down)."""
     if len(set(channels)) != len(channels):
         raise BusUnavailable(f"--channels {','.join(channels)}: each bus needs its own channel")
+    base = None
+    if interface == "udp_multicast":
+        port = kwargs.get("port", UDP_MULTICAST_PORT)
+        if not (isinstance(port, int) and 1 <= port <= 65535 - (len(channels) - 1)):
+            raise BusUnavailable(f"--bus-option port={port}: udp_multicast's bus i uses port P + i, so P must be "
+                                 f"an integer from 1 to {65535 - (len(channels) - 1)}")
+        base = port
     buses: list[can.BusABC] = []
     try:
         for i, channel in enumerate(channels):
             options = dict(kwargs)
-            if interface == "udp_multicast":
-                options["port"] = int(kwargs.get("port", UDP_MULTICAST_PORT)) + i
-            buses.append(open_bus(interface, channel, bitrate, **options))
+            if base is not None:
+                options["port"] = base + i
+            try:
+                buses.append(open_bus(interface, channel, bitrate, **options))
+            except BusUnavailable as err:
+                raise BusUnavailable(f"bus {i} of --channels {','.join(channels)}: {err}") from None
+        return MultiFrameIO([frame_io(bus, fast=fast) for bus in buses], list(channels), record, buses)
     except BaseException:
         for bus in buses:
             bus.shutdown()
         raise
-    return MultiFrameIO([frame_io(bus, fast=fast) for bus in buses], list(channels), record, buses)
 
 
 def _flags(msg: can.Message) -> int:

@@ -298,7 +298,8 @@ def register_node(sub) -> None:
     p.add_argument("--bitrate", type=positive_int, default=1_000_000,
                    help="the bus's bit rate, bit/s: the load check's, and the adapter's where python-can sets it "
                         "(SocketCAN: set with ip link) (default 1000000)")
-    p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT (default: exit 3)")
+    p.add_argument("--allow-fault", action="store_true", help="exit 0 even when ending in FAULT, or a tripod with a leg "
+                   "in FAULT (default: exit 3)")
     p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod (--channels): "
                    "what one leg's fault does to the others, instead of the lander file's "
                    "tripod_lifecycle.leg_fault_policy (default: the lander file's)")
@@ -394,7 +395,8 @@ def cmd_node(args: argparse.Namespace) -> int:
     if (code := signal_exit(stopping)) is not None:  # stopped by the operator: statistics written, then say so
         say(f"node: stopped by {signal.Signals(stopping[0]).name}")
         return code
-    return 0 if node.state != Lifecycle.FAULT or args.allow_fault else EXIT_FAULT
+    # A tripod's lander DEGRADED has a leg in FAULT: an ended run says so too.
+    return 0 if node.state not in (Lifecycle.FAULT, Lifecycle.DEGRADED) or args.allow_fault else EXIT_FAULT
 
 
 # ---------------------------------------------------------------------- bus-load

@@ -13,9 +13,10 @@ on the whole lander; the IMU frames (bus 0) are checked and kept, not used by th
 
 The node feeds the lifecycle the age of each input in ticks (since its last valid frame), the
 arm/disarm/reset requests of NodeCommand frames, and whether the peer is alive: in real time,
-a valid state frame on that leg's bus within ``watchdog_s``; in lockstep the peer is alive until
-it has been silent for ``peer_limit_s``. Either way a silence of ``peer_limit_s`` ends the run
-(exit code 4 on the command line), and so does the plant's EndOfRun.
+a valid state frame on that leg's bus within ``watchdog_s`` (one dead bus faults its leg, and the
+policy decides the others); in lockstep the peer is alive until it has been silent for
+``peer_limit_s``. Either way a silence of ``peer_limit_s`` on every bus ends the run (exit code 4
+on the command line), and so does the plant's EndOfRun.
 
 Two drivers: ``run_realtime`` at a fixed 1 kHz on absolute deadlines, and ``run_lockstep``,
 where a tick is closed by the arrival of one frame of each state kind on every bus, valid or
@@ -100,7 +101,7 @@ class FrameAges:
     def __init__(self, capacity: int = AGES_CAPACITY):
         self._ages = np.zeros(capacity)
         self.count = 0
-        self.max_s = 0.0
+        self.max_s = -np.inf
 
     def record(self, age_s: float) -> None:
         self._ages[self.count % len(self._ages)] = age_s
@@ -155,6 +156,8 @@ class BusLink:
         return (*hip.values, *knee.values, *force.values)
 
     def restart(self) -> None:
+        """After a reset of its leg's latched fault: every input starts afresh (any alive counter is
+        accepted next), and the bus's watchdog from now (a bus that stays silent is caught again)."""
         for kind in self.kinds.values():
             kind.acceptance.reset()
             kind.seen = False
@@ -317,8 +320,10 @@ class ControllerNode:
         the next update, in the order reset, disarm, arm. A reset of a latched fault restarts the
         inputs at once: frames from here on start them afresh. A tripod's requests are the lander's."""
         self._pending |= request
-        if request & Request.RESET and self.state == Lifecycle.FAULT:
-            self._restart_inputs()
+        if request & Request.RESET:
+            for leg, link in enumerate(self.links):  # each leg in FAULT (a tripod's lander may be DEGRADED)
+                if self._leg_state(leg)[0] == Lifecycle.FAULT:
+                    link.restart()
 
     # ------------------------------------------------------------------ one tick
     def update(self, tick: int, now_ns: int | None = None, peer_alive: bool | None = None) -> tuple[float, ...]:
@@ -369,12 +374,6 @@ class ControllerNode:
                     self._leg_states[leg] = now
                     self.report.leg_transitions.append((tick, leg, now[0].name, now[1].name))
         return tau
-
-    def _restart_inputs(self) -> None:
-        """After a reset of a latched fault: every input starts afresh, and the peer's watchdog
-        from now (a plant that stays silent is caught again)."""
-        for link in self.links:
-            link.restart()
 
     # ------------------------------------------------------------------ frames out
     def command_frame(self, tau: tuple[float, ...], bus: int = 0) -> bytes:

@@ -80,6 +80,10 @@ def read_recording(path: str | pathlib.Path) -> Recording:
         warnings.append(f"truncated: {len(messages)} of the {expected} objects its header counts could be read")
     if not messages:
         raise RecordingError(f"{path}: no frames to replay")
+    channels = {m.channel for m in messages}
+    if len(channels) > 1:
+        raise RecordingError(f"{path}: holds frames of {len(channels)} buses ({', '.join(sorted(map(str, channels)))}: "
+                             f"a tripod's recording); --replay drives a single leg's node from one bus")
     return Recording(path, messages, warnings)
 
 

@@ -28,10 +28,16 @@ make_vcans='for dev in vcan0 vcan1 vcan2; do ip link show $dev >/dev/null 2>&1 |
 
 native_vcan() {
   python3 -c 'import socket; socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)' 2>/dev/null || return 1
-  local dev
+  local dev made=0
   for dev in "${VCANS[@]}"; do
-    ip link show "$dev" >/dev/null 2>&1 && continue
-    { modprobe vcan 2>/dev/null || true; } && ip link add dev "$dev" type vcan 2>/dev/null && ip link set up "$dev" || return 1
+    ip link show "$dev" >/dev/null 2>&1 && { made=1; continue; }
+    if ! { { modprobe vcan 2>/dev/null || true; } && ip link add dev "$dev" type vcan 2>/dev/null && ip link set up "$dev"; }; then
+      (( made )) || return 1  # no vcan at all here: the VM
+      echo "vcan: this kernel has SocketCAN and some of ${VCANS[*]}, but $dev cannot be created (root?): create it" \
+           "(docs/can.md, Bringing up a bus) and run again" >&2
+      exit 1
+    fi
+    made=1
   done
 }
 

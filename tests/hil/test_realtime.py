@@ -142,11 +142,11 @@ def fly_tripod_in_real_time(tmp_path, bus_args: list[str]) -> tuple[dict, dict]:
 
 @pytest.mark.realtime
 def test_realtime_tilted_tripod_lands_over_udp_multicast_as_two_processes(tmp_path):
-    from firmware_sim.cli import _free_udp_port
+    from ports import free_udp_base_port
 
     groups = "239.74.163.22,239.74.163.23,239.74.163.24"
     summary, node = fly_tripod_in_real_time(tmp_path, ["--interface", "udp_multicast", "--channels", groups,
-                                                       "--bus-option", f"port={_free_udp_port()}"])
+                                                       "--bus-option", f"port={free_udp_base_port()}"])
     check_tripod_landing(summary, node, tripod_reference()[1])
 
 

@@ -73,7 +73,7 @@ def test_bad_crcs_on_bus_1_fault_leg_1_and_the_policy_decides_the_others(transpo
     assert legs[1]["final_state"] == "FAULT" and legs[1]["final_fault"] == "STALE_INPUT"
     col = dict(COLUMNS)
     tau = {i: np.abs(log[:, [col[f"leg{i}_tau_hip_nm"], col[f"leg{i}_tau_knee_nm"]]]).max(axis=1) for i in range(3)}
-    after = slice(fault_tick + 1, None)  # the plant applies tick k's command at tick k
+    after = slice(fault_tick, None)  # the plant applies tick k's command at tick k
     assert not tau[1][after].any()
     if policy == "isolate":
         assert node["final_state"] == "DEGRADED"
@@ -90,11 +90,60 @@ def test_bad_crcs_on_bus_1_fault_leg_1_and_the_policy_decides_the_others(transpo
 
 
 def test_killing_the_node_zeroes_torque_on_every_leg(transport, tmp_path):
+    # In lockstep no tick passes without the node: the plant ends at --peer-limit with zero torque on
+    # every leg (the real-time rule, each leg's command held for the stale budget then zero, is
+    # test_commands_silent_on_a_bus_past_the_budget_zero_that_legs_torque below).
     plant = transport.kill_node_during_landing(tilted().with_duration(30.0), tmp_path)
     assert plant["ended_by"] == "peer_limit" and plant["rc"] == 4
+    assert [leg["commands"] > 200 for leg in plant["legs"]] == [True] * 3  # the node had been commanding each
     assert plant["zero_torque_at_end"] is True
     assert [leg["zero_torque_at_end"] for leg in plant["legs"]] == [True] * 3
     assert plant["summary"] is None  # no verdict for a run the node abandoned
+
+
+class Scripted:
+    """A transport that sends nowhere and receives nothing: the test hands the plant its frames."""
+
+    def send_on(self, bus, frame_id, data):
+        pass
+
+    def recv_any(self, timeout):
+        return None
+
+
+@pytest.mark.parametrize("silent_buses", [(1,), (0, 1, 2)])
+def test_commands_silent_on_a_bus_past_the_budget_zero_that_legs_torque(silent_buses):
+    """What the motor drivers do when the node dies (every bus) or one bus does, tick by tick: each
+    leg holds its last valid command for the stale budget, then zero torque, counted per leg."""
+    from firmware_sim.emulator import PlantSettings
+    from firmware_sim.tripod_emulator import TripodPlantEmulator
+    from lander_rt.bus import Frame
+    from lander_rt.protocol.codec import default_protocol
+
+    p = default_protocol()
+    cmd = p["TorqueCommand"]
+    plant = TripodPlantEmulator(tilted(), Scripted(), p, PlantSettings())
+    budget = plant.stale_budget_ticks
+    applied = []
+    for k in range(5 + budget + 3):
+        for bus in range(3):
+            if k < 5 or bus not in silent_buses:
+                torque = (10.0 * (bus + 1) + k, -5.0)
+                assert plant.take_command(Frame(cmd.frame_id, cmd.encode((*torque, 0, 0, 0, 0), k % 15), 0.0), bus)
+        assert plant.step()
+        applied.append(plant.tau)
+    for k in range(5, len(applied)):
+        for bus in range(3):
+            leg = applied[k][2 * bus:2 * bus + 2]
+            if bus not in silent_buses:
+                assert leg[0] == pytest.approx(10.0 * (bus + 1) + k, abs=0.002)
+            elif k - 4 <= budget:
+                assert leg == applied[4][2 * bus:2 * bus + 2]  # held
+            else:
+                assert leg == (0.0, 0.0), (k, bus)
+    report = plant._finish(True, "stop")
+    assert [leg["command_timeouts"] for leg in report.legs] == [1 if b in silent_buses else 0 for b in range(3)]
+    assert [leg["zero_torque_at_end"] for leg in report.legs] == [b in silent_buses for b in range(3)]
 
 
 @pytest.mark.parametrize("scenario, argv, message", [
@@ -106,4 +155,4 @@ def test_the_plant_asks_a_tripod_for_three_buses_and_a_single_leg_for_one(capsys
 
     assert cli.main(["plant", str(SCENARIOS / scenario), "--lockstep", *argv]) == cli.EXIT_CONFIG
     captured = capsys.readouterr()
-    assert captured.err.count("\n") == 1 and message in captured.err and "Traceback" not in captured.out
+    assert captured.err.count("\n") == 1 and message in captured.err and "Traceback" not in captured.err

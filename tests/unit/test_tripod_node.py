@@ -5,11 +5,12 @@ from __future__ import annotations
 import pytest
 
 from lander_rt import bus as canbus, cli
-from lander_rt.core import Controller, Fault, Lifecycle
-from lander_rt.node import ControllerNode, NodeSettings
+from lander_rt.core import Controller, Fault, Lifecycle, Request
+from lander_rt.node import ControllerNode, FrameAges, NodeSettings
 from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
 from lander_rt.protocol.imu import attitude_signals
 
+from ports import free_udp_base_port
 from test_cli_inputs import NODE, one_line_error
 
 P = default_protocol()
@@ -38,8 +39,9 @@ def test_frames_on_three_buses_arrive_with_their_bus_and_a_busy_bus_starves_none
 
 def test_three_udp_multicast_buses_on_one_base_port_do_not_hear_each_other():
     groups = ["239.74.163.12", "239.74.163.13", "239.74.163.14"]
-    a = canbus.open_buses("udp_multicast", groups, port=47311)
-    b = canbus.open_buses("udp_multicast", groups, port=47311)
+    port = free_udp_base_port()
+    a = canbus.open_buses("udp_multicast", groups, port=port)
+    b = canbus.open_buses("udp_multicast", groups, port=port)
     with a, b:
         a.send_on(1, 0x201, b"\x01")
         bus, frame = b.recv_any(2.0)
@@ -47,10 +49,11 @@ def test_three_udp_multicast_buses_on_one_base_port_do_not_hear_each_other():
         assert b.recv_any(0.2) is None  # heard once, on its own bus only
 
 
-def fresh_tick(node: ControllerNode, tick: int, legs=(0, 1, 2)) -> tuple[float, ...]:
+def fresh_tick(node: ControllerNode, tick: int, legs=(0, 1, 2), bus_1_counter: int | None = None) -> tuple[float, ...]:
     for bus in legs:
+        counter = tick if bus != 1 or bus_1_counter is None else bus_1_counter
         for name in STATE_FRAMES:
-            node.ingest(P[name].frame_id, P[name].encode(STATE[name], tick % 15), tick, bus=bus)
+            node.ingest(P[name].frame_id, P[name].encode(STATE[name], counter % 15), tick, bus=bus)
     return node.update(tick)
 
 
@@ -121,3 +124,74 @@ def test_channels_are_three_different_buses(capsys, channels, message):
     with pytest.raises(SystemExit) as exit_:
         cli.main(["node", "--channels", channels])
     assert exit_.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_reset_while_degraded_restarts_the_faulted_legs_inputs_and_it_arms_again(lander, case_a):
+    node = ControllerNode(Controller(lander, case_a), P, NodeSettings(), armed=True, legs=3, policy="isolate")
+    for tick in range(20):
+        fresh_tick(node, tick)
+    for tick in range(20, 30):  # bus 1 silent: leg 1 FAULT, the lander DEGRADED
+        fresh_tick(node, tick, legs=(0, 2))
+    assert node.state == Lifecycle.DEGRADED and node.supervisor.leg_fault(1) == Fault.STALE_INPUT
+    node.request(Request.RESET)
+    # Bus 1 comes back with its alive counter 7 ahead (past the budget): accepted, as after a restart.
+    for tick in range(30, 32):
+        fresh_tick(node, tick, bus_1_counter=tick + 7)
+    assert node.supervisor.leg_lifecycle(1) == Lifecycle.INACTIVE and node.links[1].rejected.total == 0
+    node.request(Request.ARM)
+    for tick in range(32, 50):
+        fresh_tick(node, tick, bus_1_counter=tick + 7)
+    assert node.state == Lifecycle.ACTIVE and node.links[1].rejected.total == 0
+    assert node.report.leg_transitions[-2:] == [(30, 1, "INACTIVE", "NONE"), (39, 1, "ACTIVE", "NONE")]
+
+
+def test_frame_ages_summarise_negative_ages_too():
+    ages = FrameAges(capacity=4)
+    assert ages.summary() is None
+    for age in (-30e-6, -20e-6, -10e-6, -40e-6, -50e-6):  # read after the deadline: at or below zero
+        ages.record(age)
+    summary = ages.summary()
+    assert summary["frames"] == 5 and summary["max_us"] == pytest.approx(-10.0)
+    assert summary["p50_us"] == pytest.approx(-30.0)  # of the newest four: -20, -10, -40, -50
+
+
+def test_a_bus_that_cannot_open_shuts_the_opened_ones_and_says_which_in_one_line(monkeypatch):
+    opened, real_open = [], canbus.open_bus
+
+    def open_bus(interface, channel, bitrate=None, **kwargs):
+        if channel == "bad":
+            raise canbus.BusUnavailable(f"--interface {interface} --channel {channel}: cannot open: no such device")
+        bus = real_open(interface, channel, bitrate, **kwargs)
+        opened.append(bus)
+        return bus
+
+    monkeypatch.setattr(canbus, "open_bus", open_bus)
+    with pytest.raises(canbus.BusUnavailable, match="bus 2 of --channels ok0,ok1,bad: --interface virtual --channel "
+                                                    "bad: cannot open"):
+        canbus.open_buses("virtual", ["ok0", "ok1", "bad"])
+    assert len(opened) == 2 and all(b._is_shutdown for b in opened)
+
+
+@pytest.mark.parametrize("port, message", [("x", "port=x"), (65534, "port=65534")])
+def test_a_udp_port_that_leaves_no_room_for_three_buses_is_one_line(capsys, port, message):
+    err = one_line_error(capsys, ["node", "--interface", "udp_multicast", "--channels", "239.1.1.1,239.1.1.2,239.1.1.3",
+                                  "--bus-option", f"port={port}", "--no-rt"])
+    assert message in err and "P + i" in err
+
+
+def test_a_recording_of_three_buses_names_each_frames_bus_and_is_not_replayed_into_one_leg(tmp_path, capsys):
+    import can
+
+    path = tmp_path / "tripod.log"
+    a, b = (canbus.open_buses("virtual", ["rec-0", "rec-1", "rec-2"], record=str(path) if i else None)
+            for i in range(2))
+    with a, b:
+        for bus in range(3):
+            a.send_on(bus, 0x200, bytes(8))
+        for _ in range(3):
+            assert b.recv_any(1.0) is not None
+        b.send_on(1, 0x100, bytes(8))
+    channels = sorted((m.channel, m.arbitration_id) for m in can.LogReader(str(path)))
+    assert channels == [("rec-0", 0x200), ("rec-1", 0x100), ("rec-1", 0x200), ("rec-2", 0x200)]
+    err = one_line_error(capsys, [*NODE, "--replay", str(path)])
+    assert "holds frames of 3 buses" in err and "a tripod's recording" in err
