@@ -23,7 +23,8 @@ import threading
 import time
 
 from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
-                           add_settings_arguments, bus_where, check_outputs, config, finite_float, open_frame_io,
+                           add_settings_arguments, bus_where, channel_list, check_outputs, config, finite_float,
+                           open_frame_io,
                            positive_float, positive_int, say, settings_from, signal_exit, stop_on_signals)
 
 EXTRA = "sim"
@@ -355,6 +356,8 @@ def register_plant(sub) -> None:
     add_settings_arguments(p, PlantSettings)
     p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv, log.npy, plant.json into this "
                    "folder (default: none written)")
+    p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall (default: real time "
+                   "asks, as the node does, and says what was granted)")
     p.set_defaults(func=cmd_plant)
 
 
@@ -370,6 +373,7 @@ def cmd_plant(args: argparse.Namespace) -> int:
         raise CommandError(f"{args.scenario} is a tripod scenario: give its three buses, leg i on the i-th, with "
                            f"--channels (e.g. --channels vcan0,vcan1,vcan2)")
     if args.channels and not tripod:
+        load_scenario(args.scenario)  # a missing or unreadable file, or another kind, is said as such first
         raise CommandError(f"--channels serves a tripod's three legs; {args.scenario} is a single leg's scenario "
                            f"(give its bus with --channel)")
     if tripod:
@@ -386,6 +390,11 @@ def cmd_plant(args: argparse.Namespace) -> int:
     stopping = stop_on_signals()
     with open_frame_io(args) as io:
         emulator = emulator_class(sc, io, default_protocol(), settings)
+        if not args.lockstep and not args.no_rt:  # a HIL plant keeps 1 kHz as the node does
+            from lander_rt.loop import request_realtime
+
+            for note in request_realtime():
+                say(f"plant: {note}")
         say(f"plant: ready on {bus_where(args)} ({'lockstep' if args.lockstep else 'real time'}), "
             f"{emulator.n_ticks} ticks")
         timeouts_said = [0]
@@ -423,59 +432,82 @@ def cmd_plant(args: argparse.Namespace) -> int:
 
 
 DEMO_GROUP = "239.74.163.2"  # python-can's IPv4 group for udp_multicast; the port is one free per demo
+DEMO_GROUPS = ("239.74.163.2", "239.74.163.3", "239.74.163.4")  # a tripod's: bus i on port P + i
 
 
 def register_demo(sub) -> None:
-    p = sub.add_parser("demo", help="plant and node as two processes on one bus, with figures (ground side)",
-                       description="The node and the plant emulator as two processes on one bus: by default "
-                                   "python-can's udp_multicast on this machine (no kernel CAN needed, a free port "
-                                   "per demo so that two demos do not meet), or SocketCAN's vcan0.")
-    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
+    p = sub.add_parser("demo", help="plant and node as two processes on one bus (a tripod: three), with figures "
+                                    "(ground side)",
+                       description="The node and the plant emulator as two processes on one bus, a tripod's on "
+                                   "three (leg i on bus i): by default python-can's udp_multicast on this machine "
+                                   "(no kernel CAN needed, free ports per demo so that two demos do not meet), or "
+                                   "SocketCAN's vcan0 (a tripod: vcan0,vcan1,vcan2).")
+    p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml; tripod_*.yaml "
+                   "for the tripod)")
     p.add_argument("--interface", default="udp_multicast", choices=["udp_multicast", "socketcan"],
                    help="udp_multicast (default: any machine) or socketcan (a vcan or can interface)")
     p.add_argument("--channel", default=None, help=f"the bus: a multicast group for udp_multicast (default "
                    f"{DEMO_GROUP}), an interface for socketcan (default vcan0)")
+    p.add_argument("--channels", type=channel_list, default=None, metavar="CH0,CH1,CH2", help="a tripod's three "
+                   f"buses (default: {','.join(DEMO_GROUPS)} for udp_multicast, vcan0,vcan1,vcan2 for socketcan)")
     p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time (default: real time)")
     add_controller_arguments(p)
-    p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo)")
+    p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod: the node's "
+                   "policy instead of the lander file's (default: the lander file's)")
+    p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo, a tripod's "
+                   "out/demo_tripod)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
     p.add_argument("--start-timeout", type=positive_float, default=60.0, help="s to wait for the node to be ready "
                    "(default 60)")
     p.set_defaults(func=cmd_demo)
 
 
-def _free_udp_port() -> int:
-    import socket
+def _free_udp_port(n: int = 1) -> int:
+    """A port P with P .. P + n - 1 free for UDP (a tripod's bus i uses P + i); CommandError if none."""
+    from lander_rt.bus import free_udp_base_port
 
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("", 0))
-        return s.getsockname()[1]
+    try:
+        return free_udp_base_port(n)
+    except OSError as err:
+        raise CommandError(str(err)) from None
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     require_extra(*([] if args.no_figures else ["matplotlib"]))
     from firmware_sim import report
     from firmware_sim.landing import Landing
+    from firmware_sim.tripod_scenario import is_tripod_scenario, load_tripod_scenario
     from firmware_sim.scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    tripod = is_tripod_scenario(args.scenario)
+    for option, given in (("--channels", args.channels), ("--leg-fault-policy", args.leg_fault_policy)):
+        if given and not tripod:
+            raise CommandError(f"{option} is a tripod's; {args.scenario} is a single leg's scenario")
+    if tripod and args.channel:
+        raise CommandError("a tripod scenario flies on three buses: give them with --channels, not --channel")
+    sc = load_tripod_scenario(args.scenario) if tripod else load_scenario(args.scenario)
     config.load_lander(args.lander)  # a bad file is refused here, in one line, not in a child process
     config.load_gains(args.gains)
-    out = args.output or pathlib.Path("out") / "demo"
-    folder = output_folder(out, (*report.PLANT_FILES, "node.json", "summary.txt",
-                                 *(f"{k}.png" for k in report.FIGURES)))
+    out = args.output or pathlib.Path("out") / ("demo_tripod" if tripod else "demo")
+    figures = ([f"{k}.png" for k in ("tripod_body", "tripod_feet", "tripod_torques")] if tripod
+               else [f"{k}.png" for k in report.FIGURES])
+    folder = output_folder(out, (*report.PLANT_FILES, "node.json", "summary.txt", *figures))
     # The installed entry point: `python -m` from a source checkout would import the tree.
     exe = [shutil.which("lander-rt") or str(pathlib.Path(sys.executable).parent / "lander-rt")]
     if args.interface == "udp_multicast":
-        common = ["--interface", "udp_multicast", "--channel", args.channel or DEMO_GROUP,
-                  "--bus-option", f"port={_free_udp_port()}"]
+        where = ["--channels", ",".join(args.channels or DEMO_GROUPS)] if tripod else \
+            ["--channel", args.channel or DEMO_GROUP]
+        common = ["--interface", "udp_multicast", *where, "--bus-option", f"port={_free_udp_port(3 if tripod else 1)}"]
     else:
-        common = ["--interface", "socketcan", "--channel", args.channel or "vcan0"]
+        where = ["--channels", ",".join(args.channels or ("vcan0", "vcan1", "vcan2"))] if tripod else \
+            ["--channel", args.channel or "vcan0"]
+        common = ["--interface", "socketcan", *where]
     mode = ["--lockstep"] if args.lockstep else []
+    policy = ["--leg-fault-policy", args.leg_fault_policy] if args.leg_fault_policy else []
 
     def fill(staging: pathlib.Path) -> int:
-        node = subprocess.Popen([*exe, "node", *common, *mode, "--arm", "--lander", str(args.lander), "--gains",
-                                 str(args.gains), "--allow-fault", "--stats", str(staging / "node.json")],
+        node = subprocess.Popen([*exe, "node", *common, *mode, *policy, "--arm", "--lander", str(args.lander),
+                                 "--gains", str(args.gains), "--allow-fault", "--stats", str(staging / "node.json")],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         plant = None
         try:
@@ -502,9 +534,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
             (staging / "plant").rmdir()
         if not args.no_figures and (staging / "series.csv").exists():
             plant_json = json.loads((staging / "plant.json").read_text())
-            landing = Landing(sc, report.read_series_csv(staging / "series.csv"), plant_json["summary"])
-            (staging / "summary.txt").write_text(report.summary_text(landing) + "\n")
-            report.write_landing_figures(landing, staging)
+            summary = plant_json["summary"]
+            if tripod:  # the plant does not know the node's policy; the node's report says it
+                summary["leg_fault_policy"] = json.loads((staging / "node.json").read_text())["leg_fault_policy"]
+            landing = Landing(sc, report.read_series_csv(staging / "series.csv"), summary)
+            if tripod:
+                from firmware_sim.tripod_figures import write_tripod_figures
+
+                (staging / "summary.txt").write_text(report.tripod_summary_text(landing) + "\n")
+                write_tripod_figures(landing, staging)
+            else:
+                (staging / "summary.txt").write_text(report.summary_text(landing) + "\n")
+                report.write_landing_figures(landing, staging)
         return plant.returncode
 
     rc = folder.write(fill)

@@ -126,8 +126,9 @@ def tripod_summary_text(landing: Landing) -> str:
     def f(key: str, unit: str, fmt: str = ".4g") -> str:
         return _quantity(s, key, unit, fmt)
 
+    policy = s["leg_fault_policy"] or "the node's"  # null: a plant over CAN, which does not know the node's
     lines = [
-        f"scenario            {s['scenario']} (tripod, {s['contact_law']}, leg fault policy {s['leg_fault_policy']})",
+        f"scenario            {s['scenario']} (tripod, {s['contact_law']}, leg fault policy {policy})",
         f"verdict             {s['verdict'].upper()}"
         + (f" at {f('diverged_at_s', 's', '.3f')}" if s["verdict"] == "diverged" else "")
         + (f" ({s['tip_over_rule']} at {f('tip_over_time_s', 's', '.2f')})" if s["verdict"] == "tip_over" else ""),

@@ -192,7 +192,8 @@ TRIPOD_FIGURES = {
 
 def _title(landing: Landing) -> str:
     m = landing.summary
-    return (f"{m['scenario']}: {m['verdict']} ({m['leg_fault_policy']}); {_end_words(landing)} tilted "
+    policy = m["leg_fault_policy"] or "the node's policy"  # null: a plant over CAN, which does not know it
+    return (f"{m['scenario']}: {m['verdict']} ({policy}); {_end_words(landing)} tilted "
             f"{m['final_tilt_deg']:.2f} deg from the ground normal, CoM at {m['final_com_height_m']:.3f} m")
 
 

@@ -303,6 +303,27 @@ def open_frame_io(interface: str, channel: str, bitrate: int | None = None, reco
 UDP_MULTICAST_PORT = 43113  # python-can's default port for udp_multicast
 
 
+def free_udp_base_port(n: int = 1) -> int:
+    """A port P with P .. P + n - 1 free for UDP now (udp_multicast's bus i uses P + i); OSError if
+    none is found."""
+    for _ in range(50):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("", 0))
+            base = s.getsockname()[1]
+        socks: list[socket.socket] = []
+        try:
+            for port in range(base + 1, base + n):
+                socks.append(socket.socket(socket.AF_INET, socket.SOCK_DGRAM))
+                socks[-1].bind(("", port))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise OSError(f"no {n} consecutive free UDP ports")
+
+
 def open_buses(interface: str, channels: list[str], bitrate: int | None = None, record: str | None = None,
                fast: bool = True, **kwargs) -> MultiFrameIO:
     """Bus i on channels[i] (a tripod: leg i on bus i) as one MultiFrameIO, which shuts them down

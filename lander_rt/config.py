@@ -10,6 +10,7 @@ YAML 1.2 within stated limits (``lander_rt.strict_yaml``).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import pathlib
 import types
@@ -331,12 +332,42 @@ def _value(v: Any, n: int = 60) -> str:
     return text if len(text) <= n else text[: n - 3] + "..."
 
 
+def _misspelt(errors: list[dict]) -> dict[tuple, tuple]:
+    """Unknown keys that are a missing key of the same section misspelt: unknown loc -> missing loc
+    (said in one line, not as an unknown key and a missing one)."""
+    missing: dict[tuple, list[str]] = {}
+    for e in errors:
+        loc = tuple(e["loc"])
+        if e["type"] == "missing" and loc and isinstance(loc[-1], str):
+            missing.setdefault(loc[:-1], []).append(loc[-1])
+    out: dict[tuple, tuple] = {}
+    for e in errors:
+        loc = tuple(e["loc"])
+        if e["type"] == "extra_forbidden" and loc and isinstance(loc[-1], str):
+            left = [m for m in missing.get(loc[:-1], []) if loc[:-1] + (m,) not in out.values()]
+            close = difflib.get_close_matches(loc[-1], left, n=1, cutoff=0.75)
+            if close:
+                out[loc] = loc[:-1] + (close[0],)
+    return out
+
+
 def _problems(model: type[BaseModel], err: ValidationError) -> Iterator[str]:
-    for e in err.errors():
+    errors = err.errors()
+    misspelt = _misspelt(errors)
+    for e in errors:
         e = {**e, "input": _Shown(_value(e.get("input")))}
         loc = tuple(e["loc"])
         key = _key(loc)
+        if e["type"] == "missing" and loc in misspelt.values():
+            continue  # said with its misspelling
         if e["type"] == "extra_forbidden":
+            if loc in misspelt:
+                right = misspelt[loc]
+                info = _field_at(model, right)
+                what = _describe(info) if info is not None else "required"
+                yield (f"unknown key '{key}' (value {e['input']!r}): did you mean '{_key(right)}', which is missing "
+                       f"({what})?")
+                continue
             holder = _section_at(model, loc[:-1])
             allowed = ", ".join(holder.model_fields) if holder is not None else "?"
             yield f"unknown key '{key}' (value {e['input']!r}); allowed keys here: {allowed}"
@@ -375,7 +406,21 @@ def parse(kind_or_model: str | type[T], data: Any, source: str = "<data>") -> T:
     try:
         return model.model_validate(data)  # type: ignore[return-value]
     except ValidationError as err:
+        if data and not set(data) & set(model.model_fields):  # another kind of file: one line, not one per key
+            keys = ", ".join(map(str, data))
+            keys = keys if len(keys) <= 80 else keys[:77] + "..."
+            raise ConfigError(source, [f"none of its top-level keys ({keys}) belongs in this kind of file"
+                                       f"{_looks_like(model, data)}; allowed keys here: {', '.join(model.model_fields)}"]
+                              ) from None
         raise ConfigError(source, sorted(set(_problems(model, err)))) from None
+
+
+def _looks_like(model: type[BaseModel], data: dict) -> str:
+    """': it looks like a lander file' where every key of data is a key of another flight-side kind."""
+    for name, other in SCHEMAS.items():
+        if other is not model and set(data) <= set(other.model_fields):
+            return f": it looks like a {name} file"
+    return ""
 
 
 def load(kind_or_model: str | type[T], path: str | pathlib.Path) -> T:

@@ -11,7 +11,8 @@ from firmware_sim.fault_injection import protect
 from firmware_sim.landing import COLUMNS
 from firmware_sim.scenario import load_scenario
 from firmware_sim.simulate import simulate
-from harness import IN_VM, WAIT_S, dbc_quantized
+from harness import IN_VM, WAIT_S
+from dbc_reference import dbc_quantized
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import NodeSettings

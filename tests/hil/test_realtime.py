@@ -9,6 +9,7 @@ pass/fail criterion.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 import sys
@@ -18,7 +19,8 @@ import pytest
 from firmware_sim.scenario import load_scenario
 from firmware_sim.tripod_landing import simulate_tripod
 from firmware_sim.tripod_scenario import load_tripod_scenario
-from harness import dbc_quantized, run_realtime_pair
+from harness import run_realtime_pair
+from dbc_reference import dbc_quantized
 from lander_rt.node import NodeSettings
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -80,37 +82,49 @@ def test_realtime_short_drop_lands_softly_on_native_vcan(tmp_path):
         t.close()
 
 
-TRIPOD_S = 3.0  # the tilted tripod's touchdown (0.024 s), its impact and its first rebound
+TRIPOD_S = 3.0  # the tilted tripod's touchdown (0.236 s), its impact and its first rebound
+# In real time the plant releases the lander as it starts, and the node arms once every input has
+# been fresh (a new frame this tick) for arm_fresh_ticks consecutive ticks. Over three buses, with
+# node and plant as two 1 kHz loops whose phases are random, the default 10 took 0.05-0.86 s after
+# release in 12 runs here (a deadline missed by either loop, or a burst of frames that straddles the
+# node's read, breaks the streak), and once did not happen within 3 s. So this test arms on one
+# fresh tick (--arm-fresh 1, and the lockstep reference alike) and releases with 0.1 m of air under
+# the first foot (touchdown at 0.236 s, not the scenario's 0.024 s).
+CLEARANCE_M = 0.1
+ARM_FRESH_TICKS = 1
 
 
 def tripod_reference() -> dict:
     sc = load_tripod_scenario(SCENARIOS / "tripod_tilt10.yaml").with_duration(TRIPOD_S)
+    sc = sc.with_overrides(initial={"first_foot_clearance_m": CLEARANCE_M})
+    supervisor = sc.lander.supervisor.model_copy(update={"arm_fresh_ticks": ARM_FRESH_TICKS})
+    sc = dataclasses.replace(sc, lander=sc.lander.model_copy(update={"supervisor": supervisor}))
     return sc, simulate_tripod(dbc_quantized(sc)).summary
 
 
 def check_tripod_landing(summary: dict, node: dict, ref: dict) -> None:
     """Real time against lockstep: a command reaches the plant a tick or more after the state it
-    answers (more under load: a held command, up to the stale budget), and a node tick may take
-    the newer of two plant ticks' frames. Leg 0 touches down at the same tick; how its impact is
-    met turns the body, so legs 1 and 2 follow at 0.899 s in lockstep and at 0.899-0.910 s in real
-    time (0.910 with another suite running beside this one). A torque peak is the one tick a foot
-    strikes, which real time may not see (leg 0's knee 212 N m once, lockstep 790), so peaks are
-    not compared; the motion is: three runs gave the final body height, tilt and each foot's
-    highest lift within 0.2 mm, 0.003 deg and 0.1 mm of lockstep. Held here to 5 mm, 0.5 deg,
-    5 mm; leg 0's touchdown to 3 ms, the others' to 30 ms, the contact forces to 20 %. No leg
-    faults, and every leg's law acted."""
+    answers (more when a loop misses its deadline: a held command, up to the stale budget). In 24
+    runs here (2026-12-16) the feet touched down at lockstep's ticks to 1 ms (0.236 s; legs 1 and 2
+    at 1.110-1.111 s), the final body height was within 0.5 mm and the final tilt within 0.07 deg
+    of lockstep's, the contact forces within 4 % and the peak torques within 10 % (legs 1 and 2's
+    hip once 449 N m against 498: a peak is the tick a foot strikes). Held here to 10 ms, 2 mm,
+    0.2 deg, 10 % and 20 %. No leg faults, the lander was active before the first touchdown, and
+    every leg's law acted."""
     assert summary["first_leg_down"] == ref["first_leg_down"] == 0
-    assert summary["foot_touchdown_time_s"][0] == pytest.approx(ref["foot_touchdown_time_s"][0], abs=0.003)
-    assert summary["foot_touchdown_time_s"] == pytest.approx(ref["foot_touchdown_time_s"], abs=0.03)
-    assert summary["peak_normal_force_n"] == pytest.approx(ref["peak_normal_force_n"], rel=0.2)
-    assert summary["final_body_height_m"] == pytest.approx(ref["final_body_height_m"], abs=0.005)
-    assert summary["max_foot_lift_m"] == pytest.approx(ref["max_foot_lift_m"], abs=0.005)
+    assert summary["foot_touchdown_time_s"] == pytest.approx(ref["foot_touchdown_time_s"], abs=0.01)
+    assert summary["peak_normal_force_n"] == pytest.approx(ref["peak_normal_force_n"], rel=0.1)
+    for key in ("peak_tau_knee_nm", "peak_tau_hip_nm"):
+        assert summary[key] == pytest.approx(ref[key], rel=0.2), key
+    assert summary["final_body_height_m"] == pytest.approx(ref["final_body_height_m"], abs=0.002)
+    assert summary["max_foot_lift_m"] == pytest.approx(ref["max_foot_lift_m"], abs=0.002)
     for key in ("max_tilt_deg", "final_tilt_deg"):
-        assert summary[key] == pytest.approx(ref[key], abs=0.5), key
+        assert summary[key] == pytest.approx(ref[key], abs=0.2), key
     assert min(summary["peak_tau_knee_nm"]) > 100.0
     assert summary["first_fault"] == "NONE"
     assert node["final_state"] == "ACTIVE" and [leg["final_state"] for leg in node["legs"]] == ["ACTIVE"] * 3
-    assert node["timing"]["ticks"] > TRIPOD_S * 900
+    assert summary["activation_time_s"] < summary["touchdown_time_s"]  # as the plant heard it (10 Hz)
+    assert node["ended_by"] == "end_of_run"  # the node ran until the plant's end
 
 
 def fly_tripod_in_real_time(tmp_path, bus_args: list[str]) -> tuple[dict, dict]:
@@ -122,6 +136,7 @@ def fly_tripod_in_real_time(tmp_path, bus_args: list[str]) -> tuple[dict, dict]:
     root = pathlib.Path(__file__).resolve().parents[2]
     stats = tmp_path / "node.json"
     node = LineReader(cli("node", "--arm", *bus_args, "--stale-budget", "10", "--watchdog", "0.5",
+                          "--arm-fresh", str(ARM_FRESH_TICKS),
                           "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
                           str(sc.path.parent / sc.scenario.gains), "--stats", str(stats), "--allow-fault"), root)
     plant = None
@@ -142,11 +157,11 @@ def fly_tripod_in_real_time(tmp_path, bus_args: list[str]) -> tuple[dict, dict]:
 
 @pytest.mark.realtime
 def test_realtime_tilted_tripod_lands_over_udp_multicast_as_two_processes(tmp_path):
-    from ports import free_udp_base_port
+    from lander_rt.bus import free_udp_base_port
 
     groups = "239.74.163.22,239.74.163.23,239.74.163.24"
     summary, node = fly_tripod_in_real_time(tmp_path, ["--interface", "udp_multicast", "--channels", groups,
-                                                       "--bus-option", f"port={free_udp_base_port()}"])
+                                                       "--bus-option", f"port={free_udp_base_port(3)}"])
     check_tripod_landing(summary, node, tripod_reference()[1])
 
 

@@ -18,7 +18,7 @@ import pytest
 from firmware_sim.landing import COLUMNS
 from firmware_sim.scenario import load_scenario
 from firmware_sim.simulate import simulate
-from harness import dbc_quantized
+from dbc_reference import dbc_quantized
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 PHYSICAL = [name for name, _ in COLUMNS if name not in ("status", "lifecycle", "fault")]

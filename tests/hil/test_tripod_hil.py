@@ -10,7 +10,8 @@ import pytest
 
 from firmware_sim.tripod_landing import COLUMNS, simulate_tripod
 from firmware_sim.tripod_scenario import load_tripod_scenario
-from harness import IN_VM, dbc_quantized
+from harness import IN_VM
+from dbc_reference import dbc_quantized
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 DROP_S = 1.0 if IN_VM else 2.0  # the touchdown (0.024 s) and the impact; the VM is slow

@@ -50,9 +50,39 @@ def test_two_demos_at_once_each_land_between_two_processes_and_write_what_they_s
     assert np.array_equal(np.load(tmp_path / "a" / "log.npy"), np.load(tmp_path / "b" / "log.npy"))
 
 
+def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(tmp_path):
+    from firmware_sim.tripod_landing import COLUMNS, simulate_tripod
+    from firmware_sim.tripod_scenario import load_tripod_scenario
+    from dbc_reference import dbc_quantized
+
+    text = (SCENARIOS / "tripod_tilt10.yaml").read_text().replace("../", str(SCENARIOS.parent) + "/")
+    scenario = tmp_path / "tilted.yaml"
+    scenario.write_text(text.replace("duration_s: 60.0", "duration_s: 1.0"))
+    out = tmp_path / "o"
+    p = demo(str(scenario), "--lockstep", "--leg-fault-policy", "isolate", "--output", str(out))
+    text = p.communicate(timeout=240)[0]
+    assert p.returncode == 0, text
+    figures = ("tripod_body", "tripod_feet", "tripod_torques")
+    assert sorted(q.name for q in out.iterdir()) == sorted(["log.npy", "node.json", "plant.json", "series.csv",
+                                                            "summary.txt", *(f"{k}.png" for k in figures)])
+    assert "plant: 1000 ticks, 3000 commands, 0 command timeouts" in text
+    node = json.loads((out / "node.json").read_text())
+    assert node["leg_fault_policy"] == "isolate" and [leg["channel"] for leg in node["legs"]] == [
+        "239.74.163.2", "239.74.163.3", "239.74.163.4"]
+    assert "leg fault policy isolate" in (out / "summary.txt").read_text()  # the node's, as it said
+    ref = simulate_tripod(dbc_quantized(load_tripod_scenario(scenario))).series
+    log = np.load(out / "log.npy")
+    for name, col in COLUMNS:
+        if not name.endswith(("status", "lifecycle", "fault")):
+            np.testing.assert_array_equal(log[:, col], ref[name], err_msg=name)
+    for fig in figures:
+        assert (out / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 @pytest.mark.parametrize("args, message", [
     (["--interface", "virtual"], "argument --interface: invalid choice: 'virtual'"),  # one process's bus
     (["--gains", "/nonexistent/gains.yaml"], "/nonexistent/gains.yaml: cannot read"),
+    (["--channels", "239.1.1.1,239.1.1.2,239.1.1.3"], "--channels is a tripod's"),
 ])
 def test_demo_refuses_what_cannot_work_in_one_line_and_writes_nothing(tmp_path, args, message):
     p = demo(str(short_scenario(tmp_path)), "--lockstep", "--output", str(tmp_path / "o"), *args)

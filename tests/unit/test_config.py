@@ -62,6 +62,24 @@ def test_unknown_key_is_an_error_and_lists_allowed(tmp_path):
     assert "unknown key 'leg.gravity'" in msg and "9.81" in msg and "gravity_mps2" in msg
 
 
+@pytest.mark.parametrize("kind, path, looks_like", [
+    ("gains", "lander.yaml", "lander"), ("lander", "ground.yaml", "ground"), ("ground", "gains/case_a.yaml", "gains")])
+def test_a_file_of_another_kind_is_one_line_naming_what_it_looks_like(kind, path, looks_like):
+    with pytest.raises(config.ConfigError) as err:
+        config.load(kind, CONFIGS / path)
+    (problem,) = err.value.problems
+    assert "none of its top-level keys" in problem and f"it looks like a {looks_like} file" in problem
+    assert "allowed keys here: " + ", ".join(config.SCHEMAS[kind].model_fields) in problem
+
+
+def test_a_misspelt_required_key_is_one_line_naming_the_right_one(tmp_path):
+    p = write(tmp_path, lander_text(**{"  gravity_mps2: 0.001": "  gravity_mpss2: 0.001"}))
+    with pytest.raises(config.ConfigError) as err:
+        config.load("lander", p)
+    (problem,) = err.value.problems
+    assert "unknown key 'leg.gravity_mpss2'" in problem and "did you mean 'leg.gravity_mps2', which is missing" in problem
+
+
 def test_missing_key_is_an_error(tmp_path):
     p = write(tmp_path, "m_fx_kg: 10\nm_fy_kg: 10\nb_fx_nspm: 1\nb_fy_nspm: 1\nk_fx_npm: 1\n")
     msg = error_of("gains", p)

@@ -10,7 +10,6 @@ from lander_rt.node import ControllerNode, FrameAges, NodeSettings
 from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
 from lander_rt.protocol.imu import attitude_signals
 
-from ports import free_udp_base_port
 from test_cli_inputs import NODE, one_line_error
 
 P = default_protocol()
@@ -39,7 +38,7 @@ def test_frames_on_three_buses_arrive_with_their_bus_and_a_busy_bus_starves_none
 
 def test_three_udp_multicast_buses_on_one_base_port_do_not_hear_each_other():
     groups = ["239.74.163.12", "239.74.163.13", "239.74.163.14"]
-    port = free_udp_base_port()
+    port = canbus.free_udp_base_port(3)
     a = canbus.open_buses("udp_multicast", groups, port=port)
     b = canbus.open_buses("udp_multicast", groups, port=port)
     with a, b:
