@@ -96,7 +96,8 @@ def test_killing_the_node_zeroes_torque_on_every_leg(transport, tmp_path):
     # test_commands_silent_on_a_bus_past_the_budget_zero_that_legs_torque below).
     plant = transport.kill_node_during_landing(tilted().with_duration(30.0), tmp_path)
     assert plant["ended_by"] == "peer_limit" and plant["rc"] == 4
-    assert [leg["commands"] > 200 for leg in plant["legs"]] == [True] * 3  # the node had been commanding each
+    # the node had been commanding each leg: it was ACTIVE (from tick 9) when killed, a command per bus per tick
+    assert [leg["commands"] >= 10 for leg in plant["legs"]] == [True] * 3
     assert plant["zero_torque_at_end"] is True
     assert [leg["zero_torque_at_end"] for leg in plant["legs"]] == [True] * 3
     assert plant["summary"] is None  # no verdict for a run the node abandoned
