@@ -370,8 +370,10 @@ def cmd_plant(args: argparse.Namespace) -> int:
 
     tripod = is_tripod_scenario(args.scenario)
     if tripod and not args.channels:
+        example = ("239.74.163.2,239.74.163.3,239.74.163.4 --bus-option port=45001"
+                   if args.interface == "udp_multicast" else "vcan0,vcan1,vcan2")
         raise CommandError(f"{args.scenario} is a tripod scenario: give its three buses, leg i on the i-th, with "
-                           f"--channels (e.g. --channels vcan0,vcan1,vcan2)")
+                           f"--channels (e.g. --channels {example})")
     if args.channels and not tripod:
         load_scenario(args.scenario)  # a missing or unreadable file, or another kind, is said as such first
         raise CommandError(f"--channels serves a tripod's three legs; {args.scenario} is a single leg's scenario "
@@ -441,7 +443,9 @@ def register_demo(sub) -> None:
                        description="The node and the plant emulator as two processes on one bus, a tripod's on "
                                    "three (leg i on bus i): by default python-can's udp_multicast on this machine "
                                    "(no kernel CAN needed, free ports per demo so that two demos do not meet), or "
-                                   "SocketCAN's vcan0 (a tripod: vcan0,vcan1,vcan2).")
+                                   "SocketCAN's vcan0 (a tripod: vcan0,vcan1,vcan2). The node runs armed and with "
+                                   "--allow-fault; the exit status is the plant's (0: the run ended, whatever "
+                                   "its verdict or the node's state: summary.txt and node.json say them).")
     p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml; tripod_*.yaml "
                    "for the tripod)")
     p.add_argument("--interface", default="udp_multicast", choices=["udp_multicast", "socketcan"],
@@ -532,19 +536,19 @@ def cmd_demo(args: argparse.Namespace) -> int:
             for f in (staging / "plant").iterdir():
                 f.rename(staging / f.name)
             (staging / "plant").rmdir()
-        if not args.no_figures and (staging / "series.csv").exists():
+        if (staging / "series.csv").exists():
             plant_json = json.loads((staging / "plant.json").read_text())
             summary = plant_json["summary"]
             if tripod:  # the plant does not know the node's policy; the node's report says it
                 summary["leg_fault_policy"] = json.loads((staging / "node.json").read_text())["leg_fault_policy"]
             landing = Landing(sc, report.read_series_csv(staging / "series.csv"), summary)
-            if tripod:
+            text = report.tripod_summary_text(landing) if tripod else report.summary_text(landing)
+            (staging / "summary.txt").write_text(text + "\n")
+            if not args.no_figures and tripod:
                 from firmware_sim.tripod_figures import write_tripod_figures
 
-                (staging / "summary.txt").write_text(report.tripod_summary_text(landing) + "\n")
                 write_tripod_figures(landing, staging)
-            else:
-                (staging / "summary.txt").write_text(report.summary_text(landing) + "\n")
+            elif not args.no_figures:
                 report.write_landing_figures(landing, staging)
         return plant.returncode
 

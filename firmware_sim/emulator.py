@@ -225,7 +225,7 @@ class BusPlant:
         self.report.ended_by = ended_by
         if ended_by == "peer_limit":
             self.tau = (0.0,) * (2 * self.legs)
-        if ended_by in ("end", "diverged"):
+        if ended_by in ("end", "diverged", "stop"):  # stopped too: the node ends now, not at its peer limit
             self.publish_status(lockstep, end_of_run=True)
         self.report.zero_torque_at_end = not any(self.tau)
         if self.legs > 1:

@@ -120,6 +120,11 @@ def _legs(values, fmt: str, unit: str) -> str:
         + f" {unit} (legs 0 / 1 / 2)"
 
 
+def _finite(v) -> bool:
+    """A number, not NaN, nor the null a summary read back from JSON has in its place."""
+    return isinstance(v, (int, float)) and math.isfinite(v)
+
+
 def tripod_summary_text(landing: Landing) -> str:
     s = landing.summary
 
@@ -152,7 +157,7 @@ def tripod_summary_text(landing: Landing) -> str:
            if s["first_fault"] != "NONE" else ", no fault") + f", at the end {s['final_lifecycle']}",
         f"airborne CoM speed  {f('max_airborne_com_velocity_mps', 'm/s')} against escape "
         f"{f('escape_velocity_mps', 'm/s')} (H = {f('fall_height_m', 'm')})",
-        f"{'rest' if s['settle_time_s'] == s['settle_time_s'] else 'end (not at rest)'}".ljust(20)
+        f"{'rest' if _finite(s['settle_time_s']) else 'end (not at rest)'}".ljust(20)
         + f"tilted {f('final_tilt_deg', 'deg', '.2f')} from the ground normal "
         f"({f('final_tilt_from_vertical_deg', 'deg', '.2f')} from the vertical), CoM at {f('final_com_height_m', 'm')}, "
         f"|v| = {f('final_com_speed_mps', 'm/s', '.3g')}, |omega| = {f('final_rate_radps', 'rad/s', '.3g')}, feet down "

@@ -163,7 +163,7 @@ def torques(landing: Landing):
                 if window.any():
                     k = int(np.flatnonzero(window)[np.argmax(np.abs(tau[window]))])
                     ax.plot(t[k], tau[k], "o", color=style["color"], ms=6 - i,
-                            label=f"leg {i} peak {abs(tau[k]):.0f} N m at {t[k]:.3f} s"
+                            label=f"leg {i} peak {tau[k]:.0f} N m at {t[k]:.3f} s"
                             + (" (in this window)" if zoomed else ""))
             if peak >= 0.5 * limit:
                 for sign in (1, -1):

@@ -75,7 +75,8 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
         if interface == "socketcan" and getattr(err, "errno", None) == errno.EAFNOSUPPORT:
             raise BusUnavailable(
                 "this kernel has no SocketCAN (AF_CAN is not supported): for two processes on one machine use "
-                "--interface udp_multicast (any channel, e.g. 239.0.0.1), for one process --interface virtual; "
+                "--interface udp_multicast (its channel a multicast group, e.g. 239.74.163.2; a tripod's three "
+                "groups with --channels and --bus-option port=N), for one process --interface virtual; "
                 "tools/vcan_vm.sh runs the vcan tests in a VM") from None
         reason = getattr(err, "strerror", None) or str(err)
         hint = {"socketcan": f" (bring it up: docs/can.md, e.g. ip link add dev {channel} type vcan; "

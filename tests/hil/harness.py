@@ -133,6 +133,20 @@ def cli(*args: str) -> list[str]:
     return [str(pathlib.Path(sys.executable).parent / "lander-rt"), *args]
 
 
+class Mute:
+    """A transport that stops sending once ``dead`` is set (a process killed: it says nothing more)."""
+
+    def __init__(self, io, dead: threading.Event):
+        self.io, self.dead = io, dead
+
+    def send_on(self, bus, frame_id, data):
+        if not self.dead.is_set():
+            self.io.send_on(bus, frame_id, data)
+
+    def recv_any(self, timeout):
+        return self.io.recv_any(timeout)
+
+
 class Transport:
     name = "?"
 
@@ -201,9 +215,16 @@ class VirtualTransport(Transport):
         return emulator.log[: emulator.report.ticks], self.node_report(handle)
 
     def kill_plant_during_landing(self, sc, tmp):
-        emulator = self._emulator(sc)
+        dead = threading.Event()
+        emulator = self._emulator(sc, lambda io: Mute(io, dead))
         handle = self.start_node(sc, 10**9, tmp)
-        emulator.run_lockstep(stop=lambda: emulator.report.ticks >= 200)  # then the plant is gone
+
+        def killed() -> bool:  # at tick 200 the plant is gone: not a frame more, not even its stop's EndOfRun
+            if emulator.report.ticks >= 200:
+                dead.set()
+            return dead.is_set()
+
+        emulator.run_lockstep(stop=killed)
         return self.node_report(handle, rc=EXIT_PEER_LOST)
 
     def kill_node_during_landing(self, sc, tmp):

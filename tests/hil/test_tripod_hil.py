@@ -158,3 +158,21 @@ def test_the_plant_asks_a_tripod_for_three_buses_and_a_single_leg_for_one(capsys
     assert cli.main(["plant", str(SCENARIOS / scenario), "--lockstep", *argv]) == cli.EXIT_CONFIG
     captured = capsys.readouterr()
     assert captured.err.count("\n") == 1 and message in captured.err and "Traceback" not in captured.err
+
+
+def test_a_plant_stopped_says_end_of_run_so_the_node_ends_then_not_at_its_peer_limit(tmp_path):
+    from harness import VirtualTransport
+
+    transport = VirtualTransport()
+    try:
+        sc = tilted()
+        emulator = transport._emulator(sc)
+        handle = transport.start_node(sc, 10**9, tmp_path)
+        report = emulator.run_lockstep(stop=lambda: emulator.report.ticks >= 100)  # Ctrl-C, say
+        node = transport.node_report(handle, timeout=5.0)  # well within the peer limit
+    finally:
+        transport.close()
+    assert report.ended_by == "stop" and node["ended_by"] == "end_of_run"
+    # the plant published tick 100's frames before its EndOfRun: the node answers that tick or not,
+    # as the three buses' frames are read round robin
+    assert node["ticks"] in (100, 101)

@@ -69,7 +69,9 @@ def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(t
     node = json.loads((out / "node.json").read_text())
     assert node["leg_fault_policy"] == "isolate" and [leg["channel"] for leg in node["legs"]] == [
         "239.74.163.2", "239.74.163.3", "239.74.163.4"]
-    assert "leg fault policy isolate" in (out / "summary.txt").read_text()  # the node's, as it said
+    summary = (out / "summary.txt").read_text()
+    assert "leg fault policy isolate" in summary  # the node's, as it said
+    assert "end (not at rest)" in summary  # 1 s: still moving (a NaN settle time read back from JSON as null)
     ref = simulate_tripod(dbc_quantized(load_tripod_scenario(scenario))).series
     log = np.load(out / "log.npy")
     for name, col in COLUMNS:
@@ -77,6 +79,15 @@ def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(t
             np.testing.assert_array_equal(log[:, col], ref[name], err_msg=name)
     for fig in figures:
         assert (out / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_demo_without_figures_still_writes_its_summary(tmp_path):
+    out = tmp_path / "o"
+    p = demo(str(short_scenario(tmp_path)), "--lockstep", "--no-figures", "--output", str(out))
+    text = p.communicate(timeout=240)[0]
+    assert p.returncode == 0, text
+    assert sorted(q.name for q in out.iterdir()) == ["log.npy", "node.json", "plant.json", "series.csv", "summary.txt"]
+    assert "verdict" in (out / "summary.txt").read_text()
 
 
 @pytest.mark.parametrize("args, message", [

@@ -194,3 +194,12 @@ def test_a_recording_of_three_buses_names_each_frames_bus_and_is_not_replayed_in
     assert channels == [("rec-0", 0x200), ("rec-1", 0x100), ("rec-1", 0x200), ("rec-2", 0x200)]
     err = one_line_error(capsys, [*NODE, "--replay", str(path)])
     assert "holds frames of 3 buses" in err and "a tripod's recording" in err
+
+
+def test_the_base_install_has_what_udp_multicast_needs():
+    # python-can's udp_multicast packs frames with msgpack: the demo's default bus, and the way to run
+    # node and plant as two processes on a machine without kernel CAN
+    from importlib.metadata import requires
+
+    base = [r for r in requires("lander_rt") if "extra ==" not in r]
+    assert any(r.replace(" ", "").startswith("msgpack") for r in base), base
