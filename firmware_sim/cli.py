@@ -114,9 +114,13 @@ def register_simulate(sub) -> None:
     p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod scenario: what one "
                    "leg's fault does to the others, instead of the lander file's tripod_lifecycle.leg_fault_policy "
                    "(default: the lander file's; the output folder then defaults to out/SCENARIO_POLICY)")
+    add_duration_argument(p)
+    p.set_defaults(func=cmd_simulate)
+
+
+def add_duration_argument(p) -> None:
     p.add_argument("--duration-s", type=positive_float, default=None, help="simulate this long instead of the "
                    "scenario's duration_s, s (default: the scenario's)")
-    p.set_defaults(func=cmd_simulate)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -136,7 +140,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     if args.duration_s is not None:
-        sc = sc.with_overrides(duration_s=args.duration_s)
+        sc = sc.with_duration(args.duration_s)
     outdir = args.output if args.output is not None else pathlib.Path("out") / sc.name
     folder = output_folder(outdir, report.SIMULATION_FILES)
     t0 = time.perf_counter()
@@ -358,6 +362,7 @@ def register_plant(sub) -> None:
                    "folder (default: none written)")
     p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall (default: real time "
                    "asks, as the node does, and says what was granted)")
+    add_duration_argument(p)
     p.set_defaults(func=cmd_plant)
 
 
@@ -386,6 +391,8 @@ def cmd_plant(args: argparse.Namespace) -> int:
             "integer_columns": INTEGER_COLUMNS}
     else:
         sc, emulator_class, files = load_scenario(args.scenario), PlantEmulator, {}
+    if args.duration_s is not None:
+        sc = sc.with_duration(args.duration_s)
     settings = settings_from(PlantSettings, args)
     check_outputs(args)
     folder = output_folder(args.output, report.PLANT_FILES) if args.output else None
@@ -463,6 +470,10 @@ def register_demo(sub) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
     p.add_argument("--start-timeout", type=positive_float, default=60.0, help="s to wait for the node to be ready "
                    "(default 60)")
+    add_duration_argument(p)
+    p.add_argument("--arm-fresh", type=positive_int, default=None, help="the node arms once every input has been "
+                   "fresh this many ticks (default: the lander file's supervisor.arm_fresh_ticks; docs/can.md, "
+                   "\"Arming in real time over three buses\")")
     p.set_defaults(func=cmd_demo)
 
 
@@ -490,6 +501,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if tripod and args.channel:
         raise CommandError("a tripod scenario flies on three buses: give them with --channels, not --channel")
     sc = load_tripod_scenario(args.scenario) if tripod else load_scenario(args.scenario)
+    if args.duration_s is not None:
+        sc = sc.with_duration(args.duration_s)
     config.load_lander(args.lander)  # a bad file is refused here, in one line, not in a child process
     config.load_gains(args.gains)
     out = args.output or pathlib.Path("out") / ("demo_tripod" if tripod else "demo")
@@ -508,9 +521,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
         common = ["--interface", "socketcan", *where]
     mode = ["--lockstep"] if args.lockstep else []
     policy = ["--leg-fault-policy", args.leg_fault_policy] if args.leg_fault_policy else []
+    arm = ["--arm-fresh", str(args.arm_fresh)] if args.arm_fresh else []
+    duration = ["--duration-s", repr(args.duration_s)] if args.duration_s is not None else []
 
     def fill(staging: pathlib.Path) -> int:
-        node = subprocess.Popen([*exe, "node", *common, *mode, *policy, "--arm", "--lander", str(args.lander),
+        node = subprocess.Popen([*exe, "node", *common, *mode, *policy, *arm, "--arm", "--lander", str(args.lander),
                                  "--gains", str(args.gains), "--allow-fault", "--stats", str(staging / "node.json")],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         plant = None
@@ -519,7 +534,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             relay = threading.Thread(target=lambda: [print(line, end="", flush=True) for line in node.stdout],
                                      daemon=True)
             relay.start()
-            plant = subprocess.Popen([*exe, "plant", str(args.scenario), *common, *mode, "--output",
+            plant = subprocess.Popen([*exe, "plant", str(args.scenario), *common, *mode, *duration, "--output",
                                       str(staging / "plant")])
             if plant.wait() == 2:
                 raise CommandError("the plant refused to run (its message is above)")

@@ -108,6 +108,10 @@ class LoadedScenario:
         return checked(LoadedScenario(self.path, scenario, self.lander, gains or self.gains, self.ground),
                        f"{self.path} (overridden)")
 
+    def with_duration(self, duration_s: float) -> "LoadedScenario":
+        """A copy simulated for duration_s instead (validated again), as a tripod scenario's."""
+        return self.with_overrides(duration_s=duration_s)
+
 
 def release_foot_height_m(sc: LoadedScenario) -> float:
     """y_f at release, Eq. (11): the foot's height above the ground (y = 0) before the fall."""

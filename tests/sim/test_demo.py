@@ -55,11 +55,9 @@ def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(t
     from firmware_sim.tripod_scenario import load_tripod_scenario
     from dbc_reference import dbc_quantized
 
-    text = (SCENARIOS / "tripod_tilt10.yaml").read_text().replace("../", str(SCENARIOS.parent) + "/")
-    scenario = tmp_path / "tilted.yaml"
-    scenario.write_text(text.replace("duration_s: 60.0", "duration_s: 1.0"))
+    scenario = SCENARIOS / "tripod_tilt10.yaml"  # 60 s, flown for 1 s (--duration-s, passed to the plant)
     out = tmp_path / "o"
-    p = demo(str(scenario), "--lockstep", "--leg-fault-policy", "isolate", "--output", str(out))
+    p = demo(str(scenario), "--lockstep", "--leg-fault-policy", "isolate", "--duration-s", "1", "--output", str(out))
     text = p.communicate(timeout=240)[0]
     assert p.returncode == 0, text
     figures = ("tripod_body", "tripod_feet", "tripod_torques")
@@ -72,7 +70,7 @@ def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(t
     summary = (out / "summary.txt").read_text()
     assert "leg fault policy isolate" in summary  # the node's, as it said
     assert "end (not at rest)" in summary  # 1 s: still moving (a NaN settle time read back from JSON as null)
-    ref = simulate_tripod(dbc_quantized(load_tripod_scenario(scenario))).series
+    ref = simulate_tripod(dbc_quantized(load_tripod_scenario(scenario).with_duration(1.0))).series
     log = np.load(out / "log.npy")
     for name, col in COLUMNS:
         if not name.endswith(("status", "lifecycle", "fault")):
@@ -81,13 +79,14 @@ def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(t
         assert (out / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_a_demo_without_figures_still_writes_its_summary(tmp_path):
+def test_a_demo_without_figures_still_writes_its_summary_and_passes_the_arming_option_on(tmp_path):
     out = tmp_path / "o"
-    p = demo(str(short_scenario(tmp_path)), "--lockstep", "--no-figures", "--output", str(out))
+    p = demo(str(short_scenario(tmp_path)), "--lockstep", "--no-figures", "--arm-fresh", "3", "--output", str(out))
     text = p.communicate(timeout=240)[0]
     assert p.returncode == 0, text
     assert sorted(q.name for q in out.iterdir()) == ["log.npy", "node.json", "plant.json", "series.csv", "summary.txt"]
     assert "verdict" in (out / "summary.txt").read_text()
+    assert json.loads((out / "node.json").read_text())["activation_tick"] == 2  # three fresh ticks: 0, 1, 2
 
 
 @pytest.mark.parametrize("args, message", [
