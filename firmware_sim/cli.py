@@ -24,7 +24,7 @@ import time
 
 from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
                            add_settings_arguments, bus_where, channel_list, check_outputs, config, finite_float,
-                           open_frame_io,
+                           open_transport,
                            positive_float, positive_int, say, settings_from, signal_exit, stop_on_signals)
 
 EXTRA = "sim"
@@ -397,7 +397,7 @@ def cmd_plant(args: argparse.Namespace) -> int:
     check_outputs(args)
     folder = output_folder(args.output, report.PLANT_FILES) if args.output else None
     stopping = stop_on_signals()
-    with open_frame_io(args) as io:
+    with open_transport(args) as io:
         emulator = emulator_class(sc, io, default_protocol(), settings)
         if not args.lockstep and not args.no_rt:  # a HIL plant keeps 1 kHz as the node does
             from lander_rt.loop import request_realtime

@@ -37,7 +37,7 @@ from lander_rt.config import setting
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS, monotonic_ns, no_gc_pauses, sleep_until_ns
 from lander_rt.node import MAX_WAIT_S
 from lander_rt.protocol import e2e
-from lander_rt.protocol.acceptance import Acceptance
+from lander_rt.protocol.acceptance import Acceptance, total_lost
 from lander_rt.protocol.codec import STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import RejectionCounts
 
@@ -229,11 +229,7 @@ class BusPlant:
             self.publish_status(lockstep, end_of_run=True)
         self.report.zero_torque_at_end = not any(self.tau)
         if self.legs > 1:
-            lost: dict = {}
-            for h in self._holds:
-                for name, n in h.acceptance.lost.items():
-                    lost[name] = lost.get(name, 0) + n
-            self.report.lost = lost
+            self.report.lost = total_lost(h.acceptance.lost for h in self._holds)
             self.report.legs = [{"bus": bus, "commands": h.commands, "command_timeouts": h.timeouts,
                                  "rejected": h.acceptance.rejected.by_frame(), "lost": dict(h.acceptance.lost),
                                  "zero_torque_at_end": not any(self.tau[2 * bus:2 * bus + 2])}

@@ -220,7 +220,6 @@ class MultiFrameIO:
     def __init__(self, ios: list[FrameIO], channels: list[str], record: str | None = None,
                  buses: list[can.BusABC] = ()):
         self.ios = ios
-        self.channels = channels
         self._buses = list(buses)  # shut down on close (open_buses opened them)
         self._logger = can.Logger(record) if record else None
         if self._logger is not None:  # each bus's transport records, as one bus's does, into one file

@@ -181,7 +181,7 @@ def bus_where(args: argparse.Namespace) -> str:
     return f"{args.interface} {args.channel}"
 
 
-def open_frame_io(args: argparse.Namespace, bitrate: int | None = None):
+def open_transport(args: argparse.Namespace, bitrate: int | None = None):
     """The transport of the bus arguments: --channel's one bus (a FrameIO) or --channels' three (a
     MultiFrameIO); either shuts its buses down when closed. BusUnavailable if one cannot be opened."""
     from lander_rt import bus as canbus
@@ -353,7 +353,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         return bool(stopping) or (args.replay is not None and io.exhausted)
 
     io = (canbus.ReplayFrameIO(str(args.replay), record=args.record) if args.replay
-          else open_frame_io(args, args.bitrate))
+          else open_transport(args, args.bitrate))
     for warning in getattr(io, "warnings", ()):
         say(f"node: replay {args.replay}: {warning}")
     if not args.lockstep and not args.no_rt:  # once the bus or the recording is open: a failure there asks nothing

@@ -351,6 +351,29 @@ class Supervisor:
         lib.lrt_supervisor_step(self._cfg, self._ctl, self._state, i, self._tau_law, self._tau)
         return self._tau[0], self._tau[1]
 
+    # The node's interface over its legs, as TripodLifecycle has it: here one leg, the lander's own.
+    legs = 1
+
+    def leg_lifecycle(self, leg: int) -> Lifecycle:
+        return self.lifecycle
+
+    def leg_fault(self, leg: int) -> Fault:
+        return self.fault
+
+    def commanding(self, leg: int) -> bool:
+        """Whether the law's torque is commanded: ACTIVE."""
+        return self._state.lifecycle == lib.LRT_LIFECYCLE_ACTIVE
+
+    def state_key(self) -> tuple[int, int]:
+        """The lifecycle and fault as plain ints: a cheap per-tick test of whether they changed."""
+        s = self._state
+        return s.lifecycle, s.fault
+
+    def step_legs(self, laws: Sequence[TorqueResult | None], qs: Sequence[tuple[float, float]],
+                  ages: Sequence[Sequence[int]], peer_alive: Sequence[bool], requests: int = 0) -> tuple[float, ...]:
+        """``step`` in the legs' form (one-element sequences)."""
+        return self.step(laws[0], qs[0][0], qs[0][1], ages[0], peer_alive[0], requests)
+
 
 class TripodLifecycle:
     """The lander's lifecycle over a tripod's three legs (lrt_tripod_lifecycle_step), stepped once per
@@ -396,8 +419,14 @@ class TripodLifecycle:
         """Whether the leg's law torque is commanded (its own lifecycle ACTIVE, and no ALL latch)."""
         return self._state.leg[leg].lifecycle == lib.LRT_LIFECYCLE_ACTIVE and not self._state.all_latched
 
-    def step(self, laws: Sequence[TorqueResult | None], qs: Sequence[tuple[float, float]],
-             ages: Sequence[Sequence[int]], peer_alive: Sequence[bool], requests: int = 0) -> tuple[float, ...]:
+    def state_key(self) -> tuple[int, ...]:
+        """The lander's lifecycle and each leg's lifecycle and fault as plain ints: a cheap per-tick
+        test of whether any changed."""
+        s = self._state
+        return (s.lifecycle, *(v for leg in s.leg[0:self.legs] for v in (leg.lifecycle, leg.fault)))
+
+    def step_legs(self, laws: Sequence[TorqueResult | None], qs: Sequence[tuple[float, float]],
+                  ages: Sequence[Sequence[int]], peer_alive: Sequence[bool], requests: int = 0) -> tuple[float, ...]:
         """One tick: each leg's law (None: an input has had no valid sample yet), joint angles (rad),
         input ages (ticks) and peer liveness, and the lander's requests. Returns the six commands
         [hip 0, knee 0, hip 1, knee 1, hip 2, knee 2] (N m)."""

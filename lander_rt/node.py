@@ -34,7 +34,7 @@ from lander_rt.config import setting
 from lander_rt.core import Controller, Fault, Lifecycle, Request, Status, Supervisor, TorqueResult, TripodLifecycle
 from lander_rt.loop import PERIOD_S, STATS_CAPACITY, STATUS_EVERY_TICKS, PeriodicLoop, TimingStats, monotonic_ns
 from lander_rt.protocol import e2e
-from lander_rt.protocol.acceptance import Acceptance
+from lander_rt.protocol.acceptance import Acceptance, total_lost
 from lander_rt.protocol.codec import IMU_FRAMES, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import UNKNOWN_FRAME, Rejection, RejectionCounts
 
@@ -245,7 +245,7 @@ class ControllerNode:
         self.peer_ended = False       # the plant's PlantStatus said EndOfRun
         self.peer_diverged = False    # ... and Diverged
         self.report.transitions.append((0, self.state.name, self.fault.name))
-        self._leg_states = [self._leg_state(i) for i in range(legs)]
+        self._state_key = self.supervisor.state_key()
 
     @property
     def state(self) -> Lifecycle:
@@ -265,11 +265,6 @@ class ControllerNode:
         """The last valid state frame on any bus (monotonic ns), None before the first."""
         seen = [link.peer_seen_ns for link in self.links if link.peer_seen_ns is not None]
         return max(seen) if seen else None
-
-    def _leg_state(self, leg: int) -> tuple[Lifecycle, Fault]:
-        if self.legs == 1:
-            return self.state, self.fault
-        return self.supervisor.leg_lifecycle(leg), self.supervisor.leg_fault(leg)
 
     # ------------------------------------------------------------------ frames in
     def ingest(self, frame_id: int, data: bytes, tick: int, rx_wall_s: float | None = None,
@@ -322,7 +317,7 @@ class ControllerNode:
         self._pending |= request
         if request & Request.RESET:
             for leg, link in enumerate(self.links):  # each leg in FAULT (a tripod's lander may be DEGRADED)
-                if self._leg_state(leg)[0] == Lifecycle.FAULT:
+                if self.supervisor.leg_lifecycle(leg) == Lifecycle.FAULT:
                     link.restart()
 
     # ------------------------------------------------------------------ one tick
@@ -354,34 +349,35 @@ class ControllerNode:
             qs.append((q1, q2))
             link.law_status = law.status
             link.status_union |= law.status
-        before = (self.supervisor.lifecycle, self.supervisor.fault)
-        if self.legs == 1:
-            q1, q2 = qs[0]
-            tau = self.supervisor.step(laws[0], q1, q2, self.links[0].input_ages(tick), alive[0], int(self._pending))
-        else:
-            tau = self.supervisor.step(laws, qs, [link.input_ages(tick) for link in self.links], alive,
-                                       int(self._pending))
+        tau = self.supervisor.step_legs(laws, qs, [link.input_ages(tick) for link in self.links], alive,
+                                        int(self._pending))
         self._pending = Request.NONE
         self.report.ticks = tick + 1
-        if (self.state, self.fault) != before:
-            self.report.transitions.append((tick, self.state.name, self.fault.name))
-            if self.state == Lifecycle.ACTIVE and self.report.activation_tick is None:
+        key = self.supervisor.state_key()
+        if key != self._state_key:  # names only on a change: enums cost on the 1 kHz path
+            self._report_transitions(tick, self._state_key, key)
+            self._state_key = key
+        return tau
+
+    def _report_transitions(self, tick: int, before: tuple[int, ...], now: tuple[int, ...]) -> None:
+        """The lander's transition (lifecycle, fault) and, for a tripod, each leg's that changed."""
+        state, fault = self.state, self.fault
+        if (state.name, fault.name) != self.report.transitions[-1][1:]:
+            self.report.transitions.append((tick, state.name, fault.name))
+            if state == Lifecycle.ACTIVE and self.report.activation_tick is None:
                 self.report.activation_tick = tick
         if self.legs > 1:
             for leg in range(self.legs):
-                now = self._leg_state(leg)
-                if now != self._leg_states[leg]:
-                    self._leg_states[leg] = now
-                    self.report.leg_transitions.append((tick, leg, now[0].name, now[1].name))
-        return tau
+                if before[1 + 2 * leg:3 + 2 * leg] != now[1 + 2 * leg:3 + 2 * leg]:
+                    self.report.leg_transitions.append((tick, leg, self.supervisor.leg_lifecycle(leg).name,
+                                                        self.supervisor.leg_fault(leg).name))
 
     # ------------------------------------------------------------------ frames out
     def command_frame(self, tau: tuple[float, ...], bus: int = 0) -> bytes:
         """The TorqueCommand frame of the leg on ``bus`` (tau: update()'s torques), with this tick's
         status bits; zero torque unless that leg's law is commanded."""
         link = self.links[bus]
-        commanded = self.state == Lifecycle.ACTIVE if self.legs == 1 else self.supervisor.commanding(bus)
-        leg_tau = (tau[2 * bus], tau[2 * bus + 1]) if commanded else (0.0, 0.0)
+        leg_tau = (tau[2 * bus], tau[2 * bus + 1]) if self.supervisor.commanding(bus) else (0.0, 0.0)
         codec = self._command_codec
         bits = tuple(1.0 if link.law_status & b else 0.0 for b in COMMAND_STATUS_BITS)
         frame = codec.encode(codec.saturate((*leg_tau, *bits)), link.command_counter)
@@ -394,8 +390,7 @@ class ControllerNode:
         the loop's misses, the union of that leg's status bits since the last one."""
         link = self.links[bus]
         rejected = min(link.rejected.total, 65535)
-        fault = self.fault if self.legs == 1 else self.supervisor.leg_fault(bus)
-        frame = self._status_codec.encode((int(self.state), int(fault), rejected, min(misses, 65535),
+        frame = self._status_codec.encode((int(self.state), int(self.supervisor.leg_fault(bus)), rejected, min(misses, 65535),
                                            link.status_union & 0xFF), link.status_counter)
         link.status_counter = (link.status_counter + 1) % e2e.COUNTER_MODULO
         link.status_union = 0
@@ -417,12 +412,8 @@ class ControllerNode:
         """A tripod's per-leg reports, once a run ends."""
         if self.legs > 1:
             self.report.legs = [link.report() for link in self.links]
-            lost: dict = {}
-            for link in self.links:
-                for name, n in link.lost.items():
-                    lost[name] = lost.get(name, 0) + n
             self.report.lost.clear()
-            self.report.lost.update(lost)
+            self.report.lost.update(total_lost(link.lost for link in self.links))
 
 
 # ---------------------------------------------------------------------- drivers

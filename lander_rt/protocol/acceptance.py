@@ -9,9 +9,19 @@ the ground's NodeCommand, the plant emulator for the node's TorqueCommand.
 """
 from __future__ import annotations
 
+from collections import Counter
+
 from lander_rt.protocol import e2e
 from lander_rt.protocol.codec import FrameError, MessageCodec
 from lander_rt.protocol.rejection import Rejection, RejectionCounts
+
+
+def total_lost(losts) -> dict[str, int]:
+    """Frames lost in sequence summed by frame name over several receivers' counts (a tripod's buses)."""
+    out: Counter[str] = Counter()
+    for lost in losts:
+        out.update(lost)
+    return dict(out)
 
 
 class Acceptance:
