@@ -171,7 +171,11 @@ def test_real_time_withheld_silent_and_frozen_plants():
     sequence, not rejected; 50 ms of silence latches STALE_INPUT; a frozen plant PEER_TIMEOUT."""
     relaxed = NodeSettings(stale_budget_ticks=10, watchdog_s=0.5)  # two 1 kHz loops share this interpreter
     node, _, inj = realtime(scenario(1.0), states({600: FaultClass.DROP}), relaxed)
-    assert [e.fault for e in inj.log] == [FaultClass.DROP] and node.report.lost.get("FootForce", 0) >= 1
+    # Index 600 is tick 200's HipState. The plant's alive counter counts ticks, so a tick it
+    # caught up on a loaded machine is lost in sequence in all three kinds: HipState loses one more.
+    assert [(e.frame, e.fault) for e in inj.log] == [("HipState", FaultClass.DROP)]
+    lost = node.report.lost
+    assert lost.get("HipState", 0) == lost.get("KneeState", 0) + 1, lost
     assert node.report.rejected.by_reason().get("crc", 0) == 0
     node, _, _ = realtime(scenario(1.0), states({600: FaultClass.SILENCE}, silence_frames=50), relaxed)
     assert ("FAULT", "STALE_INPUT") in [t[1:] for t in node.report.transitions]
