@@ -228,29 +228,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return envelope_command(args)
     from firmware_sim import sweep as sw
     from firmware_sim.figures import SWEEP_FIGURES, write_sweep_figures
-    from lander_rt.cli import write_atomically
 
     sweep = sw.load_sweep(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
     say(f"sweep {sweep.path.name}: {len(sweep.gain_sets())} gain sets x {len(sweep.velocities())} velocities = "
         f"{len(sweep.points())} landings -> {outdir}")
-    t0 = time.perf_counter()
-    done = sw.SweepProgress()
-    written: dict = {}
-
-    def finish(rows: list[dict]) -> None:  # under the folder's lock: the summary and figures of this table
-        written["summary"] = sw.sweep_summary(sweep, rows, time.perf_counter() - t0)
-        write_atomically(outdir / "summary.json", json.dumps(written["summary"], indent=2) + "\n")
-        if args.no_figures:  # a previous run's figures would show another table
-            for key in SWEEP_FIGURES:
-                (outdir / f"{key}.png").unlink(missing_ok=True)
-            written["figures"] = []
-        else:
-            written["figures"] = write_sweep_figures(rows, sweep, outdir)
-
-    rows = fly_resumably(args, outdir, done, lambda: sw.run_sweep(
+    rows, written = fly_table(args, outdir, lambda done, finish: sw.run_sweep(
         sweep, outdir, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress, report=done,
-        finish=finish))
+        finish=finish), lambda rows, wall_s: sw.sweep_summary(sweep, rows, wall_s),
+        lambda rows, summary: write_sweep_figures(rows, sweep, outdir), [f"{key}.png" for key in SWEEP_FIGURES])
     if isinstance(rows, int):
         return rows
     summary, figures = written["summary"], written["figures"]
@@ -261,56 +247,75 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly):
-    """``fly()`` (a sweep's run_sweep / run_envelope reporting into done): its rows, or on Ctrl-C or
-    SIGTERM the exit code, with what was recorded and the command that resumes said; a torn last
-    row and the reused landings said."""
+def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, figures, figure_names: list[str],
+              texts=lambda summary: {}, command: str = "sweep", resume: str | None = None):
+    """A table's command: ``fly(done, finish)`` (run_sweep, run_envelope, run_study), whose ``finish(rows)``
+    writes, under the folder's lock, summary.json (``summarize(rows, wall_s)``), the ``texts(summary)``
+    files and the figures (``figures(rows, summary)``; with --no-figures a previous run's, which would
+    show another table, are removed). Returns (rows, {"summary", "figures"}), or (exit code, {}) as
+    fly_resumably."""
+    from firmware_sim import sweep as sw
+    from lander_rt.cli import write_atomically
+
+    t0 = time.perf_counter()
+    done = sw.SweepProgress()
+    written: dict = {}
+
+    def finish(rows: list[dict]) -> None:
+        written["summary"] = summary = summarize(rows, time.perf_counter() - t0)
+        write_atomically(outdir / "summary.json", json.dumps(summary, indent=2) + "\n")
+        for name, text in texts(summary).items():
+            write_atomically(outdir / name, text)
+        if args.no_figures:
+            for name in figure_names:
+                (outdir / name).unlink(missing_ok=True)
+            written["figures"] = []
+        else:
+            written["figures"] = figures(rows, summary)
+
+    rows = fly_resumably(args, outdir, done, lambda: fly(done, finish), command, resume)
+    return rows, written
+
+
+def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly, command: str = "sweep",
+                  resume: str | None = None):
+    """``fly()`` (a sweep's run_sweep / run_envelope / a study's run_study reporting into done): its
+    rows, or on Ctrl-C or SIGTERM the exit code, with what was recorded and the command that resumes
+    said (``resume``, default ``lander-rt sweep FILE [-o OUT]``); a torn last row and the reused landings said."""
     from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
 
     try:
         rows = fly()
     except (KeyboardInterrupt, Terminated) as stop:
-        say(f"sweep: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
+        resume = resume or f"lander-rt sweep {args.sweep}" + (f" -o {outdir}" if args.output else "")
+        say(f"{command}: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
             f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
-            f"the same command resumes: lander-rt sweep {args.sweep}" + (f" -o {outdir}" if args.output else ""))
+            f"the same command resumes: {resume}")
         return EXIT_INTERRUPTED if isinstance(stop, KeyboardInterrupt) else EXIT_TERMINATED
     finally:
         if done.torn_row is not None:
-            say(f"sweep: the record's last row was cut short ({done.torn_row!r}...): dropped; a landing it held is flown again")
+            say(f"{command}: the record's last row was cut short ({done.torn_row!r}...): dropped; a landing it held "
+                "is flown again")
     if done.reused:
-        say(f"sweep: {done.reused} landings reused from {outdir}/landings.partial.csv (same key: the same landing), "
-            f"{done.flown} flown")
+        say(f"{command}: {done.reused} landings reused from {outdir}/landings.partial.csv (same key: the same "
+            f"landing), {done.flown} flown")
     return rows
 
 
 def envelope_command(args: argparse.Namespace) -> int:
     """``sweep`` of a tripod envelope file: verdicts over two release parameters, and their map."""
-    from firmware_sim import sweep as sw
     from firmware_sim import tripod_sweep as ts
     from firmware_sim.tripod_figures import write_envelope_figures
-    from lander_rt.cli import write_atomically
 
     env = ts.load_envelope(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / env.path.stem
     c = env.config
     say(f"envelope {env.path.name}: {len(c.x.grid())} {c.x.key} x {len(c.y.grid())} {c.y.key} = "
         f"{len(env.points())} tripod landings -> {outdir}")
-    t0 = time.perf_counter()
-    done = sw.SweepProgress()
-    written: dict = {}
-
-    def finish(rows: list[dict]) -> None:
-        written["summary"] = ts.envelope_summary(env, rows, time.perf_counter() - t0)
-        write_atomically(outdir / "summary.json", json.dumps(written["summary"], indent=2) + "\n")
-        if args.no_figures:
-            (outdir / "envelope.png").unlink(missing_ok=True)
-            written["figures"] = []
-        else:
-            written["figures"] = write_envelope_figures(rows, env, outdir)
-
-    rows = fly_resumably(args, outdir, done, lambda: ts.run_envelope(
+    rows, written = fly_table(args, outdir, lambda done, finish: ts.run_envelope(
         env, outdir, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress, report=done,
-        finish=finish))
+        finish=finish), lambda rows, wall_s: ts.envelope_summary(env, rows, wall_s),
+        lambda rows, summary: write_envelope_figures(rows, env, outdir), ["envelope.png"])
     if isinstance(rows, int):
         return rows
     summary = written["summary"]

@@ -30,7 +30,8 @@ RESULT_COLUMNS = (
     "settle_time_s", "max_airborne_com_velocity_mps", "escape_velocity_mps", "predicted_rise_m", "stop",
     "simulated_s", "landing_key",
 )
-TEXT_COLUMNS = ("verdict", "stop", "landing_key")
+TEXT_COLUMNS = ("verdict", "stop", "landing_key", "candidate")
+BOOL_COLUMNS = ("admissible", "soft", "saturated")
 
 
 class TableError(CommandError):
@@ -55,7 +56,7 @@ def _row(record: dict, where: str) -> dict:
                 row[k] = v
             elif k == "index":
                 row[k] = int(v)
-            elif k == "admissible":
+            elif k in BOOL_COLUMNS:
                 if v not in ("0", "1"):
                     raise ValueError(v)
                 row[k] = v == "1"

@@ -110,9 +110,7 @@ class SweepConfig(Schema):
 
     @model_validator(mode="after")
     def _known_gains(self) -> "SweepConfig":
-        unknown = [k for k in self.gains if k not in GAIN_KEYS]
-        if unknown:
-            raise ValueError(f"gains: unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(GAIN_KEYS)}")
+        config.require_known_keys(self.gains, GAIN_KEYS, "gains")
         return self
 
 

@@ -87,6 +87,13 @@ def either(choose: Callable[[Any], str], **forms: Any) -> Any:
     return Annotated[Union[members], Discriminator(lambda v: _FORM + choose(v))]
 
 
+def require_known_keys(mapping: Any, allowed: tuple[str, ...], where: str) -> None:
+    """ValueError naming the keys of mapping that are not among allowed, and the allowed ones."""
+    unknown = [k for k in mapping if k not in allowed]
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(allowed)}")
+
+
 class Schema(BaseModel):
     """Base of every config section: strict types, no unknown keys, no NaN/Inf, immutable."""
 
