@@ -94,12 +94,16 @@ class OptimizeConfig(Schema):
     seed: int = quantity("1", "seed of the optimiser's draws (must differ from the study's)", default=1,
                          ge=0, le=2**32 - 1)
     parameters: dict[str, Bound] = Field(..., min_length=1, description=f"searched: any of {', '.join(SEARCHABLE)}")
+    uncertainty: dict[str, rb.Distribution] = Field(
+        default_factory=dict, description="distributions replacing the study's (e.g. one band's descent velocities "
+        "for a gain schedule)")
     objective: Objective = Field(default_factory=lambda: Objective(maximize="p_soft"), description="what is optimised")
     optimizer: Optimizer = Field(default_factory=Optimizer, description="the budget")
 
     @model_validator(mode="after")
     def _known(self) -> "OptimizeConfig":
         config.require_known_keys(self.parameters, SEARCHABLE, "parameters")
+        config.require_known_keys(self.uncertainty, rb.PARAMETERS, "uncertainty")
         return self
 
 
@@ -145,6 +149,11 @@ def load_optimization(path: str | pathlib.Path) -> Optimization:
         for end in ("min", "max"):
             config.parse(config.GainsConfig, {**start.model_dump(), k: getattr(b, end)},
                          f"{path} (parameters.{k}.{end})")
+    if cfg.uncertainty:
+        data = study.config.model_dump()
+        data["uncertainty"].update({k: d.model_dump() for k, d in cfg.uncertainty.items()})
+        study = dataclasses.replace(study, config=config.parse(rb.RobustnessConfig, data, f"{path} (uncertainty)"))
+        rb.check_supports(study)
     study = dataclasses.replace(study, candidates={}).with_draws(cfg.samples, cfg.seed)
     return Optimization(path, cfg, study, start)
 
@@ -249,6 +258,7 @@ def optimization_summary(opt: Optimization, best: Evaluation, history: list[Eval
         "seed": opt.config.seed, "objective": opt.config.objective.model_dump(exclude_none=True),
         "searched": {k: opt.config.parameters[k].model_dump() for k in opt.names},
         "optimizer": {"method": "scipy.optimize.differential_evolution", **opt.config.optimizer.model_dump()},
+        "uncertainty_replaced": {k: d.model_dump(exclude_none=True) for k, d in opt.config.uncertainty.items()},
         "evaluations": len(history), "wall_s": wall_s,
         "start": dataclasses.asdict(start) if start else None, "best": dataclasses.asdict(best),
         "history": [dataclasses.asdict(e) for e in history],

@@ -33,11 +33,12 @@ from pydantic import Field, field_validator, model_validator
 
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
-from firmware_sim.scenario import LoadedScenario, checked, load_named, load_scenario
+from firmware_sim.scenario import LoadedScenario, checked, load_named, load_scenario, names_top_level_key
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
+from lander_rt.schedule import LoadedSchedule, load_schedule
 
 FAMILIES = ("fixed", "uniform", "log_uniform", "normal", "integer_uniform")
 
@@ -163,7 +164,8 @@ class RobustnessConfig(Schema):
     description: str = Field("", description="what the study is for")
     scenario: str = Field(..., description="the base scenario (lander, ground, contact law, pose, sensors)")
     candidates: dict[str, str] = Field(..., min_length=1, max_length=64,
-                                       description="gain sets to compare: name -> gains file")
+                                       description="gain sets to compare: name -> gains file, or a gain schedule "
+                                       "file (configs/schedules/: its gains picked from the navigation estimate)")
     samples: int = quantity("1", "Monte Carlo draws; every candidate flies the same ones", default=2000, ge=1, le=10**6)
     seed: int = quantity("1", "seed of the draws (and of each draw's sensor noise)", default=0, ge=0, le=2**32 - 1)
     uncertainty: Uncertainty = Field(default_factory=Uncertainty, description="the distributions")
@@ -188,7 +190,7 @@ class Study:
     path: pathlib.Path
     config: RobustnessConfig
     base: LoadedScenario
-    candidates: dict[str, config.GainsConfig]
+    candidates: dict[str, config.GainsConfig | LoadedSchedule]   # a gain set, or a schedule
 
     @functools.cached_property
     def draws(self) -> dict[str, np.ndarray]:
@@ -215,7 +217,7 @@ class Study:
         n = self.config.samples
         return [(ci * n + i, i, name) for ci, name in enumerate(self.candidates) for i in range(n)]
 
-    def with_candidates(self, extra: dict[str, config.GainsConfig]) -> "Study":
+    def with_candidates(self, extra: dict[str, config.GainsConfig | LoadedSchedule]) -> "Study":
         return dataclasses.replace(self, candidates={**self.candidates, **extra})
 
     def with_draws(self, samples: int | None = None, seed: int | None = None) -> "Study":
@@ -241,11 +243,14 @@ def nominal_values(base: LoadedScenario) -> dict[str, float]:
     }
 
 
-def landing_scenario(study: Study, p: dict[str, float], gains: config.GainsConfig, sensor_seed: int,
+def landing_scenario(study: Study, p: dict[str, float], gains: config.GainsConfig | LoadedSchedule, sensor_seed: int,
                      source: str = "") -> LoadedScenario:
-    """The base scenario under one draw p, flying these gains: touching down at p's descent velocity
-    from release_gap_m above contact, run for the settle window after touchdown."""
+    """The base scenario under one draw p, flying these gains (or this schedule, reading the
+    navigation estimate with p's error): touching down at p's descent velocity from release_gap_m
+    above contact, run for the settle window after touchdown."""
     c, base = study.config, study.base
+    schedule = gains if isinstance(gains, LoadedSchedule) else None
+    gains = base.gains if schedule is not None else gains
     s = base.scenario
     source = source or f"{study.path} (a draw)"
     g = p["gravity_mps2"]
@@ -276,8 +281,10 @@ def landing_scenario(study: Study, p: dict[str, float], gains: config.GainsConfi
                                  "friction_bias_n", "normal_noise_std_n", "friction_noise_std_n")}
     data["sensors"] = {**data["sensors"], **sensors, "delay_ticks": int(round(p["delay_ticks"])), "seed": int(sensor_seed)}
     data["verdict"] = {**data["verdict"], "fall_height_m": c.fall_height_m, "escape_velocity_mps": None}
+    data["navigation"] = {**data["navigation"], "error_fraction": p["navigation_error_fraction"]}
+    data["schedule"] = None if schedule is None else str(schedule.path)
     scenario = config.parse(type(s), data, source)
-    return checked(LoadedScenario(base.path, scenario, lander, gains, ground), source)
+    return checked(LoadedScenario(base.path, scenario, lander, gains, ground, schedule), source)
 
 
 def load_study(path: str | pathlib.Path) -> Study:
@@ -286,10 +293,23 @@ def load_study(path: str | pathlib.Path) -> Study:
     path = pathlib.Path(path)
     cfg = config.load(RobustnessConfig, path)
     base = load_named(path, "scenario", cfg.scenario, load_scenario)
-    candidates = {name: load_named(path, f"candidates.{name}", f, config.load_gains) for name, f in cfg.candidates.items()}
+    candidates = {name: load_named(path, f"candidates.{name}", f, load_candidate) for name, f in cfg.candidates.items()}
     study = Study(path, cfg, base, candidates)
     check_supports(study)
     return study
+
+
+def load_candidate(path: pathlib.Path) -> config.GainsConfig | LoadedSchedule:
+    """A gains file, or a gain schedule (a file that names bands:)."""
+    return load_schedule(path) if names_top_level_key(path, "bands") else config.load_gains(path)
+
+
+def candidate_record(candidate: config.GainsConfig | LoadedSchedule) -> dict:
+    """What decides a candidate's landings, for its landing key."""
+    if isinstance(candidate, LoadedSchedule):
+        return {"schedule": candidate.config.model_dump(exclude={"description"}),
+                "band_gains": [g.model_dump() for g in candidate.gains]}
+    return candidate.model_dump()
 
 
 def check_supports(study: Study) -> None:
@@ -329,7 +349,7 @@ def check_supports(study: Study) -> None:
 ENGINE_VERSION = 1
 
 RESULT_COLUMNS = (
-    "index", "draw", "candidate", *PARAMETERS, *GAIN_KEYS, "verdict", "soft", "saturated", "touchdown_velocity_mps",
+    "index", "draw", "candidate", *PARAMETERS, *GAIN_KEYS, "gain_band", "verdict", "soft", "saturated", "touchdown_velocity_mps",
     "max_body_rebound_m", "max_foot_lift_m", "peak_tau_hip_nm", "peak_tau_knee_nm", "settle_time_s",
     "settle_window_s", "max_airborne_com_velocity_mps", "escape_velocity_mps", "stop", "simulated_s", "landing_key",
 )
@@ -339,15 +359,22 @@ def run_draw(study: Study, index: int, draw: int, candidate: str) -> dict:
     """One landing of the study, in the C loop, without a log: its table row."""
     c = study.config
     p = study.sample(draw)
-    gains = study.candidates[candidate]
-    sc = landing_scenario(study, p, gains, int(study.sensor_seeds[draw]))
+    cand = study.candidates[candidate]
+    sc = landing_scenario(study, p, cand, int(study.sensor_seeds[draw]))
     s = sc.scenario
     run = LockstepRun(sc, EarlyVerdict(c.fall_height_m, s.verdict.max_foot_lift_m, s.verdict.max_body_rise_m,
                                        c.settle_hold_s))
     run.run(run.n_ticks)
     summary = run.summary()
+    sched = summary.get("schedule")
+    if sched is not None:  # the gains of the band latched at touchdown (NaN: never latched)
+        band = sched["latched_band"]
+        gains = cand.gains[band].model_dump() if band is not None else {k: math.nan for k in GAIN_KEYS}
+    else:
+        gains = cand.model_dump()
     return {
-        "index": index, "draw": draw, "candidate": candidate, **p, **gains.model_dump(),
+        "index": index, "draw": draw, "candidate": candidate, **p, **gains,
+        "gain_band": math.nan if sched is None or sched["latched_band"] is None else float(sched["latched_band"]),
         "verdict": summary["verdict"], "soft": summary["verdict"] == "soft",
         "saturated": summary["saturated_ticks"] > 0,
         "touchdown_velocity_mps": summary["descent_velocity_mps"],
@@ -366,7 +393,7 @@ def landing_key(study: Study, draw: int, candidate: str) -> str:
     resolved = {
         "base": base.scenario.model_dump(exclude={"description", "lander", "gains", "ground"}),
         "lander": base.lander.model_dump(), "ground": base.ground.model_dump(),
-        "gains": study.candidates[candidate].model_dump(), "draw": study.sample(draw),
+        "gains": candidate_record(study.candidates[candidate]), "draw": study.sample(draw),
         "sensor_seed": int(study.sensor_seeds[draw]),
         "settings": [c.settle_window.model_dump(), c.release_gap_m, c.fall_height_m, c.settle_hold_s],
         "engine": [ENGINE_VERSION, gain_sweep.ENGINE_VERSION, gain_sweep._package_version()],
@@ -376,15 +403,17 @@ def landing_key(study: Study, draw: int, candidate: str) -> str:
 
 @functools.lru_cache(maxsize=8)
 def _cached(path: str, extra: str) -> Study:
-    study = load_study(path)
     spec = json.loads(extra)
-    study = study.with_draws(spec["samples"], spec["seed"])
-    return study.with_candidates({k: config.GainsConfig(**v) for k, v in spec["candidates"].items()})
+    study = load_study(path)
+    study = dataclasses.replace(study, config=config.parse(RobustnessConfig, spec["config"], f"{path} (as run)"))
+    return study.with_candidates({k: load_schedule(v["schedule"]) if "schedule" in v else config.GainsConfig(**v["gains"])
+                                  for k, v in spec["candidates"].items()})
 
 
 def run_chunk(path: str, points: list[tuple]) -> list[dict]:
     """A worker's unit: landings of one study (loaded once per worker process). Each point carries
-    the study's overrides (--samples, --seed, extra candidates) so that a worker rebuilds the same study."""
+    the study's configuration as run (--samples, --seed, an optimiser's distributions) and its extra
+    candidates, so that a worker rebuilds the same study."""
     out = []
     for index, draw, candidate, extra in points:
         out.append(run_draw(_cached(path, extra), index, draw, candidate))
@@ -396,8 +425,11 @@ def run_study(study: Study, outdir: pathlib.Path, workers: int | None = None, sc
     """Fly every landing not yet in outdir's record under the same key, then write landings.csv (and
     ``finish(rows)``) under the folder's lock: resumable and interruptible as ``sweep.fly`` says."""
     base_candidates = set(study.config.candidates)
-    extra = json.dumps({"samples": study.config.samples, "seed": study.config.seed,
-                        "candidates": {k: g.model_dump() for k, g in study.candidates.items()
+    # The study as this process runs it (its draws' settings, overridden distributions, extra
+    # candidates), so that a worker that loads the file again flies the same landings.
+    extra = json.dumps({"config": study.config.model_dump(),
+                        "candidates": {k: {"schedule": str(g.path.resolve())} if isinstance(g, LoadedSchedule)
+                                       else {"gains": g.model_dump()} for k, g in study.candidates.items()
                                        if k not in base_candidates}}, sort_keys=True)
     points = [(i, d, name, extra) for i, d, name in study.points()]
     keys = [landing_key(study, d, name) for _, d, name, _ in points]
@@ -507,8 +539,8 @@ def study_summary(study: Study, rows: list[dict], wall_s: float) -> dict:
         "families": {k: getattr(study.config.uncertainty, k).family for k in PARAMETERS
                      if getattr(study.config.uncertainty, k) is not None},
         "settle_window": study.config.settle_window.model_dump(),
-        "candidates": {name: {"gains": study.candidates[name].model_dump(), **candidate_summary(study, groups[name])}
-                       for name in names},
+        "candidates": {name: {"gains": candidate_record(study.candidates[name]),
+                              **candidate_summary(study, groups[name])} for name in names},
         "mcnemar": pairs, "soft_rank_correlation": influence(study, rows), "wall_s": wall_s, "simulated_s": sum(r["simulated_s"] for r in rows),
     }
 
@@ -525,6 +557,6 @@ def summary_table(summary: dict) -> str:
     if summary["mcnemar"]:
         lines += ["", "| McNemar (paired draws) | only first soft | only second soft | p-value |", "|---|---|---|---|"]
         for t in summary["mcnemar"]:
-            lines.append(f"| {t['first']} vs {t['second']} | {t['only_first_soft']} | {t['only_second_soft']} | "
-                         f"{t['p_value']:.3g} |")
+            p = f"{t['p_value']:.3g}" if t["p_value"] > 0.0 else "< 1e-300"  # below binary64's range
+            lines.append(f"| {t['first']} vs {t['second']} | {t['only_first_soft']} | {t['only_second_soft']} | {p} |")
     return "\n".join(lines) + "\n"

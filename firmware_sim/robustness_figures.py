@@ -53,11 +53,11 @@ def robustness_figure(summary: dict, rows: list[dict]):
     for xi, pi in zip(x, p):
         ax.annotate(f"{pi:.3f}", (xi, pi), textcoords="offset points", xytext=(10, 4), ha="left")
     ax.set_xticks(x, names)
-    ax.set_ylim(0, 1.08)
+    ax.set_ylim(0, 1.25)
     ax.set_ylabel("P(soft)")
     ax.set_xlabel("gain set")
     ax.set_title(f"{summary['samples']} draws each, the same for every gain set")
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper left", ncol=2)
     ax = axes[0, 1]
     bottom = np.zeros(len(names))
     for v in VERDICT_ORDER:

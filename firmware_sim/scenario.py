@@ -18,6 +18,7 @@ from firmware_sim.plant import DEFAULT_SUBSTEPS
 from firmware_sim.sensors import SensorSettings
 from lander_rt import config
 from lander_rt.config import Schema, quantity
+from lander_rt.schedule import LoadedSchedule, load_schedule
 
 
 class InitialState(Schema):
@@ -50,6 +51,15 @@ class VerdictSettings(Schema):
                                                  "default: sqrt(2 g H)", default=None, gt=0.0, le=1e5)
 
 
+class NavigationSettings(Schema):
+    """The navigation estimate a gain schedule reads: the body's true velocity x (1 + error_fraction),
+    sampled at release and every 100 ticks (10 Hz), accepted delay_ticks later, stale after 200 ms."""
+
+    error_fraction: float = quantity("1", "relative error of the estimate (+0.1: it reads 10 % fast)", default=0.0,
+                                     ge=-0.9, le=10.0)
+    delay_ticks: int = quantity("tick", "from the estimate's sample to its acceptance", default=0, ge=0, le=99)
+
+
 class Scenario(Schema):
     """configs/scenarios/*.yaml. Paths are relative to the scenario file."""
 
@@ -70,6 +80,11 @@ class Scenario(Schema):
     plant: PlantMismatch = Field(default_factory=PlantMismatch, description="true lander against the model")
     sensors: SensorSettings = Field(default_factory=SensorSettings, description="sensor models")
     verdict: VerdictSettings = Field(default_factory=VerdictSettings, description="verdict thresholds")
+    schedule: str | None = Field(None, description="a gain schedule file (configs/schedules/): the controller picks "
+                                 "its gains from the navigation estimate (docs/schedule.md); default: none, the gains "
+                                 "file's set throughout")
+    navigation: NavigationSettings = Field(default_factory=NavigationSettings,
+                                           description="the navigation estimate (read by a schedule only)")
 
 
 @dataclass(frozen=True)
@@ -81,6 +96,7 @@ class LoadedScenario:
     lander: config.LanderConfig
     gains: config.GainsConfig
     ground: config.GroundConfig
+    schedule: LoadedSchedule | None = None   # scenario.schedule's, loaded
 
     @property
     def name(self) -> str:
@@ -105,8 +121,8 @@ class LoadedScenario:
         for key, value in fields.items():
             data[key] = {**data[key], **value} if isinstance(value, dict) else value
         scenario = config.parse(Scenario, data, f"{self.path} (overridden)")
-        return checked(LoadedScenario(self.path, scenario, self.lander, gains or self.gains, self.ground),
-                       f"{self.path} (overridden)")
+        return checked(LoadedScenario(self.path, scenario, self.lander, gains or self.gains, self.ground,
+                                      self.schedule), f"{self.path} (overridden)")
 
     def with_duration(self, duration_s: float) -> "LoadedScenario":
         """A copy simulated for duration_s instead (validated again), as a tripod scenario's."""
@@ -168,6 +184,7 @@ def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
             "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
             "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])
     scenario = config.load(Scenario, path)
+    schedule = None if scenario.schedule is None else load_named(path, "schedule", scenario.schedule, load_schedule)
     return checked(LoadedScenario(path, scenario, load_named(path, "lander", scenario.lander, config.load_lander),
                                   load_named(path, "gains", scenario.gains, config.load_gains),
-                                  load_named(path, "ground", scenario.ground, config.load_ground)), str(path))
+                                  load_named(path, "ground", scenario.ground, config.load_ground), schedule), str(path))

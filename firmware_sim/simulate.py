@@ -16,12 +16,16 @@ from firmware_sim.landing import Landing, allocate_log, metrics_dict, series_of,
 from firmware_sim.plant import ffi, lib, plant_struct_values
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import sensor_struct_values
-from lander_rt.core import Controller, supervisor_struct_values
+from lander_rt.core import Controller, GainScheduler, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
 
 # Why a run stopped: the names of LRT_STOP_* (an early verdict, or the end of the run).
 STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_STOP_BOUNCE: "bounce",
          lib.LRT_STOP_SETTLED: "settled", lib.LRT_STOP_DIVERGED: "diverged"}
+
+
+NAVIGATION_PERIOD_TICKS = 100  # the navigation estimate at 10 Hz, the first at release
+NAVIGATION_STALE_TICKS = 200   # stale after 200 ms
 
 
 @dataclass(frozen=True)
@@ -50,6 +54,17 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None):
     if len(data) != ffi.sizeof("lrt_controller"):
         raise RuntimeError("lrt_controller differs between the core and the plant module")
     ffi.memmove(ffi.addressof(cfg[0], "controller"), data, len(data))
+    if sc.schedule is not None:
+        schedule = GainScheduler(sc.lander, sc.schedule).struct_bytes()  # checked by the core
+        if len(schedule) != ffi.sizeof("lrt_gain_schedule"):
+            raise RuntimeError("lrt_gain_schedule differs between the core and the plant module")
+        nav = cfg.navigation
+        ffi.memmove(ffi.addressof(nav, "schedule"), schedule, len(schedule))
+        nav.enabled = 1
+        nav.error_fraction = s.navigation.error_fraction
+        nav.delay_ticks = s.navigation.delay_ticks
+        nav.period_ticks = NAVIGATION_PERIOD_TICKS
+        nav.stale_ticks = NAVIGATION_STALE_TICKS
     if early is not None:
         cfg.early_verdict = 1
         cfg.release_height = s.initial.body_height_m
@@ -101,8 +116,26 @@ class LockstepRun:
         """The last tick's log row (kept by the metrics)."""
         return np.frombuffer(ffi.buffer(self._state.metrics.previous), dtype=np.float64).copy()
 
+    @property
+    def gain_band(self) -> int | None:
+        """The schedule's band in use (None without a schedule)."""
+        return int(self._state.schedule.band) if self.scenario.schedule is not None else None
+
+    def schedule_summary(self) -> dict | None:
+        """The schedule's band at the latch and when, the band now, its counts (None without one)."""
+        if self.scenario.schedule is None:
+            return None
+        st = self._state
+        return {"latched_band": int(st.latched_band) if st.latched_band >= 0 else None,
+                "latched_time_s": st.latched_time, "band": int(st.schedule.band),
+                "refused": int(st.schedule.refused), "switches": int(st.schedule.switches),
+                "out_of_table": int(st.schedule.out_of_table)}
+
     def summary(self) -> dict:
-        return summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)
+        out = summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)
+        if self.scenario.schedule is not None:
+            out["schedule"] = self.schedule_summary()
+        return out
 
 
 def fly_logged(run, log: np.ndarray, name: str, progress: bool = False, chunk_ticks: int = 1000) -> int:

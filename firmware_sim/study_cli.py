@@ -54,8 +54,8 @@ def register_robustness(sub) -> None:
     p.add_argument("study", type=pathlib.Path, help="a robustness YAML file (configs/robustness/*.yaml)")
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/robustness/NAME)")
     p.add_argument("--gains", type=_gains_option, action="append", default=[], metavar="NAME=GAINS.yaml",
-                   help="another candidate (repeatable): e.g. an optimised set, beside the file's (default: the file's "
-                   "candidates only)")
+                   help="another candidate (repeatable): a gains file (e.g. an optimised set) or a gain schedule, "
+                   "beside the file's (default: the file's candidates only)")
     p.add_argument("--samples", type=positive_int, default=None, help="draws (default: the file's samples)")
     p.add_argument("--seed", type=int, default=None, help="seed of the draws (default: the file's; another seed "
                    "is a fresh sample)")
@@ -66,7 +66,6 @@ def register_robustness(sub) -> None:
 def load_study_with(args: argparse.Namespace):
     """The study of args.study with --samples, --seed and --gains applied (CommandError on a clash)."""
     from firmware_sim import robustness as rb
-    from lander_rt import config
 
     study = rb.load_study(args.study)
     if args.seed is not None and not 0 <= args.seed <= 2**32 - 1:
@@ -79,7 +78,7 @@ def load_study_with(args: argparse.Namespace):
                                f"name it otherwise")
         if not path.exists():
             raise CommandError(f"--gains {name}={path}: no such file")
-        extra[name] = config.load_gains(path)
+        extra[name] = rb.load_candidate(path)
     return study.with_candidates(extra)
 
 
@@ -191,4 +190,46 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         + "".join(f", {p.name}" for p in figures))
     say(f"judge it on the study's own draws (a fresh sample): lander-rt robustness {opt.study.path} "
         f"--gains optimised={gains_path}")
+    return 0
+
+
+# ---------------------------------------------------------------------- compare-schedule
+def comparison_kind():
+    """``lander-rt check compare-schedule``: a schedule-against-fixed-gains comparison."""
+    from firmware_sim.schedule_study import CompareConfig, load_comparison
+    from lander_rt.config import ConfigKind
+
+    return ConfigKind(CompareConfig, load_comparison, lambda c: f"{len(c.variants())} variants x "
+                      f"{len(c.velocities())} descent velocities = {len(c.points())} landings")
+
+
+def register_compare_schedule(sub) -> None:
+    p = sub.add_parser("compare-schedule", help="a gain schedule against fixed gains over descent velocities, "
+                       "with the navigation estimate exact and off (figure and table)")
+    p.add_argument("comparison", type=pathlib.Path, help="a comparison YAML file (configs/schedules/compare_*.yaml)")
+    p.add_argument("-o", "--output", type=pathlib.Path, default=None,
+                   help="output folder (default out/schedules/NAME)")
+    add_engine_arguments(p)
+    p.set_defaults(func=cmd_compare_schedule)
+
+
+def cmd_compare_schedule(args: argparse.Namespace) -> int:
+    require_extra(*_figure_and_progress_modules(args))
+    from firmware_sim import schedule_study as ss
+    from firmware_sim.robustness_figures import write_figure
+
+    comp = ss.load_comparison(args.comparison)
+    outdir = args.output if args.output is not None else pathlib.Path("out") / "schedules" / comp.path.stem
+    say(f"compare-schedule {comp.path.name}: {len(comp.variants())} variants x {len(comp.velocities())} descent "
+        f"velocities = {len(comp.points())} landings -> {outdir}")
+    rows, written = fly_table(args, outdir, lambda done, finish: ss.run_comparison(
+        comp, outdir, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress, report=done,
+        finish=finish), lambda rows, wall_s: ss.comparison_summary(comp, rows, wall_s),
+        lambda rows, summary: [write_figure(ss.comparison_figure(summary, rows), outdir / "compare.png")],
+        ["compare.png"], lambda summary: {"compare.md": ss.comparison_table(summary)}, "compare-schedule",
+        resume_command(args, outdir, "compare-schedule", args.comparison))
+    if isinstance(rows, int):
+        return rows
+    print(ss.comparison_table(written["summary"]), end="")
+    say(f"wrote {outdir}/landings.csv, summary.json, compare.md" + "".join(f", {p.name}" for p in written["figures"]))
     return 0

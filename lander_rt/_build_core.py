@@ -14,8 +14,8 @@ import re
 from cffi import FFI
 
 CSRC = pathlib.Path(__file__).resolve().parent.parent / "csrc"
-HEADERS = ("lrt_model.h", "lrt_impedance.h", "lrt_supervisor.h", "lrt_tripod_lifecycle.h")
-SOURCES = ("lrt_model.c", "lrt_impedance.c", "lrt_supervisor.c", "lrt_tripod_lifecycle.c")
+HEADERS = ("lrt_model.h", "lrt_impedance.h", "lrt_supervisor.h", "lrt_tripod_lifecycle.h", "lrt_gain_schedule.h")
+SOURCES = ("lrt_model.c", "lrt_impedance.c", "lrt_supervisor.c", "lrt_tripod_lifecycle.c", "lrt_gain_schedule.c")
 
 
 def cdef_from_headers(paths) -> str:

@@ -433,15 +433,39 @@ def cmd_export_gains(args: argparse.Namespace) -> int:
     from lander_rt import c_headers
 
     gains = config.load_gains(args.gains)
-    if args.output is not None:
-        check_output_file(args.output, "-o")
-    header = c_headers.gains_header(gains, str(args.gains))
-    if args.output is None:
-        sys.stdout.write(header)
+    return write_header(args.output, lambda: c_headers.gains_header(gains, str(args.gains)),
+                        c_headers.gains_crc32(gains))
+
+
+def write_header(output: pathlib.Path | None, header, crc: int) -> int:
+    """A generated header (``header()``) to stdout, or whole to output (checked before it is made)."""
+    if output is not None:
+        check_output_file(output, "-o")
+    text = header()
+    if output is None:
+        sys.stdout.write(text)
     else:
-        write_atomically(args.output, header)
-        print(f"wrote {args.output} (CRC-32 0x{c_headers.gains_crc32(gains):08X})", file=sys.stderr)
+        write_atomically(output, text)
+        print(f"wrote {output} (CRC-32 0x{crc:08X})", file=sys.stderr)
     return 0
+
+
+def register_export_schedule(sub) -> None:
+    p = sub.add_parser("export-schedule", help="write a gain schedule file as a C header")
+    p.add_argument("schedule", type=pathlib.Path, help="a schedule YAML file (configs/schedules/*.yaml)")
+    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="header path (default: stdout)")
+    p.add_argument("--lander", default=shipped_config(DEFAULT_LANDER), type=pathlib.Path,
+                   help=f"the lander file whose controller checks each band (default: the shipped {DEFAULT_LANDER})")
+    p.set_defaults(func=cmd_export_schedule)
+
+
+def cmd_export_schedule(args: argparse.Namespace) -> int:
+    from lander_rt import schedule as gs
+    from lander_rt.core import GainScheduler
+
+    loaded = gs.load_schedule(args.schedule)
+    GainScheduler(config.load_lander(args.lander), loaded)  # the core's own check of every band
+    return write_header(args.output, lambda: gs.schedule_header(loaded, str(args.schedule)), gs.schedule_crc32(loaded))
 
 
 KINDS_GROUP = "lander_rt.config_kinds"  # kinds of file the ground side adds: scenario, sweep
@@ -501,7 +525,8 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- the parser
-FLIGHT_COMMANDS = (register_node, register_bus_load, register_torque, register_export_gains, register_check,
+FLIGHT_COMMANDS = (register_node, register_bus_load, register_torque, register_export_gains, register_export_schedule,
+                   register_check,
                    register_schema)
 
 

@@ -252,6 +252,47 @@ class GainsConfig(Schema):
     k_fy_npm: float = quantity("N/m", "vertical impedance stiffness k_fy", ge=0.0, le=1e9)
 
 
+# --------------------------------------------------------------------------- gain schedule
+SCHEDULE_MAX_BANDS = 8  # LRT_SCHEDULE_MAX_BANDS (lrt_gain_schedule.h; lander_rt.core checks they agree)
+
+
+class ScheduleBand(Schema):
+    """One descent-velocity band and the gains used in it: from_mps <= v < to_mps (negative: down)."""
+
+    from_mps: float = quantity("m/s", "the band's fastest descent velocity (inclusive)", ge=-20.0, le=0.0)
+    to_mps: float = quantity("m/s", "the band's slowest descent velocity (exclusive)", ge=-20.0, le=0.0)
+    gains: str = Field(..., description="the band's gains file (relative to the schedule file)")
+
+
+class GainScheduleConfig(Schema):
+    """configs/schedules/*.yaml: gains chosen on board from the navigation estimate (docs/schedule.md)."""
+
+    description: str = Field("", description="what the schedule is for")
+    bands: list[ScheduleBand] = Field(..., min_length=1, max_length=SCHEDULE_MAX_BANDS,
+                                      description=f"contiguous bands, fastest descent first, at most "
+                                                  f"{SCHEDULE_MAX_BANDS}")
+    default_band: int = quantity("1", "the band used with no valid estimate (0: the first)", ge=0,
+                                 le=SCHEDULE_MAX_BANDS - 1)
+    touchdown_force_n: float = quantity("N", "sensed normal force above this is contact: the gains freeze",
+                                        default=0.05, gt=0.0, le=1e6)
+    touchdown_ticks: int = quantity("tick", "contact this many consecutive ticks latches the band", default=3,
+                                    ge=1, le=10_000)
+    reselect_airborne_s: float = quantity("s", "after a latch: airborne this long, with a fresh estimate inside "
+                                          "the table, before the band may change", default=2.0, gt=0.0, le=1e4)
+
+    @model_validator(mode="after")
+    def _contiguous(self) -> "GainScheduleConfig":
+        for i, b in enumerate(self.bands):
+            if not b.from_mps < b.to_mps:
+                raise ValueError(f"bands[{i}]: from_mps {b.from_mps:g} must be below to_mps {b.to_mps:g}")
+            if i and b.from_mps != self.bands[i - 1].to_mps:
+                raise ValueError(f"bands[{i}]: from_mps {b.from_mps:g} must equal bands[{i - 1}].to_mps "
+                                 f"{self.bands[i - 1].to_mps:g} (contiguous, fastest descent first)")
+        if self.default_band >= len(self.bands):
+            raise ValueError(f"default_band {self.default_band} names no band (there are {len(self.bands)})")
+        return self
+
+
 SCHEMAS: dict[str, type[Schema]] = {"lander": LanderConfig, "ground": GroundConfig, "gains": GainsConfig}
 
 

@@ -15,7 +15,8 @@ import numpy as np
 
 from lander_rt import _core
 from lander_rt.cfields import GAIN_FIELDS, JOINT_FIELDS, LEG_FIELDS, SUPERVISOR_FIELDS, struct_values
-from lander_rt.config import GainsConfig, LanderConfig, Leg, SupervisorSettings, TripodLifecycleSettings
+from lander_rt.config import (SCHEDULE_MAX_BANDS, GainsConfig, LanderConfig, Leg, SupervisorSettings,
+                              TripodLifecycleSettings)
 
 ffi = _core.ffi
 lib = _core.lib
@@ -34,6 +35,8 @@ __all__ = [
     "Supervisor",
     "TripodLifecycle",
     "gains_crc32",
+    "GainScheduler",
+    "schedule_struct_values",
     "leg_struct_values",
     "supervisor_struct_values",
     "tripod_lifecycle_struct_values",
@@ -54,6 +57,9 @@ def _check_struct_fields() -> None:
 
 
 _check_struct_fields()
+if lib.LRT_SCHEDULE_MAX_BANDS != SCHEDULE_MAX_BANDS:
+    raise ImportError(f"lrt_gain_schedule.h allows {lib.LRT_SCHEDULE_MAX_BANDS} bands, the schema "
+                      f"{SCHEDULE_MAX_BANDS}: make them agree")
 
 
 class Status(enum.IntFlag):
@@ -303,6 +309,78 @@ class Controller:
 def gains_crc32(gains: GainsConfig) -> int:
     """The core's CRC-32 over the gain table (lrt_gains_crc32)."""
     return int(lib.lrt_gains_crc32(_impedance_gains(gains)))
+
+
+_SCHEDULE_ERRORS = {lib.LRT_SCHEDULE_BAD_BANDS: "number of bands", lib.LRT_SCHEDULE_BAD_EDGES: "band edges",
+                    lib.LRT_SCHEDULE_BAD_GAINS: "gains of a band", lib.LRT_SCHEDULE_BAD_DEFAULT: "default band",
+                    lib.LRT_SCHEDULE_BAD_LATCH: "touchdown latch settings"}
+
+
+def schedule_struct_values(schedule) -> dict:
+    """An lrt_gain_schedule initializer from a lander_rt.schedule.LoadedSchedule."""
+    edges = schedule.edges
+    c = schedule.config
+    return {"n_bands": len(schedule.gains), "edge": edges + [0.0] * (SCHEDULE_MAX_BANDS + 1 - len(edges)),
+            "gains": [struct_values(GAIN_FIELDS, g) for g in schedule.gains],
+            "default_band": c.default_band, "touchdown_force": c.touchdown_force_n,
+            "touchdown_ticks": c.touchdown_ticks, "reselect_airborne_ticks": schedule.reselect_airborne_ticks}
+
+
+class GainScheduler:
+    """The gain schedule's selector and touchdown latch (lrt_schedule_step), stepped once per tick
+    before the law; ``controller`` is the law with the selected band's gains."""
+
+    def __init__(self, lander: LanderConfig, schedule):
+        self.schedule = schedule
+        self.controllers = [Controller(lander, g) for g in schedule.gains]  # each band's law, checked
+        self._s = ffi.new("lrt_gain_schedule *", schedule_struct_values(schedule))
+        code = lib.lrt_schedule_check(self._s, self.controllers[0]._c)
+        if code != lib.LRT_SCHEDULE_OK:
+            raise ConfigRejected(f"the C core rejected the schedule's {_SCHEDULE_ERRORS.get(code, code)}")
+        self._state = ffi.new("lrt_schedule_state *")
+        lib.lrt_schedule_init(self._s, self._state)
+        self._nav = ffi.new("lrt_nav_estimate *")
+
+    def struct_bytes(self) -> bytes:
+        """The configured lrt_gain_schedule as bytes (for the ground-side loop's own copy)."""
+        return bytes(ffi.buffer(self._s))
+
+    def crc32(self) -> int:
+        return int(lib.lrt_schedule_crc32(self._s))
+
+    def band_of(self, v: float) -> tuple[int, bool]:
+        """(band, outside the table) of a descent velocity (m/s)."""
+        out = ffi.new("int32_t *")
+        band = lib.lrt_schedule_band(self._s, v, out)
+        return int(band), bool(out[0])
+
+    def step(self, f_normal: float, valid: bool, fresh: bool, descent_velocity: float) -> int:
+        """One tick: the band whose gains the law uses now."""
+        nav = self._nav
+        nav.valid, nav.fresh, nav.descent_velocity = int(valid), int(fresh), descent_velocity
+        return lib.lrt_schedule_step(self._s, self._state, f_normal, nav)
+
+    @property
+    def controller(self) -> "Controller":
+        return self.controllers[self._state.band]
+
+    @property
+    def band(self) -> int:
+        return int(self._state.band)
+
+    @property
+    def latched(self) -> bool:
+        return bool(self._state.latched)
+
+    @property
+    def flags(self) -> int:
+        return int(self._state.flags)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Requests refused, band changes, estimates outside the table."""
+        st = self._state
+        return {"refused": int(st.refused), "switches": int(st.switches), "out_of_table": int(st.out_of_table)}
 
 
 class Supervisor:

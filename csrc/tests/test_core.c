@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "lrt_gain_schedule.h"
 #include "lrt_gains.h"
 #include "lrt_impedance.h"
 #include "lrt_model.h"
@@ -309,6 +310,108 @@ static void test_tripod_lifecycle(void)
     CHECK(s.lifecycle == LRT_LIFECYCLE_ACTIVE && tau[1] == -5.0);
 }
 
+/* Three bands: [-1.5, -0.9) fast, [-0.9, -0.5) medium, [-0.5, -0.1) slow; default medium. */
+static lrt_gain_schedule three_bands(void)
+{
+    const lrt_impedance_gains gains = LRT_GAINS_INIT;
+    lrt_gain_schedule s;
+    int32_t i;
+    memset(&s, 0, sizeof s);
+    s.n_bands = 3;
+    s.edge[0] = -1.5;
+    s.edge[1] = -0.9;
+    s.edge[2] = -0.5;
+    s.edge[3] = -0.1;
+    for (i = 0; i < 3; ++i) {
+        s.gains[i] = gains;
+        s.gains[i].k_fy = 10.0 * (double)(i + 1);
+    }
+    s.default_band = 1;
+    s.touchdown_force = 0.05;
+    s.touchdown_ticks = 3;
+    s.reselect_airborne_ticks = 100;
+    return s;
+}
+
+static int32_t step_n(const lrt_gain_schedule *s, lrt_schedule_state *st, int n, double f, int32_t valid,
+                      double v)
+{
+    const lrt_nav_estimate fresh = {valid, 1, v}, held = {valid, 0, v};
+    int32_t band = st->band;
+    int k;
+    for (k = 0; k < n; ++k) band = lrt_schedule_step(s, st, f, k == 0 ? &fresh : &held);
+    return band;
+}
+
+static void test_gain_schedule(void)
+{
+    const lrt_controller c = paper_controller();
+    lrt_gain_schedule s = three_bands();
+    lrt_schedule_state st;
+    int32_t out = -1;
+    const lrt_nav_estimate none = {0, 0, 0.0};
+
+    CHECK(lrt_schedule_check(&s, &c) == LRT_SCHEDULE_OK);
+    /* The band of a velocity: each edge belongs to the band above it; outside, the nearest. */
+    CHECK(lrt_schedule_band(&s, -1.2, &out) == 0 && out == 0);
+    CHECK(lrt_schedule_band(&s, -0.9, &out) == 1 && out == 0);
+    CHECK(lrt_schedule_band(&s, -0.5, &out) == 2 && out == 0);
+    CHECK(lrt_schedule_band(&s, -3.0, &out) == 0 && out == 1);
+    CHECK(lrt_schedule_band(&s, -0.1, &out) == 2 && out == 1);
+    CHECK(lrt_schedule_band(&s, 0.2, &out) == 2 && out == 1);
+    CHECK(lrt_schedule_band(&s, NAN, &out) == 1 && out == 1);
+
+    /* No estimate: the default band. A fresh estimate in flight selects its band at once. */
+    lrt_schedule_init(&s, &st);
+    CHECK(lrt_schedule_step(&s, &st, 0.0, &none) == 1 && (st.flags & LRT_SCHEDULE_NO_ESTIMATE));
+    CHECK(step_n(&s, &st, 5, 0.0, 1, -1.2) == 0 && st.switches == 1u);
+    CHECK(step_n(&s, &st, 5, 0.0, 1, -3.0) == 0 && st.out_of_table == 1u && (st.flags & LRT_SCHEDULE_OUT_OF_TABLE));
+
+    /* Frozen from the first tick above the threshold: a request during the debounce is refused. */
+    CHECK(step_n(&s, &st, 1, 2.0, 1, -0.3) == 0 && st.refused == 1u && (st.flags & LRT_SCHEDULE_FROZEN));
+    CHECK(!st.latched);
+    CHECK(step_n(&s, &st, 2, 2.0, 1, -0.3) == 0 && st.latched && st.refused == 2u);
+    /* Latched: a short flight (a bounce under 100 ticks), then at rest, never switches. */
+    CHECK(step_n(&s, &st, 50, 0.0, 1, -0.3) == 0 && st.latched && st.refused == 3u);
+    CHECK(step_n(&s, &st, 10, 2.0, 1, -0.3) == 0);
+    /* At rest the force reads below the threshold (a small weight) and the estimate near zero:
+     * outside the table, so the latch stays however long. */
+    CHECK(step_n(&s, &st, 500, 0.01, 1, 0.0) == 0 && st.latched);
+    /* A long flight with a fresh estimate inside the table re-selects. */
+    CHECK(step_n(&s, &st, 10, 2.0, 0, 0.0) == 0);
+    CHECK(step_n(&s, &st, 99, 0.0, 1, -0.7) == 0 && st.latched);
+    CHECK(step_n(&s, &st, 1, 0.0, 1, -0.7) == 1 && !st.latched && st.switches == 2u);
+    /* A non-finite force counts as contact: frozen. */
+    CHECK(step_n(&s, &st, 1, NAN, 1, -1.2) == 1 && (st.flags & LRT_SCHEDULE_FROZEN));
+
+    /* The check names each kind of problem. */
+    s = three_bands();
+    s.n_bands = 0;
+    CHECK(lrt_schedule_check(&s, &c) == LRT_SCHEDULE_BAD_BANDS);
+    s = three_bands();
+    s.edge[2] = -0.95;
+    CHECK(lrt_schedule_check(&s, &c) == LRT_SCHEDULE_BAD_EDGES);
+    s = three_bands();
+    s.gains[2].k_fy = -1.0;
+    CHECK(lrt_schedule_check(&s, &c) == LRT_SCHEDULE_BAD_GAINS);
+    s = three_bands();
+    s.default_band = 3;
+    CHECK(lrt_schedule_check(&s, &c) == LRT_SCHEDULE_BAD_DEFAULT);
+    s = three_bands();
+    s.touchdown_ticks = 0;
+    CHECK(lrt_schedule_check(&s, &c) == LRT_SCHEDULE_BAD_LATCH);
+    /* The CRC covers the used fields only, and each of them. */
+    s = three_bands();
+    {
+        const uint32_t crc = lrt_schedule_crc32(&s);
+        s.edge[5] = 42.0;
+        s.gains[6].k_fx = 1.0;
+        CHECK(lrt_schedule_crc32(&s) == crc);
+        s.gains[2].k_fy += 1e-9;
+        CHECK(lrt_schedule_crc32(&s) != crc);
+    }
+}
+
 int main(void)
 {
     test_gain_table_crc();
@@ -316,6 +419,7 @@ int main(void)
     test_guards();
     test_supervisor();
     test_tripod_lifecycle();
+    test_gain_schedule();
     printf("gains %s: %d passed, %d failed\n", LRT_GAINS_SOURCE, passed, failed);
     return failed == 0 ? 0 : 1;
 }

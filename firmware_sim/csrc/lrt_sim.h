@@ -21,6 +21,7 @@
 
 #include <stdint.h>
 
+#include "lrt_gain_schedule.h"
 #include "lrt_impedance.h"
 #include "lrt_plant.h"
 #include "lrt_supervisor.h"
@@ -80,9 +81,22 @@ enum {
     LRT_STOP_DIVERGED = 4  /* the plant's state left lrt_plant_state_valid(): always ends the run */
 };
 
+/* The navigation estimate and the gain schedule that reads it (docs/schedule.md). The estimate
+ * is the body's true velocity dy_b x (1 + error_fraction), sampled at release (tick 0) and every
+ * period_ticks after, accepted delay_ticks after its sample, valid for stale_ticks after that. */
+typedef struct {
+    int32_t enabled;                /* 0: the controller's own gains throughout */
+    lrt_gain_schedule schedule;
+    double error_fraction;          /* relative error of the estimate */
+    int32_t delay_ticks;            /* 0 .. period_ticks - 1 */
+    int32_t period_ticks;           /* 100: 10 Hz */
+    int32_t stale_ticks;            /* 200: an estimate older than 200 ms is no longer valid */
+} lrt_sim_navigation;
+
 typedef struct {
     lrt_plant_params plant;
     lrt_controller controller;
+    lrt_sim_navigation navigation;
     lrt_supervisor_config supervisor;
     lrt_sensor_params sensors;
     double torque_resolution;       /* N m per count of the command (0: exact) */
@@ -143,6 +157,14 @@ typedef struct {
     double held[6];                 /* the last valid sample of each input [q1 q2 dq1 dq2 f_imp f_f] */
     int64_t last_valid[LRT_INPUT_KINDS]; /* tick of each input's last valid sample; -1: none yet */
     lrt_sim_metrics metrics;
+    lrt_controller active;          /* the controller with the gains in use this tick */
+    lrt_schedule_state schedule;    /* the selector and latch (navigation.enabled) */
+    double nav_sampled;             /* m/s: the estimate sampled, not yet accepted */
+    int64_t nav_sampled_tick;       /* -1: none pending */
+    double nav_estimate;            /* m/s: the estimate accepted */
+    int64_t nav_accepted_tick;      /* -1: none yet */
+    int32_t latched_band;           /* the band at the latch (-1: not latched yet) */
+    double latched_time;            /* s: when (NaN: not yet) */
     int64_t tick;
     int32_t stop_reason;            /* LRT_STOP_*: an early verdict or a divergence ended the run */
     double predicted_rise;          /* m: v_cm^2 / 2g at the latest liftoff (the CoM's ballistic rise) */

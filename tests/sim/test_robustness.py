@@ -268,3 +268,21 @@ def test_one_process_two_processes_and_a_dask_cluster_give_the_same_table(tmp_pa
     assert one.count(",stiff,") == 10
     assert (tmp_path / "two" / "landings.csv").read_text() == one
     assert (tmp_path / "dask" / "landings.csv").read_text() == one
+
+
+def test_an_optimisers_own_distributions_are_the_ones_its_workers_fly(tmp_path):
+    """uncertainty: in an optimisation file replaces the study's, in this process and in every worker
+    (which loads the study's file again): the landings recorded lie in the band it names."""
+    from firmware_sim import landing_table
+
+    study = write_study(tmp_path, samples=10)
+    opt = tmp_path / "optimize.yaml"
+    data = yaml.safe_load((CONFIGS / "robustness" / "optimize_band_fast.yaml").read_text())
+    data.update(study=str(study), start=str(CONFIGS / "gains" / "case_a.yaml"), samples=10,
+                optimizer={"evaluations": 8, "population": 8, "seed": 0})
+    opt.write_text(yaml.safe_dump(data))
+    out = tmp_path / "opt"
+    assert cli.main(["optimize", str(opt), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
+    rows = landing_table.read_table(out / "evaluations" / "landings.csv")
+    v = [r["descent_velocity_mps"] for r in rows]
+    assert len(rows) == 80 and all(-1.5 <= x <= -0.8 for x in v), (min(v), max(v))

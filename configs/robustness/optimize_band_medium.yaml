@@ -1,0 +1,17 @@
+description: >-
+  The medium band of configs/schedules/case_a_bands.yaml: gains that maximise P(soft) when the
+  descent velocity lies in [-0.8, -0.4) m/s, under the rest of case_a.yaml's uncertainty; b and
+  k of both axes over the Figure 2 map's ranges, m_fx = m_fy = 10 kg, starting from Case A.
+study: case_a.yaml
+start: ../gains/case_a.yaml
+samples: 100
+seed: 2
+parameters:
+  b_fx_nspm: {min: 1.0, max: 3000.0}
+  b_fy_nspm: {min: 1.0, max: 3000.0}
+  k_fx_npm: {min: 1.0, max: 3000.0}
+  k_fy_npm: {min: 1.0, max: 3000.0}
+uncertainty:
+  descent_velocity_mps: {family: uniform, low: -0.8, high: -0.4}
+objective: {maximize: p_soft}
+optimizer: {evaluations: 120, population: 24, seed: 0}

@@ -1,0 +1,152 @@
+"""Scheduled gains in the lockstep loop (firmware_sim/csrc/lrt_sim.c with lrt_schedule_step).
+
+- the torque each tick equals the law with the selected band's gains, not merely a band selected;
+- the band is the estimate's at release, frozen at the first contact and latched: requests after
+  touchdown are refused and counted, the band never changes in contact;
+- an estimate off by -20 % selects the slower band, and the torque follows that band's law;
+- a schedule whose every band is Case A flies bit for bit as the fixed Case A set;
+- ``lander-rt compare-schedule`` writes its table and figure, and ``robustness`` takes a schedule.
+"""
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+import yaml
+
+from firmware_sim.landing import allocate_log
+from firmware_sim.scenario import load_scenario
+from firmware_sim.simulate import LockstepRun, simulate
+from lander_rt import cli, config
+from lander_rt.core import Controller, Lifecycle
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+GAINS = {"optimised": CONFIGS / "gains" / "optimised_case_a.yaml", "case_a": CONFIGS / "gains" / "case_a.yaml",
+         "case_b": CONFIGS / "gains" / "case_b.yaml"}
+
+
+def schedule_file(tmp: pathlib.Path, bands=("optimised", "case_a", "case_b")) -> pathlib.Path:
+    data = yaml.safe_load((CONFIGS / "schedules" / "case_a_bands.yaml").read_text())
+    for band, name in zip(data["bands"], bands):
+        band["gains"] = str(GAINS[name])
+    path = tmp / f"schedule-{'-'.join(bands)}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def scheduled(tmp: pathlib.Path, error: float = 0.0, bands=("optimised", "case_a", "case_b"), duration_s=8.0):
+    data = yaml.safe_load((CONFIGS / "scenarios" / "short_drop_case_a.yaml").read_text())
+    for key in ("lander", "gains", "ground"):
+        data[key] = str((CONFIGS / "scenarios" / data[key]).resolve())
+    data.update(schedule=str(schedule_file(tmp, bands)), navigation={"error_fraction": error, "delay_ticks": 0},
+                duration_s=duration_s)
+    path = tmp / f"scenario-{error}-{'-'.join(bands)}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_scenario(path)
+
+
+def fly_tick_by_tick(sc):
+    run = LockstepRun(sc)
+    log = allocate_log(sc)
+    bands = np.empty(run.n_ticks, int)
+    for k in range(run.n_ticks):
+        run.run(1, log[k:k + 1])
+        bands[k] = run.gain_band
+    return run, log, bands
+
+
+def assert_torque_is_the_bands_law(sc, log, bands):
+    laws = [Controller(sc.lander, g) for g in sc.schedule.gains]
+    active = np.flatnonzero(log[:, 15] == Lifecycle.ACTIVE)
+    assert len(active) > 0.9 * len(log)
+    for k in active:
+        q1, q2, dq1, dq2, f_imp, f_f = log[k, [3, 4, 5, 6, 9, 10]]
+        r = laws[bands[k]].torque(q1, q2, dq1, dq2, f_imp, f_f)
+        assert (r.tau_hip, r.tau_knee) == (log[k, 11], log[k, 12]), k
+        other = laws[(bands[k] + 1) % 3].torque(q1, q2, dq1, dq2, f_imp, f_f)
+        if abs(f_imp) > 1.0:  # in contact the bands' laws differ: the check can tell them apart
+            assert (other.tau_hip, other.tau_knee) != (log[k, 11], log[k, 12])
+
+
+def test_the_torque_is_the_selected_bands_law_and_the_band_latches_at_touchdown(tmp_path):
+    sc = scheduled(tmp_path)
+    run, log, bands = fly_tick_by_tick(sc)
+    touchdown = int(np.argmax(log[:, 9] > sc.schedule.config.touchdown_force_n))
+    assert touchdown > 0 and set(bands[:touchdown]) == {1}      # -0.42 m/s at release: the medium band
+    assert set(bands[touchdown:]) == {1}                          # frozen from the first contact on
+    s = run.schedule_summary()
+    assert s["latched_band"] == 1 and s["latched_time_s"] == pytest.approx(log[touchdown + 2, 0])
+    assert s["refused"] >= 1 and s["switches"] == 0            # later estimates (near 0 m/s) refused
+    assert_torque_is_the_bands_law(sc, log, bands)
+
+
+def test_an_estimate_off_by_minus_20_percent_selects_the_slower_band_and_its_law(tmp_path):
+    sc = scheduled(tmp_path, error=-0.2)                          # reads -0.34 m/s: the slow band
+    run, log, bands = fly_tick_by_tick(sc)
+    assert set(bands) == {2} and run.schedule_summary()["latched_band"] == 2
+    assert_torque_is_the_bands_law(sc, log, bands)
+
+
+def test_a_schedule_of_case_a_everywhere_flies_as_the_fixed_case_a_set(tmp_path):
+    sc = scheduled(tmp_path, bands=("case_a", "case_a", "case_a"), duration_s=20.0)
+    fixed = sc.with_overrides(schedule=None)
+    fixed = type(fixed)(fixed.path, fixed.scenario, fixed.lander, fixed.gains, fixed.ground, None)
+    a, b = simulate(sc), simulate(fixed)
+    for key in a.series:
+        assert np.array_equal(a.series[key], b.series[key]), key
+    assert a.summary["verdict"] == b.summary["verdict"] and "schedule" in a.summary and "schedule" not in b.summary
+
+
+def test_compare_schedule_writes_its_table_and_figure_and_reuses_its_landings(tmp_path, capsys):
+    data = yaml.safe_load((CONFIGS / "schedules" / "compare_case_a.yaml").read_text())
+    data["scenario"] = str(CONFIGS / "scenarios" / "short_drop_case_a.yaml")
+    data["fixed"] = {"case_a": str(GAINS["case_a"])}
+    data["schedule"] = str(schedule_file(tmp_path))
+    data["descent_velocities"] = [-1.2, -0.6, -0.42, -0.3]
+    data["error_fractions"] = [0.0, -0.2]
+    path = tmp_path / "compare.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert cli.main(["compare-schedule", str(path), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
+    said = capsys.readouterr().out
+    assert "| case_a |" in said and "| schedule, estimate -20% |" in said
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["variants"]) == {"case_a", "schedule, exact estimate", "schedule, estimate -20%"}
+    assert all(v["landings"] == 4 for v in summary["variants"].values())
+    assert (out / "compare.png").stat().st_size > 10_000 and (out / "compare.md").exists()
+    rows = list(csv_rows(out / "landings.csv"))
+    exact = {float(r["descent_velocity_mps"]): int(float(r["gain_band"])) for r in rows
+             if r["candidate"] == "schedule" and float(r["error_fraction"]) == 0.0}
+    assert exact == {-1.2: 0, -0.6: 1, -0.42: 1, -0.3: 2}
+    assert cli.main(["compare-schedule", str(path), "-o", str(out), "--no-progress"]) == 0
+    assert "12 landings reused" in capsys.readouterr().out
+
+
+def csv_rows(path):
+    import csv
+
+    with open(path) as f:
+        yield from csv.DictReader(f)
+
+
+def test_robustness_takes_a_schedule_as_a_candidate(tmp_path):
+    from firmware_sim import robustness as rb
+
+    study = yaml.safe_load((CONFIGS / "robustness" / "case_a.yaml").read_text())
+    study["scenario"] = str(CONFIGS / "scenarios" / "short_drop_case_a.yaml")
+    study["candidates"] = {"case_a": str(GAINS["case_a"]), "scheduled": str(schedule_file(tmp_path))}
+    study["samples"] = 16
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(study))
+    loaded = rb.load_study(path)
+    rows = rb.run_study(loaded, tmp_path / "out", workers=2, progress=False)
+    sched = [r for r in rows if r["candidate"] == "scheduled"]
+    assert len(sched) == 16 and all(r["gain_band"] in (0.0, 1.0, 2.0) for r in sched)
+    for r in sched:  # the band latched is the one its estimate (velocity x (1 + error)) at release selects
+        v_est = -np.sqrt(r["descent_velocity_mps"] ** 2 - 2 * r["gravity_mps2"] * 0.01) * (1 + r["navigation_error_fraction"])
+        assert r["gain_band"] == loaded.candidates["scheduled"].band_of(v_est)
+        assert r["k_fy_npm"] == getattr(loaded.candidates["scheduled"].gains[int(r["gain_band"])], "k_fy_npm")
+    assert all(np.isnan(r["gain_band"]) for r in rows if r["candidate"] == "case_a")
