@@ -528,9 +528,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     policy = ["--leg-fault-policy", args.leg_fault_policy] if args.leg_fault_policy else []
     arm = ["--arm-fresh", str(args.arm_fresh)] if args.arm_fresh else []
     duration = ["--duration-s", repr(args.duration_s)] if args.duration_s is not None else []
+    schedule = ["--schedule", str(sc.schedule.path)] if getattr(sc, "schedule", None) is not None else []
 
     def fill(staging: pathlib.Path) -> int:
-        node = subprocess.Popen([*exe, "node", *common, *mode, *policy, *arm, "--arm", "--lander", str(args.lander),
+        node = subprocess.Popen([*exe, "node", *common, *mode, *policy, *arm, *schedule, "--arm", "--lander", str(args.lander),
                                  "--gains", str(args.gains), "--allow-fault", "--stats", str(staging / "node.json")],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         plant = None

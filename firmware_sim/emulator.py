@@ -32,13 +32,14 @@ from firmware_sim.landing import N_COLUMNS, Landing, LandingMetrics, allocate_lo
 from firmware_sim.plant import Plant
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import Sensors
+from firmware_sim.simulate import NAVIGATION_PERIOD_TICKS
 from lander_rt import config
 from lander_rt.config import setting
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS, monotonic_ns, no_gc_pauses, sleep_until_ns
 from lander_rt.node import MAX_WAIT_S
 from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance, total_lost
-from lander_rt.protocol.codec import STATE_FRAMES, Protocol
+from lander_rt.protocol.codec import NAV_FRAME, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import RejectionCounts
 
 COMMAND = "TorqueCommand"
@@ -316,10 +317,33 @@ class PlantEmulator(BusPlant):
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
         self.log = allocate_log(sc)
         self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
+        # The navigation estimate, sent only where the scenario's controller reads one (a schedule).
+        self._nav_codec = protocol[NAV_FRAME] if sc.schedule is not None else None
+        self._nav_sample: tuple[float, int] | None = None
+        self._nav_counter = 0
+
+    def publish_navigation(self) -> None:
+        """With a gain schedule: the navigation estimate, the body's true velocity x (1 + error),
+        sampled at release and every 100 ticks, sent delay_ticks later, before that tick's state frames
+        (the in-process loop's rule, firmware_sim/csrc/lrt_sim.c)."""
+        k = self.report.ticks
+        nav = self.sc.scenario.navigation
+        if k % NAVIGATION_PERIOD_TICKS == 0:
+            self._nav_sample = (self.plant.dq[0] * (1.0 + nav.error_fraction), k)
+        if self._nav_sample is not None and k == self._nav_sample[1] + nav.delay_ticks:
+            codec = self._nav_codec
+            frame = codec.encode(codec.saturate((1.0, self._nav_sample[0])), self._nav_counter)
+            self._nav_counter = (self._nav_counter + 1) % e2e.COUNTER_MODULO
+            self._nav_sample = None
+            for bus in codec.buses[:self.legs]:
+                self.io.send_on(bus, codec.frame_id, frame)
 
     def publish_state(self, lockstep: bool) -> None:
         """The sensor frames of the current tick, one alive counter for the three; a silent
-        input's frame is left out (real time) or sent with a broken CRC (lockstep)."""
+        input's frame is left out (real time) or sent with a broken CRC (lockstep). With a gain
+        schedule, the navigation estimate first when one is due."""
+        if self._nav_codec is not None:
+            self.publish_navigation()
         m = self.sensors.sample(self.plant.sensor_truth())
         send_state_frames(self.io, 0, self._codecs, m, self._counter,
                           [self.sensors.silent(i, self.report.ticks) for i in range(len(self._codecs))], lockstep)

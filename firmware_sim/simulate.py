@@ -26,6 +26,7 @@ STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_STOP_B
 
 NAVIGATION_PERIOD_TICKS = 100  # the navigation estimate at 10 Hz, the first at release
 NAVIGATION_STALE_TICKS = 200   # stale after 200 ms
+NAVIGATION_RESOLUTION_MPS = 0.001  # NavEstimate.DescentVelocity's resolution (lander.dbc; a test compares)
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None):
         nav.delay_ticks = s.navigation.delay_ticks
         nav.period_ticks = NAVIGATION_PERIOD_TICKS
         nav.stale_ticks = NAVIGATION_STALE_TICKS
+        nav.resolution = NAVIGATION_RESOLUTION_MPS
     if early is not None:
         cfg.early_verdict = 1
         cfg.release_height = s.initial.body_height_m

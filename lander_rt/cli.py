@@ -303,6 +303,8 @@ def register_node(sub) -> None:
     p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod (--channels): "
                    "what one leg's fault does to the others, instead of the lander file's "
                    "tripod_lifecycle.leg_fault_policy (default: the lander file's)")
+    p.add_argument("--schedule", type=pathlib.Path, default=None, help="a gain schedule file: the gains picked from "
+                   "the NavEstimate frames, latched at touchdown (docs/schedule.md; default: --gains throughout)")
     p.set_defaults(func=cmd_node)
 
 
@@ -342,9 +344,17 @@ def cmd_node(args: argparse.Namespace) -> int:
                            "--channels")
     if args.leg_fault_policy and not args.channels:
         raise CommandError("--leg-fault-policy is a tripod's: give the three buses with --channels")
+    schedule = None
+    if args.schedule is not None:
+        from lander_rt.schedule import load_schedule
+
+        schedule = load_schedule(args.schedule)
+        if len(schedule.gains) > 4:
+            raise CommandError(f"--schedule {args.schedule}: {len(schedule.gains)} bands; ControllerStatus carries "
+                               "the band in two bits: at most 4")
     node = ControllerNode(Controller(config.load_lander(args.lander), config.load_gains(args.gains)), protocol,
                           settings_from(NodeSettings, args), armed=args.arm,
-                          legs=TRIPOD_LEGS if args.channels else 1, policy=args.leg_fault_policy)
+                          legs=TRIPOD_LEGS if args.channels else 1, policy=args.leg_fault_policy, schedule=schedule)
     stopping = stop_on_signals()
     print_new = _node_transitions_printer(node)
 

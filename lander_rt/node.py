@@ -31,11 +31,12 @@ import numpy as np
 
 from lander_rt import config
 from lander_rt.config import setting
-from lander_rt.core import Controller, Fault, Lifecycle, Request, Status, Supervisor, TorqueResult, TripodLifecycle
+from lander_rt.core import (Controller, Fault, GainScheduler, Lifecycle, Request, Status, Supervisor, TorqueResult,
+                            TripodLifecycle)
 from lander_rt.loop import PERIOD_S, STATS_CAPACITY, STATUS_EVERY_TICKS, PeriodicLoop, TimingStats, monotonic_ns
 from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance, total_lost
-from lander_rt.protocol.codec import IMU_FRAMES, STATE_FRAMES, Protocol
+from lander_rt.protocol.codec import IMU_FRAMES, NAV_FRAME, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import UNKNOWN_FRAME, Rejection, RejectionCounts
 
 # NodeCommand.Request values (lander.dbc) and the supervisor's request bits.
@@ -46,6 +47,7 @@ COMMAND_STATUS_BITS = (Status.TORQUE_SATURATED, Status.NEAR_SINGULAR, Status.JOI
 MAX_WAIT_S = 3600.0  # the longest watchdog or peer limit accepted
 MAX_AGE_TICKS = 2**30  # an input's age, capped (the supervisor's int32; any age past the budget is stale)
 AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (the newest)
+NAV_STALE_TICKS = 200    # a navigation estimate older than 200 ms is no longer valid (docs/schedule.md)
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,8 @@ class BusLink:
         self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
                     if bus in protocol[name].buses}
         self.imu_values: dict[str, tuple] = {}   # the newest valid IMU frames (logged, not used by the law)
+        self.nav = self._acceptance(protocol, NAV_FRAME, e2e.COUNTER_MODULO - 1) if bus in protocol[NAV_FRAME].buses \
+            else None
         self.ages = FrameAges()
         self.law_status = 0
         self.status_union = 0
@@ -183,6 +187,7 @@ class NodeReport:
     realtime_notes: list = field(default_factory=list)
     legs: list = field(default_factory=list)          # a tripod: each leg's (bus's) BusLink.report()
     leg_transitions: list = field(default_factory=list)  # a tripod: (tick, leg, lifecycle name, fault name)
+    schedule: dict | None = None                      # a gain schedule's band, latch and counts
 
     def as_dict(self) -> dict:
         out = {
@@ -200,6 +205,8 @@ class NodeReport:
         if self.legs:
             out["legs"] = self.legs
             out["leg_transitions"] = self.leg_transitions
+        if self.schedule is not None:
+            out["schedule"] = self.schedule
         return out
 
 
@@ -212,7 +219,7 @@ class ControllerNode:
     """
 
     def __init__(self, controller: Controller, protocol: Protocol, settings: NodeSettings = NodeSettings(),
-                 armed: bool = False, legs: int = 1, policy: str | None = None):
+                 armed: bool = False, legs: int = 1, policy: str | None = None, schedule=None):
         if legs not in (1, TripodLifecycle.legs):
             raise ValueError(f"legs = {legs!r}: a node serves one leg or a tripod's {TripodLifecycle.legs}")
         self.controller = controller
@@ -241,6 +248,15 @@ class ControllerNode:
         self._plant_status_id = protocol["PlantStatus"].frame_id
         self._imu_ids = {protocol[name].frame_id: name for name in IMU_FRAMES}
         self._plant_status_fields = [s.name for s in protocol["PlantStatus"].signals]
+        self._nav_id = protocol[NAV_FRAME].frame_id
+        # A gain schedule (lander_rt.schedule.LoadedSchedule): its selector and latch, stepped before the laws.
+        self.scheduler = GainScheduler(controller.lander, schedule) if schedule is not None else None
+        if self.scheduler is not None and len(schedule.gains) > 4:
+            raise ValueError("ControllerStatus carries the band in two bits: a schedule of at most 4 bands")
+        self._nav_value = 0.0             # m/s: the newest valid estimate
+        self._nav_valid_flag = False
+        self._nav_tick: int | None = None  # the tick it was taken
+        self._nav_fresh = False
         self._pending = Request.NONE
         self.peer_ended = False       # the plant's PlantStatus said EndOfRun
         self.peer_diverged = False    # ... and Diverged
@@ -287,6 +303,13 @@ class ControllerNode:
                     status = dict(zip(self._plant_status_fields, values))
                     self.peer_ended = self.peer_ended or bool(status["EndOfRun"])
                     self.peer_diverged = self.peer_diverged or bool(status["Diverged"])
+            elif frame_id == self._nav_id:
+                if link.nav is None:  # the DBC does not put it on this bus
+                    link.rejected.count(NAV_FRAME, Rejection.UNKNOWN_ID)
+                elif (values := link.nav.accept(data)) is not None:
+                    self._nav_valid_flag, self._nav_value = bool(values[0]), values[1]
+                    self._nav_tick = tick
+                    self._nav_fresh = True
             elif frame_id in self._imu_ids:
                 imu = link.imu.get(self._imu_ids[frame_id])
                 if imu is None:  # an IMU frame on a bus the DBC does not put it on
@@ -335,7 +358,7 @@ class ControllerNode:
             alive = [peer_alive] * self.legs
         laws: list[TorqueResult | None] = []
         qs = []
-        torque = self.controller.torque
+        torque = self.controller.torque if self.scheduler is None else self._scheduled_law(tick).torque
         for link in self.links:
             inputs = link.law_inputs()
             if inputs is None:
@@ -358,6 +381,18 @@ class ControllerNode:
             self._report_transitions(tick, self._state_key, key)
             self._state_key = key
         return tau
+
+    def _scheduled_law(self, tick: int) -> Controller:
+        """The schedule's step on this tick's estimate and the largest sensed normal force of the
+        legs (a tripod: one lander-wide selection, airborne while every foot is off): the law of the
+        band in use."""
+        forces = [k.values[0] for link in self.links if (k := link.kinds["FootForce"]).seen]
+        f_normal = max(forces) if forces else 0.0
+        valid = (self._nav_tick is not None and self._nav_valid_flag
+                 and tick - self._nav_tick <= NAV_STALE_TICKS)
+        self.scheduler.step(f_normal, valid, self._nav_fresh and valid, self._nav_value)
+        self._nav_fresh = False
+        return self.scheduler.controller
 
     def _report_transitions(self, tick: int, before: tuple[int, ...], now: tuple[int, ...]) -> None:
         """The lander's transition (lifecycle, fault) and, for a tripod, each leg's that changed."""
@@ -390,8 +425,9 @@ class ControllerNode:
         the loop's misses, the union of that leg's status bits since the last one."""
         link = self.links[bus]
         rejected = min(link.rejected.total, 65535)
+        band = self.scheduler.band if self.scheduler is not None else 0
         frame = self._status_codec.encode((int(self.state), int(self.supervisor.leg_fault(bus)), rejected, min(misses, 65535),
-                                           link.status_union & 0xFF), link.status_counter)
+                                           link.status_union & 0xFF, band), link.status_counter)
         link.status_counter = (link.status_counter + 1) % e2e.COUNTER_MODULO
         link.status_union = 0
         return frame
@@ -409,7 +445,10 @@ class ControllerNode:
             io.send_on(bus, self._status_codec.frame_id, self.status_frame(0, bus))
 
     def finish_report(self) -> None:
-        """A tripod's per-leg reports, once a run ends."""
+        """A tripod's per-leg reports, and a schedule's, once a run ends."""
+        if self.scheduler is not None:
+            self.report.schedule = {"band": self.scheduler.band, "latched": self.scheduler.latched,
+                                    **self.scheduler.counts}
         if self.legs > 1:
             self.report.legs = [link.report() for link in self.links]
             self.report.lost.clear()

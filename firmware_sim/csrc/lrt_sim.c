@@ -284,7 +284,7 @@ static void schedule_tick(const lrt_sim_config *cfg, lrt_sim_state *st, const do
     const int32_t force_silent = st->tick >= cfg->sensors.silent_from_tick[LRT_INPUT_FOOT_FORCE];
     const double f_normal = force_silent ? st->held[4] : meas[4];
     if (st->tick % nav->period_ticks == 0) {
-        st->nav_sampled = st->plant.dq[0] * (1.0 + nav->error_fraction);
+        st->nav_sampled = lrt_quantize(st->plant.dq[0] * (1.0 + nav->error_fraction), nav->resolution);
         st->nav_sampled_tick = st->tick;
     }
     est.fresh = 0;

@@ -91,6 +91,7 @@ typedef struct {
     int32_t delay_ticks;            /* 0 .. period_ticks - 1 */
     int32_t period_ticks;           /* 100: 10 Hz */
     int32_t stale_ticks;            /* 200: an estimate older than 200 ms is no longer valid */
+    double resolution;              /* m/s: the estimate as the controller decodes it (the DBC's 1 mm/s) */
 } lrt_sim_navigation;
 
 typedef struct {

@@ -23,6 +23,8 @@ E2E_SIGNALS = ("Crc", "Counter")
 STATE_FRAMES = ("HipState", "KneeState", "FootForce")
 # The body's IMU frames (the tripod's plant sends them on the buses their Buses attribute names).
 IMU_FRAMES = ("ImuAttitude", "ImuRate")
+# The navigation estimate a gain schedule reads (every leg's bus; the newest valid copy counts).
+NAV_FRAME = "NavEstimate"
 
 
 # The DBC attribute naming the buses a frame travels on ("0,1,2": every leg's; leg i on bus i).

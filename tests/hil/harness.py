@@ -81,6 +81,8 @@ def scenario_file(sc, tmp: pathlib.Path) -> pathlib.Path:
     for foot in data.get("feet", ()):
         if foot["ground"] is not None:
             foot["ground"] = str((sc.path.parent / foot["ground"]).resolve())
+    if data.get("schedule") is not None:
+        data["schedule"] = str((sc.path.parent / data["schedule"]).resolve())
     path = tmp / f"scenario-{time.monotonic_ns()}.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
@@ -186,7 +188,7 @@ class VirtualTransport(Transport):
                    policy: str | None = None):
         settings = settings or NodeSettings(watchdog_s=WATCHDOG_S, peer_limit_s=PEER_LIMIT_S)
         node = ControllerNode(Controller(sc.lander, sc.gains), default_protocol(), settings, armed=True,
-                              legs=legs_of(sc), policy=policy)
+                              legs=legs_of(sc), policy=policy, schedule=getattr(sc, "schedule", None))
         stop = threading.Event()
         th = threading.Thread(target=run_lockstep, args=(node, self.io(legs_of(sc)), ticks),
                               kwargs={"stop": stop.is_set}, daemon=True)
@@ -286,7 +288,8 @@ class VcanTransport(Transport):
         s = settings or NodeSettings(watchdog_s=WATCHDOG_S, peer_limit_s=PEER_LIMIT_S)
         stats = tmp / f"node-{time.monotonic_ns()}.json"
         overrides = [arg for option, value in (("--stale-budget", s.stale_budget_ticks), ("--arm-fresh", s.arm_fresh_ticks),
-                                               ("--leg-fault-policy", policy))
+                                               ("--leg-fault-policy", policy),
+                                               ("--schedule", getattr(sc, "schedule", None) and sc.schedule.path))
                      if value is not None for arg in (option, str(value))]
         p = self._spawn("node", "--lockstep", "--arm", *self._bus_args(sc), "--ticks", str(ticks),
                         "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",

@@ -150,3 +150,12 @@ def test_robustness_takes_a_schedule_as_a_candidate(tmp_path):
         assert r["gain_band"] == loaded.candidates["scheduled"].band_of(v_est)
         assert r["k_fy_npm"] == getattr(loaded.candidates["scheduled"].gains[int(r["gain_band"])], "k_fy_npm")
     assert all(np.isnan(r["gain_band"]) for r in rows if r["candidate"] == "case_a")
+
+
+def test_the_in_process_estimate_has_the_nav_frames_resolution():
+    from firmware_sim.simulate import NAVIGATION_PERIOD_TICKS, NAVIGATION_RESOLUTION_MPS
+    from lander_rt.protocol.codec import default_protocol
+
+    nav = default_protocol()["NavEstimate"]
+    assert nav.signals[1].name == "DescentVelocity" and nav.signals[1].resolution == NAVIGATION_RESOLUTION_MPS
+    assert nav.cycle_time_ms == NAVIGATION_PERIOD_TICKS  # 10 Hz at 1 kHz ticks

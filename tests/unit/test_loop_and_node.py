@@ -134,7 +134,8 @@ def test_node_acts_on_the_cores_status_for_frames_inside_the_dbc_ranges(lander, 
     tau_hip, tau_knee, saturated, near_singular, joint_limit, nonfinite = commands[0]
     assert abs(tau_hip) == abs(tau_knee) == 10_000.0 and saturated == joint_limit == 1.0 and nonfinite == 0.0
     assert all(c[:2] == (0.0, 0.0) for c in commands[9:])
-    state, fault, _, _, union = p["ControllerStatus"].decode(node.status_frame())[1]
+    state, fault, _, _, union, band = p["ControllerStatus"].decode(node.status_frame())[1]
+    assert band == 0.0  # no schedule
     assert (state, fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
     assert int(union) & (Status.TORQUE_SATURATED | Status.JOINT_LIMIT) == Status.TORQUE_SATURATED | Status.JOINT_LIMIT
     assert p["ControllerStatus"].decode(node.status_frame())[1][4] == 0.0  # the union restarts each window

@@ -193,7 +193,7 @@ def test_dbc_cycle_times_follow_the_control_period_and_status_cadence():
 
 
 def test_each_frame_names_its_buses_and_the_imu_travels_on_bus_0_only():
-    assert DB.version == "lander_rt 3"
+    assert DB.version == "lander_rt 4"
     assert PROTOCOL.buses == (0, 1, 2)  # leg i on bus i
     for name, m in PROTOCOL.messages.items():
         assert m.buses == ((0,) if name.startswith("Imu") else (0, 1, 2)), name
@@ -223,14 +223,14 @@ def test_the_imu_attitude_travels_as_a_vector_part_with_w_non_negative(q):
 def test_bus_load_of_the_dbc_fits_each_bus():
     assert frame_bits(8) == 135
     # Every frame the DBC puts on a leg's bus: four at 1 kHz, two heartbeats at 10 Hz, NodeCommand
-    # (on demand) at 10 Hz; on bus 0 also the IMU's two frames at 100 Hz.
+    # (on demand) and NavEstimate at 10 Hz; on bus 0 also the IMU's two frames at 100 Hz.
     for bus in (0, 1, 2):
         load = bus_load(PROTOCOL, bus=bus)
         imu = 2 if bus == 0 else 0
         assert {name for name, *_ in load.rows} == {m.name for m in PROTOCOL.on_bus(bus)}
-        assert load.load == pytest.approx((4 * 1000 + imu * 100 + 3 * 10) * 135 / 1e6)
+        assert load.load == pytest.approx((4 * 1000 + imu * 100 + 4 * 10) * 135 / 1e6)
         assert load.load <= 0.70
-    assert "bus 0: worst-case load 57.1 %" in bus_load(PROTOCOL, bus=0).table()
+    assert "bus 0: worst-case load 57.2 %" in bus_load(PROTOCOL, bus=0).table()
     assert check_bus_load(PROTOCOL).bus == 0  # the most loaded
 
 
