@@ -124,6 +124,7 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
 {
     lrt_foot_kinematics fk;
     lrt_generalized_dynamics gd;
+    double sin_q2;
     uint32_t status = LRT_STATUS_OK;
     int i;
 
@@ -138,9 +139,8 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
         }
     }
 
-    lrt_foot_kinematics_eval(&ctl->leg, ctl->q_ref, state, &fk);  /* Eqs. (10)-(12) */
-    lrt_generalized_dynamics_eval(&ctl->leg, state, &gd);         /* Eq. (6) */
-    status |= desired_joint_acceleration(ctl, &fk, force->f_imp, sin(state->q[1]), out->qdd_desired);
+    lrt_law_terms_eval(&ctl->leg, ctl->q_ref, state, &fk, &gd, &sin_q2);  /* Eqs. (10)-(12), Eq. (6) */
+    status |= desired_joint_acceleration(ctl, &fk, force->f_imp, sin_q2, out->qdd_desired);
     joint_torque_demand(&gd, force, out->qdd_desired, out->tau_demand);
     if (!(isfinite(out->tau_demand[0]) && isfinite(out->tau_demand[1])
           && isfinite(out->qdd_desired[0]) && isfinite(out->qdd_desired[1]))) {

@@ -8,24 +8,48 @@
 
 #include <math.h>
 
+/* sin and cos of q1, q2 and q1 + q2: every function below takes its sines and cosines from here,
+ * so that one evaluation and several give the same doubles. */
+typedef struct {
+    double s1, c1, s2, c2, s12, c12;
+} leg_trig;
+
+static leg_trig trig_of(double q1, double q2)
+{
+    leg_trig t;
+    const double q12 = q1 + q2;
+    t.s1 = sin(q1);
+    t.c1 = cos(q1);
+    t.s2 = sin(q2);
+    t.c2 = cos(q2);
+    t.s12 = sin(q12);
+    t.c12 = cos(q12);
+    return t;
+}
+
+static void foot_position(const lrt_leg_params *p, const leg_trig *t, double y_b, double x_b, double foot_xy[2])
+{
+    /* Eq. (11) */
+    foot_xy[0] = x_b - p->length_1 * t->s1 - p->length_2 * t->s12;
+    foot_xy[1] = y_b - p->length_1 * t->c1 - p->length_2 * t->c12;
+}
+
 void lrt_foot_position(const lrt_leg_params *p, const double q[3], double x_b,
                        double foot_xy[2])
 {
-    const double q12 = q[1] + q[2];
-    /* Eq. (11) */
-    foot_xy[0] = x_b - p->length_1 * sin(q[1]) - p->length_2 * sin(q12);
-    foot_xy[1] = q[0] - p->length_1 * cos(q[1]) - p->length_2 * cos(q12);
+    const leg_trig t = trig_of(q[1], q[2]);
+    foot_position(p, &t, q[0], x_b, foot_xy);
 }
 
-void lrt_mass_matrix(const lrt_leg_params *p, const double q[3], double m[9])
+static void mass_matrix(const lrt_leg_params *p, const leg_trig *t, double m[9])
 {
     const double lc1 = 0.5 * p->length_1;
     const double lc2 = 0.5 * p->length_2;
     const double m1 = p->mass_1;
     const double m2 = p->mass_2;
-    const double s1 = sin(q[1]);
-    const double s12 = sin(q[1] + q[2]);
-    const double c2 = cos(q[2]);
+    const double s1 = t->s1;
+    const double s12 = t->s12;
+    const double c2 = t->c2;
 
     const double m_12 = (lc1 * m1 + p->length_1 * m2) * s1 + lc2 * m2 * s12;
     const double m_13 = lc2 * m2 * s12;
@@ -40,20 +64,18 @@ void lrt_mass_matrix(const lrt_leg_params *p, const double q[3], double m[9])
     m[6] = m_13;                   m[7] = m_23; m[8] = m_33;
 }
 
-void lrt_bias_vector(const lrt_leg_params *p, const double q[3],
-                     const double dq[3], double c[3])
+static void bias_vector(const lrt_leg_params *p, const leg_trig *t, const double dq[3], double c[3])
 {
     const double lc1 = 0.5 * p->length_1;
     const double lc2 = 0.5 * p->length_2;
     const double m1 = p->mass_1;
     const double m2 = p->mass_2;
     const double g = p->gravity;
-    const double q12 = q[1] + q[2];
     const double w1 = dq[1];
     const double w12 = dq[1] + dq[2];
-    const double s1 = sin(q[1]), c1 = cos(q[1]);
-    const double s2 = sin(q[2]);
-    const double s12 = sin(q12), c12 = cos(q12);
+    const double s1 = t->s1, c1 = t->c1;
+    const double s2 = t->s2;
+    const double s12 = t->s12, c12 = t->c12;
     const double first_moment_1 = lc1 * m1 + p->length_1 * m2;
 
     /* C_11: cos q1 cos q2 - sin q1 sin q2 of the Appendix is cos(q1 + q2). */
@@ -64,31 +86,57 @@ void lrt_bias_vector(const lrt_leg_params *p, const double q[3],
     c[2] = lc2 * m2 * (g * s12 + p->length_1 * s2 * w1 * w1);
 }
 
-void lrt_contact_jacobian_t(const lrt_leg_params *p, const double q[3],
-                            double jt[6])
+static void contact_jacobian_t(const lrt_leg_params *p, const leg_trig *t, double jt[6])
 {
-    const double q12 = q[1] + q[2];
-    const double l2s12 = p->length_2 * sin(q12);
-    const double l2c12 = p->length_2 * cos(q12);
+    const double l2s12 = p->length_2 * t->s12;
+    const double l2c12 = p->length_2 * t->c12;
     /* Rows: y_b, q1, q2. Columns: f_imp (along y), f_f (along x). */
     jt[0] = 1.0;                                 jt[1] = 0.0;
-    jt[2] = l2s12 + p->length_1 * sin(q[1]);     jt[3] = -(l2c12 + p->length_1 * cos(q[1]));
+    jt[2] = l2s12 + p->length_1 * t->s1;         jt[3] = -(l2c12 + p->length_1 * t->c1);
     jt[4] = l2s12;                               jt[5] = -l2c12;
 }
 
-void lrt_generalized_dynamics_eval(const lrt_leg_params *p,
-                                   const lrt_joint_state *s,
-                                   lrt_generalized_dynamics *out)
+void lrt_mass_matrix(const lrt_leg_params *p, const double q[3], double m[9])
 {
-    const double q[3] = {0.0, s->q[0], s->q[1]};
+    const leg_trig t = trig_of(q[1], q[2]);
+    mass_matrix(p, &t, m);
+}
+
+void lrt_bias_vector(const lrt_leg_params *p, const double q[3],
+                     const double dq[3], double c[3])
+{
+    const leg_trig t = trig_of(q[1], q[2]);
+    bias_vector(p, &t, dq, c);
+}
+
+void lrt_contact_jacobian_t(const lrt_leg_params *p, const double q[3],
+                            double jt[6])
+{
+    const leg_trig t = trig_of(q[1], q[2]);
+    contact_jacobian_t(p, &t, jt);
+}
+
+void lrt_model_terms(const lrt_leg_params *p, const double q[3], const double dq[3], double m[9], double c[3],
+                     double jt[6], double foot_xy[2])
+{
+    const leg_trig t = trig_of(q[1], q[2]);
+    mass_matrix(p, &t, m);
+    bias_vector(p, &t, dq, c);
+    contact_jacobian_t(p, &t, jt);
+    foot_position(p, &t, q[0], 0.0, foot_xy);
+}
+
+static void generalized_dynamics(const lrt_leg_params *p, const leg_trig *t, const lrt_joint_state *s,
+                                 lrt_generalized_dynamics *out)
+{
     const double dq[3] = {0.0, s->dq[0], s->dq[1]};
     double m[9], c[3], jt[6];
     double r[2];
     int i, j;
 
-    lrt_mass_matrix(p, q, m);
-    lrt_bias_vector(p, q, dq, c);
-    lrt_contact_jacobian_t(p, q, jt);
+    mass_matrix(p, t, m);
+    bias_vector(p, t, dq, c);
+    contact_jacobian_t(p, t, jt);
 
     /* Eq. (6): r = M~21 / M~11, a column divided by a scalar (docs/model.md §4). */
     r[0] = m[3] / m[0];
@@ -102,18 +150,23 @@ void lrt_generalized_dynamics_eval(const lrt_leg_params *p,
     }
 }
 
-void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
-                              const lrt_joint_state *s,
-                              lrt_foot_kinematics *out)
+void lrt_generalized_dynamics_eval(const lrt_leg_params *p,
+                                   const lrt_joint_state *s,
+                                   lrt_generalized_dynamics *out)
+{
+    const leg_trig t = trig_of(s->q[0], s->q[1]);
+    generalized_dynamics(p, &t, s, out);
+}
+
+static void foot_kinematics(const lrt_leg_params *p, const double q_ref[2], const leg_trig *t,
+                            const lrt_joint_state *s, lrt_foot_kinematics *out)
 {
     const double l1 = p->length_1;
     const double l2 = p->length_2;
-    const double q1 = s->q[0];
-    const double q12 = s->q[0] + s->q[1];
     const double w1 = s->dq[0];
     const double w12 = s->dq[0] + s->dq[1];
-    const double s1 = sin(q1), c1 = cos(q1);
-    const double s12 = sin(q12), c12 = cos(q12);
+    const double s1 = t->s1, c1 = t->c1;
+    const double s12 = t->s12, c12 = t->c12;
     const double r12 = q_ref[0] + q_ref[1];
     /* Body-to-foot offsets (x_b - x_f, y_b - y_f) from Eq. (11). */
     const double dx_ref = l1 * sin(q_ref[0]) + l2 * sin(r12);
@@ -135,4 +188,21 @@ void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
 
     out->dx_rel = out->a[0] * s->dq[0] + out->a[1] * s->dq[1];
     out->dy_rel = out->a[2] * s->dq[0] + out->a[3] * s->dq[1];
+}
+
+void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
+                              const lrt_joint_state *s,
+                              lrt_foot_kinematics *out)
+{
+    const leg_trig t = trig_of(s->q[0], s->q[1]);
+    foot_kinematics(p, q_ref, &t, s, out);
+}
+
+void lrt_law_terms_eval(const lrt_leg_params *p, const double q_ref[2], const lrt_joint_state *s,
+                        lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd, double *sin_q2)
+{
+    const leg_trig t = trig_of(s->q[0], s->q[1]);
+    foot_kinematics(p, q_ref, &t, s, fk);
+    generalized_dynamics(p, &t, s, gd);
+    *sin_q2 = t.s2;
 }

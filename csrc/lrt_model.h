@@ -99,4 +99,15 @@ void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
                               const lrt_joint_state *s,
                               lrt_foot_kinematics *out);
 
+/* M, C, J^T and the foot position at x_b = 0 from one set of sines and cosines: the same values
+ * as lrt_mass_matrix, lrt_bias_vector, lrt_contact_jacobian_t and lrt_foot_position (the ground
+ * side's plant integrates with it). */
+void lrt_model_terms(const lrt_leg_params *p, const double q[3], const double dq[3], double m[9], double c[3],
+                     double jt[6], double foot_xy[2]);
+
+/* Both of the above and sin q2 from one set of sines and cosines, for the law's tick: the same
+ * values as the separate calls. */
+void lrt_law_terms_eval(const lrt_leg_params *p, const double q_ref[2], const lrt_joint_state *s,
+                        lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd, double *sin_q2);
+
 #endif /* LRT_MODEL_H */

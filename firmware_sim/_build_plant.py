@@ -34,7 +34,8 @@ ffibuilder.set_source(
        "firmware_sim/csrc/lrt_tripod_sim.c"],
     depends=sorted(str(p.relative_to(ROOT)) for d in ("csrc", "firmware_sim/csrc") for p in (ROOT / d).glob("*.h")),
     include_dirs=["csrc", "firmware_sim/csrc"],
-    extra_compile_args=["-O2", "-std=c99"],
+    # -fno-math-errno: sqrt as one instruction, without the errno branch (the same IEEE result).
+    extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"],
     libraries=["m"],
 )
 

@@ -241,9 +241,11 @@ def optimize(opt: Optimization, outdir: pathlib.Path, workers=None, scheduler=No
 
 def gains_yaml(opt: Optimization, best: Evaluation, evaluations: int, command: str) -> str:
     """The chosen set as a gains file, saying how it was found."""
+    replaced = "".join(f", {k} {d.family} [{d.support()[0]:g}, {d.support()[1]:g}]"
+                       for k, d in opt.config.uncertainty.items())
     lines = [f"# Chosen by `{command}`:",
-             f"# differential evolution over {opt.study.path.name}'s uncertainty, {opt.config.samples} draws "
-             f"(seed {opt.config.seed}),",
+             f"# differential evolution over {opt.study.path.name}'s uncertainty{replaced and ' (but' + replaced[1:] + ')'}, "
+             f"{opt.config.samples} draws (seed {opt.config.seed}),",
              f"# evaluation {best.number} of {evaluations}: P(soft) {best.p_soft:.4f} on those draws, knee peak "
              f"torque p95 {best.knee_torque_p95_nm:.1f} N m.",
              f"# Judge it on a fresh sample: lander-rt robustness {opt.study.path.name} --gains NAME=<this file>"]

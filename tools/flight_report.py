@@ -87,9 +87,14 @@ def stack_usage(build: pathlib.Path) -> dict:
             where, size, kind = line.rsplit("\t", 2)
             frames[where.rsplit(":", 1)[-1]] = {"bytes": int(size), "kind": kind}
     calls: dict[str, set[str]] = {}
+
+    def bare(name: str) -> str:
+        """A file-static function is "lrt_model.c:trig_of" in the call graph, "trig_of" in its .su."""
+        return name.rsplit(":", 1)[-1]
+
     for ci in sorted(build.glob("*.ci")):
         for src, dst in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', ci.read_text()):
-            calls.setdefault(src, set()).add(dst)
+            calls.setdefault(bare(src), set()).add(bare(dst))
 
     def worst(fn: str, path: tuple[str, ...]) -> tuple[int, list[str]]:
         if fn in path:

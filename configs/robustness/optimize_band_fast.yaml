@@ -1,9 +1,10 @@
 description: >-
   The fast band of configs/schedules/case_a_bands.yaml: gains that maximise P(soft) when the
   descent velocity lies in [-1.5, -0.8) m/s, under the rest of case_a.yaml's uncertainty; b and
-  k of both axes over the Figure 2 map's ranges, m_fx = m_fy = 10 kg, starting from Case A.
+  k of both axes over the Figure 2 map's ranges, m_fx = m_fy = 10 kg, starting from the set optimised over
+  all of case_a.yaml (so that no band does worse than it on its draws).
 study: case_a.yaml
-start: ../gains/case_a.yaml
+start: ../gains/optimised_case_a.yaml
 samples: 100
 seed: 2
 parameters:

@@ -61,6 +61,16 @@ static void contact(const lrt_plant_params *p, const double q[3], const double d
     f->f_f = friction_force(p, foot[0] - anchor_x, v[1], f->f_imp, &slipping);
 }
 
+void lrt_plant_contact_force_at(const lrt_plant_params *p, const lrt_plant_state *s, const double jt[6],
+                                const double foot[2], lrt_foot_force *f)
+{
+    double v[2];
+    int slipping;
+    foot_velocity(jt, s->dq, v);
+    f->f_imp = normal_force(p, -foot[1], v[0]);
+    f->f_f = friction_force(p, foot[0] - s->anchor_x, v[1], f->f_imp, &slipping);
+}
+
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
                              lrt_foot_force *f, double *penetration)
 {
@@ -71,10 +81,10 @@ void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s
     *penetration = -foot[1];
 }
 
-/* Solve M x = b for symmetric positive definite 3x3 M (Cholesky). */
-static void solve_spd3(const double m[9], const double b[3], double x[3])
+/* Solve M x = b for symmetric positive definite 3x3 M (Cholesky), l00 = sqrt(m[0]) given: m[0]
+ * is the lander's total mass, the same at every stage. */
+static void solve_spd3_l00(const double m[9], double l00, const double b[3], double x[3])
 {
-    const double l00 = sqrt(m[0]);
     const double l10 = m[3] / l00, l20 = m[6] / l00;
     const double l11 = sqrt(m[4] - l10 * l10);
     const double l21 = (m[7] - l20 * l10) / l11;
@@ -85,6 +95,17 @@ static void solve_spd3(const double m[9], const double b[3], double x[3])
     x[2] = y2 / l22;
     x[1] = (y1 - l21 * x[2]) / l11;
     x[0] = (y0 - l10 * x[1] - l20 * x[2]) / l00;
+}
+
+static void solve_spd3(const double m[9], const double b[3], double x[3])
+{
+    solve_spd3_l00(m, sqrt(m[0]), b, x);
+}
+
+/* sqrt(M[0]) of the true lander: sqrt of lrt_mass_matrix's m[0], computed as it computes it. */
+static double sqrt_total_mass(const lrt_leg_params *l)
+{
+    return sqrt(l->mass_1 + l->mass_2 + l->body_mass);
 }
 
 /* q'' of Eq. (1) with f_b = 0. */
@@ -104,6 +125,41 @@ static void acceleration(const lrt_plant_params *p, const double q[3], const dou
     solve_spd3(m, rhs, ddq);
 }
 
+/* The same q'' from one sine and cosine of q1, q2 and q1 + q2 (lrt_model_terms: the core's
+ * expressions, so every value is the same double), and sqrt(M11) given. */
+static void acceleration_fused(const lrt_plant_params *p, const double q[3], const double dq[3],
+                               const double tau[2], int32_t in_contact, double anchor_x, double l00, double ddq[3])
+{
+    double m[9], c[3], jt[6], foot[2], rhs[3];
+    lrt_foot_force f;
+    int i;
+    lrt_model_terms(&p->leg, q, dq, m, c, jt, foot);
+    if (in_contact) {   /* contact(), with the foot position already known */
+        double v[2];
+        int slipping;
+        foot_velocity(jt, dq, v);
+        f.f_imp = normal_force(p, -foot[1], v[0]);
+        f.f_f = friction_force(p, foot[0] - anchor_x, v[1], f.f_imp, &slipping);
+    } else {
+        f.f_imp = 0.0;
+        f.f_f = 0.0;
+    }
+    for (i = 0; i < 3; ++i) {
+        rhs[i] = (i == 0 ? 0.0 : tau[i - 1]) + jt[2 * i] * f.f_imp + jt[2 * i + 1] * f.f_f - c[i];
+    }
+    solve_spd3_l00(m, l00, rhs, ddq);
+}
+
+static void stage(const lrt_plant_params *p, const double q[3], const double dq[3], const double tau[2],
+                  int32_t in_contact, double anchor_x, double l00, double ddq[3])
+{
+    if (p->reference_engine) {
+        acceleration(p, q, dq, tau, in_contact, anchor_x, ddq);
+    } else {
+        acceleration_fused(p, q, dq, tau, in_contact, anchor_x, l00, ddq);
+    }
+}
+
 static double foot_height(const lrt_plant_params *p, const double q[3])
 {
     double foot[2];
@@ -113,29 +169,29 @@ static double foot_height(const lrt_plant_params *p, const double q[3])
 
 /* One RK4 step of length h from s, in s's contact mode, into q_out, dq_out. */
 static void rk4_step(const lrt_plant_params *p, const lrt_plant_state *s, const double tau[2], double h,
-                     double q_out[3], double dq_out[3])
+                     double l00, double q_out[3], double dq_out[3])
 {
     double k1v[3], k2v[3], k3v[3], k4v[3], k2q[3], k3q[3], k4q[3], qt[3], vt[3];
     int i;
-    acceleration(p, s->q, s->dq, tau, s->in_contact, s->anchor_x, k1v);
+    stage(p, s->q, s->dq, tau, s->in_contact, s->anchor_x, l00, k1v);
     for (i = 0; i < 3; ++i) {
         qt[i] = s->q[i] + 0.5 * h * s->dq[i];
         vt[i] = s->dq[i] + 0.5 * h * k1v[i];
         k2q[i] = vt[i];
     }
-    acceleration(p, qt, vt, tau, s->in_contact, s->anchor_x, k2v);
+    stage(p, qt, vt, tau, s->in_contact, s->anchor_x, l00, k2v);
     for (i = 0; i < 3; ++i) {
         qt[i] = s->q[i] + 0.5 * h * k2q[i];
         vt[i] = s->dq[i] + 0.5 * h * k2v[i];
         k3q[i] = vt[i];
     }
-    acceleration(p, qt, vt, tau, s->in_contact, s->anchor_x, k3v);
+    stage(p, qt, vt, tau, s->in_contact, s->anchor_x, l00, k3v);
     for (i = 0; i < 3; ++i) {
         qt[i] = s->q[i] + h * k3q[i];
         vt[i] = s->dq[i] + h * k3v[i];
         k4q[i] = vt[i];
     }
-    acceleration(p, qt, vt, tau, s->in_contact, s->anchor_x, k4v);
+    stage(p, qt, vt, tau, s->in_contact, s->anchor_x, l00, k4v);
     for (i = 0; i < 3; ++i) {
         q_out[i] = s->q[i] + h / 6.0 * (s->dq[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
         dq_out[i] = s->dq[i] + h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
@@ -182,14 +238,14 @@ enum { MAX_EVENTS_PER_SUBSTEP = 4, EVENT_ITERATIONS = 20 };
  * the crossing inside the step (Illinois regula falsi on the step fraction). Returns the
  * fraction theta in (0, 1] at which the step ends, its end state in q_out, dq_out. */
 static double locate_event(const lrt_plant_params *p, const lrt_plant_state *s, const double tau[2],
-                           double h, double y0, double y1, double q_out[3], double dq_out[3])
+                           double h, double l00, double y0, double y1, double q_out[3], double dq_out[3])
 {
     double lo = 0.0, ylo = y0, hi = 1.0, yhi = y1, theta = 1.0;
     int it, side = 0;
     for (it = 0; it < EVENT_ITERATIONS; ++it) {
         double y;
         theta = lo + (hi - lo) * ylo / (ylo - yhi);
-        rk4_step(p, s, tau, theta * h, q_out, dq_out);
+        rk4_step(p, s, tau, theta * h, l00, q_out, dq_out);
         y = foot_height(p, q_out);
         if (fabs(y) < LRT_EVENT_TOLERANCE_M) break;
         if (leaves_mode(s->in_contact, y)) {
@@ -219,31 +275,38 @@ static void set_state(lrt_plant_state *s, const double q[3], const double dq[3])
 void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const double tau[2])
 {
     const double h = p->tick_s / (double)p->substeps;
+    const double l00 = sqrt_total_mass(&p->leg);
     int32_t n;
+    /* The foot height of the state: from the last step's end where it is known (the same
+     * function of the same q), else computed. */
+    double y = foot_height(p, s->q);
     for (n = 0; n < p->substeps; ++n) {
         double remaining = h;
         int events = 0;
         /* A state placed in the ground from outside (a reset) starts in contact. */
-        if (leaves_mode(s->in_contact, foot_height(p, s->q))) switch_mode(p, s);
+        if (leaves_mode(s->in_contact, y)) switch_mode(p, s);
         while (remaining > 0.0) {
             double q1[3], dq1[3];
-            const double y0 = foot_height(p, s->q);
+            const double y0 = p->reference_engine ? foot_height(p, s->q) : y;
             double y1;
-            rk4_step(p, s, tau, remaining, q1, dq1);
+            rk4_step(p, s, tau, remaining, l00, q1, dq1);
             y1 = foot_height(p, q1);
             if (events < MAX_EVENTS_PER_SUBSTEP && leaves_mode(s->in_contact, y1)) {
                 /* Stop at the touchdown or liftoff, change mode, integrate the rest. */
-                const double theta = locate_event(p, s, tau, remaining, y0, y1, q1, dq1);
+                const double theta = locate_event(p, s, tau, remaining, l00, y0, y1, q1, dq1);
                 set_state(s, q1, dq1);
                 remaining -= theta * remaining;
                 switch_mode(p, s);
                 ++events;
+                y = foot_height(p, s->q);
             } else {
                 set_state(s, q1, dq1);
                 remaining = 0.0;
+                y = y1;
             }
         }
-        drag_anchor(p, s);
+        drag_anchor(p, s);  /* moves the anchor, not q: y holds */
+        if (p->reference_engine) y = foot_height(p, s->q);
     }
 }
 

@@ -36,6 +36,10 @@ typedef struct {
     int32_t contact_law;             /* LRT_CONTACT_* */
     double tick_s;                   /* control period, s (torque held over it) */
     int32_t substeps;                /* RK4 steps per tick */
+    int32_t reference_engine;        /* 1: each RK4 stage through the core's model functions, one call
+                                        each (the engine before the fused evaluation: tests and
+                                        benchmarks compare); 0: the same expressions from one set of
+                                        sines and cosines per stage */
 } lrt_plant_params;
 
 typedef struct {
@@ -50,6 +54,11 @@ typedef struct {
  * anchor when in_contact, else it starts from zero length. */
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
                              lrt_foot_force *f, double *penetration);
+
+/* The contact force of a state in contact, given its J^T and foot position (as
+ * lrt_contact_jacobian_t and lrt_foot_position give them): for a caller that has them. */
+void lrt_plant_contact_force_at(const lrt_plant_params *p, const lrt_plant_state *s, const double jt[6],
+                                const double foot[2], lrt_foot_force *f);
 
 /* Advance one tick of p->tick_s with the joint torques tau [N m] held. */
 void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const double tau[2]);

@@ -210,12 +210,9 @@ void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const doubl
     for (i = 0; i < LRT_LOG_COLUMNS; ++i) m->previous[i] = row[i];
 }
 
-void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_foot_force *f,
-                     const double tau[2], uint32_t status, int32_t lifecycle, int32_t fault, double t,
-                     double row[])
+static void log_row_at(const lrt_plant_state *s, const double foot[2], double com_velocity, const lrt_foot_force *f,
+                       const double tau[2], uint32_t status, int32_t lifecycle, int32_t fault, double t, double row[])
 {
-    double foot[2];
-    lrt_foot_position(&p->leg, s->q, 0.0, foot);
     row[LRT_LOG_T] = t;
     row[LRT_LOG_Y_B] = s->q[0];
     row[LRT_LOG_Q1] = s->q[1];
@@ -229,10 +226,36 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
     row[LRT_LOG_F_F] = f->f_f;
     row[LRT_LOG_TAU_HIP] = tau[0];
     row[LRT_LOG_TAU_KNEE] = tau[1];
-    row[LRT_LOG_COM_VELOCITY] = lrt_plant_com_velocity(p, s);
+    row[LRT_LOG_COM_VELOCITY] = com_velocity;
     row[LRT_LOG_STATUS] = (double)status;
     row[LRT_LOG_LIFECYCLE] = (double)lifecycle;
     row[LRT_LOG_FAULT] = (double)fault;
+}
+
+void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_foot_force *f,
+                     const double tau[2], uint32_t status, int32_t lifecycle, int32_t fault, double t,
+                     double row[])
+{
+    double foot[2];
+    lrt_foot_position(&p->leg, s->q, 0.0, foot);
+    log_row_at(s, foot, lrt_plant_com_velocity(p, s), f, tau, status, lifecycle, fault, t, row);
+}
+
+/* At a tick's state, from one set of sines and cosines (lrt_model_terms): the contact force and
+ * the foot position and CoM velocity of its log row, the same doubles as lrt_plant_contact_force,
+ * lrt_foot_position and lrt_plant_com_velocity give. */
+static void tick_kinematics(const lrt_plant_params *p, const lrt_plant_state *s, lrt_foot_force *f,
+                            double foot[2], double *com_velocity)
+{
+    double m[9], c[3], jt[6];
+    lrt_model_terms(&p->leg, s->q, s->dq, m, c, jt, foot);
+    if (s->in_contact) {
+        lrt_plant_contact_force_at(p, s, jt, foot, f);
+    } else {
+        f->f_imp = 0.0;
+        f->f_f = 0.0;
+    }
+    *com_velocity = (m[0] * s->dq[0] + m[1] * s->dq[1] + m[2] * s->dq[2]) / m[0];
 }
 
 /* The input kinds' components in a sample [q1 q2 dq1 dq2 f_imp f_f]: hip (q1, dq1), knee (q2, dq2),
@@ -332,7 +355,12 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
         lrt_foot_force f;
         const double t = (double)st->tick * cfg->plant.tick_s;
 
-        lrt_plant_contact_force(&cfg->plant, ps, &f, &pen);
+        double foot[2] = {0.0, 0.0}, com_velocity = 0.0;
+        if (cfg->plant.reference_engine) {
+            lrt_plant_contact_force(&cfg->plant, ps, &f, &pen);
+        } else {
+            tick_kinematics(&cfg->plant, ps, &f, foot, &com_velocity);
+        }
         truth[0] = ps->q[1];
         truth[1] = ps->q[2];
         truth[2] = ps->dq[1];
@@ -343,7 +371,11 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
 
         status = controller_tick(cfg, st, meas, tau);
 
-        lrt_sim_log_row(&cfg->plant, ps, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
+        if (cfg->plant.reference_engine) {
+            lrt_sim_log_row(&cfg->plant, ps, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
+        } else {
+            log_row_at(ps, foot, com_velocity, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
+        }
         {
             const int32_t liftoffs_before = st->metrics.liftoffs;
             lrt_sim_metrics_update(&st->metrics, cfg->settle_speed, row);

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import reference
@@ -213,3 +213,23 @@ def test_filter_drive_force_is_the_one_sign_switch():
 
     assert lib.lrt_filter_drive_force(lib.LRT_FORCE_COMPRESS_UNDER_LOAD, 10.0) == 10.0
     assert lib.lrt_filter_drive_force(lib.LRT_FORCE_PAPER_LITERAL, 10.0) == -10.0
+
+
+@settings(deadline=None, max_examples=200)
+@given(q=st.tuples(st.floats(-1.5, 1.5), st.floats(0.01, 2.6)), dq=st.tuples(st.floats(-5, 5), st.floats(-5, 5)))
+def test_the_laws_fused_terms_are_the_separate_calls_bit_for_bit(lander, q, dq):
+    """lrt_law_terms_eval (the law's tick) equals lrt_foot_kinematics_eval and
+    lrt_generalized_dynamics_eval called apart, to the bit."""
+    from lander_rt.core import ffi, leg_struct_values, lib
+
+    leg = ffi.new("lrt_leg_params *", leg_struct_values(lander.leg))
+    ref = ffi.new("double[2]", [lander.controller.reference_pose.hip_rad, lander.controller.reference_pose.knee_rad])
+    s = ffi.new("lrt_joint_state *", {"q": list(q), "dq": list(dq)})
+    fk, gd, fk2, gd2 = (ffi.new("lrt_foot_kinematics *"), ffi.new("lrt_generalized_dynamics *"),
+                        ffi.new("lrt_foot_kinematics *"), ffi.new("lrt_generalized_dynamics *"))
+    sin_q2 = ffi.new("double *")
+    lib.lrt_law_terms_eval(leg, ref, s, fk, gd, sin_q2)
+    lib.lrt_foot_kinematics_eval(leg, ref, s, fk2)
+    lib.lrt_generalized_dynamics_eval(leg, s, gd2)
+    assert bytes(ffi.buffer(fk)) == bytes(ffi.buffer(fk2)) and bytes(ffi.buffer(gd)) == bytes(ffi.buffer(gd2))
+    assert sin_q2[0] == math.sin(q[1])
