@@ -13,9 +13,9 @@ import numpy as np
 import yaml
 
 from dbc_reference import dbc_quantized
-from firmware_sim.landing import COLUMNS
+from firmware_sim.landing import COLUMNS, allocate_log, series_of
 from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import LockstepRun, simulate
+from firmware_sim.simulate import LockstepRun
 from harness import IN_VM
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -40,14 +40,15 @@ def test_a_scheduled_landing_over_can_follows_the_in_process_run_and_latches_the
     sc = scheduled_drop(tmp_path, error=-0.2)   # -0.42 m/s read as -0.34: the slow band, 2
     log, node = transport.run_lockstep_landing(sc, tmp_path)
     ref_sc = dbc_quantized(sc)
-    ref = simulate(ref_sc).series
+    run = LockstepRun(ref_sc)  # simulate()'s run, its schedule's summary kept
+    ref_log = allocate_log(ref_sc)
+    run.run(run.n_ticks, ref_log)
+    ref = series_of(ref_log[:run.ticks])
     assert node["rejected"] == {} and node["ended_by"] == "end_of_run"
     assert log.shape[0] == len(ref["t_s"])
     for name, col in COLUMNS:
         if name not in ("status", "lifecycle", "fault"):
             np.testing.assert_array_equal(log[:, col], ref[name], err_msg=name)
-    run = LockstepRun(ref_sc)
-    run.run(run.n_ticks)
     expected = run.schedule_summary()
     assert expected["latched_band"] == 2
     assert node["schedule"] == {"band": 2, "latched": True, "refused": expected["refused"],
