@@ -203,11 +203,14 @@ class Evaluator:
         sets = {f"e{len(self.history) + i:05d}": self.opt.gains(x) for i, x in enumerate(xs[:budget])}
         study = self.opt.study.with_candidates(sets)
         part = gain_sweep.SweepProgress()
-        rows = rb.run_study(study, self.outdir, workers=self.workers, scheduler=self.scheduler, progress=False,
-                            report=part)
-        self.report.total += part.total
-        self.report.reused += part.reused
-        self.report.flown += part.flown
+        try:
+            rows = rb.run_study(study, self.outdir, workers=self.workers, scheduler=self.scheduler, progress=False,
+                                report=part)
+        finally:  # an interruption's count too: what the record holds
+            self.report.total += part.total
+            self.report.reused += part.reused
+            self.report.flown += part.flown
+            self.report.torn_row = self.report.torn_row or part.torn_row
         groups = rb.by_candidate(rows)
         out = []
         for name, g in sets.items():
@@ -232,6 +235,10 @@ def optimize(opt: Optimization, outdir: pathlib.Path, workers=None, scheduler=No
     members = popsize * dim
     maxiter = max(0, c.evaluations // members - 1)
     evaluator = Evaluator(opt, pathlib.Path(outdir) / "evaluations", workers, scheduler, say, report)
+    planned = min(c.evaluations, members * (maxiter + 1))
+    say(f"differential evolution: a population of {members} ({popsize} x {dim} parameters), {maxiter + 1} "
+        f"generation(s): {planned} evaluations" + (f" of the budget's {c.evaluations}" if planned < c.evaluations else "")
+        + (" (the first generation cut short by the budget)" if c.evaluations < members else ""))
     differential_evolution(lambda x: 0.0, opt.bounds(), popsize=popsize, maxiter=maxiter, seed=c.seed,
                            polish=False, updating="deferred", workers=evaluator, x0=opt.start_point(),
                            init="latinhypercube", tol=0.0, atol=0.0)

@@ -74,6 +74,13 @@ def summary_text(landing: Landing) -> str:
         f"end                 body at {f('final_body_height_m', 'm')}, |dy_b| = {f('final_body_speed_mps', 'm/s')},"
         f" foot {'down' if s['final_foot_down'] else 'up'}",
     ]
+    sched = s.get("schedule")
+    if sched is not None:
+        latched = (f"band {sched['latched_band']} latched at {sched['latched_time_s']:.3f} s"
+                   if sched["latched_band"] is not None else "never latched")
+        lines.append(f"gain schedule       {sched['file']}: {latched}; band now {sched['band']}, "
+                     f"{sched['switches']} switch(es), {sched['refused']} request(s) refused, "
+                     f"{sched['out_of_table']} estimate(s) outside the table")
     return "\n".join(lines)
 
 

@@ -175,6 +175,14 @@ class RobustnessConfig(Schema):
     settle_hold_s: float = quantity("s", "early verdict: settled this long ends a landing", default=2.0, gt=0.0, le=1e4)
     worst_cases: int = quantity("1", "failed landings listed per candidate", default=5, ge=0, le=1000)
 
+    @model_validator(mode="after")
+    def _whole_delay(self) -> "RobustnessConfig":
+        d = self.uncertainty.delay_ticks
+        if d is not None and not (d.family == "integer_uniform" or (d.family == "fixed" and d.value == int(d.value))):
+            raise ValueError(f"uncertainty.delay_ticks: a delay is a whole number of ticks: integer_uniform, or fixed "
+                             f"at a whole value (got {d.family}{' ' + format(d.value, 'g') if d.value is not None else ''})")
+        return self
+
     @field_validator("candidates")
     @classmethod
     def _names(cls, v: dict[str, str]) -> dict[str, str]:

@@ -65,7 +65,8 @@ class Scenario(Schema):
 
     description: str = Field("", description="what the scenario is for")
     lander: str = Field(..., description="the controller's lander file (model, controller, limits)")
-    gains: str = Field(..., description="the impedance gains file")
+    gains: str = Field(..., description="the impedance gains file (with a schedule: the controller's gains before "
+                       "its first tick only; the bands' gains fly)")
     ground: str = Field(..., description="the ground file")
     gravity_mps2: float = quantity("m/s^2", "true gravity along -y", ge=0.0, le=100.0)
     initial: InitialState
@@ -184,6 +185,9 @@ def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
             "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
             "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])
     scenario = config.load(Scenario, path)
+    if scenario.schedule is None and "navigation" in scenario.model_fields_set:
+        raise config.ConfigError(str(path), ["navigation: read by a gain schedule only; name one with schedule: "
+                                             "(docs/schedule.md) or remove navigation:"])
     schedule = None if scenario.schedule is None else load_named(path, "schedule", scenario.schedule, load_schedule)
     return checked(LoadedScenario(path, scenario, load_named(path, "lander", scenario.lander, config.load_lander),
                                   load_named(path, "gains", scenario.gains, config.load_gains),

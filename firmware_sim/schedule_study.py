@@ -17,6 +17,7 @@ import hashlib
 import json
 import pathlib
 from dataclasses import dataclass
+from typing import Annotated
 
 from pydantic import Field
 
@@ -42,8 +43,9 @@ class CompareConfig(Schema):
     schedule: str = Field(..., description="the gain schedule file")
     descent_velocities: DescentVelocities = Field(..., description="velocities at touchdown: a list or a range "
                                                   "{start_mps, stop_mps, step_mps}")
-    error_fractions: list[float] = Field([0.0], min_length=1, max_length=32,
-                                         description="the estimate's relative errors the schedule flies (0: exact)")
+    error_fractions: list[Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-0.9, le=10.0)]] = Field(
+        [0.0], min_length=1, max_length=32, description="the estimate's relative errors the schedule flies (0: exact), "
+        "each in [-0.9, 10] (+0.1: the estimate reads 10 % fast)")
     settle_window: rb.SettleWindow = Field(default_factory=rb.SettleWindow, description="time to come to rest")
     release_gap_m: float = quantity("m", "released this far above contact", default=0.01, gt=0.0, le=100.0)
     fall_height_m: float = quantity("m", "H of the escape velocity sqrt(2 g H)", default=10.0, gt=0.0, le=1e7)
@@ -101,7 +103,8 @@ COLUMNS = ("index", "candidate", "error_fraction", "descent_velocity_mps", "verd
 def run_point(comp: Comparison, index: int, name: str, error: float, v: float) -> dict:
     study = comp.study
     c = study.config
-    sc = rb.landing_scenario(study, comp.draw(v, error), study.candidates[name], 0)
+    sc = rb.landing_scenario(study, comp.draw(v, error), study.candidates[name], 0,
+                             f"{comp.path} ({name}, {v:g} m/s, error {error:g})")
     run = LockstepRun(sc, EarlyVerdict(c.fall_height_m, sc.scenario.verdict.max_foot_lift_m,
                                        sc.scenario.verdict.max_body_rise_m, c.settle_hold_s))
     run.run(run.n_ticks)

@@ -131,15 +131,17 @@ class LockstepRun:
         if self.scenario.schedule is None:
             return None
         st = self._state
-        return {"latched_band": int(st.latched_band) if st.latched_band >= 0 else None,
+        return {"file": self.scenario.scenario.schedule,
+                "latched_band": int(st.latched_band) if st.latched_band >= 0 else None,
                 "latched_time_s": st.latched_time, "band": int(st.schedule.band),
                 "refused": int(st.schedule.refused), "switches": int(st.schedule.switches),
                 "out_of_table": int(st.schedule.out_of_table)}
 
     def summary(self) -> dict:
         out = summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)
-        if self.scenario.schedule is not None:
+        if self.scenario.schedule is not None:  # the schedule's bands give the gains, not the gains file
             out["schedule"] = self.schedule_summary()
+            out["gains"] = f"the schedule {self.scenario.scenario.schedule} (bands' gains; {out['gains']} unused)"
         return out
 
 

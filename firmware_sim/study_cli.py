@@ -74,8 +74,8 @@ def load_study_with(args: argparse.Namespace):
     extra = {}
     for name, path in args.gains:
         if name in study.candidates or name in extra:
-            raise CommandError(f"--gains {name}=...: a candidate named {name!r} is already in the study; "
-                               f"name it otherwise")
+            where = "the study's candidates" if name in study.candidates else "an earlier --gains"
+            raise CommandError(f"--gains {name}=...: {where} already name a candidate {name!r}; name it otherwise")
         if not path.exists():
             raise CommandError(f"--gains {name}={path}: no such file")
         extra[name] = rb.load_candidate(path)

@@ -38,6 +38,7 @@ from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance, total_lost
 from lander_rt.protocol.codec import IMU_FRAMES, NAV_FRAME, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import UNKNOWN_FRAME, Rejection, RejectionCounts
+from lander_rt.schedule import NODE_MAX_BANDS
 
 # NodeCommand.Request values (lander.dbc) and the supervisor's request bits.
 NODE_COMMAND_REQUESTS = {1: Request.ARM, 2: Request.DISARM, 3: Request.RESET}
@@ -251,8 +252,9 @@ class ControllerNode:
         self._nav_id = protocol[NAV_FRAME].frame_id
         # A gain schedule (lander_rt.schedule.LoadedSchedule): its selector and latch, stepped before the laws.
         self.scheduler = GainScheduler(controller.lander, schedule) if schedule is not None else None
-        if self.scheduler is not None and len(schedule.gains) > 4:
-            raise ValueError("ControllerStatus carries the band in two bits: a schedule of at most 4 bands")
+        if self.scheduler is not None and len(schedule.gains) > NODE_MAX_BANDS:
+            raise ValueError(f"ControllerStatus carries the band in two bits: a schedule of at most {NODE_MAX_BANDS} "
+                             "bands")
         self._nav_value = 0.0             # m/s: the newest valid estimate
         self._nav_valid_flag = False
         self._nav_tick: int | None = None  # the tick it was taken

@@ -116,8 +116,17 @@ def schedule_header(s: LoadedSchedule, source: str) -> str:
     return "\n".join(lines)
 
 
+NODE_MAX_BANDS = 4  # ControllerStatus.GainBand has two bits
+
+
+def node_note(s: LoadedSchedule) -> str:
+    """What the node would say of this schedule's size ('' where it takes it)."""
+    return (f"; the node takes at most {NODE_MAX_BANDS} bands (ControllerStatus carries the band in two bits): "
+            "this one is for a flight build that reports its band otherwise" if len(s.gains) > NODE_MAX_BANDS else "")
+
+
 def schedule_kind():
     """``lander-rt check schedule`` / ``schema schedule``."""
     return config.ConfigKind(config.GainScheduleConfig, load_schedule, lambda s: (
         f"{len(s.gains)} bands over [{s.edges[0]:g}, {s.edges[-1]:g}) m/s, default band {s.config.default_band}, "
-        f"CRC-32 0x{schedule_crc32(s):08X}"))
+        f"CRC-32 0x{schedule_crc32(s):08X}{node_note(s)}"))

@@ -82,6 +82,7 @@ def test_the_draws_of_a_large_sample_have_their_familys_shape():
      ["uncertainty.descent_velocity_mps", "0.1"]),
     ({"gravity_mps2": {"family": "normal", "mean": 1e-3, "std": 1e-4}}, ["uncertainty.gravity_mps2", "low, high"]),
     ({"gravty_mps2": {"family": "fixed", "value": 1e-3}}, ["gravty_mps2", "gravity_mps2"]),
+    ({"delay_ticks": {"family": "uniform", "low": 0, "high": 3}}, ["uncertainty.delay_ticks", "whole number"]),
 ])
 def test_a_bad_distribution_is_one_line_naming_its_key(tmp_path, capsys, uncertainty, words):
     path = write_study(tmp_path, uncertainty=uncertainty)
@@ -193,6 +194,7 @@ def test_the_figure_shows_each_candidate_with_its_interval_and_the_deciding_quan
 
 @pytest.mark.parametrize("args, words", [
     (["--gains", "case_a=GAINS"], ["case_a", "already"]),
+    (["--gains", "x=GAINS", "--gains", "x=GAINS"], ["an earlier --gains", "x"]),
     (["--gains", "new=/nonexistent.yaml"], ["/nonexistent.yaml", "no such file"]),
     (["--gains", "1bad=GAINS"], ["NAME=GAINS.yaml"]),
     (["--seed", "-1"], ["--seed -1"]),

@@ -159,3 +159,42 @@ def test_the_in_process_estimate_has_the_nav_frames_resolution():
     nav = default_protocol()["NavEstimate"]
     assert nav.signals[1].name == "DescentVelocity" and nav.signals[1].resolution == NAVIGATION_RESOLUTION_MPS
     assert nav.cycle_time_ms == NAVIGATION_PERIOD_TICKS  # 10 Hz at 1 kHz ticks
+
+
+def test_a_scheduled_landings_summary_says_its_band_and_that_the_gains_file_does_not_fly(tmp_path):
+    from firmware_sim.landing import Landing
+    from firmware_sim.report import summary_text
+
+    sc = scheduled(tmp_path, error=-0.2, duration_s=1.0)
+    landing = simulate(sc)
+    text = summary_text(landing)
+    assert "gain schedule" in text and "band 2 latched at" in text
+    assert "unused" in landing.summary["gains"] and isinstance(landing, Landing)
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"navigation": {"error_fraction": 0.1}}, ["navigation", "schedule"]),
+])
+def test_navigation_without_a_schedule_is_refused(tmp_path, capsys, change, words):
+    data = yaml.safe_load((CONFIGS / "scenarios" / "short_drop_case_a.yaml").read_text())
+    for key in ("lander", "gains", "ground"):
+        data[key] = str((CONFIGS / "scenarios" / data[key]).resolve())
+    data.update(change)
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert cli.main(["check", "scenario", str(path)]) == cli.EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert all(w in err for w in words) and "Traceback" not in err, err
+
+
+def test_an_error_fraction_the_navigation_cannot_take_is_refused_at_check(tmp_path, capsys):
+    data = yaml.safe_load((CONFIGS / "schedules" / "compare_case_a.yaml").read_text())
+    data["scenario"] = str(CONFIGS / "scenarios" / "short_drop_case_a.yaml")
+    data["fixed"] = {"case_a": str(GAINS["case_a"])}
+    data["schedule"] = str(CONFIGS / "schedules" / "case_a_bands.yaml")
+    data["error_fractions"] = [0.0, 20.0]
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert cli.main(["check", "compare-schedule", str(path)]) == cli.EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert "error_fractions[1]" in err and "20" in err and "Traceback" not in err, err
