@@ -185,7 +185,7 @@ def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
             "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
             "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])
     scenario = config.load(Scenario, path)
-    if scenario.schedule is None and "navigation" in scenario.model_fields_set:
+    if scenario.schedule is None and scenario.navigation != NavigationSettings():  # (a dumped scenario's defaults pass)
         raise config.ConfigError(str(path), ["navigation: read by a gain schedule only; name one with schedule: "
                                              "(docs/schedule.md) or remove navigation:"])
     schedule = None if scenario.schedule is None else load_named(path, "schedule", scenario.schedule, load_schedule)

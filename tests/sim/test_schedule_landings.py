@@ -198,3 +198,14 @@ def test_an_error_fraction_the_navigation_cannot_take_is_refused_at_check(tmp_pa
     assert cli.main(["check", "compare-schedule", str(path)]) == cli.EXIT_CONFIG
     err = capsys.readouterr().err
     assert "error_fractions[1]" in err and "20" in err and "Traceback" not in err, err
+
+
+def test_a_scenario_written_from_its_own_dump_loads_again(tmp_path):
+    """What the HIL harness and users' scripts do: every key written, navigation at its defaults."""
+    sc = load_scenario(CONFIGS / "scenarios" / "short_drop_case_a.yaml")
+    data = sc.scenario.model_dump()
+    for key in ("lander", "gains", "ground"):
+        data[key] = str((sc.path.parent / data[key]).resolve())
+    path = tmp_path / "dumped.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert load_scenario(path).scenario == sc.scenario.model_copy(update={k: data[k] for k in ("lander", "gains", "ground")})
