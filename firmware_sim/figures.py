@@ -171,15 +171,19 @@ FIGURES: dict[str, tuple[str, Callable]] = {
 
 
 def _save(fig, caption: str, title: str, path: pathlib.Path) -> pathlib.Path:
-    plt = _pyplot()
     fig.suptitle(f"{caption}\n{title}", fontsize=10)
     fig.tight_layout()
-    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")  # a figure is whole or the previous one stays
+    return save_png(fig, path, dpi=120, bbox_inches="tight")
+
+
+def save_png(fig, path: pathlib.Path, **savefig) -> pathlib.Path:
+    """Save and close a figure as PNG, whole or not at all (the previous one stays)."""
+    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        fig.savefig(partial, dpi=120, bbox_inches="tight", format="png")
+        fig.savefig(partial, format="png", **savefig)
         os.replace(partial, path)
     finally:
-        plt.close(fig)
+        _pyplot().close(fig)
         partial.unlink(missing_ok=True)
     return path
 

@@ -8,7 +8,6 @@ interval shaded), so that a reader sees where each gain set fails, not only how 
 """
 from __future__ import annotations
 
-import os
 import pathlib
 
 import numpy as np
@@ -149,13 +148,6 @@ def optimization_figure(summary: dict):
 
 def write_figure(fig, path: pathlib.Path) -> pathlib.Path:
     """Save and close a figure, whole or not at all (the previous one stays)."""
-    from firmware_sim.figures import _pyplot
+    from firmware_sim.figures import save_png
 
-    partial = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        fig.savefig(partial, dpi=110, format="png")
-        os.replace(partial, path)
-    finally:
-        _pyplot().close(fig)
-        partial.unlink(missing_ok=True)
-    return path
+    return save_png(fig, pathlib.Path(path), dpi=110)

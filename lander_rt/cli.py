@@ -332,7 +332,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     from lander_rt.core import Controller
     from lander_rt.loop import request_realtime
     from lander_rt.core import Lifecycle
-    from lander_rt.node import ControllerNode, NodeSettings, run_lockstep, run_realtime
+    from lander_rt.node import ControllerNode, NodeSettings, SchedulerTooLarge, run_lockstep, run_realtime
     from lander_rt.protocol.busload import check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
@@ -346,15 +346,16 @@ def cmd_node(args: argparse.Namespace) -> int:
         raise CommandError("--leg-fault-policy is a tripod's: give the three buses with --channels")
     schedule = None
     if args.schedule is not None:
-        from lander_rt.schedule import NODE_MAX_BANDS, load_schedule
+        from lander_rt.schedule import load_schedule
 
         schedule = load_schedule(args.schedule)
-        if len(schedule.gains) > NODE_MAX_BANDS:
-            raise CommandError(f"--schedule {args.schedule}: {len(schedule.gains)} bands; ControllerStatus carries "
-                               f"the band in two bits: at most {NODE_MAX_BANDS}")
-    node = ControllerNode(Controller(config.load_lander(args.lander), config.load_gains(args.gains)), protocol,
-                          settings_from(NodeSettings, args), armed=args.arm,
-                          legs=TRIPOD_LEGS if args.channels else 1, policy=args.leg_fault_policy, schedule=schedule)
+    controller = Controller(config.load_lander(args.lander), config.load_gains(args.gains))
+    try:
+        node = ControllerNode(controller, protocol, settings_from(NodeSettings, args), armed=args.arm,
+                              legs=TRIPOD_LEGS if args.channels else 1, policy=args.leg_fault_policy,
+                              schedule=schedule)
+    except SchedulerTooLarge as err:
+        raise CommandError(f"--schedule {args.schedule}: {err}") from None
     stopping = stop_on_signals()
     print_new = _node_transitions_printer(node)
 
@@ -476,7 +477,7 @@ def cmd_export_schedule(args: argparse.Namespace) -> int:
     loaded = gs.load_schedule(args.schedule)
     GainScheduler(config.load_lander(args.lander), loaded)  # the core's own check of every band
     if gs.node_note(loaded):
-        print(f"lander-rt export-schedule: note{gs.node_note(loaded)}", file=sys.stderr)
+        print(f"lander-rt export-schedule: note: {gs.node_note(loaded).removeprefix('; ')}", file=sys.stderr)
     return write_header(args.output, lambda: gs.schedule_header(loaded, str(args.schedule)), gs.schedule_crc32(loaded))
 
 

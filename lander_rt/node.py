@@ -51,6 +51,10 @@ AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (
 NAV_STALE_TICKS = 200    # a navigation estimate older than 200 ms is no longer valid (docs/schedule.md)
 
 
+class SchedulerTooLarge(ValueError):
+    """A gain schedule with more bands than ControllerStatus.GainBand can say."""
+
+
 @dataclass(frozen=True)
 class NodeSettings:
     """The node's settings; the command line's options and their defaults come from here."""
@@ -253,8 +257,8 @@ class ControllerNode:
         # A gain schedule (lander_rt.schedule.LoadedSchedule): its selector and latch, stepped before the laws.
         self.scheduler = GainScheduler(controller.lander, schedule) if schedule is not None else None
         if self.scheduler is not None and len(schedule.gains) > NODE_MAX_BANDS:
-            raise ValueError(f"ControllerStatus carries the band in two bits: a schedule of at most {NODE_MAX_BANDS} "
-                             "bands")
+            raise SchedulerTooLarge(f"{len(schedule.gains)} bands; ControllerStatus carries the band in two bits: "
+                                    f"at most {NODE_MAX_BANDS}")
         self._nav_value = 0.0             # m/s: the newest valid estimate
         self._nav_valid_flag = False
         self._nav_tick: int | None = None  # the tick it was taken

@@ -45,30 +45,33 @@ static double friction_force(const lrt_plant_params *p, double stretch, double d
  * smoothly even where an integrator stage has the foot slightly above the
  * ground: the mode changes only at located events (lrt_plant_advance), which
  * keeps the right-hand side of every RK4 step smooth. */
+static void contact_at(const lrt_plant_params *p, const double dq[3], double anchor_x, const double jt[6],
+                       const double foot[2], lrt_foot_force *f)
+{
+    double v[2];
+    int slipping;
+    foot_velocity(jt, dq, v);
+    f->f_imp = normal_force(p, -foot[1], v[0]);
+    f->f_f = friction_force(p, foot[0] - anchor_x, v[1], f->f_imp, &slipping);
+}
+
 static void contact(const lrt_plant_params *p, const double q[3], const double dq[3],
                     int32_t in_contact, double anchor_x, const double jt[6], lrt_foot_force *f)
 {
-    double foot[2], v[2];
-    int slipping;
+    double foot[2];
     if (!in_contact) {
         f->f_imp = 0.0;
         f->f_f = 0.0;
         return;
     }
     lrt_foot_position(&p->leg, q, 0.0, foot);
-    foot_velocity(jt, dq, v);
-    f->f_imp = normal_force(p, -foot[1], v[0]);
-    f->f_f = friction_force(p, foot[0] - anchor_x, v[1], f->f_imp, &slipping);
+    contact_at(p, dq, anchor_x, jt, foot, f);
 }
 
 void lrt_plant_contact_force_at(const lrt_plant_params *p, const lrt_plant_state *s, const double jt[6],
                                 const double foot[2], lrt_foot_force *f)
 {
-    double v[2];
-    int slipping;
-    foot_velocity(jt, s->dq, v);
-    f->f_imp = normal_force(p, -foot[1], v[0]);
-    f->f_f = friction_force(p, foot[0] - s->anchor_x, v[1], f->f_imp, &slipping);
+    contact_at(p, s->dq, s->anchor_x, jt, foot, f);
 }
 
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
@@ -135,11 +138,7 @@ static void acceleration_fused(const lrt_plant_params *p, const double q[3], con
     int i;
     lrt_model_terms(&p->leg, q, dq, m, c, jt, foot);
     if (in_contact) {   /* contact(), with the foot position already known */
-        double v[2];
-        int slipping;
-        foot_velocity(jt, dq, v);
-        f.f_imp = normal_force(p, -foot[1], v[0]);
-        f.f_f = friction_force(p, foot[0] - anchor_x, v[1], f.f_imp, &slipping);
+        contact_at(p, dq, anchor_x, jt, foot, &f);
     } else {
         f.f_imp = 0.0;
         f.f_f = 0.0;

@@ -46,6 +46,15 @@ def write_study(tmp: pathlib.Path, name: str = "study.yaml", **changes) -> pathl
     return path
 
 
+def write_optimization(tmp: pathlib.Path, study: pathlib.Path, base: str = "optimize_case_a.yaml", **changes):
+    """configs/robustness/BASE over this study, starting from Case A, with these changes: (path, its data)."""
+    data = yaml.safe_load((CONFIGS / "robustness" / base).read_text())
+    data.update(study=str(study), start=str(CONFIGS / "gains" / "case_a.yaml"), **changes)
+    path = tmp / "optimize.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path, data
+
+
 @settings(deadline=None, max_examples=60)
 @given(family=st.sampled_from(["uniform", "log_uniform", "integer_uniform", "normal"]),
        low=st.floats(0.1, 50.0), width=st.floats(0.0, 100.0), u=st.lists(st.floats(0.0, 0.999999), min_size=1, max_size=20))
@@ -216,11 +225,8 @@ def test_the_capped_optimiser_is_at_least_case_a_on_its_draws_and_writes_a_loada
     from lander_rt.core import gains_crc32
 
     study = write_study(tmp_path, samples=100)
-    opt = tmp_path / "optimize.yaml"
-    data = yaml.safe_load((CONFIGS / "robustness" / "optimize_case_a.yaml").read_text())
-    data.update(study=str(study), start=str(CONFIGS / "gains" / "case_a.yaml"), samples=100,
-                optimizer={"evaluations": 24, "population": 12, "seed": 0})
-    opt.write_text(yaml.safe_dump(data))
+    opt, data = write_optimization(tmp_path, study, samples=100, optimizer={"evaluations": 24, "population": 12,
+                                                                            "seed": 0})
     out = tmp_path / "opt"
     assert cli.main(["optimize", str(opt), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
     said = capsys.readouterr().out
@@ -247,10 +253,7 @@ def test_the_capped_optimiser_is_at_least_case_a_on_its_draws_and_writes_a_loada
 
 def test_an_optimiser_on_the_studys_own_seed_is_refused(tmp_path, capsys):
     study = write_study(tmp_path)
-    opt = tmp_path / "optimize.yaml"
-    data = yaml.safe_load((CONFIGS / "robustness" / "optimize_case_a.yaml").read_text())
-    data.update(study=str(study), start=str(CONFIGS / "gains" / "case_a.yaml"), seed=yaml.safe_load(study.read_text())["seed"])
-    opt.write_text(yaml.safe_dump(data))
+    opt, _ = write_optimization(tmp_path, study, seed=yaml.safe_load(study.read_text())["seed"])
     assert cli.main(["check", "optimize", str(opt)]) == cli.EXIT_CONFIG
     assert "fresh sample" in capsys.readouterr().err
 
@@ -278,11 +281,8 @@ def test_an_optimisers_own_distributions_are_the_ones_its_workers_fly(tmp_path):
     from firmware_sim import landing_table
 
     study = write_study(tmp_path, samples=10)
-    opt = tmp_path / "optimize.yaml"
-    data = yaml.safe_load((CONFIGS / "robustness" / "optimize_band_fast.yaml").read_text())
-    data.update(study=str(study), start=str(CONFIGS / "gains" / "case_a.yaml"), samples=10,
-                optimizer={"evaluations": 8, "population": 8, "seed": 0})
-    opt.write_text(yaml.safe_dump(data))
+    opt, _ = write_optimization(tmp_path, study, "optimize_band_fast.yaml", samples=10,
+                                optimizer={"evaluations": 8, "population": 8, "seed": 0})
     out = tmp_path / "opt"
     assert cli.main(["optimize", str(opt), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
     rows = landing_table.read_table(out / "evaluations" / "landings.csv")
