@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The batch engine's landings per second: the fused engine against the reference one, side by side.
+"""The batch engine's landings per second: the fast engine against the fused one, side by side.
 
     .venv/bin/python benchmarks/bench_engine.py [--landings 20] [--repeats 5] [--previous DIR]
 
@@ -8,16 +8,17 @@ for 30 s after touchdown (the sweep file's; no early verdict: every landing cost
 robustness study flies it (firmware_sim/simulate.py LockstepRun, one process). Two engines, timed
 alternately in this run, medians over repeats:
 
-- fused (the default): each RK4 stage's M, C, J^T and foot position from one sine and cosine of
-  q1, q2, q1 + q2, with sqrt(M11) once per tick, and each tick's contact force, log row and the
-  law's terms likewise (firmware_sim/csrc/lrt_plant.c, lrt_sim.c; csrc/lrt_model.c);
-- reference (``reference_engine``): each stage through the core's model functions one call each,
-  as the plant did before.
+- fast (the default, LRT_ENGINE_FAST): each RK4 stage's sines and cosines from the step start's,
+  turned by the stage's angle increment, and the solve by eliminating y_b (one division);
+- fused (``fused_engine``, LRT_ENGINE_FUSED): each stage's sines and cosines from libm and a
+  Cholesky solve, bit for bit the engine of the releases before the fast one.
 
-Every verdict, metric and logged value must agree to the bit (checked here). ``--previous DIR``
-also times an older installation of the package (``pip install --no-deps --target DIR <commit>``)
-in subprocesses alternating with this one, and checks its landings give the same bits.
-Goal: at least 2x the landings per second of the engine before the fused one.
+The fast engine's landings must agree with the fused one's: the same verdict, every metric within
+the tolerances of firmware_sim.landing.ENGINE_TOLERANCES (checked here). ``--previous DIR`` also
+times an older installation of the package (``pip install --no-deps --target DIR <commit>``) in
+subprocesses alternating with this one, and checks that its landings are the fused engine's to the
+bit and the fast engine's within the tolerances. Goal (issue 14): at least 2x the landings per
+second of the engine before.
 """
 from __future__ import annotations
 
@@ -44,37 +45,47 @@ def scenarios(n: int):
     return [sw.landing_scenario(sweep, round(-0.4 - i / max(n - 1, 1), 6), gains) for i in range(n)]
 
 
-def fly(scs, reference: bool | None) -> tuple[float, list[np.ndarray]]:
-    """Wall time of flying every scenario whole, and the last rows (state, forces, torques)."""
+def fly(scs, fused: bool | None) -> tuple[float, list[np.ndarray], list[dict]]:
+    """Wall time of flying every scenario whole, the last rows (state, forces, torques) and the
+    summaries. fused None: the installation's default engine (an older one has no choice)."""
     from firmware_sim.simulate import LockstepRun
 
-    kw = {} if reference is None else {"reference_engine": reference}
+    kw = {} if fused is None else {"fused_engine": fused}
     t0 = time.perf_counter()
-    ends = []
+    runs = []
     for sc in scs:
         run = LockstepRun(sc, **kw)
         run.run(run.n_ticks)
-        ends.append(run.last_row())
-    return time.perf_counter() - t0, ends
+        runs.append(run)
+    wall = time.perf_counter() - t0
+    return wall, [r.last_row() for r in runs], [r.summary() for r in runs]
 
 
-def child(n: int) -> None:
+def child(n: int, fused: bool | None) -> None:
     """--child: one timing of this process's installation, JSON on stdout."""
     scs = scenarios(n)
-    fly(scs[:1], None)
-    wall, ends = fly(scs, None)
-    print(json.dumps({"wall": wall, "ends": [e.tolist() for e in ends]}))
+    fly(scs[:1], fused)
+    wall, ends, summaries = fly(scs, fused)
+    print(json.dumps({"wall": wall, "ends": [e.tolist() for e in ends], "summaries": summaries}))
 
 
-def run_child(n: int, pythonpath: str | None) -> dict:
+def run_child(n: int, pythonpath: str | None, fused: bool | None = None) -> dict:
     env = dict(os.environ)
     if pythonpath:
         env["PYTHONPATH"] = pythonpath
     else:
         env.pop("PYTHONPATH", None)
-    out = subprocess.run([sys.executable, __file__, "--child", "--landings", str(n)], env=env, capture_output=True,
-                         text=True, check=True, cwd="/")
+    cmd = [sys.executable, __file__, "--child", "--landings", str(n)] + (["--fused"] if fused else [])
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, cwd="/")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def assert_agree(fast: list[dict], fused: list[dict], what: str) -> None:
+    from firmware_sim.landing import summaries_disagree
+
+    for i, (a, b) in enumerate(zip(fast, fused)):
+        diff = summaries_disagree(a, b)
+        assert not diff, f"{what}, landing {i}: " + "; ".join(diff)
 
 
 def main() -> None:
@@ -84,31 +95,31 @@ def main() -> None:
     ap.add_argument("--previous", type=pathlib.Path, default=None,
                     help="an older installation (pip install --target DIR) to time beside this one")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--fused", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        child(args.landings)
+        child(args.landings, True if args.fused else None)
         return
     scs = scenarios(args.landings)
     ticks = sum(int(round(sc.scenario.duration_s / 1e-3)) for sc in scs) / len(scs)
     fly(scs[:2], False)
     fly(scs[:2], True)
-    times = {"fused": [], "reference": []}
+    times = {"fast": [], "fused": []}
     for _ in range(args.repeats):
-        for name, ref in (("reference", True), ("fused", False)):
-            wall, ends = fly(scs, ref)
+        for name, fused in (("fused", True), ("fast", False)):
+            wall, _, summaries = fly(scs, fused)
             times[name].append(wall)
-            if name == "reference":
-                reference_ends = ends
+            if name == "fused":
+                fused_summaries = summaries
             else:
-                assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(ends, reference_ends)), \
-                    "the engines disagree"
+                assert_agree(summaries, fused_summaries, "fast against fused")
     med = {k: statistics.median(v) for k, v in times.items()}
     print(f"{args.landings} landings of Case A, 30 s after touchdown ({ticks:.0f} ticks each), one process, "
-          f"median of {args.repeats}; every final state equal to the bit")
-    for name in ("reference", "fused"):
+          f"median of {args.repeats}; every verdict the same, every metric within the tolerances")
+    for name in ("fused", "fast"):
         print(f"  {name:<10} {med[name]:6.3f} s  {args.landings / med[name]:6.1f} landings/s  "
               f"{med[name] / args.landings / ticks * 1e9:6.0f} ns per tick")
-    print(f"  fused / reference: {med['reference'] / med['fused']:.2f}x")
+    print(f"  fast / fused: {med['fused'] / med['fast']:.2f}x")
     if args.previous is not None:
         prev, now = [], []
         for _ in range(args.repeats):
@@ -116,11 +127,13 @@ def main() -> None:
             c = run_child(args.landings, None)
             prev.append(p["wall"])
             now.append(c["wall"])
-            assert p["ends"] == c["ends"], "the previous installation's landings differ"
+            assert_agree(c["summaries"], p["summaries"], "this installation against the previous one")
+        f = run_child(args.landings, None, fused=True)
+        assert p["ends"] == f["ends"], "the previous installation's landings differ from the fused engine's bits"
         mp, mc = statistics.median(prev), statistics.median(now)
         print(f"  previous installation ({args.previous}): {mp:6.3f} s  {args.landings / mp:6.1f} landings/s; "
-              f"this one {mc:6.3f} s  {args.landings / mc:6.1f} landings/s: {mp / mc:.2f}x, the same bits   "
-              f"goal >= 2x")
+              f"this one {mc:6.3f} s  {args.landings / mc:6.1f} landings/s: {mp / mc:.2f}x   goal >= 2x; the previous "
+              f"installation's landings are the fused engine's to the bit")
 
 
 if __name__ == "__main__":

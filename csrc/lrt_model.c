@@ -10,13 +10,9 @@
 
 /* sin and cos of q1, q2 and q1 + q2: every function below takes its sines and cosines from here,
  * so that one evaluation and several give the same doubles. */
-typedef struct {
-    double s1, c1, s2, c2, s12, c12;
-} leg_trig;
-
-static leg_trig trig_of(double q1, double q2)
+static lrt_leg_trig trig_of(double q1, double q2)
 {
-    leg_trig t;
+    lrt_leg_trig t;
     const double q12 = q1 + q2;
     t.s1 = sin(q1);
     t.c1 = cos(q1);
@@ -27,21 +23,32 @@ static leg_trig trig_of(double q1, double q2)
     return t;
 }
 
-static void foot_position(const lrt_leg_params *p, const leg_trig *t, double y_b, double x_b, double foot_xy[2])
+static void foot_position(const lrt_leg_params *p, const lrt_leg_trig *t, double y_b, double x_b, double foot_xy[2])
 {
     /* Eq. (11) */
     foot_xy[0] = x_b - p->length_1 * t->s1 - p->length_2 * t->s12;
     foot_xy[1] = y_b - p->length_1 * t->c1 - p->length_2 * t->c12;
 }
 
+void lrt_leg_trig_eval(const double q[3], lrt_leg_trig *t)
+{
+    *t = trig_of(q[1], q[2]);
+}
+
+void lrt_foot_position_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y_b, double x_b,
+                          double foot_xy[2])
+{
+    foot_position(p, t, y_b, x_b, foot_xy);
+}
+
 void lrt_foot_position(const lrt_leg_params *p, const double q[3], double x_b,
                        double foot_xy[2])
 {
-    const leg_trig t = trig_of(q[1], q[2]);
+    const lrt_leg_trig t = trig_of(q[1], q[2]);
     foot_position(p, &t, q[0], x_b, foot_xy);
 }
 
-static void mass_matrix(const lrt_leg_params *p, const leg_trig *t, double m[9])
+static void mass_matrix(const lrt_leg_params *p, const lrt_leg_trig *t, double m[9])
 {
     const double lc1 = 0.5 * p->length_1;
     const double lc2 = 0.5 * p->length_2;
@@ -64,7 +71,7 @@ static void mass_matrix(const lrt_leg_params *p, const leg_trig *t, double m[9])
     m[6] = m_13;                   m[7] = m_23; m[8] = m_33;
 }
 
-static void bias_vector(const lrt_leg_params *p, const leg_trig *t, const double dq[3], double c[3])
+static void bias_vector(const lrt_leg_params *p, const lrt_leg_trig *t, const double dq[3], double c[3])
 {
     const double lc1 = 0.5 * p->length_1;
     const double lc2 = 0.5 * p->length_2;
@@ -86,7 +93,7 @@ static void bias_vector(const lrt_leg_params *p, const leg_trig *t, const double
     c[2] = lc2 * m2 * (g * s12 + p->length_1 * s2 * w1 * w1);
 }
 
-static void contact_jacobian_t(const lrt_leg_params *p, const leg_trig *t, double jt[6])
+static void contact_jacobian_t(const lrt_leg_params *p, const lrt_leg_trig *t, double jt[6])
 {
     const double l2s12 = p->length_2 * t->s12;
     const double l2c12 = p->length_2 * t->c12;
@@ -98,35 +105,41 @@ static void contact_jacobian_t(const lrt_leg_params *p, const leg_trig *t, doubl
 
 void lrt_mass_matrix(const lrt_leg_params *p, const double q[3], double m[9])
 {
-    const leg_trig t = trig_of(q[1], q[2]);
+    const lrt_leg_trig t = trig_of(q[1], q[2]);
     mass_matrix(p, &t, m);
 }
 
 void lrt_bias_vector(const lrt_leg_params *p, const double q[3],
                      const double dq[3], double c[3])
 {
-    const leg_trig t = trig_of(q[1], q[2]);
+    const lrt_leg_trig t = trig_of(q[1], q[2]);
     bias_vector(p, &t, dq, c);
 }
 
 void lrt_contact_jacobian_t(const lrt_leg_params *p, const double q[3],
                             double jt[6])
 {
-    const leg_trig t = trig_of(q[1], q[2]);
+    const lrt_leg_trig t = trig_of(q[1], q[2]);
     contact_jacobian_t(p, &t, jt);
+}
+
+void lrt_model_terms_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y_b, const double dq[3],
+                        double m[9], double c[3], double jt[6], double foot_xy[2])
+{
+    mass_matrix(p, t, m);
+    bias_vector(p, t, dq, c);
+    contact_jacobian_t(p, t, jt);
+    foot_position(p, t, y_b, 0.0, foot_xy);
 }
 
 void lrt_model_terms(const lrt_leg_params *p, const double q[3], const double dq[3], double m[9], double c[3],
                      double jt[6], double foot_xy[2])
 {
-    const leg_trig t = trig_of(q[1], q[2]);
-    mass_matrix(p, &t, m);
-    bias_vector(p, &t, dq, c);
-    contact_jacobian_t(p, &t, jt);
-    foot_position(p, &t, q[0], 0.0, foot_xy);
+    const lrt_leg_trig t = trig_of(q[1], q[2]);
+    lrt_model_terms_at(p, &t, q[0], dq, m, c, jt, foot_xy);
 }
 
-static void generalized_dynamics(const lrt_leg_params *p, const leg_trig *t, const lrt_joint_state *s,
+static void generalized_dynamics(const lrt_leg_params *p, const lrt_leg_trig *t, const lrt_joint_state *s,
                                  lrt_generalized_dynamics *out)
 {
     const double dq[3] = {0.0, s->dq[0], s->dq[1]};
@@ -154,11 +167,11 @@ void lrt_generalized_dynamics_eval(const lrt_leg_params *p,
                                    const lrt_joint_state *s,
                                    lrt_generalized_dynamics *out)
 {
-    const leg_trig t = trig_of(s->q[0], s->q[1]);
+    const lrt_leg_trig t = trig_of(s->q[0], s->q[1]);
     generalized_dynamics(p, &t, s, out);
 }
 
-static void foot_kinematics(const lrt_leg_params *p, const double q_ref[2], const leg_trig *t,
+static void foot_kinematics(const lrt_leg_params *p, const double q_ref[2], const lrt_leg_trig *t,
                             const lrt_joint_state *s, lrt_foot_kinematics *out)
 {
     const double l1 = p->length_1;
@@ -194,14 +207,14 @@ void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
                               const lrt_joint_state *s,
                               lrt_foot_kinematics *out)
 {
-    const leg_trig t = trig_of(s->q[0], s->q[1]);
+    const lrt_leg_trig t = trig_of(s->q[0], s->q[1]);
     foot_kinematics(p, q_ref, &t, s, out);
 }
 
 void lrt_law_terms_eval(const lrt_leg_params *p, const double q_ref[2], const lrt_joint_state *s,
                         lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd, double *sin_q2)
 {
-    const leg_trig t = trig_of(s->q[0], s->q[1]);
+    const lrt_leg_trig t = trig_of(s->q[0], s->q[1]);
     foot_kinematics(p, q_ref, &t, s, fk);
     generalized_dynamics(p, &t, s, gd);
     *sin_q2 = t.s2;

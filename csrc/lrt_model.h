@@ -71,9 +71,21 @@ typedef struct {
     double n[2];         /* n_i, m/s^2 */
 } lrt_foot_kinematics;
 
+/* The sines and cosines of a configuration's q1, q2 and q1 + q2 (rad). */
+typedef struct {
+    double s1, c1, s2, c2, s12, c12;
+} lrt_leg_trig;
+
+/* The sines and cosines of q = [y_b, q1, q2], as every function here computes them. */
+void lrt_leg_trig_eval(const double q[3], lrt_leg_trig *t);
+
 /* Foot position in the inertial frame, Eq. (11). q = [y_b, q1, q2]. */
 void lrt_foot_position(const lrt_leg_params *p, const double q[3], double x_b,
                        double foot_xy[2]);
+
+/* The same at a configuration given by y_b and its sines and cosines t. */
+void lrt_foot_position_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y_b, double x_b,
+                          double foot_xy[2]);
 
 /* Mass matrix M(q) of Eq. (1), Appendix (with a_c2 read as l_c2). */
 void lrt_mass_matrix(const lrt_leg_params *p, const double q[3], double m[9]);
@@ -104,6 +116,11 @@ void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
  * side's plant integrates with it). */
 void lrt_model_terms(const lrt_leg_params *p, const double q[3], const double dq[3], double m[9], double c[3],
                      double jt[6], double foot_xy[2]);
+
+/* lrt_model_terms at a configuration given by y_b and its sines and cosines t (an integrator
+ * that carries them from stage to stage): the same expressions. */
+void lrt_model_terms_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y_b, const double dq[3],
+                        double m[9], double c[3], double jt[6], double foot_xy[2]);
 
 /* Both of the above and sin q2 from one set of sines and cosines, for the law's tick: the same
  * values as the separate calls. */

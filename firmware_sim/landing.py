@@ -210,3 +210,25 @@ def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged
         "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,
         "verdict": verdict(sc, metrics, final_row, diverged_at_s is not None),
     }
+
+
+# How far two engines' summaries of one landing may differ (issue 14: every verdict identical, every
+# metric within 1 µm and 0.01 N·m), by the unit that ends a key's name; any other value must be equal.
+ENGINE_TOLERANCES = {"_m": 1e-6, "_nm": 0.01, "_n": 0.01, "_mps": 1e-6, "_s": 1e-6}
+
+
+def summaries_disagree(a: dict, b: dict) -> list[str]:
+    """The keys on which two summaries of one landing differ beyond ENGINE_TOLERANCES, each with
+    both values: empty when they agree."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        x, y = a.get(key), b.get(key)
+        tol = next((t for unit, t in ENGINE_TOLERANCES.items() if key.endswith(unit)), None)
+        numeric = isinstance(x, float) and isinstance(y, float)
+        if numeric and tol is not None:
+            same = (math.isnan(x) and math.isnan(y)) or x == y or abs(x - y) <= tol
+        else:
+            same = x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+        if not same:
+            out.append(f"{key}: {x!r} against {y!r}")
+    return out

@@ -39,11 +39,11 @@ class EarlyVerdict:
     settle_hold_s: float        # settled this long ends the run
 
 
-def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, reference_engine: bool = False):
+def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engine: bool = False):
     """The lrt_sim_config of a scenario: the true plant, the controller (the core's own
-    struct, copied), the sensors and the loop settings. ``reference_engine``: the plant's RK4
-    stages through the core's model functions one call each, as before the fused evaluation
-    (lrt_plant.h; tests and benchmarks compare the two)."""
+    struct, copied), the sensors and the loop settings. ``fused_engine``: the plant integrated by
+    the engine before the fast one, bit for bit (lrt_plant.h LRT_ENGINE_FUSED; tests and benchmarks
+    compare the two)."""
     s = sc.scenario
     cfg = ffi.new("lrt_sim_config *", {
         "plant": plant_struct_values(sc.true_leg(), sc.ground, s.contact_law, s.substeps_per_tick, PERIOD_S),
@@ -53,7 +53,7 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, reference_
         "arm_tick": s.arm_delay_ticks,
         "settle_speed": s.verdict.settle_speed_mps,
     })
-    cfg.plant.reference_engine = int(reference_engine)
+    cfg.plant.engine = lib.LRT_ENGINE_FUSED if fused_engine else lib.LRT_ENGINE_FAST
     data = Controller(sc.lander, sc.gains).struct_bytes()
     if len(data) != ffi.sizeof("lrt_controller"):
         raise RuntimeError("lrt_controller differs between the core and the plant module")
@@ -84,12 +84,12 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, reference_
 class LockstepRun:
     """A scenario's run in the C loop, advanced a chunk of ticks at a time."""
 
-    def __init__(self, sc: LoadedScenario, early: EarlyVerdict | None = None, reference_engine: bool = False):
+    def __init__(self, sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engine: bool = False):
         s = sc.scenario
         self.scenario = sc
         self.n_ticks = int(round(s.duration_s / PERIOD_S))
         self.ticks = 0
-        self._cfg = sim_config(sc, early, reference_engine)
+        self._cfg = sim_config(sc, early, fused_engine)
         self._state = ffi.new("lrt_sim_state *")
         lib.lrt_sim_init(self._cfg, self._state, s.initial.body_height_m, s.initial.descent_velocity_mps,
                          ffi.new("double[2]", [s.initial.hip_rad, s.initial.knee_rad]))

@@ -260,7 +260,7 @@ def run_landing(sweep: Sweep, index: int, v_td: float, gains: dict[str, float],
 
 # Bump when the loop (firmware_sim/csrc/lrt_sim.c, the core's law) or a metric changes what a
 # landing gives: the keys change with it, so no folder's record is reused across the change.
-ENGINE_VERSION = 1
+ENGINE_VERSION = 2  # 2: the fast engine (lrt_plant.h LRT_ENGINE_FAST)
 
 
 def landing_key(sweep: Sweep, v_td: float, gains: dict[str, float]) -> str:

@@ -4,6 +4,7 @@
 #include "lrt_plant.h"
 
 #include <math.h>
+#include <stddef.h>
 
 /* Foot velocity [dy_f, dx_f] = J^T' dq (columns of J^T: y, x). */
 static void foot_velocity(const double jt[6], const double dq[3], double v[2])
@@ -55,37 +56,30 @@ static void contact_at(const lrt_plant_params *p, const double dq[3], double anc
     f->f_f = friction_force(p, foot[0] - anchor_x, v[1], f->f_imp, &slipping);
 }
 
-static void contact(const lrt_plant_params *p, const double q[3], const double dq[3],
-                    int32_t in_contact, double anchor_x, const double jt[6], lrt_foot_force *f)
+void lrt_plant_tick_kinematics(const lrt_plant_params *p, const lrt_plant_state *s, lrt_foot_force *f,
+                               double foot[2], double *com_velocity)
 {
-    double foot[2];
-    if (!in_contact) {
+    double m[9], c[3], jt[6];
+    lrt_model_terms_at(&p->leg, &s->trig, s->q[0], s->dq, m, c, jt, foot);
+    if (s->in_contact) {
+        contact_at(p, s->dq, s->anchor_x, jt, foot, f);
+    } else {
         f->f_imp = 0.0;
         f->f_f = 0.0;
-        return;
     }
-    lrt_foot_position(&p->leg, q, 0.0, foot);
-    contact_at(p, dq, anchor_x, jt, foot, f);
-}
-
-void lrt_plant_contact_force_at(const lrt_plant_params *p, const lrt_plant_state *s, const double jt[6],
-                                const double foot[2], lrt_foot_force *f)
-{
-    contact_at(p, s->dq, s->anchor_x, jt, foot, f);
+    *com_velocity = (m[0] * s->dq[0] + m[1] * s->dq[1] + m[2] * s->dq[2]) / m[0];
 }
 
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
                              lrt_foot_force *f, double *penetration)
 {
-    double jt[6], foot[2];
-    lrt_contact_jacobian_t(&p->leg, s->q, jt);
-    contact(p, s->q, s->dq, s->in_contact, s->anchor_x, jt, f);
-    lrt_foot_position(&p->leg, s->q, 0.0, foot);
+    double foot[2], com_velocity;
+    lrt_plant_tick_kinematics(p, s, f, foot, &com_velocity);
     *penetration = -foot[1];
 }
 
 /* Solve M x = b for symmetric positive definite 3x3 M (Cholesky), l00 = sqrt(m[0]) given: m[0]
- * is the lander's total mass, the same at every stage. */
+ * is the lander's total mass, the same at every stage. (The fused engine.) */
 static void solve_spd3_l00(const double m[9], double l00, const double b[3], double x[3])
 {
     const double l10 = m[3] / l00, l20 = m[6] / l00;
@@ -100,44 +94,35 @@ static void solve_spd3_l00(const double m[9], double l00, const double b[3], dou
     x[0] = (y0 - l10 * x[1] - l20 * x[2]) / l00;
 }
 
-static void solve_spd3(const double m[9], const double b[3], double x[3])
+/* The same solve by eliminating y_b (the Schur complement of m[0], Eq. (6)'s M_g) and Cramer's rule
+ * on the 2x2 that is left: one division, with inv_m0 = 1 / m[0] given. (The fast engine.) */
+static void solve_spd3_schur(const double m[9], double inv_m0, const double b[3], double x[3])
 {
-    solve_spd3_l00(m, sqrt(m[0]), b, x);
+    const double r1 = m[3] * inv_m0, r2 = m[6] * inv_m0;
+    const double g11 = m[4] - r1 * m[3], g12 = m[5] - r1 * m[6], g22 = m[8] - r2 * m[6];
+    const double y1 = b[1] - r1 * b[0], y2 = b[2] - r2 * b[0];
+    const double inv_det = 1.0 / (g11 * g22 - g12 * g12);
+    x[1] = (g22 * y1 - g12 * y2) * inv_det;
+    x[2] = (g11 * y2 - g12 * y1) * inv_det;
+    x[0] = (b[0] - m[3] * x[1] - m[6] * x[2]) * inv_m0;
 }
 
-/* sqrt(M[0]) of the true lander: sqrt of lrt_mass_matrix's m[0], computed as it computes it. */
-static double sqrt_total_mass(const lrt_leg_params *l)
+/* The total mass m[0] of lrt_mass_matrix, computed as it computes it. */
+static double total_mass(const lrt_leg_params *l)
 {
-    return sqrt(l->mass_1 + l->mass_2 + l->body_mass);
+    return l->mass_1 + l->mass_2 + l->body_mass;
 }
 
-/* q'' of Eq. (1) with f_b = 0. */
-static void acceleration(const lrt_plant_params *p, const double q[3], const double dq[3],
-                         const double tau[2], int32_t in_contact, double anchor_x, double ddq[3])
-{
-    double m[9], c[3], jt[6], rhs[3];
-    lrt_foot_force f;
-    int i;
-    lrt_mass_matrix(&p->leg, q, m);
-    lrt_bias_vector(&p->leg, q, dq, c);
-    lrt_contact_jacobian_t(&p->leg, q, jt);
-    contact(p, q, dq, in_contact, anchor_x, jt, &f);
-    for (i = 0; i < 3; ++i) {
-        rhs[i] = (i == 0 ? 0.0 : tau[i - 1]) + jt[2 * i] * f.f_imp + jt[2 * i + 1] * f.f_f - c[i];
-    }
-    solve_spd3(m, rhs, ddq);
-}
-
-/* The same q'' from one sine and cosine of q1, q2 and q1 + q2 (lrt_model_terms: the core's
- * expressions, so every value is the same double), and sqrt(M11) given. */
-static void acceleration_fused(const lrt_plant_params *p, const double q[3], const double dq[3],
-                               const double tau[2], int32_t in_contact, double anchor_x, double l00, double ddq[3])
+/* q'' of Eq. (1) with f_b = 0 at the configuration y_b, t (its sines and cosines) and rates dq. */
+static void acceleration(const lrt_plant_params *p, const lrt_leg_trig *t, double y_b, const double dq[3],
+                         const double tau[2], int32_t in_contact, double anchor_x, double l00, double inv_m0,
+                         double ddq[3])
 {
     double m[9], c[3], jt[6], foot[2], rhs[3];
     lrt_foot_force f;
     int i;
-    lrt_model_terms(&p->leg, q, dq, m, c, jt, foot);
-    if (in_contact) {   /* contact(), with the foot position already known */
+    lrt_model_terms_at(&p->leg, t, y_b, dq, m, c, jt, foot);
+    if (in_contact) {
         contact_at(p, dq, anchor_x, jt, foot, &f);
     } else {
         f.f_imp = 0.0;
@@ -146,55 +131,118 @@ static void acceleration_fused(const lrt_plant_params *p, const double q[3], con
     for (i = 0; i < 3; ++i) {
         rhs[i] = (i == 0 ? 0.0 : tau[i - 1]) + jt[2 * i] * f.f_imp + jt[2 * i + 1] * f.f_f - c[i];
     }
-    solve_spd3_l00(m, l00, rhs, ddq);
-}
-
-static void stage(const lrt_plant_params *p, const double q[3], const double dq[3], const double tau[2],
-                  int32_t in_contact, double anchor_x, double l00, double ddq[3])
-{
-    if (p->reference_engine) {
-        acceleration(p, q, dq, tau, in_contact, anchor_x, ddq);
+    if (p->engine == LRT_ENGINE_FUSED) {
+        solve_spd3_l00(m, l00, rhs, ddq);
     } else {
-        acceleration_fused(p, q, dq, tau, in_contact, anchor_x, l00, ddq);
+        solve_spd3_schur(m, inv_m0, rhs, ddq);
     }
 }
 
-static double foot_height(const lrt_plant_params *p, const double q[3])
+/* sin and cos of an angle d (rad): below SMALL_ANGLE_RAD from their Taylor series to d^9 and d^10
+ * (the first term left out is below 1e-18 of d there, under an ulp), else from libm. */
+#define SMALL_ANGLE_RAD 0.05
+static void sincos_of(double d, double *s, double *c)
 {
-    double foot[2];
-    lrt_foot_position(&p->leg, q, 0.0, foot);
-    return foot[1];
+    if (fabs(d) <= SMALL_ANGLE_RAD) {
+        const double d2 = d * d;
+        *s = d * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0)
+                                                                              * (1.0 - d2 * (1.0 / 72.0)))));
+        *c = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)
+                                                              * (1.0 - d2 * (1.0 / 56.0) * (1.0 - d2 * (1.0 / 90.0)))));
+    } else {
+        *s = sin(d);
+        *c = cos(d);
+    }
 }
 
-/* One RK4 step of length h from s, in s's contact mode, into q_out, dq_out. */
-static void rk4_step(const lrt_plant_params *p, const lrt_plant_state *s, const double tau[2], double h,
-                     double l00, double q_out[3], double dq_out[3])
+/* t0's angles q1, q2 turned by d1, d2 (rad): sin(a + d) = sin a cos d + cos a sin d, and q1 + q2's
+ * from the sum formulas. */
+static lrt_leg_trig turned(const lrt_leg_trig *t0, double d1, double d2)
 {
-    double k1v[3], k2v[3], k3v[3], k4v[3], k2q[3], k3q[3], k4q[3], qt[3], vt[3];
+    lrt_leg_trig t;
+    double sd, cd;
+    sincos_of(d1, &sd, &cd);
+    t.s1 = t0->s1 * cd + t0->c1 * sd;
+    t.c1 = t0->c1 * cd - t0->s1 * sd;
+    sincos_of(d2, &sd, &cd);
+    t.s2 = t0->s2 * cd + t0->c2 * sd;
+    t.c2 = t0->c2 * cd - t0->s2 * sd;
+    t.s12 = t.s1 * t.c2 + t.c1 * t.s2;
+    t.c12 = t.c1 * t.c2 - t.s1 * t.s2;
+    return t;
+}
+
+/* The sines and cosines of q = q0 + dq_step (rad), q0's being t0: libm's of q in the fused engine,
+ * t0 turned by dq_step in the fast one. */
+static lrt_leg_trig trig_after(const lrt_plant_params *p, const lrt_leg_trig *t0, const double q[3],
+                               const double dq_step[3])
+{
+    lrt_leg_trig t;
+    if (p->engine == LRT_ENGINE_FUSED) {
+        lrt_leg_trig_eval(q, &t);
+        return t;
+    }
+    return turned(t0, dq_step[1], dq_step[2]);
+}
+
+/* The stage of an RK4 step at q = s->q + a kq (kq NULL: s->q itself, t0 its sines and cosines), rates v. */
+static void stage(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_leg_trig *t0, double a,
+                  const double kq[3], const double v[3], const double tau[2], double l00, double inv_m0,
+                  double ddq[3])
+{
+    if (kq == NULL) {
+        acceleration(p, t0, s->q[0], v, tau, s->in_contact, s->anchor_x, l00, inv_m0, ddq);
+    } else {
+        double q[3], d[3];
+        lrt_leg_trig t;
+        int i;
+        for (i = 0; i < 3; ++i) {
+            d[i] = a * kq[i];
+            q[i] = s->q[i] + d[i];
+        }
+        t = trig_after(p, t0, q, d);
+        acceleration(p, &t, q[0], v, tau, s->in_contact, s->anchor_x, l00, inv_m0, ddq);
+    }
+}
+
+/* One RK4 step of length h from s (t0: the sines and cosines of s->q), in s's contact mode, into
+ * q_out, dq_out and t_out (q_out's sines and cosines). */
+static void rk4_step(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_leg_trig *t0,
+                     const double tau[2], double h, double l00, double inv_m0, double q_out[3], double dq_out[3],
+                     lrt_leg_trig *t_out)
+{
+    double k1v[3], k2v[3], k3v[3], k4v[3], k2q[3], k3q[3], k4q[3], vt[3], step[3];
+    const double half = 0.5 * h;
     int i;
-    stage(p, s->q, s->dq, tau, s->in_contact, s->anchor_x, l00, k1v);
+    stage(p, s, t0, 0.0, NULL, s->dq, tau, l00, inv_m0, k1v);
     for (i = 0; i < 3; ++i) {
-        qt[i] = s->q[i] + 0.5 * h * s->dq[i];
-        vt[i] = s->dq[i] + 0.5 * h * k1v[i];
+        vt[i] = s->dq[i] + half * k1v[i];
         k2q[i] = vt[i];
     }
-    stage(p, qt, vt, tau, s->in_contact, s->anchor_x, l00, k2v);
+    stage(p, s, t0, half, s->dq, vt, tau, l00, inv_m0, k2v);
     for (i = 0; i < 3; ++i) {
-        qt[i] = s->q[i] + 0.5 * h * k2q[i];
-        vt[i] = s->dq[i] + 0.5 * h * k2v[i];
+        vt[i] = s->dq[i] + half * k2v[i];
         k3q[i] = vt[i];
     }
-    stage(p, qt, vt, tau, s->in_contact, s->anchor_x, l00, k3v);
+    stage(p, s, t0, half, k2q, vt, tau, l00, inv_m0, k3v);
     for (i = 0; i < 3; ++i) {
-        qt[i] = s->q[i] + h * k3q[i];
         vt[i] = s->dq[i] + h * k3v[i];
         k4q[i] = vt[i];
     }
-    stage(p, qt, vt, tau, s->in_contact, s->anchor_x, l00, k4v);
+    stage(p, s, t0, h, k3q, vt, tau, l00, inv_m0, k4v);
     for (i = 0; i < 3; ++i) {
-        q_out[i] = s->q[i] + h / 6.0 * (s->dq[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+        step[i] = h / 6.0 * (s->dq[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i]);
+        q_out[i] = s->q[i] + step[i];
         dq_out[i] = s->dq[i] + h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]);
     }
+    *t_out = trig_after(p, t0, q_out, step);
+}
+
+static double foot_height(const lrt_plant_params *p, const lrt_leg_trig *t, double y_b)
+{
+    double foot[2];
+    lrt_foot_position_at(&p->leg, t, y_b, 0.0, foot);
+    return foot[1];
 }
 
 /* Does foot height y call for the other contact mode? */
@@ -204,25 +252,24 @@ static int leaves_mode(int32_t in_contact, double y)
 }
 
 /* Switch the contact mode at an event: touchdown sets the friction anchor. */
-static void switch_mode(const lrt_plant_params *p, lrt_plant_state *s)
+static void switch_mode(const lrt_plant_params *p, lrt_plant_state *s, const lrt_leg_trig *t)
 {
     double foot[2];
     s->in_contact = !s->in_contact;
     if (s->in_contact) {
-        lrt_foot_position(&p->leg, s->q, 0.0, foot);
+        lrt_foot_position_at(&p->leg, t, s->q[0], 0.0, foot);
         s->anchor_x = foot[0];
     }
 }
 
 /* While in contact and the friction force is at the cone, drag the anchor so that
- * the spring-damper gives exactly the bound (the foot slips). */
-static void drag_anchor(const lrt_plant_params *p, lrt_plant_state *s)
+ * the spring-damper gives exactly the bound (the foot slips). t: the sines and cosines of s->q. */
+static void drag_anchor(const lrt_plant_params *p, lrt_plant_state *s, const lrt_leg_trig *t)
 {
-    double foot[2], jt[6], v[2];
+    double m[9], c[3], foot[2], jt[6], v[2];
     int slipping;
     if (!s->in_contact || p->friction_stiffness <= 0.0) return;
-    lrt_foot_position(&p->leg, s->q, 0.0, foot);
-    lrt_contact_jacobian_t(&p->leg, s->q, jt);
+    lrt_model_terms_at(&p->leg, t, s->q[0], s->dq, m, c, jt, foot);
     foot_velocity(jt, s->dq, v);
     {
         const double f_imp = normal_force(p, -foot[1], v[0]);
@@ -235,17 +282,18 @@ enum { MAX_EVENTS_PER_SUBSTEP = 4, EVENT_ITERATIONS = 20 };
 
 /* A step of length h from s takes the foot from height y0 to y1 (m), across y_f = 0: locate
  * the crossing inside the step (Illinois regula falsi on the step fraction). Returns the
- * fraction theta in (0, 1] at which the step ends, its end state in q_out, dq_out. */
-static double locate_event(const lrt_plant_params *p, const lrt_plant_state *s, const double tau[2],
-                           double h, double l00, double y0, double y1, double q_out[3], double dq_out[3])
+ * fraction theta in (0, 1] at which the step ends, its end state in q_out, dq_out, t_out. */
+static double locate_event(const lrt_plant_params *p, const lrt_plant_state *s, const lrt_leg_trig *t0,
+                           const double tau[2], double h, double l00, double inv_m0, double y0, double y1,
+                           double q_out[3], double dq_out[3], lrt_leg_trig *t_out)
 {
     double lo = 0.0, ylo = y0, hi = 1.0, yhi = y1, theta = 1.0;
     int it, side = 0;
     for (it = 0; it < EVENT_ITERATIONS; ++it) {
         double y;
         theta = lo + (hi - lo) * ylo / (ylo - yhi);
-        rk4_step(p, s, tau, theta * h, l00, q_out, dq_out);
-        y = foot_height(p, q_out);
+        rk4_step(p, s, t0, tau, theta * h, l00, inv_m0, q_out, dq_out, t_out);
+        y = foot_height(p, t_out, q_out[0]);
         if (fabs(y) < LRT_EVENT_TOLERANCE_M) break;
         if (leaves_mode(s->in_contact, y)) {
             hi = theta;
@@ -274,39 +322,48 @@ static void set_state(lrt_plant_state *s, const double q[3], const double dq[3])
 void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const double tau[2])
 {
     const double h = p->tick_s / (double)p->substeps;
-    const double l00 = sqrt_total_mass(&p->leg);
+    const double m0 = total_mass(&p->leg);
+    const double l00 = sqrt(m0), inv_m0 = 1.0 / m0;
     int32_t n;
-    /* The foot height of the state: from the last step's end where it is known (the same
-     * function of the same q), else computed. */
-    double y = foot_height(p, s->q);
+    /* The sines and cosines of the state and its foot height, carried from each step's end to the
+     * next step's start (the fused engine: libm's of the same q, the same doubles as computed anew). */
+    lrt_leg_trig t;
+    double y;
+    if (p->engine != LRT_ENGINE_FUSED && s->trig_age >= LRT_PLANT_TRIG_RESYNC_TICKS) {
+        lrt_leg_trig_eval(s->q, &s->trig);
+        s->trig_age = 0;
+    }
+    t = s->trig;
+    y = foot_height(p, &t, s->q[0]);
     for (n = 0; n < p->substeps; ++n) {
         double remaining = h;
         int events = 0;
         /* A state placed in the ground from outside (a reset) starts in contact. */
-        if (leaves_mode(s->in_contact, y)) switch_mode(p, s);
+        if (leaves_mode(s->in_contact, y)) switch_mode(p, s, &t);
         while (remaining > 0.0) {
-            double q1[3], dq1[3];
-            const double y0 = p->reference_engine ? foot_height(p, s->q) : y;
-            double y1;
-            rk4_step(p, s, tau, remaining, l00, q1, dq1);
-            y1 = foot_height(p, q1);
+            double q1[3], dq1[3], y1;
+            lrt_leg_trig t1;
+            rk4_step(p, s, &t, tau, remaining, l00, inv_m0, q1, dq1, &t1);
+            y1 = foot_height(p, &t1, q1[0]);
             if (events < MAX_EVENTS_PER_SUBSTEP && leaves_mode(s->in_contact, y1)) {
                 /* Stop at the touchdown or liftoff, change mode, integrate the rest. */
-                const double theta = locate_event(p, s, tau, remaining, l00, y0, y1, q1, dq1);
+                const double theta = locate_event(p, s, &t, tau, remaining, l00, inv_m0, y, y1, q1, dq1, &t1);
                 set_state(s, q1, dq1);
+                t = t1;
                 remaining -= theta * remaining;
-                switch_mode(p, s);
+                switch_mode(p, s, &t);
                 ++events;
-                y = foot_height(p, s->q);
             } else {
                 set_state(s, q1, dq1);
+                t = t1;
                 remaining = 0.0;
-                y = y1;
             }
+            y = foot_height(p, &t, s->q[0]);
         }
-        drag_anchor(p, s);  /* moves the anchor, not q: y holds */
-        if (p->reference_engine) y = foot_height(p, s->q);
+        drag_anchor(p, s, &t);  /* moves the anchor, not q: y holds */
     }
+    s->trig = t;
+    ++s->trig_age;
 }
 
 double lrt_plant_energy(const lrt_plant_params *p, const lrt_plant_state *s)
@@ -328,9 +385,10 @@ double lrt_plant_energy(const lrt_plant_params *p, const lrt_plant_state *s)
 double lrt_plant_com_velocity(const lrt_plant_params *p, const lrt_plant_state *s)
 {
     /* The first row of M times dq is the system's vertical momentum. */
-    double m[9];
-    lrt_mass_matrix(&p->leg, s->q, m);
-    return (m[0] * s->dq[0] + m[1] * s->dq[1] + m[2] * s->dq[2]) / m[0];
+    lrt_foot_force f;
+    double foot[2], com_velocity;
+    lrt_plant_tick_kinematics(p, s, &f, foot, &com_velocity);
+    return com_velocity;
 }
 
 int32_t lrt_plant_state_valid(const lrt_plant_state *s)
@@ -354,4 +412,6 @@ void lrt_plant_init(lrt_plant_state *s, double y_b, double dy_b, const double q_
     s->dq[2] = 0.0;
     s->in_contact = 0;
     s->anchor_x = 0.0;
+    lrt_leg_trig_eval(s->q, &s->trig);
+    s->trig_age = 0;
 }

@@ -26,6 +26,16 @@ enum {
     LRT_CONTACT_KELVIN_VOIGT_CLIPPED = 1
 };
 
+/* The integrators of Eq. (1): the same model and RK4 steps, two evaluations of them. */
+enum {
+    /* Each stage's sines and cosines from the step start's turned by the stage's angle increment,
+     * the solve by eliminating y_b (one division): within rounding of the fused engine, not its bits. */
+    LRT_ENGINE_FAST = 0,
+    /* Each stage's sines and cosines from libm, the solve by Cholesky: bit for bit the engine of
+     * the releases before the fast one (tests and benchmarks compare against it). */
+    LRT_ENGINE_FUSED = 1
+};
+
 typedef struct {
     lrt_leg_params leg;              /* the true lander (may differ from the controller's model) */
     double contact_stiffness;        /* k_i, N/m */
@@ -36,10 +46,7 @@ typedef struct {
     int32_t contact_law;             /* LRT_CONTACT_* */
     double tick_s;                   /* control period, s (torque held over it) */
     int32_t substeps;                /* RK4 steps per tick */
-    int32_t reference_engine;        /* 1: each RK4 stage through the core's model functions, one call
-                                        each (the engine before the fused evaluation: tests and
-                                        benchmarks compare); 0: the same expressions from one set of
-                                        sines and cosines per stage */
+    int32_t engine;                  /* LRT_ENGINE_* (docs/benchmarks.md, "The batch engine") */
 } lrt_plant_params;
 
 typedef struct {
@@ -47,7 +54,16 @@ typedef struct {
     double dq[3];                    /* m/s, rad/s, rad/s */
     int32_t in_contact;              /* the foot was in the ground at the last substep boundary */
     double anchor_x;                 /* m: rest point of the friction spring while in contact */
+    lrt_leg_trig trig;               /* the sines and cosines of q, set by lrt_plant_init and carried by
+                                        each advance (the fused engine: libm's of q, the same doubles as
+                                        computed anew; the fast engine: turned step by step, computed
+                                        anew from libm every LRT_PLANT_TRIG_RESYNC_TICKS advances) */
+    int32_t trig_age;                /* advances since trig was computed from libm */
 } lrt_plant_state;
+
+/* How often the fast engine's carried sines and cosines are computed anew from libm (advances):
+ * each step's turn adds about an ulp of drift; this bounds it. */
+#define LRT_PLANT_TRIG_RESYNC_TICKS 100
 
 /* Contact force on the foot at a state, f_ex = [f_imp, f_f] (N), and the foot's
  * penetration (m, > 0 in the ground). The friction spring uses the state's
@@ -55,10 +71,11 @@ typedef struct {
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
                              lrt_foot_force *f, double *penetration);
 
-/* The contact force of a state in contact, given its J^T and foot position (as
- * lrt_contact_jacobian_t and lrt_foot_position give them): for a caller that has them. */
-void lrt_plant_contact_force_at(const lrt_plant_params *p, const lrt_plant_state *s, const double jt[6],
-                                const double foot[2], lrt_foot_force *f);
+/* At a state, from its carried sines and cosines: the contact force (as lrt_plant_contact_force),
+ * the foot position [x_f, y_f] (m) and the CoM's vertical velocity (m/s, as lrt_plant_com_velocity):
+ * a tick's sensor truth and log row. */
+void lrt_plant_tick_kinematics(const lrt_plant_params *p, const lrt_plant_state *s, lrt_foot_force *f,
+                               double foot[2], double *com_velocity);
 
 /* Advance one tick of p->tick_s with the joint torques tau [N m] held. */
 void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const double tau[2]);
@@ -80,7 +97,8 @@ double lrt_plant_com_velocity(const lrt_plant_params *p, const lrt_plant_state *
 /* 1 if every coordinate and rate is finite and inside the bounds above, else 0. */
 int32_t lrt_plant_state_valid(const lrt_plant_state *s);
 
-/* Initialise a state at rest in the air: body at y_b with velocity dy_b, joints at q. */
+/* Initialise a state at rest in the air: body at y_b with velocity dy_b, joints at q. A state's q
+ * is set only here (its trig follows q). */
 void lrt_plant_init(lrt_plant_state *s, double y_b, double dy_b, const double q_joint[2]);
 
 #endif /* LRT_PLANT_H */

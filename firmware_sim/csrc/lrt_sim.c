@@ -236,26 +236,10 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
                      const double tau[2], uint32_t status, int32_t lifecycle, int32_t fault, double t,
                      double row[])
 {
-    double foot[2];
-    lrt_foot_position(&p->leg, s->q, 0.0, foot);
-    log_row_at(s, foot, lrt_plant_com_velocity(p, s), f, tau, status, lifecycle, fault, t, row);
-}
-
-/* At a tick's state, from one set of sines and cosines (lrt_model_terms): the contact force and
- * the foot position and CoM velocity of its log row, the same doubles as lrt_plant_contact_force,
- * lrt_foot_position and lrt_plant_com_velocity give. */
-static void tick_kinematics(const lrt_plant_params *p, const lrt_plant_state *s, lrt_foot_force *f,
-                            double foot[2], double *com_velocity)
-{
-    double m[9], c[3], jt[6];
-    lrt_model_terms(&p->leg, s->q, s->dq, m, c, jt, foot);
-    if (s->in_contact) {
-        lrt_plant_contact_force_at(p, s, jt, foot, f);
-    } else {
-        f->f_imp = 0.0;
-        f->f_f = 0.0;
-    }
-    *com_velocity = (m[0] * s->dq[0] + m[1] * s->dq[1] + m[2] * s->dq[2]) / m[0];
+    lrt_foot_force unused;
+    double foot[2], com_velocity;
+    lrt_plant_tick_kinematics(p, s, &unused, foot, &com_velocity);
+    log_row_at(s, foot, com_velocity, f, tau, status, lifecycle, fault, t, row);
 }
 
 /* The input kinds' components in a sample [q1 q2 dq1 dq2 f_imp f_f]: hip (q1, dq1), knee (q2, dq2),
@@ -350,17 +334,13 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
     for (k = 0; k < n_ticks; ++k) {
         double row_buf[LRT_LOG_COLUMNS];
         double *row = log != NULL ? log + k * LRT_LOG_COLUMNS : row_buf;
-        double truth[6], meas[6], pen, tau[2];
+        double truth[6], meas[6], tau[2];
         uint32_t status;
         lrt_foot_force f;
         const double t = (double)st->tick * cfg->plant.tick_s;
 
-        double foot[2] = {0.0, 0.0}, com_velocity = 0.0;
-        if (cfg->plant.reference_engine) {
-            lrt_plant_contact_force(&cfg->plant, ps, &f, &pen);
-        } else {
-            tick_kinematics(&cfg->plant, ps, &f, foot, &com_velocity);
-        }
+        double foot[2], com_velocity;
+        lrt_plant_tick_kinematics(&cfg->plant, ps, &f, foot, &com_velocity);
         truth[0] = ps->q[1];
         truth[1] = ps->q[2];
         truth[2] = ps->dq[1];
@@ -371,11 +351,7 @@ int64_t lrt_sim_run(const lrt_sim_config *cfg, lrt_sim_state *st, int64_t n_tick
 
         status = controller_tick(cfg, st, meas, tau);
 
-        if (cfg->plant.reference_engine) {
-            lrt_sim_log_row(&cfg->plant, ps, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
-        } else {
-            log_row_at(ps, foot, com_velocity, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
-        }
+        log_row_at(ps, foot, com_velocity, &f, tau, status, st->supervisor.lifecycle, st->supervisor.fault, t, row);
         {
             const int32_t liftoffs_before = st->metrics.liftoffs;
             lrt_sim_metrics_update(&st->metrics, cfg->settle_speed, row);
