@@ -363,7 +363,7 @@ void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const doub
         drag_anchor(p, s, &t);  /* moves the anchor, not q: y holds */
     }
     s->trig = t;
-    ++s->trig_age;
+    s->trig_age = p->engine == LRT_ENGINE_FUSED ? 0 : s->trig_age + 1;  /* the fused engine's is libm's */
 }
 
 double lrt_plant_energy(const lrt_plant_params *p, const lrt_plant_state *s)

@@ -58,7 +58,7 @@ typedef struct {
                                         each advance (the fused engine: libm's of q, the same doubles as
                                         computed anew; the fast engine: turned step by step, computed
                                         anew from libm every LRT_PLANT_TRIG_RESYNC_TICKS advances) */
-    int32_t trig_age;                /* advances since trig was computed from libm */
+    int32_t trig_age;                /* advances since trig was computed from libm (the fused engine: 0) */
 } lrt_plant_state;
 
 /* How often the fast engine's carried sines and cosines are computed anew from libm (advances):

@@ -63,3 +63,24 @@ def test_summaries_disagree_names_each_key_beyond_its_tolerance():
               "verdict": "bounce", "first_fault_time_s": 1.0}
     keys = [d.split(":")[0] for d in summaries_disagree(a, beyond)]
     assert keys == ["first_fault_time_s", "liftoffs", "max_foot_lift_m", "peak_tau_knee_nm", "verdict"]
+
+
+@pytest.mark.parametrize("fused", [False, True])
+def test_the_states_carried_sines_and_cosines_stay_libms(fused):
+    """lrt_plant_state.trig, carried from tick to tick: the fused engine's is libm's of q to the bit;
+    the fast engine's turned ones drift by ulps and are computed anew every LRT_PLANT_TRIG_RESYNC_TICKS."""
+    sweep = sw.load_sweep(CONFIGS / "sweeps" / "case_a_velocities.yaml")
+    run = LockstepRun(sw.landing_scenario(sweep, -0.9, sweep.gain_sets()[0]), fused_engine=fused)
+    worst = 0.0
+    while run.ticks < 3000:
+        run.run(37)
+        p = run._state.plant
+        q1, q2 = p.q[1], p.q[2]
+        t = p.trig
+        exact = [math.sin(q1), math.cos(q1), math.sin(q2), math.cos(q2), math.sin(q1 + q2), math.cos(q1 + q2)]
+        got = [t.s1, t.c1, t.s2, t.c2, t.s12, t.c12]
+        if fused:
+            assert got == exact
+        worst = max(worst, max(abs(a - b) for a, b in zip(got, exact)))
+        assert p.trig_age <= 100
+    assert worst < 1e-13
