@@ -169,6 +169,36 @@ class BusPlant:
         self._status_counter = 0
         self.tau: tuple[float, ...] = (0.0,) * (2 * self.legs)  # the torques applied at the last tick
         self.last_heard_ns: int | None = None            # the last TorqueCommand frame, valid or not
+        self._nav_codec = None  # init_navigation: a scheduled scenario's estimate
+
+    def init_navigation(self, sc) -> None:
+        """The navigation estimate, sent only where the scenario's controller reads one (a schedule)."""
+        self._nav_codec = self.protocol[NAV_FRAME] if sc.schedule is not None else None
+        self._nav_settings = sc.scenario.navigation
+        self._nav_sample: tuple[float, int] | None = None
+        self._nav_counter = 0
+
+    def true_descent_velocity(self) -> float:
+        """What the navigation estimate measures now (m/s): a subclass's."""
+        raise NotImplementedError
+
+    def publish_navigation(self) -> None:
+        """With a gain schedule: the navigation estimate, the true descent velocity x (1 + error),
+        sampled at release and every 100 ticks, sent delay_ticks later on every leg's bus, before that
+        tick's state frames (the in-process loops' rule, lrt_sim.c lrt_sim_nav_step)."""
+        if self._nav_codec is None:
+            return
+        k = self.report.ticks
+        nav = self._nav_settings
+        if k % NAVIGATION_PERIOD_TICKS == 0:
+            self._nav_sample = (self.true_descent_velocity() * (1.0 + nav.error_fraction), k)
+        if self._nav_sample is not None and k == self._nav_sample[1] + nav.delay_ticks:
+            codec = self._nav_codec
+            frame = codec.encode(codec.saturate((1.0, self._nav_sample[0])), self._nav_counter)
+            self._nav_counter = (self._nav_counter + 1) % e2e.COUNTER_MODULO
+            self._nav_sample = None
+            for bus in codec.buses[:self.legs]:
+                self.io.send_on(bus, codec.frame_id, frame)
 
     @property
     def timed_out(self) -> bool:
@@ -317,33 +347,17 @@ class PlantEmulator(BusPlant):
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
         self.log = allocate_log(sc)
         self.metrics = LandingMetrics(sc.scenario.verdict.settle_speed_mps)
-        # The navigation estimate, sent only where the scenario's controller reads one (a schedule).
-        self._nav_codec = protocol[NAV_FRAME] if sc.schedule is not None else None
-        self._nav_sample: tuple[float, int] | None = None
-        self._nav_counter = 0
+        self.init_navigation(sc)
 
-    def publish_navigation(self) -> None:
-        """With a gain schedule: the navigation estimate, the body's true velocity x (1 + error),
-        sampled at release and every 100 ticks, sent delay_ticks later, before that tick's state frames
-        (the in-process loop's rule, firmware_sim/csrc/lrt_sim.c)."""
-        k = self.report.ticks
-        nav = self.sc.scenario.navigation
-        if k % NAVIGATION_PERIOD_TICKS == 0:
-            self._nav_sample = (self.plant.dq[0] * (1.0 + nav.error_fraction), k)
-        if self._nav_sample is not None and k == self._nav_sample[1] + nav.delay_ticks:
-            codec = self._nav_codec
-            frame = codec.encode(codec.saturate((1.0, self._nav_sample[0])), self._nav_counter)
-            self._nav_counter = (self._nav_counter + 1) % e2e.COUNTER_MODULO
-            self._nav_sample = None
-            for bus in codec.buses[:self.legs]:
-                self.io.send_on(bus, codec.frame_id, frame)
+    def true_descent_velocity(self) -> float:
+        """The body's vertical velocity dy_b (m/s)."""
+        return self.plant.dq[0]
 
     def publish_state(self, lockstep: bool) -> None:
         """The sensor frames of the current tick, one alive counter for the three; a silent
         input's frame is left out (real time) or sent with a broken CRC (lockstep). With a gain
         schedule, the navigation estimate first when one is due."""
-        if self._nav_codec is not None:
-            self.publish_navigation()
+        self.publish_navigation()
         m = self.sensors.sample(self.plant.sensor_truth())
         send_state_frames(self.io, 0, self._codecs, m, self._counter,
                           [self.sensors.silent(i, self.report.ticks) for i in range(len(self._codecs))], lockstep)

@@ -74,14 +74,20 @@ def summary_text(landing: Landing) -> str:
         f"end                 body at {f('final_body_height_m', 'm')}, |dy_b| = {f('final_body_speed_mps', 'm/s')},"
         f" foot {'down' if s['final_foot_down'] else 'up'}",
     ]
-    sched = s.get("schedule")
-    if sched is not None:
-        latched = (f"band {sched['latched_band']} latched at {sched['latched_time_s']:.3f} s"
-                   if sched["latched_band"] is not None else "never latched")
-        lines.append(f"gain schedule       {sched['file']}: {latched}; band now {sched['band']}, "
-                     f"{sched['switches']} switch(es), {sched['refused']} request(s) refused, "
-                     f"{sched['out_of_table']} estimate(s) outside the table")
+    lines += schedule_lines(s)
     return "\n".join(lines)
+
+
+def schedule_lines(s: dict) -> list[str]:
+    """A scheduled landing's line of summary.txt (none without a schedule)."""
+    sched = s.get("schedule")
+    if sched is None:
+        return []
+    latched = (f"band {sched['latched_band']} latched at {sched['latched_time_s']:.3f} s"
+               if sched["latched_band"] is not None else "never latched")
+    return [f"gain schedule       {sched['file']}: {latched}; band now {sched['band']}, "
+            f"{sched['switches']} switch(es), {sched['refused']} request(s) refused, "
+            f"{sched['out_of_table']} estimate(s) outside the table"]
 
 
 # Every file a run's folder may hold (firmware_sim/run_folder.py): a simulation's, a plant emulator's.
@@ -170,6 +176,7 @@ def tripod_summary_text(landing: Landing) -> str:
         f"|v| = {f('final_com_speed_mps', 'm/s', '.3g')}, |omega| = {f('final_rate_radps', 'rad/s', '.3g')}, feet down "
         f"{s['final_feet_down']}",
     ]
+    lines += schedule_lines(s)
     if s["verdict"] != "soft" and s["not_soft_because"]:
         lines.append("not soft because    " + "; ".join(s["not_soft_because"]))
     return "\n".join(lines)

@@ -158,56 +158,91 @@ class SettleWindow(Schema):
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
 
 
-class RobustnessConfig(Schema):
-    """configs/robustness/*.yaml. Paths are relative to the robustness file."""
+class StudySettings(Schema):
+    """What every study file (a single leg's, a tripod's) sets beside its base scenario, candidates,
+    draws and distributions."""
 
     description: str = Field("", description="what the study is for")
-    scenario: str = Field(..., description="the base scenario (lander, ground, contact law, pose, sensors)")
-    candidates: dict[str, str] = Field(..., min_length=1, max_length=64,
-                                       description="gain sets to compare: name -> gains file, or a gain schedule "
-                                       "file (configs/schedules/: its gains picked from the navigation estimate)")
-    samples: int = quantity("1", "Monte Carlo draws; every candidate flies the same ones", default=2000, ge=1, le=10**6)
     seed: int = quantity("1", "seed of the draws (and of each draw's sensor noise)", default=0, ge=0, le=2**32 - 1)
-    uncertainty: Uncertainty = Field(default_factory=Uncertainty, description="the distributions")
-    settle_window: SettleWindow = Field(default_factory=SettleWindow, description="time to come to rest after touchdown")
-    release_gap_m: float = quantity("m", "released this far above contact", default=0.01, gt=0.0, le=100.0)
     fall_height_m: float = quantity("m", "H of the escape velocity sqrt(2 g H)", default=10.0, gt=0.0, le=1e7)
     settle_hold_s: float = quantity("s", "early verdict: settled this long ends a landing", default=2.0, gt=0.0, le=1e4)
     worst_cases: int = quantity("1", "failed landings listed per candidate", default=5, ge=0, le=1000)
 
     @model_validator(mode="after")
-    def _whole_delay(self) -> "RobustnessConfig":
+    def _whole_delay(self):
         d = self.uncertainty.delay_ticks
         if d is not None and not (d.family == "integer_uniform" or (d.family == "fixed" and d.value == int(d.value))):
             raise ValueError(f"uncertainty.delay_ticks: a delay is a whole number of ticks: integer_uniform, or fixed "
                              f"at a whole value (got {d.family}{' ' + format(d.value, 'g') if d.value is not None else ''})")
         return self
 
-    @field_validator("candidates")
+    @field_validator("candidates", check_fields=False)
     @classmethod
     def _names(cls, v: dict[str, str]) -> dict[str, str]:
-        bad = [k for k in v if not NAME.match(k)]
-        if bad:
-            raise ValueError(f"candidate name(s) {', '.join(map(repr, bad))}: a letter, then letters, digits or _ "
-                             "(at most 32)")
-        return v
+        return candidate_names(v)
+
+
+class RobustnessConfig(StudySettings):
+    """configs/robustness/*.yaml. Paths are relative to the robustness file."""
+
+    scenario: str = Field(..., description="the base scenario (lander, ground, contact law, pose, sensors)")
+    candidates: dict[str, str] = Field(..., min_length=1, max_length=64,
+                                       description="gain sets to compare: name -> gains file, or a gain schedule "
+                                       "file (configs/schedules/: its gains picked from the navigation estimate)")
+    samples: int = quantity("1", "Monte Carlo draws; every candidate flies the same ones", default=2000, ge=1, le=10**6)
+    uncertainty: Uncertainty = Field(default_factory=Uncertainty, description="the distributions")
+    settle_window: SettleWindow = Field(default_factory=SettleWindow, description="time to come to rest after touchdown")
+    release_gap_m: float = quantity("m", "released this far above contact", default=0.01, gt=0.0, le=100.0)
+
+
+def candidate_names(v: dict[str, str]) -> dict[str, str]:
+    """The candidates' names, each a letter, then letters, digits or _ (ValueError otherwise)."""
+    bad = [k for k in v if not NAME.match(k)]
+    if bad:
+        raise ValueError(f"candidate name(s) {', '.join(map(repr, bad))}: a letter, then letters, digits or _ "
+                         "(at most 32)")
+    return v
 
 
 @dataclass(frozen=True)
 class Study:
+    """A single leg's study (a tripod's: firmware_sim/tripod_robustness.py, the same draws and statistics)."""
+
     path: pathlib.Path
     config: RobustnessConfig
     base: LoadedScenario
     candidates: dict[str, config.GainsConfig | LoadedSchedule]   # a gain set, or a schedule
+    kind = "single_leg"
+    verdicts = ("soft", "bounce", "escape", "diverged", "no_touchdown")   # the table's, in its order
+    rise_key = "max_body_rebound_m"   # a row's rise after touchdown (m): how the worst cases are ordered
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """The uncertain quantities this kind of study can draw, in the draws' fixed column order."""
+        return tuple(type(self.config.uncertainty).model_fields)
+
+    def drawn(self) -> list[str]:
+        """The quantities this study draws (the others keep the base scenario's value)."""
+        return [k for k in self.parameters if getattr(self.config.uncertainty, k) is not None]
+
+    def nominal(self) -> dict[str, float]:
+        return nominal_values(self.base)
+
+    def release_gap(self) -> float:
+        """How far above contact (m) a landing is released."""
+        return self.config.release_gap_m
+
+    def check_size(self) -> None:
+        """ConfigError if the study is larger than its kind allows (a single leg's: never)."""
 
     @functools.cached_property
     def draws(self) -> dict[str, np.ndarray]:
         """Every drawn quantity: name -> samples values (the base's value where not drawn)."""
         c = self.config
-        u = np.random.default_rng(c.seed).random((c.samples, len(PARAMETERS)))
-        nominal = nominal_values(self.base)
+        u = np.random.default_rng(c.seed).random((c.samples, len(self.parameters)))
+        nominal = self.nominal()
         out = {}
-        for j, name in enumerate(PARAMETERS):
+        for j, name in enumerate(self.parameters):
             dist = getattr(c.uncertainty, name)
             out[name] = dist.draw(u[:, j]) if dist is not None else np.full(c.samples, nominal[name])
         return out
@@ -230,7 +265,7 @@ class Study:
 
     def with_draws(self, samples: int | None = None, seed: int | None = None) -> "Study":
         update = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
-        cfg = config.parse(RobustnessConfig, {**self.config.model_dump(), **update}, f"{self.path} (overridden)")
+        cfg = config.parse(type(self.config), {**self.config.model_dump(), **update}, f"{self.path} (overridden)")
         return dataclasses.replace(self, config=cfg)
 
 
@@ -262,43 +297,68 @@ def landing_scenario(study: Study, p: dict[str, float], gains: config.GainsConfi
     s = base.scenario
     source = source or f"{study.path} (a draw)"
     g = p["gravity_mps2"]
-    ground = config.parse(config.GroundConfig, {
-        "contact": {"stiffness_npm": p["ground_stiffness_npm"], "damping_nspm": p["ground_damping_nspm"]},
-        "friction": {"coefficient": p["friction_coefficient"], "stiffness_npm": p["friction_stiffness_npm"],
-                     "damping_nspm": p["friction_damping_nspm"]}}, source)
-    lander_data = base.lander.model_dump()
-    lander_data["torque_limits"] = {"hip_nm": p["hip_torque_limit_nm"], "knee_nm": p["knee_torque_limit_nm"]}
-    lander = config.parse(config.LanderConfig, lander_data, source)
+    ground, lander = drawn_ground(p, source), drawn_lander(base.lander, p, source)
     leg = base.true_leg()
     reach = (leg.hip_segment.length_m * math.cos(s.initial.hip_rad)
              + leg.knee_segment.length_m * math.cos(s.initial.hip_rad + s.initial.knee_rad))
-    v_td = p["descent_velocity_mps"]
-    v2 = v_td * v_td - 2.0 * g * c.release_gap_m
-    if v2 <= 0.0:
-        raise config.ConfigError(source, [f"descent_velocity_mps {v_td:g} m/s cannot be reached from "
-                                          f"{c.release_gap_m:g} m above contact under gravity {g:g} m/s^2"])
-    v_release = -math.sqrt(v2)
-    t_gap = (abs(v_td) - abs(v_release)) / g if g > 0 else c.release_gap_m / abs(v_td)
-    window = c.settle_window.seconds(g)
+    v_release, t_gap = release_velocity(p["descent_velocity_mps"], g, c.release_gap_m, source)
     data = s.model_dump()
-    data.update(gravity_mps2=g, duration_s=math.ceil((t_gap + window) / PERIOD_S) * PERIOD_S)
+    data.update(gravity_mps2=g, duration_s=math.ceil((t_gap + c.settle_window.seconds(g)) / PERIOD_S) * PERIOD_S)
     data["initial"] = {**data["initial"], "body_height_m": reach + c.release_gap_m, "descent_velocity_mps": v_release}
     data["plant"] = {"body_mass_scale": p["body_mass_scale"], "segment_mass_scale": p["segment_mass_scale"],
                      "inertia_scale": p["inertia_scale"]}
-    sensors = {k: p[k] for k in ("angle_resolution_rad", "rate_resolution_radps", "force_resolution_n", "normal_bias_n",
-                                 "friction_bias_n", "normal_noise_std_n", "friction_noise_std_n")}
-    data["sensors"] = {**data["sensors"], **sensors, "delay_ticks": int(round(p["delay_ticks"])), "seed": int(sensor_seed)}
+    drawn_settings(data, c, p, sensor_seed, schedule)
+    scenario = config.parse(type(s), data, source)
+    return checked(LoadedScenario(base.path, scenario, lander, gains, ground, schedule), source)
+
+
+SENSOR_KEYS = ("angle_resolution_rad", "rate_resolution_radps", "force_resolution_n", "normal_bias_n",
+               "friction_bias_n", "normal_noise_std_n", "friction_noise_std_n")
+
+
+def drawn_ground(p: dict[str, float], source: str) -> config.GroundConfig:
+    """The ground of a draw: its k_i, b_i, k_fr, b_fr and mu."""
+    return config.parse(config.GroundConfig, {
+        "contact": {"stiffness_npm": p["ground_stiffness_npm"], "damping_nspm": p["ground_damping_nspm"]},
+        "friction": {"coefficient": p["friction_coefficient"], "stiffness_npm": p["friction_stiffness_npm"],
+                     "damping_nspm": p["friction_damping_nspm"]}}, source)
+
+
+def drawn_lander(lander: config.LanderConfig, p: dict[str, float], source: str) -> config.LanderConfig:
+    """The lander file with a draw's torque limits (the actuators' capability)."""
+    data = lander.model_dump()
+    data["torque_limits"] = {"hip_nm": p["hip_torque_limit_nm"], "knee_nm": p["knee_torque_limit_nm"]}
+    return config.parse(config.LanderConfig, data, source)
+
+
+def release_velocity(v_td: float, g: float, gap: float, source: str) -> tuple[float, float]:
+    """The release velocity (m/s) that reaches v_td after falling gap metres under g, and the fall's
+    time (s); ConfigError if no release reaches it."""
+    v2 = v_td * v_td - 2.0 * g * gap
+    if v2 <= 0.0:
+        raise config.ConfigError(source, [f"descent_velocity_mps {v_td:g} m/s cannot be reached from "
+                                          f"{gap:g} m above contact under gravity {g:g} m/s^2"])
+    v_release = -math.sqrt(v2)
+    return v_release, (abs(v_td) - abs(v_release)) / g if g > 0 else gap / abs(v_td)
+
+
+def drawn_settings(data: dict, c, p: dict[str, float], sensor_seed: int, schedule: LoadedSchedule | None) -> None:
+    """Into a scenario's data (a single leg's or a tripod's): a draw's sensors and seed, the study's
+    escape height, the navigation error and the schedule flown."""
+    data["sensors"] = {**data["sensors"], **{k: p[k] for k in SENSOR_KEYS}, "delay_ticks": int(round(p["delay_ticks"])),
+                       "seed": int(sensor_seed)}
     data["verdict"] = {**data["verdict"], "fall_height_m": c.fall_height_m, "escape_velocity_mps": None}
     data["navigation"] = {**data["navigation"], "error_fraction": p["navigation_error_fraction"]}
     data["schedule"] = None if schedule is None else str(schedule.path)
-    scenario = config.parse(type(s), data, source)
-    return checked(LoadedScenario(base.path, scenario, lander, gains, ground, schedule), source)
 
 
 def load_study(path: str | pathlib.Path) -> Study:
     """A robustness file, its base scenario and candidates, validated: every distribution's ends are
     values the scenario accepts (ConfigError naming the uncertainty key, its value and the problem)."""
     path = pathlib.Path(path)
+    if names_top_level_key(path, "tripod_scenario"):
+        raise config.ConfigError(str(path), ["a tripod's study (it names tripod_scenario:), not a single leg's: "
+                                             "`lander-rt check tripod-robustness` checks it"])
     cfg = config.load(RobustnessConfig, path)
     base = load_named(path, "scenario", cfg.scenario, load_scenario)
     candidates = {name: load_named(path, f"candidates.{name}", f, load_candidate) for name, f in cfg.candidates.items()}
@@ -314,26 +374,24 @@ def load_candidate(path: pathlib.Path) -> config.GainsConfig | LoadedSchedule:
 
 def candidate_record(candidate: config.GainsConfig | LoadedSchedule) -> dict:
     """What decides a candidate's landings, for its landing key."""
-    if isinstance(candidate, LoadedSchedule):
-        return {"schedule": candidate.config.model_dump(exclude={"description"}),
-                "band_gains": [g.model_dump() for g in candidate.gains]}
-    return candidate.model_dump()
+    return candidate.record() if isinstance(candidate, LoadedSchedule) else candidate.model_dump()
 
 
-def check_supports(study: Study) -> None:
+def check_supports(study: Study, make=None) -> None:
     """Each distribution at each end of its support, the others at the base's value, must make a
-    landing the scenario accepts; the slowest descent must be reachable under the strongest gravity."""
+    landing the scenario accepts (``make``: the kind's landing_scenario, this module's by default); the
+    slowest descent must be reachable under the strongest gravity."""
     c = study.config
-    nominal = nominal_values(study.base)
+    make = make or landing_scenario
+    nominal = study.nominal()
     gains = next(iter(study.candidates.values()))
+    gap = study.release_gap()
     problems = []
-    for name in PARAMETERS:
+    for name in study.drawn():
         dist = getattr(c.uncertainty, name)
-        if dist is None:
-            continue
         for end, value in zip(("low", "high"), dist.support()):
             try:
-                landing_scenario(study, {**nominal, name: value}, gains, 0, f"uncertainty.{name}")
+                make(study, {**nominal, name: value}, gains, 0, f"uncertainty.{name}")
             except config.ConfigError as err:
                 detail = "; ".join(err.problems)
                 problems.append(f"uncertainty.{name}: {dist.family} reaches {value:g} (its {end} end), which the "
@@ -342,10 +400,10 @@ def check_supports(study: Study) -> None:
     v, g = c.uncertainty.descent_velocity_mps, c.uncertainty.gravity_mps2
     slowest = min(abs(x) for x in (v.support() if v else (nominal["descent_velocity_mps"],)))
     strongest = max(g.support()) if g else nominal["gravity_mps2"]
-    if not problems and slowest * slowest <= 2.0 * strongest * c.release_gap_m:
+    if not problems and slowest * slowest <= 2.0 * strongest * gap:
         problems.append(f"uncertainty.descent_velocity_mps: {-slowest:g} m/s cannot be the touchdown velocity of a "
-                        f"release {c.release_gap_m:g} m above contact under gravity {strongest:g} m/s^2; lower "
-                        "release_gap_m or the slowest velocity")
+                        f"release {gap:g} m above contact under gravity {strongest:g} m/s^2; lower "
+                        "the release's gap or the slowest velocity")
     if v is not None and max(v.support()) >= 0.0:
         problems.append(f"uncertainty.descent_velocity_mps: reaches {max(v.support()):g} m/s; a descent is negative")
     if problems:
@@ -374,15 +432,9 @@ def run_draw(study: Study, index: int, draw: int, candidate: str) -> dict:
                                        c.settle_hold_s))
     run.run(run.n_ticks)
     summary = run.summary()
-    sched = summary.get("schedule")
-    if sched is not None:  # the gains of the band latched at touchdown (NaN: never latched)
-        band = sched["latched_band"]
-        gains = cand.gains[band].model_dump() if band is not None else {k: math.nan for k in GAIN_KEYS}
-    else:
-        gains = cand.model_dump()
+    gains, band = flown_gains(cand, summary.get("schedule"))
     return {
-        "index": index, "draw": draw, "candidate": candidate, **p, **gains,
-        "gain_band": math.nan if sched is None or sched["latched_band"] is None else float(sched["latched_band"]),
+        "index": index, "draw": draw, "candidate": candidate, **p, **gains, "gain_band": band,
         "verdict": summary["verdict"], "soft": summary["verdict"] == "soft",
         "saturated": summary["saturated_ticks"] > 0,
         "touchdown_velocity_mps": summary["descent_velocity_mps"],
@@ -392,6 +444,23 @@ def run_draw(study: Study, index: int, draw: int, candidate: str) -> dict:
         "max_airborne_com_velocity_mps": summary["max_airborne_com_velocity_mps"],
         "escape_velocity_mps": summary["escape_velocity_mps"], "stop": run.stop, "simulated_s": run.ticks * PERIOD_S,
     }
+
+
+def flown_gains(candidate: config.GainsConfig | LoadedSchedule, schedule: dict | None) -> tuple[dict, float]:
+    """A row's gains and gain band: a gain set's own (band NaN), or the band a schedule latched at
+    touchdown and its gains (NaN: never latched); schedule: the landing summary's."""
+    if schedule is None:
+        return candidate.model_dump(), math.nan
+    band = schedule["latched_band"]
+    if band is None:
+        return {k: math.nan for k in GAIN_KEYS}, math.nan
+    return candidate.gains[band].model_dump(), float(band)
+
+
+def candidates_as_run(spec: dict) -> dict[str, config.GainsConfig | LoadedSchedule]:
+    """The extra candidates of as_run's JSON (parsed), loaded again in a worker."""
+    return {k: load_schedule(v["schedule"]) if "schedule" in v else config.GainsConfig(**v["gains"])
+            for k, v in spec["candidates"].items()}
 
 
 def landing_key(study: Study, draw: int, candidate: str) -> str:
@@ -409,13 +478,18 @@ def landing_key(study: Study, draw: int, candidate: str) -> str:
     return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=repr).encode()).hexdigest()[:20]
 
 
+def study_as_run(load, path: str, extra: str) -> Study:
+    """The study a worker flies: the file loaded (``load``: its kind's load_study), then as_run's
+    configuration and extra candidates."""
+    spec = json.loads(extra)
+    study = load(path)
+    study = dataclasses.replace(study, config=config.parse(type(study.config), spec["config"], f"{path} (as run)"))
+    return study.with_candidates(candidates_as_run(spec))
+
+
 @functools.lru_cache(maxsize=8)
 def _cached(path: str, extra: str) -> Study:
-    spec = json.loads(extra)
-    study = load_study(path)
-    study = dataclasses.replace(study, config=config.parse(RobustnessConfig, spec["config"], f"{path} (as run)"))
-    return study.with_candidates({k: load_schedule(v["schedule"]) if "schedule" in v else config.GainsConfig(**v["gains"])
-                                  for k, v in spec["candidates"].items()})
+    return study_as_run(load_study, path, extra)
 
 
 def run_chunk(path: str, points: list[tuple]) -> list[dict]:
@@ -429,30 +503,38 @@ def run_chunk(path: str, points: list[tuple]) -> list[dict]:
 
 
 def run_study(study: Study, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, report: gain_sweep.SweepProgress | None = None, finish=None) -> list[dict]:
+              progress: bool = True, report: gain_sweep.SweepProgress | None = None, finish=None, *,
+              key=None, columns: tuple[str, ...] = RESULT_COLUMNS, run=None, chunk_size: int = 8) -> list[dict]:
     """Fly every landing not yet in outdir's record under the same key, then write landings.csv (and
-    ``finish(rows)``) under the folder's lock: resumable and interruptible as ``sweep.fly`` says."""
-    base_candidates = set(study.config.candidates)
-    # The study as this process runs it (its draws' settings, overridden distributions, extra
-    # candidates), so that a worker that loads the file again flies the same landings.
-    extra = json.dumps({"config": study.config.model_dump(),
-                        "candidates": {k: {"schedule": str(g.path.resolve())} if isinstance(g, LoadedSchedule)
-                                       else {"gains": g.model_dump()} for k, g in study.candidates.items()
-                                       if k not in base_candidates}}, sort_keys=True)
+    ``finish(rows)``) under the folder's lock: resumable and interruptible as ``sweep.fly`` says.
+    key, columns, run, chunk_size: the kind's (a tripod's: firmware_sim/tripod_robustness.py)."""
+    study.check_size()
+    key = key or landing_key
+    extra = as_run(study)
     points = [(i, d, name, extra) for i, d, name in study.points()]
-    keys = [landing_key(study, d, name) for _, d, name, _ in points]
+    keys = [key(study, d, name) for _, d, name, _ in points]
 
     def table(known: dict[str, dict]) -> list[dict]:
         return [{**known[k], "index": i, "draw": d, "candidate": name} for (i, d, name, _), k in zip(points, keys)]
 
-    return gain_sweep.fly(outdir, str(study.path), points, keys, RESULT_COLUMNS, table, run=run_chunk,
+    return gain_sweep.fly(outdir, str(study.path), points, keys, columns, table, run=run or run_chunk,
                           workers=workers, scheduler=scheduler, progress=progress, report=report, finish=finish,
-                          chunk_size=8)
+                          chunk_size=chunk_size)
+
+
+def as_run(study: Study) -> str:
+    """The study as this process runs it (its draws' settings, overridden distributions, extra
+    candidates), as JSON: so that a worker that loads the file again flies the same landings."""
+    base_candidates = set(study.config.candidates)
+    return json.dumps({"config": study.config.model_dump(),
+                       "candidates": {k: {"schedule": str(g.path.resolve())} if isinstance(g, LoadedSchedule)
+                                      else {"gains": g.model_dump()} for k, g in study.candidates.items()
+                                      if k not in base_candidates}}, sort_keys=True)
 
 
 # ---------------------------------------------------------------------- the statistics
-VERDICT_ORDER = ("soft", "bounce", "escape", "diverged", "no_touchdown")
-SEVERITY = {"diverged": 0, "escape": 1, "bounce": 2, "no_touchdown": 3}
+VERDICT_ORDER = ("soft", "bounce", "escape", "tip_over", "diverged", "no_touchdown")   # every kind's
+SEVERITY = {"diverged": 0, "escape": 1, "tip_over": 2, "bounce": 3, "no_touchdown": 4}
 
 
 def wilson_interval(soft: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -481,11 +563,11 @@ def candidate_summary(study: Study, rows: list[dict]) -> dict:
     """P(soft) with its 95 % Wilson interval, the verdicts, saturation, torque statistics, worst cases."""
     n, soft = len(rows), sum(bool(r["soft"]) for r in rows)
     lo, hi = wilson_interval(soft, n)
-    counts = {v: sum(r["verdict"] == v for r in rows) for v in VERDICT_ORDER}
+    counts = {v: sum(r["verdict"] == v for r in rows) for v in study.verdicts}
     knee = np.array([r["peak_tau_knee_nm"] for r in rows]) if rows else np.zeros(1)
     hip = np.array([r["peak_tau_hip_nm"] for r in rows]) if rows else np.zeros(1)
     failed = [r for r in rows if not r["soft"]]
-    failed.sort(key=lambda r: (SEVERITY.get(r["verdict"], 9), -_finite(r["max_body_rebound_m"]),
+    failed.sort(key=lambda r: (SEVERITY.get(r["verdict"], 9), -_finite(r[study.rise_key]),
                                -_finite(r["max_foot_lift_m"]), r["draw"]))
     return {
         "landings": n, "soft": soft, "p_soft": soft / n if n else math.nan, "wilson_95": [lo, hi],
@@ -497,8 +579,8 @@ def candidate_summary(study: Study, rows: list[dict]) -> dict:
                             "max": float(np.max(hip))},
         "soft_rank_correlation": dict(list(influence(study, rows).items())[:5]),
         "worst_cases": [{"draw": int(r["draw"]), "verdict": r["verdict"],
-                         "max_body_rebound_m": r["max_body_rebound_m"], "max_foot_lift_m": r["max_foot_lift_m"],
-                         **{k: r[k] for k in PARAMETERS if getattr(study.config.uncertainty, k) is not None}}
+                         study.rise_key: r[study.rise_key], "max_foot_lift_m": r["max_foot_lift_m"],
+                         **{k: r[k] for k in study.drawn()}}
                         for r in failed[:study.config.worst_cases]],
     }
 
@@ -510,9 +592,7 @@ def influence(study: Study, rows: list[dict]) -> dict[str, float]:
 
     soft = np.array([bool(r["soft"]) for r in rows], float)
     out = {}
-    for k in PARAMETERS:
-        if getattr(study.config.uncertainty, k) is None:
-            continue
+    for k in study.drawn():
         x = np.array([r[k] for r in rows], float)
         rho = spearmanr(x, soft).statistic if len(rows) > 2 and np.ptp(x) > 0 and np.ptp(soft) > 0 else 0.0
         out[k] = float(rho) if rho == rho else 0.0
@@ -543,9 +623,8 @@ def study_summary(study: Study, rows: list[dict], wall_s: float) -> dict:
             pairs.append({"first": a, "second": b, **test})
     return {
         "study": str(study.path), "samples": study.config.samples, "seed": study.config.seed,
-        "uncertain": [k for k in PARAMETERS if getattr(study.config.uncertainty, k) is not None],
-        "families": {k: getattr(study.config.uncertainty, k).family for k in PARAMETERS
-                     if getattr(study.config.uncertainty, k) is not None},
+        "kind": study.kind, "uncertain": study.drawn(),
+        "families": {k: getattr(study.config.uncertainty, k).family for k in study.drawn()},
         "settle_window": study.config.settle_window.model_dump(),
         "candidates": {name: {"gains": candidate_record(study.candidates[name]),
                               **candidate_summary(study, groups[name])} for name in names},
@@ -555,12 +634,13 @@ def study_summary(study: Study, rows: list[dict], wall_s: float) -> dict:
 
 def summary_table(summary: dict) -> str:
     """The robustness table (Markdown): one row per candidate, then the pairwise tests."""
-    lines = ["| candidate | P(soft) | 95 % Wilson | soft | bounce | escape | diverged | no touchdown | saturated | "
-             "knee peak median / p95 (N m) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    verdicts = next(iter(summary["candidates"].values()))["verdicts"]   # the kind's, in order
+    lines = ["| candidate | P(soft) | 95 % Wilson | " + " | ".join(v.replace("_", " ") for v in verdicts)
+             + " | saturated | knee peak median / p95 (N m) |", "|---|---|---|" + "---|" * len(verdicts) + "---|---|"]
     for name, c in summary["candidates"].items():
         v = c["verdicts"]
         lines.append(f"| {name} | {c['p_soft']:.3f} | [{c['wilson_95'][0]:.3f}, {c['wilson_95'][1]:.3f}] | "
-                     f"{v['soft']} | {v['bounce']} | {v['escape']} | {v['diverged']} | {v['no_touchdown']} | "
+                     + " | ".join(str(v[k]) for k in verdicts) + " | "
                      f"{c['saturated']} | {c['peak_tau_knee_nm']['median']:.0f} / {c['peak_tau_knee_nm']['p95']:.0f} |")
     if summary["mcnemar"]:
         lines += ["", "| McNemar (paired draws) | only first soft | only second soft | p-value |", "|---|---|---|---|"]

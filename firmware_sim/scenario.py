@@ -130,6 +130,15 @@ class LoadedScenario:
         return self.with_overrides(duration_s=duration_s)
 
 
+def scenario_schedule(path: pathlib.Path, scenario) -> LoadedSchedule | None:
+    """A scenario's (a single leg's or a tripod's) gain schedule, loaded; its navigation: other than the
+    defaults without a schedule is refused (a dumped scenario's defaults pass)."""
+    if scenario.schedule is None and scenario.navigation != NavigationSettings():
+        raise config.ConfigError(str(path), ["navigation: read by a gain schedule only; name one with schedule: "
+                                             "(docs/schedule.md) or remove navigation:"])
+    return None if scenario.schedule is None else load_named(path, "schedule", scenario.schedule, load_schedule)
+
+
 def release_foot_height_m(sc: LoadedScenario) -> float:
     """y_f at release, Eq. (11): the foot's height above the ground (y = 0) before the fall."""
     from lander_rt.core import LegModel
@@ -185,10 +194,7 @@ def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
             "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
             "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])
     scenario = config.load(Scenario, path)
-    if scenario.schedule is None and scenario.navigation != NavigationSettings():  # (a dumped scenario's defaults pass)
-        raise config.ConfigError(str(path), ["navigation: read by a gain schedule only; name one with schedule: "
-                                             "(docs/schedule.md) or remove navigation:"])
-    schedule = None if scenario.schedule is None else load_named(path, "schedule", scenario.schedule, load_schedule)
+    schedule = scenario_schedule(path, scenario)
     return checked(LoadedScenario(path, scenario, load_named(path, "lander", scenario.lander, config.load_lander),
                                   load_named(path, "gains", scenario.gains, config.load_gains),
                                   load_named(path, "ground", scenario.ground, config.load_ground), schedule), str(path))

@@ -39,6 +39,28 @@ class EarlyVerdict:
     settle_hold_s: float        # settled this long ends the run
 
 
+def set_navigation(nav, lander, schedule, navigation) -> None:
+    """Fill an lrt_sim_navigation (a single leg's loop's or a tripod's) with a loaded gain schedule
+    and a scenario's navigation settings (error_fraction, delay_ticks)."""
+    data = GainScheduler(lander, schedule).struct_bytes()  # checked by the core
+    if len(data) != ffi.sizeof("lrt_gain_schedule"):
+        raise RuntimeError("lrt_gain_schedule differs between the core and the plant module")
+    ffi.memmove(ffi.addressof(nav, "schedule"), data, len(data))
+    nav.enabled = 1
+    nav.error_fraction = navigation.error_fraction
+    nav.delay_ticks = navigation.delay_ticks
+    nav.period_ticks = NAVIGATION_PERIOD_TICKS
+    nav.stale_ticks = NAVIGATION_STALE_TICKS
+    nav.resolution = NAVIGATION_RESOLUTION_MPS
+
+
+def navigation_summary(file: str, ns) -> dict:
+    """A run's schedule: the band at the latch and when, the band now, its counts (an lrt_sim_nav_state)."""
+    return {"file": file, "latched_band": int(ns.latched_band) if ns.latched_band >= 0 else None,
+            "latched_time_s": ns.latched_time, "band": int(ns.schedule.band), "refused": int(ns.schedule.refused),
+            "switches": int(ns.schedule.switches), "out_of_table": int(ns.schedule.out_of_table)}
+
+
 def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engine: bool = False):
     """The lrt_sim_config of a scenario: the true plant, the controller (the core's own
     struct, copied), the sensors and the loop settings. ``fused_engine``: the plant integrated by
@@ -59,17 +81,7 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engi
         raise RuntimeError("lrt_controller differs between the core and the plant module")
     ffi.memmove(ffi.addressof(cfg[0], "controller"), data, len(data))
     if sc.schedule is not None:
-        schedule = GainScheduler(sc.lander, sc.schedule).struct_bytes()  # checked by the core
-        if len(schedule) != ffi.sizeof("lrt_gain_schedule"):
-            raise RuntimeError("lrt_gain_schedule differs between the core and the plant module")
-        nav = cfg.navigation
-        ffi.memmove(ffi.addressof(nav, "schedule"), schedule, len(schedule))
-        nav.enabled = 1
-        nav.error_fraction = s.navigation.error_fraction
-        nav.delay_ticks = s.navigation.delay_ticks
-        nav.period_ticks = NAVIGATION_PERIOD_TICKS
-        nav.stale_ticks = NAVIGATION_STALE_TICKS
-        nav.resolution = NAVIGATION_RESOLUTION_MPS
+        set_navigation(cfg.navigation, sc.lander, sc.schedule, s.navigation)
     if early is not None:
         cfg.early_verdict = 1
         cfg.release_height = s.initial.body_height_m
@@ -124,18 +136,13 @@ class LockstepRun:
     @property
     def gain_band(self) -> int | None:
         """The schedule's band in use (None without a schedule)."""
-        return int(self._state.schedule.band) if self.scenario.schedule is not None else None
+        return int(self._state.nav.schedule.band) if self.scenario.schedule is not None else None
 
     def schedule_summary(self) -> dict | None:
         """The schedule's band at the latch and when, the band now, its counts (None without one)."""
         if self.scenario.schedule is None:
             return None
-        st = self._state
-        return {"file": self.scenario.scenario.schedule,
-                "latched_band": int(st.latched_band) if st.latched_band >= 0 else None,
-                "latched_time_s": st.latched_time, "band": int(st.schedule.band),
-                "refused": int(st.schedule.refused), "switches": int(st.schedule.switches),
-                "out_of_table": int(st.schedule.out_of_table)}
+        return navigation_summary(self.scenario.scenario.schedule, self._state.nav)
 
     def summary(self) -> dict:
         out = summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)

@@ -25,9 +25,18 @@ def robustness_kind():
 
 
 def _uncertain(study):
-    from firmware_sim.robustness import PARAMETERS
+    return study.drawn()
 
-    return [k for k in PARAMETERS if getattr(study.config.uncertainty, k) is not None]
+
+def tripod_robustness_kind():
+    """``lander-rt check tripod-robustness`` / ``schema tripod-robustness``: a tripod's study and its files."""
+    from firmware_sim.tripod_robustness import TRIPOD_MAX_LANDINGS, TripodRobustnessConfig, load_study
+    from lander_rt.config import ConfigKind
+
+    return ConfigKind(TripodRobustnessConfig, load_study, lambda st: f"{len(st.candidates)} gain sets x "
+                      f"{st.config.samples} draws of {len(st.drawn())} uncertain quantities = "
+                      f"{st.config.samples * len(st.candidates)} tripod landings (a tripod study: at most "
+                      f"{TRIPOD_MAX_LANDINGS})")
 
 
 def _gains_option(text: str) -> tuple[str, pathlib.Path]:
@@ -51,7 +60,8 @@ def add_engine_arguments(p) -> None:
 def register_robustness(sub) -> None:
     p = sub.add_parser("robustness", help="P(soft) of gain sets under uncertainty (Monte Carlo, common random "
                        "numbers, Wilson intervals, McNemar's test)")
-    p.add_argument("study", type=pathlib.Path, help="a robustness YAML file (configs/robustness/*.yaml)")
+    p.add_argument("study", type=pathlib.Path, help="a robustness YAML file (configs/robustness/*.yaml; one that "
+                   "names tripod_scenario: is a tripod's study)")
     p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/robustness/NAME)")
     p.add_argument("--gains", type=_gains_option, action="append", default=[], metavar="NAME=GAINS.yaml",
                    help="another candidate (repeatable): a gains file (e.g. an optimised set) or a gain schedule, "
@@ -66,8 +76,10 @@ def register_robustness(sub) -> None:
 def load_study_with(args: argparse.Namespace):
     """The study of args.study with --samples, --seed and --gains applied (CommandError on a clash)."""
     from firmware_sim import robustness as rb
+    from firmware_sim import tripod_robustness as trb
 
-    study = rb.load_study(args.study)
+    kind = trb if trb.is_tripod_study(args.study) else rb
+    study = kind.load_study(args.study)
     if args.seed is not None and not 0 <= args.seed <= 2**32 - 1:
         raise CommandError(f"--seed {args.seed}: allowed 0 to {2**32 - 1}")
     study = study.with_draws(args.samples, args.seed)
@@ -79,7 +91,9 @@ def load_study_with(args: argparse.Namespace):
         if not path.exists():
             raise CommandError(f"--gains {name}={path}: no such file")
         extra[name] = rb.load_candidate(path)
-    return study.with_candidates(extra)
+    study = study.with_candidates(extra)
+    study.check_size()
+    return study
 
 
 def resume_command(args: argparse.Namespace, outdir: pathlib.Path, command: str, positional: pathlib.Path) -> str:
@@ -95,13 +109,16 @@ def resume_command(args: argparse.Namespace, outdir: pathlib.Path, command: str,
 def cmd_robustness(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
     from firmware_sim import robustness as rb
+    from firmware_sim import tripod_robustness as trb
     from firmware_sim.robustness_figures import write_robustness_figures
 
     study = load_study_with(args)
+    kind = trb if study.kind == "tripod" else rb
     outdir = args.output if args.output is not None else pathlib.Path("out") / "robustness" / study.path.stem
     say(f"robustness {study.path.name}: {len(study.candidates)} gain sets ({', '.join(study.candidates)}) x "
-        f"{study.config.samples} draws (seed {study.config.seed}) = {len(study.points())} landings -> {outdir}")
-    rows, written = fly_table(args, outdir, lambda done, finish: rb.run_study(
+        f"{study.config.samples} draws (seed {study.config.seed}) = {len(study.points())} "
+        f"{'tripod ' if study.kind == 'tripod' else ''}landings -> {outdir}")
+    rows, written = fly_table(args, outdir, lambda done, finish: kind.run_study(
         study, outdir, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress, report=done,
         finish=finish), lambda rows, wall_s: rb.study_summary(study, rows, wall_s),
         lambda rows, summary: write_robustness_figures(summary, rows, outdir), ["robustness.png"],

@@ -5,7 +5,8 @@ missing one holds that leg's last valid command for at most the stale budget, th
 torque: the single leg's rule, leg by leg) -> the tripod plant advances -> each leg's sensors
 -> HipState, KneeState, FootForce on that leg's bus (one alive counter per tick); every
 IMU_EVERY_TICKS ticks the body's ImuAttitude and ImuRate on the buses lander.dbc puts them on
-(bus 0); PlantStatus every 100 ms on every bus. The drivers are the single leg's
+(bus 0); PlantStatus every 100 ms on every bus; with a gain schedule, NavEstimate (the whole CoM's
+vertical velocity) at 10 Hz on every bus, as the in-process loop samples it. The drivers are the single leg's
 (firmware_sim/emulator.py, ``BusPlant``):
 
 - lockstep: the plant publishes its first tick once the node says it is here (ControllerStatus
@@ -62,6 +63,11 @@ class TripodPlantEmulator(BusPlant):
         # The controller's lifecycle as heard: [lander, leg 0 lifecycle, leg 0 fault, ... leg 2 fault].
         self.heard_lifecycle = [int(Lifecycle.INACTIVE)] + [int(Lifecycle.INACTIVE), int(Fault.NONE)] * LEGS
         self._heard_pending: list[tuple[int, int] | None] = [None] * LEGS
+        self.init_navigation(sc)
+
+    def true_descent_velocity(self) -> float:
+        """The whole CoM's vertical velocity (m/s), as the in-process loop's estimate."""
+        return self.run.descent_velocity_mps()
 
     def heard(self, frame, bus: int) -> None:
         """A ControllerStatus on a leg's bus (the lander's lifecycle, that leg's fault), kept until the
@@ -88,6 +94,7 @@ class TripodPlantEmulator(BusPlant):
 
     def publish_state(self, lockstep: bool) -> None:
         k = self.report.ticks
+        self.publish_navigation()  # a scheduled scenario's, before the state frames
         for leg, m in enumerate(self.run.sense()):
             silent = [k >= self._silent_from[leg][i] for i in range(len(INPUTS))]
             send_state_frames(self.io, leg, self._codecs, m, self._counter, silent, lockstep)

@@ -26,6 +26,7 @@ import numpy as np
 from firmware_sim.landing import Landing, allocate_series
 from firmware_sim.plant import ffi, lib
 from firmware_sim.sensors import sensor_struct_values
+from firmware_sim.simulate import navigation_summary, set_navigation
 from firmware_sim.tripod import LEGS, TripodPlant
 from firmware_sim.tripod_scenario import LoadedTripodScenario
 from lander_rt import config
@@ -124,6 +125,8 @@ def sim_config(sc: LoadedTripodScenario, model, release_com_height: float, early
     if len(data) != ffi.sizeof("lrt_controller"):
         raise RuntimeError("lrt_controller differs between the core and the plant module")
     ffi.memmove(ffi.addressof(cfg[0], "controller"), data, len(data))
+    if sc.schedule is not None:
+        set_navigation(cfg.navigation, sc.lander, sc.schedule, s.navigation)
     if early is not None:
         cfg.early_verdict = 1
         cfg.settle_hold_s = early.settle_hold_s
@@ -199,9 +202,24 @@ class TripodRun:
     def metrics(self) -> dict:
         return metrics_dict(self._state.metrics)
 
+    @property
+    def gain_band(self) -> int | None:
+        """The schedule's band in use (None without a schedule)."""
+        return int(self._state.nav.schedule.band) if self.scenario.schedule is not None else None
+
+    def descent_velocity_mps(self) -> float:
+        """The whole CoM's vertical velocity now (m/s): what the navigation estimate measures."""
+        com, com_v = ffi.new("double[3]"), ffi.new("double[3]")
+        lib.lrt_tripod_com(ffi.addressof(self._cfg[0], "plant"), ffi.addressof(self._state[0], "plant"), com, com_v)
+        return com_v[1]
+
     def summary(self) -> dict:
-        return summarize(self.scenario, self.metrics(), self.last_row(), self.policy, self.release["position"][1],
-                         self.release_com_height_m, self.diverged_at_s)
+        out = summarize(self.scenario, self.metrics(), self.last_row(), self.policy, self.release["position"][1],
+                        self.release_com_height_m, self.diverged_at_s)
+        if self.scenario.schedule is not None:  # the schedule's bands give the gains, not the gains file
+            out["schedule"] = navigation_summary(self.scenario.scenario.schedule, self._state.nav)
+            out["gains"] = f"the schedule {self.scenario.scenario.schedule} (bands' gains; {out['gains']} unused)"
+        return out
 
 
 def metrics_dict(m) -> dict:

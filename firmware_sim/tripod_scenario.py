@@ -21,11 +21,12 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from firmware_sim.plant import DEFAULT_SUBSTEPS
-from firmware_sim.scenario import load_named, names_top_level_key
+from firmware_sim.scenario import NavigationSettings, load_named, names_top_level_key, scenario_schedule
 from firmware_sim.sensors import SensorSettings
 from firmware_sim.tripod import LEGS, FootGround, TripodConfig, TripodModel, load_tripod, quaternion_about
 from lander_rt import config
 from lander_rt.config import Schema, quantity
+from lander_rt.schedule import LoadedSchedule
 
 # Tilt toward leg 0 (its foot lowest) or toward the gap between legs 1 and 2 (theirs lowest):
 # a rotation about the world's z axis, through the CoM (leg 0's hip lies on the body's +x).
@@ -140,6 +141,12 @@ class TripodScenario(Schema):
                                           min_length=LEGS, max_length=LEGS,
                                           description="a list of 3: leg 0's, 1's and 2's own settings")
     verdict: TripodVerdictSettings = Field(default_factory=TripodVerdictSettings, description="verdict thresholds")
+    schedule: str | None = Field(None, description="a gain schedule file (configs/schedules/): one lander-wide "
+                                 "selection from the navigation estimate, latched at the first foot's contact "
+                                 "(docs/schedule.md); default: none, the gains file's on every leg")
+    navigation: NavigationSettings = Field(default_factory=NavigationSettings,
+                                           description="the navigation estimate of the whole CoM's vertical velocity "
+                                           "(read by a schedule only)")
 
     @model_validator(mode="after")
     def _legs_sensors_valid(self) -> "TripodScenario":
@@ -168,6 +175,7 @@ class LoadedTripodScenario:
     ground: config.GroundConfig
     tripod: TripodConfig
     foot_grounds: tuple[config.GroundConfig, config.GroundConfig, config.GroundConfig]
+    schedule: LoadedSchedule | None = None   # scenario.schedule's, loaded
 
     @property
     def name(self) -> str:
@@ -235,7 +243,7 @@ def load_tripod_scenario(path: str | pathlib.Path) -> LoadedTripodScenario:
                  for k, f in enumerate(s.feet))
     sc = LoadedTripodScenario(path, s, load_named(path, "lander", s.lander, config.load_lander),
                               load_named(path, "gains", s.gains, config.load_gains), ground,
-                              load_named(path, "tripod", s.tripod, load_tripod), feet)
+                              load_named(path, "tripod", s.tripod, load_tripod), feet, scenario_schedule(path, s))
     sc.model()  # the inertias' triangle inequalities, with the lander's I_i
     return checked(sc)
 

@@ -143,7 +143,7 @@ def point_scenario(env: Envelope, x: float, y: float) -> LoadedTripodScenario:
     from firmware_sim.tripod_scenario import checked
 
     return checked(LoadedTripodScenario(base.path, scenario, base.lander, base.gains, base.ground, base.tripod,
-                                        base.foot_grounds))
+                                        base.foot_grounds, base.schedule))
 
 
 def landing_key(env: Envelope, x: float, y: float) -> str:
@@ -154,6 +154,7 @@ def landing_key(env: Envelope, x: float, y: float) -> str:
         "scenario": sc.scenario.model_dump(exclude={"description", "lander", "gains", "ground", "tripod"}),
         "lander": sc.lander.model_dump(), "gains": sc.gains.model_dump(), "ground": sc.ground.model_dump(),
         "feet": [g.model_dump() for g in sc.foot_grounds], "tripod": sc.tripod.model_dump(),
+        "schedule": None if sc.schedule is None else sc.schedule.record(),
         "point": [c.x.key, x, c.y.key, y], "early": c.settle_hold_s if c.early_verdict else None,
         "engine": [ENGINE_VERSION, gain_sweep._package_version()],
     }

@@ -32,6 +32,12 @@ class LoadedSchedule:
         b = self.config.bands
         return [b[0].from_mps] + [x.to_mps for x in b]
 
+    def record(self) -> dict:
+        """What decides the landings it flies (a study's or a sweep's landing key): its settings and
+        every band's gains."""
+        return {"schedule": self.config.model_dump(exclude={"description"}),
+                "band_gains": [g.model_dump() for g in self.gains]}
+
     @property
     def reselect_airborne_ticks(self) -> int:
         return max(1, int(math.ceil(self.config.reselect_airborne_s / PERIOD_S - 1e-9)))

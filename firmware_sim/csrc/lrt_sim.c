@@ -101,16 +101,8 @@ void lrt_sim_init(const lrt_sim_config *cfg, lrt_sim_state *st, double y_b, doub
     for (i = 0; i < 6; ++i) st->held[i] = 0.0;
     for (i = 0; i < LRT_INPUT_KINDS; ++i) st->last_valid[i] = -1;
     st->active = cfg->controller;
-    if (cfg->navigation.enabled) {
-        lrt_schedule_init(&cfg->navigation.schedule, &st->schedule);
-        st->active.gains = cfg->navigation.schedule.gains[st->schedule.band];
-    }
-    st->nav_sampled = 0.0;
-    st->nav_sampled_tick = -1;
-    st->nav_estimate = 0.0;
-    st->nav_accepted_tick = -1;
-    st->latched_band = -1;
-    st->latched_time = NAN;
+    lrt_sim_nav_init(&cfg->navigation, &st->nav);
+    if (cfg->navigation.enabled) st->active.gains = cfg->navigation.schedule.gains[st->nav.schedule.band];
     st->tick = 0;
     st->stop_reason = LRT_STOP_NONE;
     st->predicted_rise = NAN;
@@ -279,44 +271,61 @@ void lrt_sim_leg_inputs(const lrt_controller *ctl, const lrt_sensor_params *sp, 
     in->q[1] = held[1];
 }
 
-/* The controller's tick as the node runs it: the held inputs and the law (lrt_sim_leg_inputs),
- * then the supervisor. Writes the command (quantized) and returns the law's status while it is
- * commanded. */
-/* The navigation estimate of this tick (sampled from the true dy_b) and the schedule's step on
- * the sensed normal force: the gains of st->active for this tick's law. */
-static void schedule_tick(const lrt_sim_config *cfg, lrt_sim_state *st, const double meas[6])
+void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns)
 {
-    const lrt_sim_navigation *nav = &cfg->navigation;
-    lrt_nav_estimate est;
-    const int32_t force_silent = st->tick >= cfg->sensors.silent_from_tick[LRT_INPUT_FOOT_FORCE];
-    const double f_normal = force_silent ? st->held[4] : meas[4];
-    if (st->tick % nav->period_ticks == 0) {
-        st->nav_sampled = lrt_quantize(st->plant.dq[0] * (1.0 + nav->error_fraction), nav->resolution);
-        st->nav_sampled_tick = st->tick;
+    if (nav->enabled) {
+        lrt_schedule_init(&nav->schedule, &ns->schedule);
+    } else {
+        ns->schedule.band = 0;
     }
-    est.fresh = 0;
-    if (st->nav_sampled_tick >= 0 && st->tick == st->nav_sampled_tick + nav->delay_ticks) {
-        st->nav_estimate = st->nav_sampled;
-        st->nav_accepted_tick = st->tick;
-        st->nav_sampled_tick = -1;
-        est.fresh = 1;
-    }
-    est.valid = st->nav_accepted_tick >= 0 && st->tick - st->nav_accepted_tick <= nav->stale_ticks;
-    est.descent_velocity = st->nav_estimate;
-    lrt_schedule_step(&nav->schedule, &st->schedule, f_normal, &est);
-    st->active.gains = nav->schedule.gains[st->schedule.band];
-    if (st->schedule.latched && st->latched_band < 0) {
-        st->latched_band = st->schedule.band;
-        st->latched_time = (double)st->tick * cfg->plant.tick_s;
-    }
+    ns->sampled = 0.0;
+    ns->sampled_tick = -1;
+    ns->estimate = 0.0;
+    ns->accepted_tick = -1;
+    ns->latched_band = -1;
+    ns->latched_time = NAN;
 }
 
+int32_t lrt_sim_nav_step(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns, int64_t tick, double tick_s,
+                         double true_velocity, double f_normal)
+{
+    lrt_nav_estimate est;
+    if (tick % nav->period_ticks == 0) {
+        ns->sampled = lrt_quantize(true_velocity * (1.0 + nav->error_fraction), nav->resolution);
+        ns->sampled_tick = tick;
+    }
+    est.fresh = 0;
+    if (ns->sampled_tick >= 0 && tick == ns->sampled_tick + nav->delay_ticks) {
+        ns->estimate = ns->sampled;
+        ns->accepted_tick = tick;
+        ns->sampled_tick = -1;
+        est.fresh = 1;
+    }
+    est.valid = ns->accepted_tick >= 0 && tick - ns->accepted_tick <= nav->stale_ticks;
+    est.descent_velocity = ns->estimate;
+    lrt_schedule_step(&nav->schedule, &ns->schedule, f_normal, &est);
+    if (ns->schedule.latched && ns->latched_band < 0) {
+        ns->latched_band = ns->schedule.band;
+        ns->latched_time = (double)tick * tick_s;
+    }
+    return ns->schedule.band;
+}
+
+/* The controller's tick as the node runs it: the gain schedule's step (navigation.enabled, on the
+ * sensed normal force: the held one while the force sensor is silent), the held inputs and the law
+ * (lrt_sim_leg_inputs), then the supervisor. Writes the command (quantized) and returns the law's
+ * status while it is commanded. */
 static uint32_t controller_tick(const lrt_sim_config *cfg, lrt_sim_state *st, const double meas[6],
                                 double tau[2])
 {
     lrt_supervisor_input in;
     double tau_law[2], tau_out[2];
-    if (cfg->navigation.enabled) schedule_tick(cfg, st, meas);
+    if (cfg->navigation.enabled) {
+        const int32_t force_silent = st->tick >= cfg->sensors.silent_from_tick[LRT_INPUT_FOOT_FORCE];
+        const int32_t band = lrt_sim_nav_step(&cfg->navigation, &st->nav, st->tick, cfg->plant.tick_s, st->plant.dq[0],
+                                              force_silent ? st->held[4] : meas[4]);
+        st->active.gains = cfg->navigation.schedule.gains[band];
+    }
     lrt_sim_leg_inputs(&st->active, &cfg->sensors, st->tick, meas, st->held, st->last_valid, &in, tau_law);
     in.peer_alive = 1;
     in.requests = st->tick == cfg->arm_tick ? LRT_REQUEST_ARM : 0u;

@@ -94,6 +94,27 @@ typedef struct {
     double resolution;              /* m/s: the estimate as the controller decodes it (the DBC's 1 mm/s) */
 } lrt_sim_navigation;
 
+/* The navigation side of a run: the estimate sampled and accepted, the schedule's selector and
+ * latch, the band at the latch. The single leg's loop and the tripod's share it. */
+typedef struct {
+    lrt_schedule_state schedule;    /* the selector and latch */
+    double sampled;                 /* m/s: the estimate sampled, not yet accepted */
+    int64_t sampled_tick;           /* -1: none pending */
+    double estimate;                /* m/s: the estimate accepted */
+    int64_t accepted_tick;          /* -1: none yet */
+    int32_t latched_band;           /* the band at the latch (-1: not latched yet) */
+    double latched_time;            /* s: when (NaN: not yet) */
+} lrt_sim_nav_state;
+
+void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns);
+
+/* One tick of the navigation side at tick (of tick_s seconds): the estimate sampled from the true
+ * descent velocity (m/s, the body's, negative down) every period_ticks and accepted delay_ticks
+ * later, then the schedule stepped on the sensed normal force f_normal (N; a tripod's: the largest
+ * of its legs'). Returns the band whose gains fly this tick. */
+int32_t lrt_sim_nav_step(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns, int64_t tick, double tick_s,
+                         double true_velocity, double f_normal);
+
 typedef struct {
     lrt_plant_params plant;
     lrt_controller controller;
@@ -159,13 +180,7 @@ typedef struct {
     int64_t last_valid[LRT_INPUT_KINDS]; /* tick of each input's last valid sample; -1: none yet */
     lrt_sim_metrics metrics;
     lrt_controller active;          /* the controller with the gains in use this tick */
-    lrt_schedule_state schedule;    /* the selector and latch (navigation.enabled) */
-    double nav_sampled;             /* m/s: the estimate sampled, not yet accepted */
-    int64_t nav_sampled_tick;       /* -1: none pending */
-    double nav_estimate;            /* m/s: the estimate accepted */
-    int64_t nav_accepted_tick;      /* -1: none yet */
-    int32_t latched_band;           /* the band at the latch (-1: not latched yet) */
-    double latched_time;            /* s: when (NaN: not yet) */
+    lrt_sim_nav_state nav;          /* the estimate and the schedule (navigation.enabled) */
     int64_t tick;
     int32_t stop_reason;            /* LRT_STOP_*: an early verdict or a divergence ended the run */
     double predicted_rise;          /* m: v_cm^2 / 2g at the latest liftoff (the CoM's ballistic rise) */

@@ -184,6 +184,9 @@ void lrt_tripod_sim_init(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state 
     }
     lrt_tripod_lifecycle_init(&st->lifecycle, 0);
     lrt_tripod_metrics_reset(&st->metrics);
+    st->active = cfg->controller;
+    lrt_sim_nav_init(&cfg->navigation, &st->nav);
+    if (cfg->navigation.enabled) st->active.gains = cfg->navigation.schedule.gains[st->nav.schedule.band];
     for (k = 0; k < LRT_TRIPOD_LOG_COLUMNS; ++k) st->last_row[k] = NAN;
     st->tick = 0;
     st->stop_reason = LRT_STOP_NONE;
@@ -256,26 +259,43 @@ static void log_row(const lrt_tripod_sim_config *cfg, const lrt_tripod_sim_state
     }
 }
 
-/* The controller's tick over three legs: each leg's held inputs and law, the lander's lifecycle,
- * the commands quantized; status[i]: leg i's law status while its torque is commanded. */
+/* The controller's tick over three legs: each leg's sensors sampled; the gain schedule's step
+ * (navigation.enabled: one lander-wide selection on the largest sensed normal force, the held one
+ * of a leg whose force sensor is silent, as the node selects; the estimate of the whole CoM's
+ * vertical velocity);
+ * each leg's held inputs and law; the lander's lifecycle; the commands quantized. status[i]: leg
+ * i's law status while its torque is commanded. */
 static void controller_tick(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st, const lrt_tripod_foot feet[3],
                             double tau[6], uint32_t status[3])
 {
     lrt_supervisor_input in[LRT_TRIPOD_LEGS];
-    double tau_law[6], tau_out[6];
+    double tau_law[6], tau_out[6], meas[LRT_TRIPOD_LEGS][6];
     int i;
     for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
         const lrt_tripod_state *s = &st->plant;
         const double truth[6] = {s->q[2 * i], s->q[2 * i + 1], s->dq[2 * i], s->dq[2 * i + 1],
                                  feet[i].leg_frame_force[1], feet[i].leg_frame_force[0]};
-        double meas[6];
-        lrt_sensors_sample(&cfg->sensors[i], &st->sensors[i], truth, meas);
-        lrt_sim_leg_inputs(&cfg->controller, &cfg->sensors[i], st->tick, meas, st->held[i], st->last_valid[i], &in[i],
+        lrt_sensors_sample(&cfg->sensors[i], &st->sensors[i], truth, meas[i]);
+    }
+    if (cfg->navigation.enabled) {
+        double f_normal = -INFINITY, com[3], com_v[3];
+        int32_t band;
+        for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
+            const int32_t silent = st->tick >= cfg->sensors[i].silent_from_tick[LRT_INPUT_FOOT_FORCE];
+            const double f = silent ? st->held[i][4] : meas[i][4];
+            if (f > f_normal) f_normal = f;
+        }
+        lrt_tripod_com(&cfg->plant, &st->plant, com, com_v);  /* the lander's descent: its whole CoM's */
+        band = lrt_sim_nav_step(&cfg->navigation, &st->nav, st->tick, cfg->plant.tick_s, com_v[1], f_normal);
+        st->active.gains = cfg->navigation.schedule.gains[band];
+    }
+    for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
+        lrt_sim_leg_inputs(&st->active, &cfg->sensors[i], st->tick, meas[i], st->held[i], st->last_valid[i], &in[i],
                            &tau_law[2 * i]);
         in[i].peer_alive = 1;
         in[i].requests = 0u;
     }
-    lrt_tripod_lifecycle_step(&cfg->lifecycle, &cfg->supervisor, &cfg->controller, &st->lifecycle, in,
+    lrt_tripod_lifecycle_step(&cfg->lifecycle, &cfg->supervisor, &st->active, &st->lifecycle, in,
                               st->tick == cfg->arm_tick ? (uint32_t)LRT_REQUEST_ARM : 0u, tau_law, tau_out);
     for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
         const int commanded = st->lifecycle.leg[i].lifecycle == LRT_LIFECYCLE_ACTIVE && !st->lifecycle.all_latched;

@@ -84,6 +84,9 @@ enum { LRT_TRIPOD_STOP_TIP_OVER = 5 };  /* beside lrt_sim.h's LRT_STOP_* */
 typedef struct {
     lrt_tripod_params plant;
     lrt_controller controller;          /* every leg's: the single-leg model and gains */
+    lrt_sim_navigation navigation;      /* a gain schedule (lrt_sim.h): one lander-wide selection, on the
+                                           largest sensed normal force of the legs; the estimate is of the
+                                           whole CoM's vertical velocity */
     lrt_supervisor_config supervisor;   /* every leg's */
     lrt_tripod_lifecycle_config lifecycle;
     lrt_sensor_params sensors[LRT_TRIPOD_LEGS];
@@ -154,6 +157,8 @@ typedef struct {
     double held[LRT_TRIPOD_LEGS][6];    /* each leg's last valid sample of each input */
     int64_t last_valid[LRT_TRIPOD_LEGS][LRT_INPUT_KINDS]; /* tick of the last valid sample; -1: none */
     lrt_tripod_metrics metrics;
+    lrt_controller active;              /* every leg's controller with the gains in use this tick */
+    lrt_sim_nav_state nav;              /* the estimate and the schedule (navigation.enabled) */
     double last_row[LRT_TRIPOD_LOG_COLUMNS]; /* the last tick's row */
     int64_t tick;
     int32_t stop_reason;                /* LRT_STOP_* or LRT_TRIPOD_STOP_TIP_OVER */

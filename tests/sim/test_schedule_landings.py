@@ -9,6 +9,7 @@
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 
@@ -37,15 +38,18 @@ def schedule_file(tmp: pathlib.Path, bands=("optimised", "case_a", "case_b")) ->
     return path
 
 
-def scheduled(tmp: pathlib.Path, error: float = 0.0, bands=("optimised", "case_a", "case_b"), duration_s=8.0):
-    data = yaml.safe_load((CONFIGS / "scenarios" / "short_drop_case_a.yaml").read_text())
-    for key in ("lander", "gains", "ground"):
-        data[key] = str((CONFIGS / "scenarios" / data[key]).resolve())
+def scheduled(tmp: pathlib.Path, error: float = 0.0, bands=("optimised", "case_a", "case_b"), duration_s=8.0,
+              base: str = "short_drop_case_a.yaml", load=load_scenario):
+    """A base scenario (a single leg's, or with load a tripod's) flying a schedule of these bands."""
+    data = yaml.safe_load((CONFIGS / "scenarios" / base).read_text())
+    for key in ("lander", "gains", "ground", "tripod"):
+        if key in data:
+            data[key] = str((CONFIGS / "scenarios" / data[key]).resolve())
     data.update(schedule=str(schedule_file(tmp, bands)), navigation={"error_fraction": error, "delay_ticks": 0},
                 duration_s=duration_s)
-    path = tmp / f"scenario-{error}-{'-'.join(bands)}.yaml"
+    path = tmp / f"{pathlib.Path(base).stem}-{error}-{'-'.join(bands)}.yaml"
     path.write_text(yaml.safe_dump(data))
-    return load_scenario(path)
+    return load(path)
 
 
 def fly_tick_by_tick(sc):
@@ -209,3 +213,50 @@ def test_a_scenario_written_from_its_own_dump_loads_again(tmp_path):
     path = tmp_path / "dumped.yaml"
     path.write_text(yaml.safe_dump(data))
     assert load_scenario(path).scenario == sc.scenario.model_copy(update={k: data[k] for k in ("lander", "gains", "ground")})
+
+
+# ---------------------------------------------------------------------- the tripod (lrt_tripod_sim.c)
+def scheduled_tripod(tmp: pathlib.Path, error: float = 0.0, bands=("optimised", "case_a", "case_b")):
+    from firmware_sim.tripod_scenario import load_tripod_scenario
+
+    return scheduled(tmp, error, bands, 3.0, "tripod_short_drop_case_a.yaml", load_tripod_scenario)
+
+
+def test_a_tripods_torque_on_every_leg_is_the_lander_wide_bands_law_latched_at_the_first_contact(tmp_path):
+    from firmware_sim.tripod_landing import COLUMNS, N_COLUMNS, TripodRun
+
+    sc = scheduled_tripod(tmp_path, error=-0.2)   # -0.42 m/s read as -0.34: the slow band, 2 (the default: 1)
+    run = TripodRun(sc)
+    log = np.zeros((run.n_ticks, N_COLUMNS))
+    bands = np.empty(run.n_ticks, int)
+    for k in range(run.n_ticks):
+        run.run(1, log[k:k + 1])
+        bands[k] = run.gain_band
+    col = dict(COLUMNS)
+    forces = np.stack([log[:, col[f"leg{i}_f_normal_n"]] for i in range(3)], axis=1)
+    contact = int(np.argmax(forces.max(axis=1) > sc.schedule.config.touchdown_force_n))
+    assert contact > 0 and set(bands[contact:]) == {2}   # frozen from the first foot's contact on
+    s = run.summary()["schedule"]
+    assert s["latched_band"] == 2 and s["switches"] == 1
+    laws = [Controller(sc.lander, g) for g in sc.schedule.gains]
+    checked = told_apart = 0
+    for k in np.flatnonzero(log[:, col["lifecycle"]] == Lifecycle.ACTIVE):
+        for i in range(3):
+            q1, q2, dq1, dq2, f_imp, f_f = (log[k, col[f"leg{i}_{n}"]] for n in (
+                "q1_rad", "q2_rad", "dq1_radps", "dq2_radps", "f_normal_n", "f_friction_n"))
+            r = laws[bands[k]].torque(q1, q2, dq1, dq2, f_imp, f_f)
+            assert (r.tau_hip, r.tau_knee) == (log[k, col[f"leg{i}_tau_hip_nm"]], log[k, col[f"leg{i}_tau_knee_nm"]])
+            other = laws[(bands[k] + 1) % 3].torque(q1, q2, dq1, dq2, f_imp, f_f)
+            told_apart += (other.tau_hip, other.tau_knee) != (r.tau_hip, r.tau_knee)
+            checked += 1
+    assert checked > 0.9 * 3 * run.n_ticks and told_apart > 0.5 * checked
+
+
+def test_a_tripod_schedule_of_case_a_everywhere_flies_as_the_fixed_case_a_set(tmp_path):
+    from firmware_sim.tripod_landing import simulate_tripod
+
+    sc = scheduled_tripod(tmp_path, bands=("case_a", "case_a", "case_a"))
+    fixed = dataclasses.replace(sc, scenario=sc.scenario.model_copy(update={"schedule": None}), schedule=None)
+    a, b = simulate_tripod(sc), simulate_tripod(fixed)
+    assert all(np.array_equal(a.series[k], b.series[k]) for k in a.series)
+    assert a.summary["schedule"]["latched_band"] == 1 and "schedule" not in b.summary

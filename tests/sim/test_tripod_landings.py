@@ -19,6 +19,7 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios
 # Each scenario's verdict (docs/tripod.md, "Landings", says why each is what it is).
 VERDICTS = {
     "tripod_case_a": "soft",
+    "tripod_short_drop_case_a": "soft",  # the tripod robustness study's base: level, the short drop
     "tripod_tilt5": "soft",
     "tripod_tilt10": "soft",
     "tripod_tilt20": "soft",

@@ -1,0 +1,144 @@
+"""``lander-rt robustness`` of a tripod study (firmware_sim/tripod_robustness.py, configs/robustness/tripod_case_a.yaml):
+
+- a study landing is the tripod scenario the draw says (the release, the ground under the feet, every
+  leg's sensors and limits), and its verdict the one TripodRun gives that scenario without early
+  verdicts;
+- common random numbers: two candidates with the same gains give the same verdict on every draw;
+- the command writes the table (with its tip-over column), figure and summary, and a rerun reuses
+  every landing;
+- a gain schedule is a candidate: one lander-wide band, latched at the first foot's contact, its gains
+  in the row;
+- the cap: more than 2000 landings (with --gains or --samples too) and a settle window over 60 s are
+  each one line, and nothing is flown; a file of the other kind is named as such.
+"""
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import pytest
+import yaml
+
+from firmware_sim import tripod_robustness as trb
+from lander_rt import cli
+
+CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
+STUDY = CONFIGS / "robustness" / "tripod_case_a.yaml"
+
+
+def write_study(tmp: pathlib.Path, **changes) -> pathlib.Path:
+    """configs/robustness/tripod_case_a.yaml with absolute paths and these top-level changes."""
+    data = yaml.safe_load(STUDY.read_text())
+    data["tripod_scenario"] = str((STUDY.parent / data["tripod_scenario"]).resolve())
+    data["candidates"] = {k: str((STUDY.parent / v).resolve()) for k, v in data["candidates"].items()}
+    data.update(changes)
+    path = tmp / "tripod_study.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_a_draws_landing_is_the_scenario_it_says_and_flies_to_the_same_verdict(tmp_path):
+    from firmware_sim.tripod_landing import TripodRun
+
+    study = trb.load_study(write_study(tmp_path, samples=8))
+    same = 0
+    for draw in range(8):
+        p = study.sample(draw)
+        sc = trb.landing_scenario(study, p, study.candidates["case_a"], int(study.sensor_seeds[draw]))
+        s = sc.scenario
+        assert (s.initial.tilt_deg, s.initial.sideways_velocity_mps, s.slope_deg, s.gravity_mps2) == (
+            p["tilt_deg"], p["sideways_velocity_mps"], p["slope_deg"], p["gravity_mps2"])
+        assert all(g.contact.damping_nspm == p["ground_damping_nspm"] for g in sc.foot_grounds)
+        assert s.leg_sensors(2).normal_noise_std_n == p["normal_noise_std_n"]
+        assert s.leg_sensors(1).seed == (int(study.sensor_seeds[draw]) + 1) % 2**63
+        assert sc.lander.torque_limits.knee_nm == p["knee_torque_limit_nm"]
+        v_td = -math.sqrt(s.initial.descent_velocity_mps ** 2 + 2 * p["gravity_mps2"] * s.initial.first_foot_clearance_m)
+        assert v_td == pytest.approx(p["descent_velocity_mps"], rel=1e-12)
+        row = trb.run_draw(study, 0, draw, "case_a")
+        assert row["touchdown_velocity_mps"] == pytest.approx(p["descent_velocity_mps"], abs=2e-3)
+        run = TripodRun(sc)
+        run.run(run.n_ticks)
+        full = run.summary()
+        same += full["verdict"] == row["verdict"]
+        if full["verdict"] != row["verdict"]:  # settled for settle_hold_s ends soft; a later micro-chatter bounces
+            assert (row["verdict"], row["stop"]) == ("soft", "settled"), (draw, row, full["verdict"])
+    assert same >= 7
+
+
+def test_common_random_numbers_the_same_gains_give_the_same_verdict_on_every_draw(tmp_path):
+    from firmware_sim import robustness as rb
+
+    path = write_study(tmp_path, samples=6, candidates={"a": str(CONFIGS / "gains" / "case_a.yaml"),
+                                                        "twin": str(CONFIGS / "gains" / "case_a.yaml")})
+    study = trb.load_study(path)
+    rows = trb.run_study(study, tmp_path / "out", workers=2, progress=False)
+    summary = rb.study_summary(study, rows, 0.0)
+    assert summary["kind"] == "tripod"
+    (pair,) = summary["mcnemar"]
+    assert (pair["only_first_soft"], pair["only_second_soft"], pair["p_value"]) == (0, 0, 1.0)
+    by = rb.by_candidate(rows)
+    assert [r["verdict"] for r in by["a"]] == [r["verdict"] for r in by["twin"]]
+    assert set(summary["candidates"]["a"]["verdicts"]) == {"soft", "bounce", "escape", "tip_over", "diverged",
+                                                           "no_touchdown"}
+
+
+def test_the_command_writes_its_table_figure_and_summary_and_a_rerun_reuses_every_landing(tmp_path, capsys):
+    path = write_study(tmp_path, samples=4)
+    out = tmp_path / "out"
+    assert cli.main(["robustness", str(path), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
+    said = capsys.readouterr().out
+    assert "16 tripod landings" in said and "| tip over |" in said and "| optimised |" in said
+    assert {p.name for p in out.iterdir()} >= {"landings.csv", "summary.json", "robustness.md", "robustness.png"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["kind"] == "tripod" and "tilt_deg" in summary["uncertain"]
+    for c in summary["candidates"].values():
+        assert sum(c["verdicts"].values()) == c["landings"] == 4
+        assert all("max_com_rise_m" in w for w in c["worst_cases"])
+    header = (out / "landings.csv").read_text().splitlines()[0].split(",")
+    assert {"tilt_deg", "slope_deg", "max_tilt_deg", "max_com_rise_m"} <= set(header)
+    table = (out / "landings.csv").read_text()
+    assert cli.main(["robustness", str(path), "-o", str(out), "--no-progress", "--no-figures"]) == 0
+    assert "16 landings reused" in capsys.readouterr().out
+    assert (out / "landings.csv").read_text() == table
+
+
+@pytest.mark.parametrize("changes, args, words", [
+    ({"samples": 800}, [], ["3200 tripod landings", "capped at 2000"]),
+    ({"samples": 450}, ["--gains", "x=" + str(CONFIGS / "gains" / "case_a.yaml")], ["450 draws x 5 gain sets", "capped at 2000"]),
+    ({}, ["--samples", "1000"], ["4000", "capped at 2000"]),
+    ({"settle_window": {"max_s": 90.0}}, [], ["settle_window.max_s", "90", "at most 60"]),
+])
+def test_the_cap_is_one_line_and_flies_nothing(tmp_path, capsys, changes, args, words):
+    path = write_study(tmp_path, **changes)
+    out = tmp_path / "out"
+    assert cli.main(["robustness", str(path), "-o", str(out), "--no-progress", *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert all(w in err for w in words), err
+    assert not out.exists()
+
+
+def test_a_study_of_the_other_kind_is_named_as_such():
+    with pytest.raises(Exception) as single:
+        trb.load_study(CONFIGS / "robustness" / "case_a.yaml")
+    assert "check robustness" in str(single.value)
+    assert cli.main(["check", "tripod-robustness", str(STUDY)]) == 0
+    assert cli.main(["check", "robustness", str(STUDY)]) == 2
+
+
+def test_a_gain_schedule_is_a_candidate_and_its_row_has_the_latched_bands_gains(tmp_path):
+    from lander_rt.schedule import load_schedule
+
+    path = write_study(tmp_path, samples=4, candidates={"case_a": str(CONFIGS / "gains" / "case_a.yaml"),
+                                                        "schedule": str(CONFIGS / "schedules" / "case_a_bands.yaml")})
+    study = trb.load_study(path)
+    schedule = load_schedule(CONFIGS / "schedules" / "case_a_bands.yaml")
+    for draw in range(4):
+        row = trb.run_draw(study, 0, draw, "schedule")
+        band = int(row["gain_band"])
+        assert {k: row[k] for k in schedule.gains[band].model_dump()} == schedule.gains[band].model_dump()
+        sc = trb.landing_scenario(study, study.sample(draw), study.candidates["schedule"], int(study.sensor_seeds[draw]))
+        assert sc.schedule is not None and sc.scenario.navigation.error_fraction == study.sample(draw)[
+            "navigation_error_fraction"]
+        assert math.isnan(trb.run_draw(study, 0, draw, "case_a")["gain_band"])
