@@ -72,8 +72,9 @@ def _parse(text: str, path: pathlib.Path, columns: Iterable[str] | None = None) 
     header = reader.fieldnames or []
     if columns is not None and tuple(header) != tuple(columns):
         missing = [c for c in columns if c not in header]
-        raise TableError(f"{path}: not a table of this lander_rt's sweeps (missing columns: "
-                         f"{', '.join(missing[:4]) or 'none; other order'}); move it away to start afresh")
+        raise TableError(f"{path}: not a table of this kind of run (missing columns: "
+                         f"{', '.join(missing[:4]) or 'none; other order'}): another kind's (a sweep's, a single leg's "
+                         f"or a tripod's study) or an earlier lander_rt's; move it away to start afresh")
     rows = []
     for n, record in enumerate(reader, start=2):
         if "_extra" in record:
@@ -146,10 +147,10 @@ class LandingRecord:
             self._lock.seek(0)
             holder = self._lock.read().strip() or "another process"
             self._lock.close()
-            raise TableError(f"{self.folder}: in use by {holder}; wait for it, or sweep into another folder") from None
+            raise TableError(f"{self.folder}: in use by {holder}; wait for it, or write into another folder") from None
         self._lock.seek(0)
         self._lock.truncate()
-        self._lock.write(f"sweep {self.what} (pid {os.getpid()} on {socket.gethostname()}, since "
+        self._lock.write(f"a run of {self.what} (pid {os.getpid()} on {socket.gethostname()}, since "
                          f"{datetime.datetime.now().isoformat(timespec='seconds')})\n")
         self._lock.flush()
         try:

@@ -87,7 +87,8 @@ def schedule_lines(s: dict) -> list[str]:
                if sched["latched_band"] is not None else "never latched")
     return [f"gain schedule       {sched['file']}: {latched}; band now {sched['band']}, "
             f"{sched['switches']} switch(es), {sched['refused']} request(s) refused, "
-            f"{sched['out_of_table']} estimate(s) outside the table"]
+            f"{sched['out_of_table']} estimate(s) outside the table; the estimate off by "
+            f"{sched['error_fraction'] * 100:+g} %, {sched['delay_ticks']} tick(s) late"]
 
 
 # Every file a run's folder may hold (firmware_sim/run_folder.py): a simulation's, a plant emulator's.

@@ -63,7 +63,7 @@ def robustness_figure(summary: dict, rows: list[dict]):
         share = np.array([summary["candidates"][n]["verdicts"][v] / max(summary["candidates"][n]["landings"], 1)
                           for n in names])
         if share.any():
-            ax.bar(x, share, bottom=bottom, color=VERDICT_COLOURS[v], label=v.replace("_", "-"))
+            ax.bar(x, share, bottom=bottom, color=VERDICT_COLOURS[v], label=v.replace("_", " "))
             bottom += share
     ax.set_xticks(x, names)
     ax.set_ylim(0, 1.0)
@@ -90,11 +90,8 @@ def robustness_figure(summary: dict, rows: list[dict]):
             xs, ps, los, his = _binned(np.array([r[key] for r in rs]), np.array([bool(r["soft"]) for r in rs]), edges)
             line, = ax.plot(xs, ps, marker="o", label=name)
             ax.fill_between(xs, los, his, color=line.get_color(), alpha=0.15)
-        if log:
-            from matplotlib.ticker import NullFormatter
-
+        if log:  # matplotlib's log labels: the decades, and minor ticks too where the span is under one
             ax.set_xscale("log")
-            ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel(label)
         ax.set_ylabel(f"P(soft) per bin ({BINS} bins)")

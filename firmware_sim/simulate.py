@@ -54,11 +54,13 @@ def set_navigation(nav, lander, schedule, navigation) -> None:
     nav.resolution = NAVIGATION_RESOLUTION_MPS
 
 
-def navigation_summary(file: str, ns) -> dict:
-    """A run's schedule: the band at the latch and when, the band now, its counts (an lrt_sim_nav_state)."""
+def navigation_summary(file: str, ns, navigation) -> dict:
+    """A run's schedule: the band at the latch and when, the band now, its counts (ns: an
+    lrt_sim_nav_state), and the estimate's error and delay that decided them (the scenario's navigation:)."""
     return {"file": file, "latched_band": int(ns.latched_band) if ns.latched_band >= 0 else None,
             "latched_time_s": ns.latched_time, "band": int(ns.schedule.band), "refused": int(ns.schedule.refused),
-            "switches": int(ns.schedule.switches), "out_of_table": int(ns.schedule.out_of_table)}
+            "switches": int(ns.schedule.switches), "out_of_table": int(ns.schedule.out_of_table),
+            "error_fraction": navigation.error_fraction, "delay_ticks": navigation.delay_ticks}
 
 
 def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engine: bool = False):
@@ -142,7 +144,7 @@ class LockstepRun:
         """The schedule's band at the latch and when, the band now, its counts (None without one)."""
         if self.scenario.schedule is None:
             return None
-        return navigation_summary(self.scenario.scenario.schedule, self._state.nav)
+        return navigation_summary(self.scenario.scenario.schedule, self._state.nav, self.scenario.scenario.navigation)
 
     def summary(self) -> dict:
         out = summarize(self.scenario, metrics_dict(self._state.metrics), self.last_row(), self.diverged_at_s)

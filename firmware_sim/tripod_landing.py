@@ -217,7 +217,8 @@ class TripodRun:
         out = summarize(self.scenario, self.metrics(), self.last_row(), self.policy, self.release["position"][1],
                         self.release_com_height_m, self.diverged_at_s)
         if self.scenario.schedule is not None:  # the schedule's bands give the gains, not the gains file
-            out["schedule"] = navigation_summary(self.scenario.scenario.schedule, self._state.nav)
+            out["schedule"] = navigation_summary(self.scenario.scenario.schedule, self._state.nav,
+                                                 self.scenario.scenario.navigation)
             out["gains"] = f"the schedule {self.scenario.scenario.schedule} (bands' gains; {out['gains']} unused)"
         return out
 

@@ -30,14 +30,14 @@ import math
 import pathlib
 from dataclasses import dataclass
 
-from pydantic import Field, create_model, model_validator
+from pydantic import Field, create_model
 
 from firmware_sim import robustness as rb
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
 from firmware_sim.scenario import load_named, names_top_level_key
 from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
-from firmware_sim.tripod_scenario import LoadedTripodScenario, checked, load_tripod_scenario
+from firmware_sim.tripod_scenario import LoadedTripodScenario, checked, is_tripod_scenario, load_tripod_scenario
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
@@ -63,6 +63,13 @@ PARAMETERS = tuple(TripodUncertainty.model_fields)
 RELEASE_KEYS = ("tilt_deg", "sideways_velocity_mps")
 
 
+class TripodSettleWindow(rb.SettleWindow):
+    """A single leg's settle window (rb.SettleWindow), its longest capped for a tripod study."""
+
+    max_s: float = quantity("s", "longest window (a tripod study's cap)", default=TRIPOD_MAX_WINDOW_S, gt=0.0,
+                            le=TRIPOD_MAX_WINDOW_S)
+
+
 class TripodRobustnessConfig(rb.StudySettings):
     """configs/robustness/tripod_*.yaml. Paths are relative to the robustness file."""
 
@@ -74,16 +81,9 @@ class TripodRobustnessConfig(rb.StudySettings):
     samples: int = quantity("1", "Monte Carlo draws; every candidate flies the same ones (draws x candidates at "
                             f"most {TRIPOD_MAX_LANDINGS})", default=200, ge=1, le=TRIPOD_MAX_LANDINGS)
     uncertainty: TripodUncertainty = Field(default_factory=TripodUncertainty, description="the distributions")
-    settle_window: rb.SettleWindow = Field(default_factory=lambda: rb.SettleWindow(max_s=TRIPOD_MAX_WINDOW_S),
-                                           description="time to come to rest after touchdown (max_s at most "
-                                           f"{TRIPOD_MAX_WINDOW_S:g} s)")
-
-    @model_validator(mode="after")
-    def _capped(self) -> "TripodRobustnessConfig":
-        if self.settle_window.max_s > TRIPOD_MAX_WINDOW_S:
-            raise ValueError(f"settle_window.max_s = {self.settle_window.max_s:g} s: a tripod study's window is at "
-                             f"most {TRIPOD_MAX_WINDOW_S:g} s")
-        return self
+    settle_window: TripodSettleWindow = Field(default_factory=lambda: TripodSettleWindow(),
+                                              description="time to come to rest after touchdown (at most "
+                                              f"{TRIPOD_MAX_WINDOW_S:g} s)")
 
 
 @dataclass(frozen=True)
@@ -159,7 +159,14 @@ def load_study(path: str | pathlib.Path) -> TripodStudy:
         raise config.ConfigError(str(path), ["a single leg's study (it names scenario:), not a tripod's: "
                                              "`lander-rt check robustness` checks it"])
     cfg = config.load(TripodRobustnessConfig, path)
-    base = load_named(path, "tripod_scenario", cfg.tripod_scenario, load_tripod_scenario)
+    def load_base(scenario_path: pathlib.Path) -> LoadedTripodScenario:
+        if not is_tripod_scenario(scenario_path):
+            raise config.ConfigError(str(path), [
+                f"tripod_scenario: {cfg.tripod_scenario!r} is a single leg's scenario (it names no tripod:); a tripod "
+                "study needs a tripod scenario (configs/scenarios/tripod_*.yaml); a single leg's study names scenario:"])
+        return load_tripod_scenario(scenario_path)
+
+    base = load_named(path, "tripod_scenario", cfg.tripod_scenario, load_base)
     if base.scenario.initial.body_height_m is not None:
         raise config.ConfigError(str(path), [
             f"tripod_scenario: {cfg.tripod_scenario!r} releases at initial.body_height_m; a study's landings are "

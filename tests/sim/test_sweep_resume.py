@@ -116,7 +116,7 @@ def test_a_second_sweep_into_a_folder_in_use_refuses_naming_the_first(tmp_path, 
         assert cli.main(["sweep", str(path), "-o", str(tmp_path / "f"), "--workers", "1", "--no-progress",
                          "--no-figures"]) == cli.EXIT_CONFIG
         err = capsys.readouterr().err
-        assert f"in use by sweep first.yaml (pid {os.getpid()}" in err
+        assert f"in use by a run of first.yaml (pid {os.getpid()}" in err
     assert not (tmp_path / "f" / "landings.csv").exists()
     assert cli.main(["sweep", str(path), "-o", str(tmp_path / "f"), "--workers", "1", "--no-progress",
                      "--no-figures"]) == 0  # the lock goes with its holder
@@ -137,7 +137,7 @@ def test_the_summary_and_figures_are_written_while_the_folder_is_still_locked(tm
 
     monkeypatch.setattr(figures, "write_sweep_figures", second_sweep_meanwhile)
     assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress"]) == 0
-    assert seen == [cli.EXIT_CONFIG] and "in use by sweep" in capsys.readouterr().err
+    assert seen == [cli.EXIT_CONFIG] and "in use by a run of" in capsys.readouterr().err
 
 
 def test_a_rerun_without_figures_removes_the_figures_of_the_previous_table(tmp_path, capsys):

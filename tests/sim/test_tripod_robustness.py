@@ -107,11 +107,17 @@ def test_the_command_writes_its_table_figure_and_summary_and_a_rerun_reuses_ever
     ({"samples": 800}, [], ["3200 tripod landings", "capped at 2000"]),
     ({"samples": 450}, ["--gains", "x=" + str(CONFIGS / "gains" / "case_a.yaml")], ["450 draws x 5 gain sets", "capped at 2000"]),
     ({}, ["--samples", "1000"], ["4000", "capped at 2000"]),
-    ({"settle_window": {"max_s": 90.0}}, [], ["settle_window.max_s", "90", "at most 60"]),
+    ({"settle_window": {"max_s": 90.0}}, [], ["settle_window.max_s", "90", "(0, 60]"]),
+    ({"settle_window": {"reference_s": 20.0}}, ["--samples", "1"], []),   # a partial window keeps the cap's 60 s
+    ({"tripod_scenario": str(CONFIGS / "scenarios" / "short_drop_case_a.yaml")}, [],
+     ["tripod_scenario", "a single leg's scenario"]),
 ])
 def test_the_cap_is_one_line_and_flies_nothing(tmp_path, capsys, changes, args, words):
     path = write_study(tmp_path, **changes)
     out = tmp_path / "out"
+    if not words:  # accepted: within the cap
+        assert cli.main(["check", "tripod-robustness", str(path)]) == 0
+        return
     assert cli.main(["robustness", str(path), "-o", str(out), "--no-progress", *args]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
