@@ -108,36 +108,17 @@ int32_t lrt_schedule_step(const lrt_gain_schedule *s, lrt_schedule_state *st, do
     return st->band;
 }
 
-static uint32_t crc_double(uint32_t crc, double d)
-{
-    union { double d; uint64_t u; } pun;
-    uint8_t le[sizeof(double)];
-    size_t b;
-    pun.d = d;
-    for (b = 0; b < sizeof(double); ++b) le[b] = (uint8_t)(pun.u >> (8 * b));
-    return lrt_crc32(crc, le, sizeof le);
-}
-
 uint32_t lrt_schedule_crc32(const lrt_gain_schedule *s)
 {
     uint32_t crc = 0u;
     int32_t i;
     const int32_t n = s->n_bands < 0 ? 0 : (s->n_bands > LRT_SCHEDULE_MAX_BANDS ? LRT_SCHEDULE_MAX_BANDS : s->n_bands);
-    crc = crc_double(crc, (double)s->n_bands);
-    for (i = 0; i <= n; ++i) crc = crc_double(crc, s->edge[i]);
-    for (i = 0; i < n; ++i) {
-        /* The gains a double at a time, in struct order (as lrt_gains_crc32 reads them). */
-        const unsigned char *bytes = (const unsigned char *)&s->gains[i];
-        size_t at, b;
-        for (at = 0; at < sizeof s->gains[i]; at += sizeof(double)) {
-            union { double d; unsigned char c[sizeof(double)]; } pun;
-            for (b = 0; b < sizeof(double); ++b) pun.c[b] = bytes[at + b];
-            crc = crc_double(crc, pun.d);
-        }
-    }
-    crc = crc_double(crc, (double)s->default_band);
-    crc = crc_double(crc, s->touchdown_force);
-    crc = crc_double(crc, (double)s->touchdown_ticks);
-    crc = crc_double(crc, (double)s->reselect_airborne_ticks);
+    crc = lrt_crc32_double(crc, (double)s->n_bands);
+    for (i = 0; i <= n; ++i) crc = lrt_crc32_double(crc, s->edge[i]);
+    for (i = 0; i < n; ++i) crc = lrt_crc32_gains(crc, &s->gains[i]);  /* as lrt_gains_crc32 reads them */
+    crc = lrt_crc32_double(crc, (double)s->default_band);
+    crc = lrt_crc32_double(crc, s->touchdown_force);
+    crc = lrt_crc32_double(crc, (double)s->touchdown_ticks);
+    crc = lrt_crc32_double(crc, (double)s->reselect_airborne_ticks);
     return crc;
 }

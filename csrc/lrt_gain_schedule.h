@@ -94,7 +94,7 @@ int32_t lrt_schedule_band(const lrt_gain_schedule *s, double v, int32_t *outside
 void lrt_schedule_init(const lrt_gain_schedule *s, lrt_schedule_state *st);
 
 /* One tick: the band whose gains the law uses now (st->band). f_normal (N) is the
- * sensed normal force; a non-finite one counts as contact (the gains stay). */
+ * sensed normal force; NaN or +infinity counts as contact (the gains stay), -infinity as none. */
 int32_t lrt_schedule_step(const lrt_gain_schedule *s, lrt_schedule_state *st, double f_normal,
                           const lrt_nav_estimate *nav);
 

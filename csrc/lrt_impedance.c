@@ -166,20 +166,31 @@ uint32_t lrt_crc32(uint32_t crc, const uint8_t *data, size_t len)
     return ~crc;
 }
 
-uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains)
+uint32_t lrt_crc32_double(uint32_t crc, double d)
+{
+    union { double d; uint64_t u; } pun;
+    uint8_t le[sizeof(double)];
+    size_t b;
+    pun.d = d;
+    for (b = 0; b < sizeof(double); ++b) le[b] = (uint8_t)(pun.u >> (8 * b));
+    return lrt_crc32(crc, le, sizeof le);
+}
+
+uint32_t lrt_crc32_gains(uint32_t crc, const lrt_impedance_gains *gains)
 {
     /* The struct's object representation, a double at a time (reading any object as
-     * unsigned char is defined in C99); each is fed little-endian whatever the
-     * target's byte order, so host and flight computer agree. */
+     * unsigned char is defined in C99). */
     const unsigned char *bytes = (const unsigned char *)gains;
-    uint32_t crc = 0u;
     size_t at, b;
     for (at = 0; at < sizeof *gains; at += sizeof(double)) {
-        union { double d; uint64_t u; unsigned char c[sizeof(double)]; } pun;
-        uint8_t le[sizeof(double)];
+        union { double d; unsigned char c[sizeof(double)]; } pun;
         for (b = 0; b < sizeof(double); ++b) pun.c[b] = bytes[at + b];
-        for (b = 0; b < sizeof(double); ++b) le[b] = (uint8_t)(pun.u >> (8 * b));
-        crc = lrt_crc32(crc, le, sizeof le);
+        crc = lrt_crc32_double(crc, pun.d);
     }
     return crc;
+}
+
+uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains)
+{
+    return lrt_crc32_gains(0u, gains);
 }

@@ -100,8 +100,15 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
  * bytes, continuing from crc (0 to start). */
 uint32_t lrt_crc32(uint32_t crc, const uint8_t *data, size_t len);
 
-/* CRC-32 of the gain table: every field of lrt_impedance_gains in struct order
- * as IEEE-754 binary64, little-endian. Matches `lander-rt export-gains`. */
+/* The CRC-32 crc continued over one IEEE-754 binary64, little-endian whatever the target's byte
+ * order (host and flight computer agree). */
+uint32_t lrt_crc32_double(uint32_t crc, double d);
+
+/* The CRC-32 crc continued over every field of lrt_impedance_gains in struct order, each as
+ * lrt_crc32_double feeds it (a gain schedule's CRC takes each band's gains so). */
+uint32_t lrt_crc32_gains(uint32_t crc, const lrt_impedance_gains *gains);
+
+/* CRC-32 of the gain table: lrt_crc32_gains from 0. Matches `lander-rt export-gains`. */
 uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains);
 
 #endif /* LRT_IMPEDANCE_H */

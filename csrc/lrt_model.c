@@ -132,13 +132,6 @@ void lrt_model_terms_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y
     foot_position(p, t, y_b, 0.0, foot_xy);
 }
 
-void lrt_model_terms(const lrt_leg_params *p, const double q[3], const double dq[3], double m[9], double c[3],
-                     double jt[6], double foot_xy[2])
-{
-    const lrt_leg_trig t = trig_of(q[1], q[2]);
-    lrt_model_terms_at(p, &t, q[0], dq, m, c, jt, foot_xy);
-}
-
 static void generalized_dynamics(const lrt_leg_params *p, const lrt_leg_trig *t, const lrt_joint_state *s,
                                  lrt_generalized_dynamics *out)
 {

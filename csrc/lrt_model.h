@@ -111,14 +111,10 @@ void lrt_foot_kinematics_eval(const lrt_leg_params *p, const double q_ref[2],
                               const lrt_joint_state *s,
                               lrt_foot_kinematics *out);
 
-/* M, C, J^T and the foot position at x_b = 0 from one set of sines and cosines: the same values
- * as lrt_mass_matrix, lrt_bias_vector, lrt_contact_jacobian_t and lrt_foot_position (the ground
- * side's plant integrates with it). */
-void lrt_model_terms(const lrt_leg_params *p, const double q[3], const double dq[3], double m[9], double c[3],
-                     double jt[6], double foot_xy[2]);
-
-/* lrt_model_terms at a configuration given by y_b and its sines and cosines t (an integrator
- * that carries them from stage to stage): the same expressions. */
+/* M, C, J^T and the foot position at x_b = 0 of a configuration given by y_b and its sines and
+ * cosines t (lrt_leg_trig_eval's, or an integrator's that carries them from stage to stage): the
+ * same expressions as lrt_mass_matrix, lrt_bias_vector, lrt_contact_jacobian_t and
+ * lrt_foot_position (the ground side's plant integrates with it). */
 void lrt_model_terms_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y_b, const double dq[3],
                         double m[9], double c[3], double jt[6], double foot_xy[2]);
 

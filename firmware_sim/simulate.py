@@ -18,6 +18,7 @@ from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import sensor_struct_values
 from lander_rt.core import Controller, GainScheduler, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
+from lander_rt.node import NAV_STALE_TICKS
 
 # Why a run stopped: the names of LRT_STOP_* (an early verdict, or the end of the run).
 STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_STOP_BOUNCE: "bounce",
@@ -25,7 +26,7 @@ STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_STOP_B
 
 
 NAVIGATION_PERIOD_TICKS = 100  # the navigation estimate at 10 Hz, the first at release
-NAVIGATION_STALE_TICKS = 200   # stale after 200 ms
+NAVIGATION_STALE_TICKS = NAV_STALE_TICKS  # stale after 200 ms, as the node takes it
 NAVIGATION_RESOLUTION_MPS = 0.001  # NavEstimate.DescentVelocity's resolution (lander.dbc; a test compares)
 
 

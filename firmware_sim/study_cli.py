@@ -21,11 +21,7 @@ def robustness_kind():
     from lander_rt.config import ConfigKind
 
     return ConfigKind(RobustnessConfig, load_study, lambda st: f"{len(st.candidates)} gain sets x "
-                      f"{st.config.samples} draws of {sum(1 for _ in _uncertain(st))} uncertain quantities")
-
-
-def _uncertain(study):
-    return study.drawn()
+                      f"{st.config.samples} draws of {len(st.drawn())} uncertain quantities")
 
 
 def tripod_robustness_kind():

@@ -246,6 +246,7 @@ class ControllerNode:
         self.links = [BusLink(protocol, bus, self.stale_budget_ticks,
                               self.report.rejected if legs == 1 else RejectionCounts(self.report.rejected),
                               self.report.lost if legs == 1 else {}) for bus in range(legs)]
+        self._force_kinds = tuple(link.kinds["FootForce"] for link in self.links)  # a schedule's sensed force, per tick
         self._state_ids = {protocol[name].frame_id: name for name in STATE_FRAMES}
         self._command_codec = protocol["TorqueCommand"]
         self._status_codec = protocol["ControllerStatus"]
@@ -392,13 +393,12 @@ class ControllerNode:
         """The schedule's step on this tick's estimate and the largest sensed normal force of the
         legs (a tripod: one lander-wide selection, airborne while every foot is off): the law of the
         band in use."""
-        forces = [k.values[0] for link in self.links if (k := link.kinds["FootForce"]).seen]
-        f_normal = max(forces) if forces else 0.0
+        f_normal = max((k.values[0] for k in self._force_kinds if k.seen), default=0.0)
         valid = (self._nav_tick is not None and self._nav_valid_flag
                  and tick - self._nav_tick <= NAV_STALE_TICKS)
-        self.scheduler.step(f_normal, valid, self._nav_fresh and valid, self._nav_value)
+        band = self.scheduler.step(f_normal, valid, self._nav_fresh, self._nav_value)  # the core: fresh and valid
         self._nav_fresh = False
-        return self.scheduler.controller
+        return self.scheduler.controllers[band]
 
     def _report_transitions(self, tick: int, before: tuple[int, ...], now: tuple[int, ...]) -> None:
         """The lander's transition (lifecycle, fault) and, for a tripod, each leg's that changed."""

@@ -353,12 +353,13 @@ void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const doub
                 remaining -= theta * remaining;
                 switch_mode(p, s, &t);
                 ++events;
+                y = foot_height(p, &t, s->q[0]);
             } else {
                 set_state(s, q1, dq1);
                 t = t1;
                 remaining = 0.0;
+                y = y1;  /* the same function of the same q */
             }
-            y = foot_height(p, &t, s->q[0]);
         }
         drag_anchor(p, s, &t);  /* moves the anchor, not q: y holds */
     }

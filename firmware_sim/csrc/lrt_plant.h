@@ -66,8 +66,8 @@ typedef struct {
 #define LRT_PLANT_TRIG_RESYNC_TICKS 100
 
 /* Contact force on the foot at a state, f_ex = [f_imp, f_f] (N), and the foot's
- * penetration (m, > 0 in the ground). The friction spring uses the state's
- * anchor when in_contact, else it starts from zero length. */
+ * penetration (m, > 0 in the ground), from the state's carried sines and cosines. In contact the
+ * friction spring pulls toward the state's anchor; out of contact the force is zero. */
 void lrt_plant_contact_force(const lrt_plant_params *p, const lrt_plant_state *s,
                              lrt_foot_force *f, double *penetration);
 
@@ -83,7 +83,7 @@ void lrt_plant_advance(const lrt_plant_params *p, lrt_plant_state *s, const doub
 /* Total mechanical energy T + V (J), V = 0 at y = 0, without the contact springs. */
 double lrt_plant_energy(const lrt_plant_params *p, const lrt_plant_state *s);
 
-/* Vertical velocity of the whole system's centre of mass (m/s). */
+/* Vertical velocity of the whole system's centre of mass (m/s), from the state's carried sines and cosines. */
 double lrt_plant_com_velocity(const lrt_plant_params *p, const lrt_plant_state *s);
 
 /* Physical bounds of a state: beyond them (or non-finite) the integration has diverged. */

@@ -100,9 +100,7 @@ void lrt_sim_init(const lrt_sim_config *cfg, lrt_sim_state *st, double y_b, doub
     lrt_supervisor_init(&st->supervisor, 0);
     for (i = 0; i < 6; ++i) st->held[i] = 0.0;
     for (i = 0; i < LRT_INPUT_KINDS; ++i) st->last_valid[i] = -1;
-    st->active = cfg->controller;
-    lrt_sim_nav_init(&cfg->navigation, &st->nav);
-    if (cfg->navigation.enabled) st->active.gains = cfg->navigation.schedule.gains[st->nav.schedule.band];
+    lrt_sim_nav_init(&cfg->navigation, &st->nav, &cfg->controller, &st->active);
     st->tick = 0;
     st->stop_reason = LRT_STOP_NONE;
     st->predicted_rise = NAN;
@@ -238,17 +236,24 @@ void lrt_sim_log_row(const lrt_plant_params *p, const lrt_plant_state *s, const 
  * foot force (f_imp, f_f). */
 static const int INPUT_COMPONENTS[LRT_INPUT_KINDS][2] = {{0, 2}, {1, 3}, {4, 5}};
 
-void lrt_sim_leg_inputs(const lrt_controller *ctl, const lrt_sensor_params *sp, int64_t tick, const double meas[6],
-                        double held[6], int64_t last_valid[LRT_INPUT_KINDS], lrt_supervisor_input *in,
-                        double tau_law[2])
+void lrt_sim_hold_inputs(const lrt_sensor_params *sp, int64_t tick, const double meas[6], double held[6],
+                         int64_t last_valid[LRT_INPUT_KINDS])
 {
     int k, c;
-    in->law_evaluated = 1;
     for (k = 0; k < LRT_INPUT_KINDS; ++k) {
         if (tick < sp->silent_from_tick[k]) {
             for (c = 0; c < 2; ++c) held[INPUT_COMPONENTS[k][c]] = meas[INPUT_COMPONENTS[k][c]];
             last_valid[k] = tick;
         }
+    }
+}
+
+void lrt_sim_leg_law(const lrt_controller *ctl, int64_t tick, const double held[6],
+                     const int64_t last_valid[LRT_INPUT_KINDS], lrt_supervisor_input *in, double tau_law[2])
+{
+    int k;
+    in->law_evaluated = 1;
+    for (k = 0; k < LRT_INPUT_KINDS; ++k) {
         if (last_valid[k] < 0) {
             in->input_age[k] = -1;
             in->law_evaluated = 0;
@@ -271,12 +276,16 @@ void lrt_sim_leg_inputs(const lrt_controller *ctl, const lrt_sensor_params *sp, 
     in->q[1] = held[1];
 }
 
-void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns)
+void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns, const lrt_controller *base,
+                      lrt_controller *active)
 {
+    static const lrt_schedule_state none = {0};
+    *active = *base;
     if (nav->enabled) {
         lrt_schedule_init(&nav->schedule, &ns->schedule);
+        active->gains = nav->schedule.gains[ns->schedule.band];
     } else {
-        ns->schedule.band = 0;
+        ns->schedule = none;
     }
     ns->sampled = 0.0;
     ns->sampled_tick = -1;
@@ -286,11 +295,16 @@ void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns)
     ns->latched_time = NAN;
 }
 
+int32_t lrt_sim_nav_samples(const lrt_sim_navigation *nav, int64_t tick)
+{
+    return tick % nav->period_ticks == 0;
+}
+
 int32_t lrt_sim_nav_step(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns, int64_t tick, double tick_s,
                          double true_velocity, double f_normal)
 {
     lrt_nav_estimate est;
-    if (tick % nav->period_ticks == 0) {
+    if (lrt_sim_nav_samples(nav, tick)) {
         ns->sampled = lrt_quantize(true_velocity * (1.0 + nav->error_fraction), nav->resolution);
         ns->sampled_tick = tick;
     }
@@ -311,22 +325,22 @@ int32_t lrt_sim_nav_step(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns, i
     return ns->schedule.band;
 }
 
-/* The controller's tick as the node runs it: the gain schedule's step (navigation.enabled, on the
- * sensed normal force: the held one while the force sensor is silent), the held inputs and the law
- * (lrt_sim_leg_inputs), then the supervisor. Writes the command (quantized) and returns the law's
+/* The controller's tick as the node runs it: the held inputs (lrt_sim_hold_inputs), the gain
+ * schedule's step (navigation.enabled, on the held normal force), the law on the held inputs
+ * (lrt_sim_leg_law), then the supervisor. Writes the command (quantized) and returns the law's
  * status while it is commanded. */
 static uint32_t controller_tick(const lrt_sim_config *cfg, lrt_sim_state *st, const double meas[6],
                                 double tau[2])
 {
     lrt_supervisor_input in;
     double tau_law[2], tau_out[2];
+    lrt_sim_hold_inputs(&cfg->sensors, st->tick, meas, st->held, st->last_valid);
     if (cfg->navigation.enabled) {
-        const int32_t force_silent = st->tick >= cfg->sensors.silent_from_tick[LRT_INPUT_FOOT_FORCE];
         const int32_t band = lrt_sim_nav_step(&cfg->navigation, &st->nav, st->tick, cfg->plant.tick_s, st->plant.dq[0],
-                                              force_silent ? st->held[4] : meas[4]);
+                                              st->held[4]);
         st->active.gains = cfg->navigation.schedule.gains[band];
     }
-    lrt_sim_leg_inputs(&st->active, &cfg->sensors, st->tick, meas, st->held, st->last_valid, &in, tau_law);
+    lrt_sim_leg_law(&st->active, st->tick, st->held, st->last_valid, &in, tau_law);
     in.peer_alive = 1;
     in.requests = st->tick == cfg->arm_tick ? LRT_REQUEST_ARM : 0u;
     lrt_supervisor_step(&cfg->supervisor, &st->active, &st->supervisor, &in, tau_law, tau_out);

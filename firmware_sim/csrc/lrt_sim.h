@@ -106,7 +106,14 @@ typedef struct {
     double latched_time;            /* s: when (NaN: not yet) */
 } lrt_sim_nav_state;
 
-void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns);
+/* Start a run's navigation side; active: base with the schedule's initial band's gains (navigation
+ * enabled), else base itself. */
+void lrt_sim_nav_init(const lrt_sim_navigation *nav, lrt_sim_nav_state *ns, const lrt_controller *base,
+                      lrt_controller *active);
+
+/* Whether tick samples the estimate (every period_ticks from release): the only ticks at which
+ * lrt_sim_nav_step reads true_velocity (a caller may skip computing it on the others). */
+int32_t lrt_sim_nav_samples(const lrt_sim_navigation *nav, int64_t tick);
 
 /* One tick of the navigation side at tick (of tick_s seconds): the estimate sampled from the true
  * descent velocity (m/s, the body's, negative down) every period_ticks and accepted delay_ticks
@@ -206,12 +213,13 @@ void lrt_sim_metrics_update(lrt_sim_metrics *m, double settle_speed, const doubl
 
 /* One leg's inputs at a tick, as the controller takes them: each input's valid sample from meas
  * into held (an input silent from its sp->silent_from_tick keeps its last one, last_valid its
- * tick), the ages, law_evaluated and q into in; then the law on the held samples: in->status and
+ * tick). Then the law on the held samples: the ages, law_evaluated and q into in, in->status and
  * tau_law (zero while an input has had no valid sample). in's peer_alive and requests are the
- * caller's. */
-void lrt_sim_leg_inputs(const lrt_controller *ctl, const lrt_sensor_params *sp, int64_t tick, const double meas[6],
-                        double held[6], int64_t last_valid[LRT_INPUT_KINDS], lrt_supervisor_input *in,
-                        double tau_law[2]);
+ * caller's. Between the two, held[4] is the normal force a gain schedule steps on. */
+void lrt_sim_hold_inputs(const lrt_sensor_params *sp, int64_t tick, const double meas[6], double held[6],
+                         int64_t last_valid[LRT_INPUT_KINDS]);
+void lrt_sim_leg_law(const lrt_controller *ctl, int64_t tick, const double held[6],
+                     const int64_t last_valid[LRT_INPUT_KINDS], lrt_supervisor_input *in, double tau_law[2]);
 
 /* x rounded to the nearest multiple of resolution (resolution 0: x itself). */
 double lrt_quantize(double x, double resolution);

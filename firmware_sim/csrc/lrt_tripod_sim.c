@@ -184,9 +184,7 @@ void lrt_tripod_sim_init(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state 
     }
     lrt_tripod_lifecycle_init(&st->lifecycle, 0);
     lrt_tripod_metrics_reset(&st->metrics);
-    st->active = cfg->controller;
-    lrt_sim_nav_init(&cfg->navigation, &st->nav);
-    if (cfg->navigation.enabled) st->active.gains = cfg->navigation.schedule.gains[st->nav.schedule.band];
+    lrt_sim_nav_init(&cfg->navigation, &st->nav, &cfg->controller, &st->active);
     for (k = 0; k < LRT_TRIPOD_LOG_COLUMNS; ++k) st->last_row[k] = NAN;
     st->tick = 0;
     st->stop_reason = LRT_STOP_NONE;
@@ -259,39 +257,39 @@ static void log_row(const lrt_tripod_sim_config *cfg, const lrt_tripod_sim_state
     }
 }
 
-/* The controller's tick over three legs: each leg's sensors sampled; the gain schedule's step
- * (navigation.enabled: one lander-wide selection on the largest sensed normal force, the held one
- * of a leg whose force sensor is silent, as the node selects; the estimate of the whole CoM's
- * vertical velocity);
- * each leg's held inputs and law; the lander's lifecycle; the commands quantized. status[i]: leg
- * i's law status while its torque is commanded. */
+/* The controller's tick over three legs: each leg's sensors sampled and held; the gain schedule's
+ * step (navigation.enabled: one lander-wide selection on the largest held normal force, as the node
+ * selects; the estimate of the whole CoM's vertical velocity, computed only on a sampling tick); each
+ * leg's law; the lander's lifecycle; the commands quantized. status[i]: leg i's law status while its
+ * torque is commanded. */
 static void controller_tick(const lrt_tripod_sim_config *cfg, lrt_tripod_sim_state *st, const lrt_tripod_foot feet[3],
                             double tau[6], uint32_t status[3])
 {
     lrt_supervisor_input in[LRT_TRIPOD_LEGS];
-    double tau_law[6], tau_out[6], meas[LRT_TRIPOD_LEGS][6];
+    double tau_law[6], tau_out[6];
     int i;
     for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
         const lrt_tripod_state *s = &st->plant;
         const double truth[6] = {s->q[2 * i], s->q[2 * i + 1], s->dq[2 * i], s->dq[2 * i + 1],
                                  feet[i].leg_frame_force[1], feet[i].leg_frame_force[0]};
-        lrt_sensors_sample(&cfg->sensors[i], &st->sensors[i], truth, meas[i]);
+        double meas[6];
+        lrt_sensors_sample(&cfg->sensors[i], &st->sensors[i], truth, meas);
+        lrt_sim_hold_inputs(&cfg->sensors[i], st->tick, meas, st->held[i], st->last_valid[i]);
     }
     if (cfg->navigation.enabled) {
-        double f_normal = -INFINITY, com[3], com_v[3];
+        double f_normal = -INFINITY, com[3], com_v[3] = {0.0, 0.0, 0.0};
         int32_t band;
         for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
-            const int32_t silent = st->tick >= cfg->sensors[i].silent_from_tick[LRT_INPUT_FOOT_FORCE];
-            const double f = silent ? st->held[i][4] : meas[i][4];
-            if (f > f_normal) f_normal = f;
+            if (st->held[i][4] > f_normal) f_normal = st->held[i][4];
         }
-        lrt_tripod_com(&cfg->plant, &st->plant, com, com_v);  /* the lander's descent: its whole CoM's */
+        if (lrt_sim_nav_samples(&cfg->navigation, st->tick)) {
+            lrt_tripod_com(&cfg->plant, &st->plant, com, com_v);  /* the lander's descent: its whole CoM's */
+        }
         band = lrt_sim_nav_step(&cfg->navigation, &st->nav, st->tick, cfg->plant.tick_s, com_v[1], f_normal);
         st->active.gains = cfg->navigation.schedule.gains[band];
     }
     for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
-        lrt_sim_leg_inputs(&st->active, &cfg->sensors[i], st->tick, meas[i], st->held[i], st->last_valid[i], &in[i],
-                           &tau_law[2 * i]);
+        lrt_sim_leg_law(&st->active, st->tick, st->held[i], st->last_valid[i], &in[i], &tau_law[2 * i]);
         in[i].peer_alive = 1;
         in[i].requests = 0u;
     }
