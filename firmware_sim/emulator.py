@@ -6,15 +6,19 @@ watchdog would) -> Plant.advance -> sensors -> HipState, KneeState, FootForce fr
 order, one alive counter per tick). Two modes:
 
 - lockstep: the node drives time. The plant publishes its first tick once the node says it is
-  here (ControllerStatus), then advances one tick per TorqueCommand frame that arrives, valid or
-  not (zero-torque commands of an inactive node included); no timeout advances it.
-  Deterministic, faster than real time.
+  here (ControllerStatus), then advances tick k once it has taken tick k's TorqueCommand on every
+  bus: the first that passes the acceptance rule with the alive counter k mod 15 (the tick key;
+  zero-torque commands of an inactive node included). Nothing else advances it, no timeout does:
+  a duplicate, babble, a replay or a corrupt frame is counted and advances nothing, and what has
+  already arrived when the tick advances is counted against it before the next tick's frames go
+  out. The node's last command again (it did not get this tick's frames) is answered with them
+  again, byte for byte. Deterministic, faster than real time.
 - real time: the plant follows the wall clock at 1 kHz on absolute deadlines, publishes
   every tick and applies the newest command; a late wake-up is caught up by stepping the
   missed ticks (counted).
 
 An input silent from ``sensors.<input>.silent_from_s`` stops its frames (in lockstep they are
-sent with a broken CRC, so that the node's tick still closes). A run ends at the scenario's
+sent with Valid = 0: the sensor has no reading, and the node's tick still closes). A run ends at the scenario's
 duration (PlantStatus EndOfRun), when the state diverges (EndOfRun and Diverged), or, once the
 node has been heard, after ``peer_limit_s`` without a command (zero torque, ``ended_by``
 "peer_limit": no verdict).
@@ -36,11 +40,11 @@ from firmware_sim.simulate import NAVIGATION_PERIOD_TICKS
 from lander_rt import config
 from lander_rt.config import setting
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS, monotonic_ns, no_gc_pauses, sleep_until_ns
-from lander_rt.node import MAX_WAIT_S
+from lander_rt.node import MAX_WAIT_S, PLANT_TICK_MODULO
 from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance, total_lost
 from lander_rt.protocol.codec import NAV_FRAME, STATE_FRAMES, Protocol
-from lander_rt.protocol.rejection import RejectionCounts
+from lander_rt.protocol.rejection import Rejection, RejectionCounts
 
 COMMAND = "TorqueCommand"
 
@@ -75,6 +79,8 @@ class PlantReport:
     rejected: RejectionCounts = field(default_factory=RejectionCounts)
     lost: dict = field(default_factory=dict)   # frame kind -> frames lost in sequence
     command_timeouts: int = 0        # transitions into zero torque after the commands stopped or went bad
+    held_ticks: int = 0              # ticks a held command was applied (no valid new one; real time)
+    republished: int = 0             # lockstep: ticks' frames sent again (the node asked)
     zero_torque_at_end: bool = False
     caught_up_ticks: int = 0         # real time: ticks stepped to catch up after a late wake
     mode: str = "lockstep"
@@ -91,18 +97,27 @@ class PlantReport:
         return out
 
 
-def send_state_frames(io, bus: int, codecs, m, counter: int, silent, lockstep: bool) -> None:
+NO_READING = (0.0, 0.0, 0.0)  # a state frame's values with Valid = 0
+
+
+def send_state_frames(io, bus: int, codecs, m, tick: int, silent, lockstep: bool) -> list[tuple[int, bytes]]:
     """One leg's sensor frames of a tick on its bus from a sample m = [q1, q2, dq1, dq2, f_imp, f_f],
-    one alive counter for the three; a silent input's frame is left out (real time) or sent with
-    a broken CRC (lockstep, so that the node's tick still closes)."""
-    values = ((m[0], m[2]), (m[1], m[3]), (m[4], m[5]))  # (q1, dq1), (q2, dq2), (f_imp, f_f)
+    one alive counter for the three (the tick's; in lockstep the CRC covers the tick's epoch: the
+    tick key); a silent input's frame is left out (real time) or sent with Valid = 0 (lockstep: no
+    reading, and the node's tick still closes). Returns the frames sent."""
+    values = ((m[0], m[2], 1.0), (m[1], m[3], 1.0), (m[4], m[5], 1.0))  # (q1, dq1), (q2, dq2), (f_imp, f_f)
+    epoch = e2e.tick_epoch(tick) if lockstep else None
+    sent = []
     for codec, v, quiet in zip(codecs, values, silent):
-        frame = codec.encode(codec.saturate(v), counter)
         if quiet:
             if not lockstep:
                 continue
-            frame = bytes((frame[0] ^ 0xFF,)) + frame[1:]
+            frame = codec.encode(NO_READING, tick, epoch)
+        else:
+            frame = codec.encode(codec.saturate(v), tick, epoch)
         io.send_on(bus, codec.frame_id, frame)
+        sent.append((codec.frame_id, frame))
+    return sent
 
 
 class CommandHold:
@@ -120,12 +135,23 @@ class CommandHold:
         self.timed_out = False
         self.timeouts = 0                             # transitions into zero torque
         self.commands = 0                             # valid commands taken
+        self.held_ticks = 0                           # ticks a held command was applied (not a new one)
 
     def take(self, data: bytes) -> None:
+        """Real time: a TorqueCommand frame, taken if it is accepted."""
         values = self.acceptance.accept(data)
         if values is not None:
             self.newest = values
             self.commands += 1
+
+    def take_tick(self, data: bytes, tick: int) -> bool:
+        """Lockstep: a TorqueCommand frame, taken if it is tick ``tick``'s (the tick key). True if taken."""
+        values = self.acceptance.accept_tick(data, tick)
+        if values is None:
+            return False
+        self.newest = values
+        self.commands += 1
+        return True
 
     def for_tick(self) -> tuple[float, float]:
         """The newest valid command; else the last one for at most the stale budget; else zero."""
@@ -135,6 +161,8 @@ class CommandHold:
         elif self.since_valid is not None:
             self.since_valid += 1
         holding = self.since_valid is not None and self.since_valid <= self.stale_budget_ticks
+        if holding and self.since_valid > 0:
+            self.held_ticks += 1
         if not holding and self.since_valid is not None and not self.timed_out:
             self.timed_out = True
             self.timeouts += 1
@@ -165,11 +193,22 @@ class BusPlant:
         self._holds = [CommandHold(self._command, budget, self.report.rejected if self.legs == 1
                                    else RejectionCounts(self.report.rejected), self.report.lost if self.legs == 1 else {})
                        for _ in range(self.legs)]
-        self._counter = 0
         self._status_counter = 0
         self.tau: tuple[float, ...] = (0.0,) * (2 * self.legs)  # the torques applied at the last tick
-        self.last_heard_ns: int | None = None            # the last TorqueCommand frame, valid or not
+        self.last_heard_ns: int | None = None            # the node's last valid frame
         self._nav_codec = None  # init_navigation: a scheduled scenario's estimate
+        node_status = protocol["ControllerStatus"]
+        self._node_status_id = node_status.frame_id
+        self._node_status = [Acceptance(node_status, self.report.rejected if self.legs == 1
+                                        else self._holds[bus].acceptance.rejected, {}, e2e.COUNTER_MODULO - 1)
+                             for bus in range(self.legs)]
+        self.published: list[list[tuple[int, bytes]]] = [[] for _ in range(self.legs)]  # this tick's state frames
+        request = protocol["TickRequest"]
+        self._tick_request_id = request.frame_id
+        self._requests = [Acceptance(request, self.report.rejected if self.legs == 1
+                                     else self._holds[bus].acceptance.rejected, {}, e2e.COUNTER_MODULO - 1)
+                          for bus in range(self.legs)]
+        self._held_reported = 0  # held ticks already said in a PlantStatus
 
     def init_navigation(self, sc) -> None:
         """The navigation estimate, sent only where the scenario's controller reads one (a schedule)."""
@@ -206,28 +245,82 @@ class BusPlant:
         return any(h.timed_out for h in self._holds)
 
     # ------------------------------------------------------------------ frames
-    def publish_status(self, lockstep: bool, end_of_run: bool = False) -> None:
+    def publish_status(self, lockstep: bool, end_of_run: bool = False, buses=None) -> None:
         rejected = min(self.report.rejected.total, 65535)
-        frame = self._status.encode((1 if lockstep else 0, 1 if self.timed_out else 0, self.report.ticks % (1 << 32),
-                                     rejected, 1 if end_of_run else 0,
-                                     1 if self.report.diverged_at_tick is not None else 0), self._status_counter)
+        held = sum(h.held_ticks for h in self._holds)
+        frame = self._status.encode((1 if lockstep else 0, 1 if self.timed_out else 0,
+                                     self.report.ticks % PLANT_TICK_MODULO, rejected, 1 if end_of_run else 0,
+                                     1 if self.report.diverged_at_tick is not None else 0,
+                                     min(held - self._held_reported, 255)), self._status_counter)
+        self._held_reported = held
         self._status_counter = (self._status_counter + 1) % e2e.COUNTER_MODULO
-        for bus in self._status_buses:
+        for bus in self._status_buses if buses is None else buses:
             self.io.send_on(bus, self._status.frame_id, frame)
 
     def take_command(self, frame, bus: int = 0) -> bool:
-        """A TorqueCommand frame on ``bus``, valid or not (in lockstep it closes that bus's part of the
-        tick); a valid one becomes that leg's newest command. Returns True if it was a TorqueCommand frame."""
+        """Real time: a frame from ``bus``; a valid TorqueCommand becomes that leg's newest command.
+        Returns True if it was a TorqueCommand frame."""
         if frame.frame_id != self._command.frame_id:
-            self.heard(frame, bus)
+            self.take_other(frame, bus)
             return False
-        self.last_heard_ns = monotonic_ns()
-        self._holds[bus].take(frame.data)
+        hold = self._holds[bus]
+        before = hold.commands
+        hold.take(frame.data)
+        if hold.commands != before:
+            self.last_heard_ns = monotonic_ns()
         self.report.commands = sum(h.commands for h in self._holds)
         return True
 
-    def heard(self, frame, bus: int) -> None:
-        """Another of the node's frames (a tripod logs its ControllerStatus)."""
+    def take_tick_command(self, frame, bus: int) -> bool:
+        """Lockstep: a frame from ``bus``; True if it is this tick's TorqueCommand there (the tick key).
+        A TickRequest for this tick (or the next: the node's command for this one is lost) is answered
+        on that bus with PlantStatus and this tick's state frames again; before the first command, so
+        is the ControllerStatus that says the node is here."""
+        if frame.frame_id != self._command.frame_id:
+            if frame.frame_id == self._tick_request_id:
+                self._tick_request(frame.data, bus)
+            elif self.take_other(frame, bus) and self._holds[bus].commands == 0:  # asked again before the first
+                self.republish(bus)
+            return False
+        hold = self._holds[bus]
+        if hold.take_tick(frame.data, self.report.ticks):
+            self.last_heard_ns = monotonic_ns()
+            self.report.commands = sum(h.commands for h in self._holds)
+            return True
+        return False
+
+    def _tick_request(self, data: bytes, bus: int) -> None:
+        values = self._requests[bus].accept(data)
+        if values is None:
+            return
+        self.last_heard_ns = monotonic_ns()
+        asked = (int(values[0]) - self.report.ticks) % PLANT_TICK_MODULO
+        if asked > 1:  # an old request (a duplicate, a replay): this tick's frames are not what it asks for
+            self._requests[bus].rejected.count("TickRequest", Rejection.NOT_FRESH)
+            return
+        self.publish_status(True, buses=(bus,))
+        self.republish(bus)
+
+    def take_other(self, frame, bus: int) -> bool:
+        """Another of the node's frames; True if it is a valid ControllerStatus (a tripod logs it:
+        ``heard``)."""
+        if frame.frame_id != self._node_status_id:
+            return False
+        values = self._node_status[bus].accept(frame.data)
+        if values is None:
+            return False
+        self.last_heard_ns = monotonic_ns()
+        self.heard(values, bus)
+        return True
+
+    def republish(self, bus: int) -> None:
+        """This tick's state frames on ``bus`` again, byte for byte."""
+        for frame_id, data in self.published[bus]:
+            self.io.send_on(bus, frame_id, data)
+        self.report.republished += 1
+
+    def heard(self, values: tuple, bus: int) -> None:
+        """A valid ControllerStatus's values (a tripod logs the lifecycle it says)."""
 
     # ------------------------------------------------------------------ one tick
     def step(self) -> bool:
@@ -236,9 +329,9 @@ class BusPlant:
         taus = [h.for_tick() for h in self._holds]
         self.tau = tuple(v for tau in taus for v in tau)
         self.report.command_timeouts = sum(h.timeouts for h in self._holds)
+        self.report.held_ticks = sum(h.held_ticks for h in self._holds)
         ok = self.advance(k)
         self.report.ticks = k + 1
-        self._counter = (self._counter + 1) % e2e.COUNTER_MODULO
         if not ok:
             self.report.diverged_at_tick = k + 1
         return ok
@@ -269,13 +362,14 @@ class BusPlant:
 
     # ------------------------------------------------------------------ drivers
     def run_lockstep(self, stop=lambda: False, poll_s: float = 0.2) -> PlantReport:
-        """One tick once a TorqueCommand frame has arrived on every bus, valid or not. The first tick
-        is published once the node says it is here (its ControllerStatus, on any bus), so that it is
-        published once, to a node that listens."""
+        """Tick k once its TorqueCommand has been taken on every bus (the tick key), then what has
+        already arrived counted against tick k, then tick k + 1's frames. The first tick is published
+        once the node says it is here (a valid ControllerStatus, on any bus), so that it is published
+        to a node that listens; a ControllerStatus again before the first command is the node asking
+        for it again."""
         self.report.mode = "lockstep"
-        node_status_id = self.protocol["ControllerStatus"].frame_id
         started = False
-        arrived: set[int] = set()
+        taken: set[int] = set()
         while self.report.ticks < self.n_ticks:
             if stop():
                 return self._finish(True, "stop")
@@ -283,16 +377,18 @@ class BusPlant:
             if got is not None:
                 bus, frame = got
                 if not started:
-                    if frame.frame_id == node_status_id:
-                        started = True
-                        self.heard(frame, bus)
-                        self.publish_state(True)
-                    continue
-                if self.take_command(frame, bus):
-                    arrived.add(bus)
-                    if len(arrived) < self.legs:
+                    if frame.frame_id == self._command.frame_id or not self.take_other(frame, bus):
                         continue
-                    arrived.clear()
+                    started = True
+                    self.publish_state(True)
+                    continue
+                if self.take_tick_command(frame, bus):
+                    taken.add(bus)
+                    if len(taken) < self.legs:
+                        continue
+                    taken.clear()
+                    while (late := self.io.recv_any(0.0)) is not None:  # already here: not tick k + 1's
+                        self.take_tick_command(late[1], late[0])
                     if not self.step():
                         return self._finish(True, "diverged")
                     if self.report.ticks < self.n_ticks:
@@ -359,8 +455,9 @@ class PlantEmulator(BusPlant):
         schedule, the navigation estimate first when one is due."""
         self.publish_navigation()
         m = self.sensors.sample(self.plant.sensor_truth())
-        send_state_frames(self.io, 0, self._codecs, m, self._counter,
-                          [self.sensors.silent(i, self.report.ticks) for i in range(len(self._codecs))], lockstep)
+        self.published[0] = send_state_frames(self.io, 0, self._codecs, m, self.report.ticks,
+                                              [self.sensors.silent(i, self.report.ticks)
+                                               for i in range(len(self._codecs))], lockstep)
 
     def advance(self, tick: int) -> bool:
         """Log this tick's row with its command, update the metrics, advance one tick."""

@@ -2,25 +2,29 @@
 
 :class:`FaultInjectingBus` wraps any python-can bus (virtual, udp_multicast, SocketCAN): the
 frames its owner sends pass through it and some of them are dropped, delayed, duplicated,
-reordered, bit-flipped, cut short, sent with a stuck counter, drowned in babble or silenced,
-or the whole peer freezes; everything it does is logged (:attr:`FaultInjectingBus.log`), so that
-a test can check that every fault was detected and counted under its reason.
+reordered, bit-flipped, cut short, sent with a stuck counter, followed by babble or by a replay
+of an earlier frame, or silenced, or the whole peer freezes. Faults are drawn for every frame of
+the target IDs (by default every ID its owner sends) independently, so they overlap: a frame
+held back for a reorder may be duplicated, babble may follow a replay, a silence may swallow a
+retransmission. Everything is logged: :attr:`FaultInjectingBus.log` (each fault at the frame
+it hit) and, with ``record_wire``, :attr:`FaultInjectingBus.wire` (every frame put on the bus,
+with the fault that made it), so that a soak can join what went on the bus with what each
+receiver did with it.
 
-In lockstep a tick is closed by the arrival of one frame of each kind (lander_rt/node.py), so
-the injector never withholds a frame there: a dropped or silenced frame is replaced by one whose
-CRC is broken (counted as ``crc``, and the next valid frame as lost in sequence); a delay holds
-a frame back in wall-clock time only and must change nothing; the frames babble and duplicates
-add follow the frame they accompany, and never the last frame of a tick's burst (``burst_last``),
-nor is that one held back for a reorder: a frame after it would fall into the next tick. Frames
-are truly withheld in real time only, where the frozen peer is also possible. CRC-8 (polynomial 0x1D) detects every 1- or 2-bit flip of an
-8-byte frame; a truly random payload carries a valid CRC with probability 1/256, which is why a
-babbling payload that happens to is redrawn.
+The same faults in both modes: a dropped or silenced frame is withheld (in lockstep the node asks
+for it again; lander_rt/node.py). Babble is hostile: random payloads on the frame's ID, not
+redrawn when one happens to carry a valid CRC (1 in 256 does); a replay re-sends, after the frame,
+one of the last ``replay_depth`` frames of its ID, with its valid CRC. A delay holds a frame back
+in wall-clock time (lockstep: the sending thread sleeps). CRC-8 (polynomial 0x1D) detects every
+1- or 2-bit flip of an 8-byte frame.
 """
 from __future__ import annotations
 
+import array
 import enum
 import random
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import can
@@ -31,7 +35,7 @@ from lander_rt.protocol.rejection import Rejection
 
 
 class FaultClass(str, enum.Enum):
-    DROP = "drop"                    # lockstep: broken CRC; real time: withheld
+    DROP = "drop"                    # withheld
     DELAY = "delay"                  # held back delay_s in wall-clock time
     DUPLICATE = "duplicate"          # sent twice
     REORDER = "reorder"              # sent after the next frame
@@ -39,38 +43,39 @@ class FaultClass(str, enum.Enum):
     FLIP2 = "flip2"                  # two bits flipped
     WRONG_LENGTH = "wrong_length"    # the last byte cut off
     STUCK_COUNTER = "stuck_counter"  # sent with the previous frame's alive counter (and a valid CRC)
-    BABBLE = "babble"                # followed by babble_frames frames of random payload, CRC broken
-    SILENCE = "silence"              # this and the next silence_frames - 1 frames of each target ID
-    FROZEN = "frozen"                # real time only: the sender falls silent for good
+    BABBLE = "babble"                # followed by babble_frames frames of random payload (some pass the CRC)
+    REPLAY = "replay"                # followed by an earlier frame of its ID, as it was sent then
+    SILENCE = "silence"              # this and the sender's next silence_frames - 1 target frames withheld
+    FROZEN = "frozen"                # the sender falls silent for good
 
 
-# What a receiver must count for each fault class in lockstep (per frame on the bus), None: nothing
-# (a delay, or a reorder of two frames of different kinds, each with its own counter).
-COUNTED_AS = {
-    FaultClass.DROP: Rejection.CRC, FaultClass.FLIP1: Rejection.CRC, FaultClass.FLIP2: Rejection.CRC,
-    FaultClass.WRONG_LENGTH: Rejection.LENGTH, FaultClass.DUPLICATE: Rejection.REPEATED,
-    FaultClass.STUCK_COUNTER: Rejection.REPEATED, FaultClass.BABBLE: Rejection.CRC,
-    FaultClass.SILENCE: Rejection.CRC, FaultClass.DELAY: None, FaultClass.REORDER: None,
-    FaultClass.FROZEN: None,
-}
+# The classes that put a frame on the bus that its sender did not send as it is: a receiver must
+# reject every one of them (but a replayed or babbled frame that happens to be exactly the one
+# expected, which the soak reports).
+CORRUPTING = frozenset({FaultClass.DUPLICATE, FaultClass.FLIP1, FaultClass.FLIP2, FaultClass.WRONG_LENGTH,
+                        FaultClass.STUCK_COUNTER, FaultClass.BABBLE, FaultClass.REPLAY})
+# The classes that withhold frames: a receiver sees an absence (a lockstep node asks again; in real
+# time the counter jumps, or the input goes stale).
+WITHHOLDING = frozenset({FaultClass.DROP, FaultClass.SILENCE, FaultClass.FROZEN})
+FAULT_CODES = {fault: code for code, fault in enumerate(FaultClass, start=1)}  # 0: a frame as its sender sent it
+CLASS_OF_CODE = {code: fault for fault, code in FAULT_CODES.items()}
 
 
 @dataclass
 class FaultPlan:
     """Which frames get which fault: ``schedule`` (the index of a frame among those of the target
-    IDs -> its fault) and, for the frames not scheduled, a random draw with probability ``rate``
-    among ``classes``. A fault that cannot apply (in lockstep: FROZEN, and REORDER, DUPLICATE or
-    BABBLE of the last frame of a tick's burst) is not injected."""
+    IDs -> its fault) and, for every frame not scheduled, a random draw with probability ``rate``
+    among ``classes``. ``targets``: the frame names the faults hit (None: every ID the owner sends).
+    A fault that cannot apply (a stuck counter on a first frame) is not injected."""
 
-    targets: tuple[str, ...]                          # frame names the faults hit
+    targets: tuple[str, ...] | None = None
     schedule: dict[int, FaultClass] = field(default_factory=dict)
     rate: float = 0.0
-    classes: tuple[FaultClass, ...] = tuple(FaultClass)
+    classes: tuple[FaultClass, ...] = tuple(f for f in FaultClass if f != FaultClass.FROZEN)
     delay_s: float = 0.5
     babble_frames: int = 10
-    silence_frames: int | tuple[int, ...] = 5         # per target ID (lockstep), or ms (real time); a tuple: drawn
-    burst_last: tuple[str, ...] = ()                  # lockstep: a tick's last frame (nothing after it)
-    min_gap: int = 0                                  # target frames without a new fault after one
+    silence_frames: int | tuple[int, ...] = 5         # the sender's target frames, any ID; a tuple: drawn
+    replay_depth: int = 1000                          # a replay takes one of this many earlier frames of its ID
 
 
 @dataclass(frozen=True)
@@ -80,41 +85,76 @@ class Injected:
     index: int              # the frame's index among the target frames sent
     frame: str              # its DBC name
     fault: FaultClass
-    on_bus: int = 1         # frames the fault put on the bus that a receiver must count
-    counted_as: Rejection | None = None
-    length: int = 1         # a silence: its frames of each target ID (lockstep) or ms (real time) at the
-                            # frame that starts it, 0 at the frames it silences after that
+    on_bus: int = 1         # frames the fault put on the bus that its sender did not send as they are
+    counted_as: Rejection | None = None  # what a receiver counts for them, where that is certain
+    length: int = 1         # a silence: its frames at the frame that starts it, 0 at the frames it
+                            # silences after that
+
+
+# What a receiver counts in real time for an isolated fault of each class where that is certain
+# (tests/hil/test_faults.py); babble and replays may pass the CRC, a lockstep receiver's count
+# depends on the tick, so the soak audits every frame instead (firmware_sim/soak.py).
+COUNTED_AS = {
+    FaultClass.FLIP1: Rejection.CRC, FaultClass.FLIP2: Rejection.CRC, FaultClass.WRONG_LENGTH: Rejection.LENGTH,
+    FaultClass.DUPLICATE: Rejection.REPEATED, FaultClass.STUCK_COUNTER: Rejection.REPEATED,
+}
+
+
+class WireLog:
+    """Every frame an injector put on its bus, compactly: its ID, its bytes (short ones zero-padded,
+    with their length) and the fault that made it (FAULT_CODES; 0: as its sender sent it)."""
+
+    def __init__(self):
+        self.ids = array.array("H")
+        self.lengths = array.array("B")
+        self.data = bytearray()
+        self.faults = array.array("B")
+
+    def add(self, frame_id: int, data: bytes, fault: FaultClass | None) -> None:
+        self.ids.append(frame_id)
+        self.lengths.append(len(data))
+        self.data += data.ljust(8, b"\0")[:8]
+        self.faults.append(0 if fault is None else FAULT_CODES[fault])
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def frame(self, i: int) -> bytes:
+        return bytes(self.data[8 * i:8 * i + self.lengths[i]])
 
 
 class FaultInjectingBus(can.BusABC):
     """A python-can bus whose sent frames suffer the faults of a plan, seeded and logged."""
 
-    def __init__(self, bus: can.BusABC, protocol: Protocol, plan: FaultPlan, seed: int = 0, lockstep: bool = True):
+    def __init__(self, bus: can.BusABC, protocol: Protocol, plan: FaultPlan, seed: int = 0, lockstep: bool = True,
+                 record_wire: bool = False):
         super().__init__(channel=getattr(bus, "channel_info", "faults"))
         self.bus = bus
         self.plan = plan
         self.lockstep = lockstep
         self.rng = random.Random(seed)
         self.log: list[Injected] = []
-        self._names = {protocol[n].frame_id: n for n in plan.targets}
-        self._burst_last = {protocol[n].frame_id for n in plan.burst_last}
+        self.wire: WireLog | None = WireLog() if record_wire else None
+        names = plan.targets if plan.targets is not None else tuple(protocol.messages)
+        self._names = {protocol[n].frame_id: n for n in names}
         self._index = 0
-        self._quiet_until = 0                    # no drawn fault before this target frame index
-        self._silence_length = 0
         self._last_counter: dict[int, int] = {}
-        self._silent: dict[int, int] = {}        # lockstep: frame ID -> frames left silent
-        self._silent_until = 0.0                 # real time: monotonic s
+        self._history: dict[int, deque] = {}     # frame ID -> its last replay_depth frames as sent
+        self._silent = 0                          # target frames left silent
         self._frozen = False
-        self._held: can.Message | None = None    # a frame reordered after the next one
+        self._held: list[tuple[can.Message, FaultClass | None]] = []  # reordered: sent after the next frame
+        self._puts = 0
         self._delayed: list[tuple[float, can.Message]] = []  # real time: (release at, frame)
 
     # ------------------------------------------------------------------ python-can
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._release_delayed()
+        held, puts = len(self._held), self._puts
         self._send(msg)
-        if self._held is not None and self._held is not msg:  # a reordered frame follows the next one
-            held, self._held = self._held, None
-            self._put(held)
+        if held and self._puts > puts:  # frames reordered before this one follow the first frame put after them
+            earlier, self._held = self._held[:held], self._held[held:]
+            for m, fault in earlier:
+                self._put(m, fault)
 
     def _send(self, msg: can.Message) -> None:
         name = self._names.get(msg.arbitration_id)
@@ -126,19 +166,21 @@ class FaultInjectingBus(can.BusABC):
         counter = data[1] & 0x0F if len(data) > 1 else 0
         previous = self._last_counter.get(msg.arbitration_id)
         self._last_counter[msg.arbitration_id] = counter
+        history = self._history.setdefault(msg.arbitration_id, deque(maxlen=self.plan.replay_depth))
+        earlier = history[self.rng.randrange(len(history))] if history else None
+        history.append(data)
         if self._frozen:
             return
         if self._silenced(msg, name, index):
             return
         fault = self.plan.schedule.get(index)
-        if fault is None and self.plan.rate and index >= self._quiet_until and self.rng.random() < self.plan.rate:
+        if fault is None and self.plan.rate and self.rng.random() < self.plan.rate:
             fault = self.rng.choice(self.plan.classes)
-        if fault is None or not self._applies(fault, msg) or (fault == FaultClass.STUCK_COUNTER and previous is None):
+        if (fault is None or (fault == FaultClass.STUCK_COUNTER and previous is None)
+                or (fault == FaultClass.REPLAY and earlier is None)):
             self._put(msg)
         else:
-            self._inject(fault, msg, name, index, previous)
-            self._quiet_until = index + self.plan.min_gap + (self._silence_length * len(self._names)
-                                                             if fault == FaultClass.SILENCE else 0)
+            self._inject(fault, msg, name, index, previous, earlier)
 
     def _recv_internal(self, timeout: float | None):
         self._release_delayed()
@@ -149,97 +191,70 @@ class FaultInjectingBus(can.BusABC):
         self.bus.shutdown()
 
     # ------------------------------------------------------------------ faults
-    def _applies(self, fault: FaultClass, msg: can.Message) -> bool:
-        if fault == FaultClass.FROZEN:
-            return not self.lockstep
-        if fault in (FaultClass.REORDER, FaultClass.DUPLICATE, FaultClass.BABBLE):
-            if self.lockstep and msg.arbitration_id in self._burst_last:
-                return False
-            return fault != FaultClass.REORDER or self._held is None
-        return True
-
     def _silenced(self, msg: can.Message, name: str, index: int) -> bool:
-        if self.lockstep and self._silent.get(msg.arbitration_id, 0) > 0:
-            self._silent[msg.arbitration_id] -= 1
-            self._put(self._broken(msg))
-            self.log.append(Injected(index, name, FaultClass.SILENCE, 1, Rejection.CRC, length=0))
-            return True
-        if not self.lockstep and time.monotonic() < self._silent_until:
+        if self._silent > 0:
+            self._silent -= 1
             self.log.append(Injected(index, name, FaultClass.SILENCE, 0, None, length=0))
             return True
         return False
 
-    def _inject(self, fault: FaultClass, msg: can.Message, name: str, index: int, previous: int | None) -> None:
-        on_bus, counted = 1, COUNTED_AS[fault]
+    def _inject(self, fault: FaultClass, msg: can.Message, name: str, index: int, previous: int | None,
+                earlier: bytes | None) -> None:
+        on_bus, length = 1, 1
         if fault == FaultClass.DROP:
-            if self.lockstep:
-                self._put(self._broken(msg))
-            else:
-                on_bus, counted = 0, None
+            on_bus = 0
         elif fault == FaultClass.DELAY:
+            on_bus = 0
             if self.lockstep:
                 time.sleep(self.plan.delay_s)
-                self._put(msg)
+                self._put(msg, fault)
             else:
                 self._delayed.append((time.monotonic() + self.plan.delay_s, msg))
         elif fault == FaultClass.DUPLICATE:
             self._put(msg)
-            self._put(self._copy(msg, bytes(msg.data)))
+            self._put(self._copy(msg, bytes(msg.data)), fault)
         elif fault == FaultClass.REORDER:
-            self._held = msg
+            on_bus = 0
+            self._held.append((msg, fault))
         elif fault in (FaultClass.FLIP1, FaultClass.FLIP2):
             data = bytearray(msg.data)
             for bit in self.rng.sample(range(8 * len(data)), 1 if fault == FaultClass.FLIP1 else 2):
                 data[bit // 8] ^= 1 << (bit % 8)
-            self._put(self._copy(msg, bytes(data)))
+            self._put(self._copy(msg, bytes(data)), fault)
         elif fault == FaultClass.WRONG_LENGTH:
-            self._put(self._copy(msg, bytes(msg.data)[:-1]))
+            self._put(self._copy(msg, bytes(msg.data)[:-1]), fault)
         elif fault == FaultClass.STUCK_COUNTER:
             data = bytearray(msg.data)
             protect(data, msg.arbitration_id, previous)
-            self._put(self._copy(msg, bytes(data)))
+            self._put(self._copy(msg, bytes(data)), fault)
         elif fault == FaultClass.BABBLE:
             self._put(msg)
             for _ in range(self.plan.babble_frames):
-                self._put(self._babble(msg))
+                self._put(self._copy(msg, bytes(self.rng.getrandbits(8) for _ in range(len(msg.data)))), fault)
             on_bus = self.plan.babble_frames
+        elif fault == FaultClass.REPLAY:
+            self._put(msg)
+            self._put(self._copy(msg, earlier), fault)
         elif fault == FaultClass.SILENCE:
             n = self.plan.silence_frames
-            n = self._silence_length = self.rng.choice(n) if isinstance(n, tuple) else n
-            if self.lockstep:
-                self._put(self._broken(msg))
-                for frame_id in self._names:
-                    self._silent[frame_id] = n - (1 if frame_id == msg.arbitration_id else 0)
-            else:
-                self._silent_until = time.monotonic() + n * 1e-3
-                on_bus, counted = 0, None
+            n = length = self.rng.choice(n) if isinstance(n, tuple) else n
+            on_bus = 0
+            self._silent = n - 1
         elif fault == FaultClass.FROZEN:
             self._frozen = True
             on_bus = 0
-        self.log.append(Injected(index, name, fault, on_bus, counted,
-                                 self._silence_length if fault == FaultClass.SILENCE else 1))
+        self.log.append(Injected(index, name, fault, on_bus, COUNTED_AS.get(fault), length))
 
     # ------------------------------------------------------------------ frames
-    def _put(self, msg: can.Message) -> None:
+    def _put(self, msg: can.Message, fault: FaultClass | None = None) -> None:
         self.bus.send(msg)
+        self._puts += 1
+        if self.wire is not None:
+            self.wire.add(msg.arbitration_id, bytes(msg.data), fault)
 
     @staticmethod
     def _copy(msg: can.Message, data: bytes) -> can.Message:
         return can.Message(arbitration_id=msg.arbitration_id, data=data, is_extended_id=False)
-
-    def _broken(self, msg: can.Message) -> can.Message:
-        """The frame with its CRC byte inverted: certainly wrong."""
-        data = bytes(msg.data)
-        return self._copy(msg, bytes((data[0] ^ 0xFF,)) + data[1:])
-
-    def _babble(self, msg: can.Message) -> can.Message:
-        """Random bytes on the frame's ID whose CRC byte is wrong (a payload that happens to carry
-        a valid one is redrawn)."""
-        start = e2e.data_id_start(msg.arbitration_id)
-        while True:
-            data = bytes(self.rng.getrandbits(8) for _ in range(len(msg.data)))
-            if e2e.p01_crc(data, start) != data[0]:
-                return self._copy(msg, data)
 
     def _release_delayed(self) -> None:
         if self._delayed:
@@ -247,7 +262,7 @@ class FaultInjectingBus(can.BusABC):
             due = [m for t, m in self._delayed if t <= now]
             self._delayed = [(t, m) for t, m in self._delayed if t > now]
             for m in due:
-                self._put(m)
+                self._put(m, FaultClass.DELAY)
 
 
 def protect(frame: bytearray, frame_id: int, counter: int) -> None:
@@ -259,7 +274,8 @@ def protect(frame: bytearray, frame_id: int, counter: int) -> None:
 
 
 def expected_counts(log: list[Injected]) -> dict[str, int]:
-    """What a receiver must have counted for the injected faults: {"<Frame>:<reason>": n}."""
+    """What a real-time receiver must count for isolated faults whose count is certain:
+    {"<Frame>:<reason>": n}."""
     out: dict[str, int] = {}
     for entry in log:
         if entry.counted_as is not None and entry.on_bus:

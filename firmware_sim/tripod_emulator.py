@@ -35,10 +35,8 @@ from lander_rt.core import Fault, Lifecycle
 from lander_rt.loop import PERIOD_S
 from lander_rt.node import COMMAND_STATUS_BITS
 from lander_rt.protocol import e2e
-from lander_rt.protocol.acceptance import Acceptance
 from lander_rt.protocol.codec import STATE_FRAMES, Protocol
 from lander_rt.protocol.imu import attitude_signals
-from lander_rt.protocol.rejection import RejectionCounts
 
 IMU_EVERY_TICKS = 10  # ImuAttitude and ImuRate at 100 Hz (lander.dbc's 10 ms)
 
@@ -56,10 +54,6 @@ class TripodPlantEmulator(BusPlant):
         self._silent_from = [sc.scenario.leg_sensors(i).silent_from_ticks() for i in range(LEGS)]
         self._imu = [(protocol[name], protocol[name].buses) for name in ("ImuAttitude", "ImuRate")]
         self._imu_counter = 0
-        status = protocol["ControllerStatus"]
-        self._node_status = [Acceptance(status, RejectionCounts(self.report.rejected), {}, e2e.COUNTER_MODULO - 1)
-                             for _ in range(LEGS)]
-        self._status_id = status.frame_id
         # The controller's lifecycle as heard: [lander, leg 0 lifecycle, leg 0 fault, ... leg 2 fault].
         self.heard_lifecycle = [int(Lifecycle.INACTIVE)] + [int(Lifecycle.INACTIVE), int(Fault.NONE)] * LEGS
         self._heard_pending: list[tuple[int, int] | None] = [None] * LEGS
@@ -69,19 +63,26 @@ class TripodPlantEmulator(BusPlant):
         """The whole CoM's vertical velocity (m/s), as the in-process loop's estimate."""
         return self.run.descent_velocity_mps()
 
-    def heard(self, frame, bus: int) -> None:
+    def heard(self, values: tuple, bus: int) -> None:
         """A ControllerStatus on a leg's bus (the lander's lifecycle, that leg's fault), kept until the
-        next TorqueCommand on that bus: a status the node sends with tick k's command then shows in
+        next command taken on that bus: a status the node sends with tick k's command then shows in
         row k + 1 whatever order the buses' frames are read in, so lockstep logs it deterministically."""
-        if frame.frame_id != self._status_id:
-            return
-        values = self._node_status[bus].accept(frame.data)
-        if values is not None:
-            self._heard_pending[bus] = (int(values[0]), int(values[1]))
+        self._heard_pending[bus] = (int(values[0]), int(values[1]))
 
     def take_command(self, frame, bus: int = 0) -> bool:
         is_command = super().take_command(frame, bus)
-        if is_command and self._heard_pending[bus] is not None:
+        if is_command:
+            self._apply_heard(bus)
+        return is_command
+
+    def take_tick_command(self, frame, bus: int) -> bool:
+        taken = super().take_tick_command(frame, bus)
+        if taken:
+            self._apply_heard(bus)
+        return taken
+
+    def _apply_heard(self, bus: int) -> None:
+        if self._heard_pending[bus] is not None:
             (lander, fault), self._heard_pending[bus] = self._heard_pending[bus], None
             h = self.heard_lifecycle
             h[0] = lander
@@ -90,14 +91,13 @@ class TripodPlantEmulator(BusPlant):
             h[1 + 2 * bus] = int(Lifecycle.FAULT) if fault != Fault.NONE else (
                 int(Lifecycle.ACTIVE) if lander in (Lifecycle.ACTIVE, Lifecycle.DEGRADED) else int(Lifecycle.INACTIVE))
             h[2 + 2 * bus] = fault
-        return is_command
 
     def publish_state(self, lockstep: bool) -> None:
         k = self.report.ticks
         self.publish_navigation()  # a scheduled scenario's, before the state frames
         for leg, m in enumerate(self.run.sense()):
             silent = [k >= self._silent_from[leg][i] for i in range(len(INPUTS))]
-            send_state_frames(self.io, leg, self._codecs, m, self._counter, silent, lockstep)
+            self.published[leg] = send_state_frames(self.io, leg, self._codecs, m, k, silent, lockstep)
         if k % IMU_EVERY_TICKS == 0:
             attitude, rate = self.run.body()
             for (codec, buses), values in zip(self._imu, (attitude_signals(attitude), rate)):

@@ -19,11 +19,24 @@ policy decides the others); in lockstep the peer is alive until it has been sile
 on the command line), and so does the plant's EndOfRun.
 
 Two drivers: ``run_realtime`` at a fixed 1 kHz on absolute deadlines, and ``run_lockstep``,
-where a tick is closed by the arrival of one frame of each state kind on every bus, valid or
-not, and never by a timeout, so that no wall clock changes what is computed.
+where a tick is closed by the tick's own frames: of each state kind on every bus, the first that
+passes the acceptance rule with the tick's alive counter (tick mod 15, the tick key). A frame that
+does not (corrupt, a duplicate, babble, a replay, another tick's) is counted and closes nothing;
+what has already arrived when a tick closes is counted against that tick before the node answers
+(it cannot be an answer to the command not yet sent). A tick's frame that never comes is asked for
+again: the node sends its last command again after ``retransmit_s`` (at once when a frame of a kind
+still missing was rejected), and the plant answers a repeated command with its frames again. No
+wall clock changes what is computed, only when (docs/supervisor.md, "Lockstep").
+
+NodeCommand changes the lifecycle, so it must be fresh: it is acted on only when it carries the
+node's current challenge (NodeChallenge, sent every 100 ms and at once after each change), and the
+node draws a new challenge after each command it accepts; a command replayed from earlier in this
+run or from another run's log carries a stale one and is refused (``not_fresh``). PlantStatus's
+Tick must grow (in lockstep: be the tick's).
 """
 from __future__ import annotations
 
+import secrets
 import time
 from dataclasses import dataclass, field
 
@@ -49,6 +62,7 @@ MAX_WAIT_S = 3600.0  # the longest watchdog or peer limit accepted
 MAX_AGE_TICKS = 2**30  # an input's age, capped (the supervisor's int32; any age past the budget is stale)
 AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (the newest)
 NAV_STALE_TICKS = 200    # a navigation estimate older than 200 ms is no longer valid (docs/schedule.md)
+PLANT_TICK_MODULO = 1 << 24  # PlantStatus.Tick's range
 
 
 class SchedulerTooLarge(ValueError):
@@ -69,11 +83,14 @@ class NodeSettings:
                                                    "FAULT PEER_TIMEOUT")
     peer_limit_s: float = setting(30.0, "--peer-limit", "a peer silent this long, s, ends the run with exit "
                                                         "code 4 (in lockstep, with FAULT PEER_TIMEOUT)")
+    retransmit_s: float = setting(0.05, "--retransmit", "lockstep: the tick's frames not all here after this "
+                                  "long, s: the node sends its last command again (the plant answers with its "
+                                  "frames again); wall clock decides when, never what")
     period_s: float = PERIOD_S                      # control period
     status_every_ticks: int = STATUS_EVERY_TICKS    # ControllerStatus at 10 Hz
 
     def __post_init__(self):
-        for name in ("watchdog_s", "peer_limit_s"):
+        for name in ("watchdog_s", "peer_limit_s", "retransmit_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 < v <= MAX_WAIT_S):
                 raise ValueError(f"{name} = {v!r} s must be in (0, {MAX_WAIT_S:g}] s")
@@ -138,6 +155,8 @@ class BusLink:
         self._kinds = tuple(self.kinds.values())  # hip, knee, foot force: the per-tick order
         self.requests = self._acceptance(protocol, "NodeCommand", e2e.COUNTER_MODULO - 1)
         self.plant_status = self._acceptance(protocol, "PlantStatus", e2e.COUNTER_MODULO - 1)
+        self.plant_tick: int | None = None  # the newest PlantStatus.Tick accepted on this bus
+        self.plant_behind = False           # lockstep: its last PlantStatus says it has not taken the last command
         self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
                     if bus in protocol[name].buses}
         self.imu_values: dict[str, tuple] = {}   # the newest valid IMU frames (logged, not used by the law)
@@ -148,6 +167,9 @@ class BusLink:
         self.status_union = 0
         self.command_counter = 0
         self.status_counter = 0
+        self.challenge_counter = 0
+        self.request_counter = 0
+        self.last_command: bytes | None = None  # lockstep: the last TorqueCommand sent, sent again if asked
         self.peer_seen_ns: int | None = None
 
     def _acceptance(self, protocol: Protocol, name: str, max_delta: int) -> Acceptance:
@@ -162,7 +184,7 @@ class BusLink:
         hip, knee, force = self._kinds
         if not (hip.seen and knee.seen and force.seen):
             return None
-        return (*hip.values, *knee.values, *force.values)
+        return hip.values + knee.values + force.values
 
     def restart(self) -> None:
         """After a reset of its leg's latched fault: every input starts afresh (any alive counter is
@@ -172,9 +194,13 @@ class BusLink:
             kind.seen = False
         self.peer_seen_ns = monotonic_ns()
 
+    def resynced(self) -> dict[str, int]:
+        """State kinds resynchronised after a gap beyond the budget (real time), by name."""
+        return {name: n for kind in self._kinds for name, n in kind.acceptance.resynced.items()}
+
     def report(self) -> dict:
         return {"bus": self.bus, "rejected": self.rejected.by_frame(), "rejected_by_reason": self.rejected.by_reason(),
-                "lost": dict(self.lost), "state_frame_age": self.ages.summary()}
+                "lost": dict(self.lost), "resynced": self.resynced(), "state_frame_age": self.ages.summary()}
 
 
 @dataclass
@@ -193,6 +219,11 @@ class NodeReport:
     legs: list = field(default_factory=list)          # a tripod: each leg's (bus's) BusLink.report()
     leg_transitions: list = field(default_factory=list)  # a tripod: (tick, leg, lifecycle name, fault name)
     schedule: dict | None = None                      # a gain schedule's band, latch and counts
+    asked: int = 0                                    # lockstep: TickRequests sent (a tick's frames late or corrupt)
+    retransmitted: int = 0                            # lockstep: commands sent again (the plant had not taken one)
+    refused_commands: int = 0                         # NodeCommand frames refused as not fresh
+    plant: dict = field(default_factory=lambda: {"held_ticks": 0, "command_timeouts": 0})  # what PlantStatus said
+    lander: dict | None = None                        # the lander and gains files flown, with their CRCs
 
     def as_dict(self) -> dict:
         out = {
@@ -206,7 +237,13 @@ class NodeReport:
             "ended_by": self.ended_by,
             "timing": self.timing,
             "realtime_notes": self.realtime_notes,
+            "asked": self.asked,
+            "retransmitted": self.retransmitted,
+            "refused_commands": self.refused_commands,
+            "plant": dict(self.plant),
         }
+        if self.lander is not None:
+            out["flies"] = self.lander
         if self.legs:
             out["legs"] = self.legs
             out["leg_transitions"] = self.leg_transitions
@@ -267,6 +304,15 @@ class ControllerNode:
         self._pending = Request.NONE
         self.peer_ended = False       # the plant's PlantStatus said EndOfRun
         self.peer_diverged = False    # ... and Diverged
+        self.lockstep = False         # run_lockstep sets it: state frames are taken by the tick key
+        self.out_of_step = False      # lockstep: the plant said it is a tick ahead (it took a forged command)
+        self.plant_heard = False      # a valid frame of the plant's was taken (the lockstep driver resets it)
+        self._plant_timed_out = False
+        self._tick_request = protocol["TickRequest"]
+        self._challenge_id = protocol["NodeChallenge"].frame_id
+        self._challenge_codec = protocol["NodeChallenge"]
+        self.challenge = secrets.randbits(32)  # what the next NodeCommand must carry
+        self._challenge_due = True    # sent at the next send phase (and with every status)
         self.report.transitions.append((0, self.state.name, self.fault.name))
         self._state_key = self.supervisor.state_key()
 
@@ -303,13 +349,11 @@ class ControllerNode:
             if frame_id == self._node_command_id:
                 values = link.requests.accept(data)
                 if values is not None:
-                    self.request(NODE_COMMAND_REQUESTS[int(values[0])])
+                    self._node_command(link, int(values[0]), int(values[1]))
             elif frame_id == self._plant_status_id:
                 values = link.plant_status.accept(data)
                 if values is not None:
-                    status = dict(zip(self._plant_status_fields, values))
-                    self.peer_ended = self.peer_ended or bool(status["EndOfRun"])
-                    self.peer_diverged = self.peer_diverged or bool(status["Diverged"])
+                    self._plant_status(link, dict(zip(self._plant_status_fields, values)), tick)
             elif frame_id == self._nav_id:
                 if link.nav is None:  # the DBC does not put it on this bus
                     link.rejected.count(NAV_FRAME, Rejection.UNKNOWN_ID)
@@ -326,19 +370,68 @@ class ControllerNode:
             elif frame_id not in self.protocol.by_id or frame_id < 0:
                 link.rejected.count(UNKNOWN_FRAME, Rejection.UNKNOWN_ID)
             return None
-        age_s = None if rx_wall_s is None or deadline_wall_s is None else deadline_wall_s - rx_wall_s
-        late = age_s is not None and age_s > self.stale_budget_ticks * self.settings.period_s
         kind = link.kinds[name]
-        values = kind.acceptance.accept(data, late)
+        if self.lockstep:
+            age_s = None
+            values = kind.acceptance.accept_tick(data, tick)
+        else:
+            age_s = None if rx_wall_s is None or deadline_wall_s is None else deadline_wall_s - rx_wall_s
+            late = age_s is not None and age_s > self.stale_budget_ticks * self.settings.period_s
+            values = kind.acceptance.accept(data, late)
         if values is None:
             return None
-        kind.values = values
+        link.peer_seen_ns = monotonic_ns()
+        self.plant_heard = True
+        if not values[2]:  # Valid = 0: the sensor has no reading; the frame is the plant's, its values are not
+            link.rejected.count(name, Rejection.NOT_VALID)
+            return name
+        kind.values = values[:2]
         kind.fresh_tick = tick
         kind.seen = True
-        link.peer_seen_ns = monotonic_ns()
         if age_s is not None:
             link.ages.record(age_s)
         return name
+
+    def maybe_corrupted(self, bus: int, frame) -> bool:
+        """Lockstep: whether a state frame just rejected may be the tick's own, corrupted (any reason but
+        ``repeated``: an extra copy of a frame already taken says nothing of the one awaited)."""
+        kind = self.links[bus].kinds.get(self._state_ids.get(frame.frame_id))
+        return kind is not None and kind.acceptance.last_reason != Rejection.REPEATED
+
+    def _node_command(self, link: BusLink, request: int, challenge: int) -> None:
+        """A NodeCommand that passed E2E: acted on only with the current challenge (fresh), which is then
+        replaced; else refused and counted (a replay, or a command from another run)."""
+        if challenge != self.challenge:
+            link.rejected.count("NodeCommand", Rejection.NOT_FRESH)
+            self.report.refused_commands += 1
+            return
+        self.request(NODE_COMMAND_REQUESTS[request])
+        self.challenge = secrets.randbits(32)
+        self._challenge_due = True
+        for other in self.links:  # the challenge is the freshness now: a new sender may start its counter anew
+            other.requests.reset()
+
+    def _plant_status(self, link: BusLink, status: dict, tick: int) -> None:
+        """A PlantStatus that passed E2E: its Tick must not fall back (a replayed one does; in lockstep it is
+        the tick's or the one before), then what it says is taken."""
+        plant_tick = int(status["Tick"])
+        ahead = None if link.plant_tick is None else (plant_tick - link.plant_tick) % PLANT_TICK_MODULO
+        behind = (tick - plant_tick) % PLANT_TICK_MODULO  # lockstep: 0, or 1 when it has not taken the last command
+        if ahead is not None and not 0 <= ahead < PLANT_TICK_MODULO // 2 or (self.lockstep and behind > 1):
+            link.rejected.count("PlantStatus", Rejection.NOT_FRESH)
+            if self.lockstep and behind == PLANT_TICK_MODULO - 1:
+                self.out_of_step = True  # the plant is a tick ahead: it took a command this node did not send
+            return
+        link.plant_tick = plant_tick
+        link.plant_behind = self.lockstep and behind == 1
+        self.plant_heard = True
+        self.peer_ended = self.peer_ended or bool(status["EndOfRun"])
+        self.peer_diverged = self.peer_diverged or bool(status["Diverged"])
+        self.report.plant["held_ticks"] += int(status["HeldTicks"])
+        timed_out = bool(status["CommandTimeout"])
+        if timed_out and not self._plant_timed_out:
+            self.report.plant["command_timeouts"] += 1
+        self._plant_timed_out = timed_out
 
     def request(self, request: Request) -> None:
         """Arm, disarm, or reset a latched fault (to INACTIVE: arming is needed again); applied at
@@ -414,16 +507,29 @@ class ControllerNode:
                                                         self.supervisor.leg_fault(leg).name))
 
     # ------------------------------------------------------------------ frames out
-    def command_frame(self, tau: tuple[float, ...], bus: int = 0) -> bytes:
+    def command_frame(self, tau: tuple[float, ...], bus: int = 0, tick: int | None = None) -> bytes:
         """The TorqueCommand frame of the leg on ``bus`` (tau: update()'s torques), with this tick's
-        status bits; zero torque unless that leg's law is commanded."""
+        status bits; zero torque unless that leg's law is commanded. In lockstep it carries the tick key
+        (``tick``'s counter, its CRC over the tick's epoch)."""
         link = self.links[bus]
         leg_tau = (tau[2 * bus], tau[2 * bus + 1]) if self.supervisor.commanding(bus) else (0.0, 0.0)
         codec = self._command_codec
         bits = tuple(1.0 if link.law_status & b else 0.0 for b in COMMAND_STATUS_BITS)
-        frame = codec.encode(codec.saturate((*leg_tau, *bits)), link.command_counter)
+        if self.lockstep:
+            frame = codec.encode(codec.saturate((*leg_tau, *bits)), tick, e2e.tick_epoch(tick))
+        else:
+            frame = codec.encode(codec.saturate((*leg_tau, *bits)), link.command_counter)
         link.command_counter = (link.command_counter + 1) % e2e.COUNTER_MODULO
+        link.last_command = frame
         self.report.commands_sent += 1
+        return frame
+
+    def challenge_frame(self, bus: int = 0) -> bytes:
+        """NodeChallenge on ``bus``: the challenge the next NodeCommand must carry, the refusals so far."""
+        link = self.links[bus]
+        frame = self._challenge_codec.encode((self.challenge, min(self.report.refused_commands, 65535)),
+                                             link.challenge_counter)
+        link.challenge_counter = (link.challenge_counter + 1) % e2e.COUNTER_MODULO
         return frame
 
     def status_frame(self, misses: int = 0, bus: int = 0) -> bytes:
@@ -439,16 +545,35 @@ class ControllerNode:
         return frame
 
     def send_tick(self, io, tick: int, tau: tuple[float, ...], status: bool, misses: int = 0) -> None:
-        """This tick's frames out on every bus: the command, and the status if it is due."""
+        """This tick's frames out on every bus: the command, the status if it is due, and the
+        challenge with the status or when it has changed."""
         cmd_id, status_id = self._command_codec.frame_id, self._status_codec.frame_id
+        challenge = status or self._challenge_due
+        self._challenge_due = False
         for bus in range(self.legs):
-            io.send_on(bus, cmd_id, self.command_frame(tau, bus))
+            io.send_on(bus, cmd_id, self.command_frame(tau, bus, tick))
             if status:
                 io.send_on(bus, status_id, self.status_frame(misses, bus))
+            if challenge:
+                io.send_on(bus, self._challenge_id, self.challenge_frame(bus))
 
     def send_status(self, io) -> None:
         for bus in range(self.legs):
             io.send_on(bus, self._status_codec.frame_id, self.status_frame(0, bus))
+
+    def ask_again(self, io, bus: int, tick: int) -> None:
+        """Lockstep: ask the plant on ``bus`` for tick ``tick``'s frames again (TickRequest); it answers
+        with PlantStatus and its frames of its tick."""
+        link = self.links[bus]
+        io.send_on(bus, self._tick_request.frame_id,
+                   self._tick_request.encode((tick % PLANT_TICK_MODULO,), link.request_counter))
+        link.request_counter = (link.request_counter + 1) % e2e.COUNTER_MODULO
+        self.report.asked += 1
+
+    def resend_command(self, io, bus: int) -> None:
+        """Lockstep: the last TorqueCommand on ``bus`` again, byte for byte (the plant said it has not taken it)."""
+        io.send_on(bus, self._command_codec.frame_id, self.links[bus].last_command)
+        self.report.retransmitted += 1
 
     def finish_report(self) -> None:
         """A tripod's per-leg reports, and a schedule's, once a run ends."""
@@ -503,57 +628,104 @@ def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lamb
 
 def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, poll_s: float = 0.2) -> NodeReport:
     """The node driven by the plant. The node says it is here (ControllerStatus on every bus,
-    repeated until the plant is heard) and the plant publishes its first tick once it hears that,
-    so that tick is published once. A tick is closed by the arrival of one frame of each state
-    kind on every bus, valid or not, and answered by one command on each; no timeout closes a
-    tick. Before the plant is first heard the node waits; once heard, a silence of peer_limit_s
-    latches FAULT PEER_TIMEOUT, sends that tick's zero-torque commands and ends the run
-    (``ended_by`` "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a
-    replayed recording."""
+    repeated until the plant is heard) and the plant publishes its first tick once it hears that.
+
+    Tick k is closed by the tick key: of each state kind on every bus, the first frame accepted with
+    tick k's alive counter and epoch (``Acceptance.accept_tick``); nothing else closes a tick, and no
+    timeout does. Whatever has already arrived when the tick closes is counted against tick k (it
+    cannot answer the command not yet sent); then the node answers with one command on each bus.
+
+    A frame of tick k that does not come is asked for: on each bus still missing one, a TickRequest
+    after ``retransmit_s``, or at once when a frame of a kind still missing there was rejected. The
+    plant answers with PlantStatus (its tick) and its frames of its tick again; if that PlantStatus
+    says tick k - 1, the plant never took the node's last command there, and the node sends it again,
+    byte for byte. So the only TorqueCommand frames the node sends are each tick's command and, after
+    the plant said it lacks it, that command again: babble or a replay that follows one of them
+    reaches a plant still waiting for it, which takes the command first. What is computed stays the
+    same; asks and resends are counted (``asked``, ``retransmitted``). A PlantStatus a tick ahead
+    means the plant took a command this node did not send: the run ends (``out_of_step``).
+
+    Before the plant is first heard the node waits; once heard, a silence of peer_limit_s latches
+    FAULT PEER_TIMEOUT, sends that tick's zero-torque commands and ends the run (``ended_by``
+    "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a replayed recording."""
+    node.lockstep = True
     stats = TimingStats(min(n_ticks, STATS_CAPACITY))
     state_ids = {node.protocol[n].frame_id for n in STATE_FRAMES}
-    plant_ids = state_ids | {node.protocol["PlantStatus"].frame_id}  # what says the plant is alive
     closing = {(bus, i) for bus in range(node.legs) for i in state_ids}
     every = node.settings.status_every_ticks
+    retransmit_ns = int(node.settings.retransmit_s * 1e9)
+    poll_ns = int(poll_s * 1e9)
     heard_ns: int | None = None
     tick = 0
     node.report.ended_by = "ticks"
     node.send_status(io)  # here: the plant waits for this before its first tick
     while tick < n_ticks:
         arrived: set[tuple[int, int]] = set()
+        asked: set[int] = set()    # buses asked this tick
+        resent: set[int] = set()   # buses whose command was sent again this tick
         read_ns = 0
         peer_alive = True
+        waited_from = monotonic_ns()
+        backoff_ns = retransmit_ns  # doubled after each ask of this tick, up to poll_s: a slow plant is not flooded
         while arrived != closing:
             if stop():
                 node.report.ended_by = "stop"
                 break
-            got = io.recv_any(poll_s)
             now = monotonic_ns()
-            if got is None:
+            period_ns = poll_ns if heard_ns is None else backoff_ns
+            if now - waited_from >= period_ns:
                 if heard_ns is None:  # the plant publishes its first tick once it hears the node
                     node.send_status(io)
+                else:  # the tick's frames are late: ask where they are missing
+                    for bus in _missing_buses(arrived, closing, node.legs):
+                        node.ask_again(io, bus, tick)
+                        asked.add(bus)
+                        resent.discard(bus)  # a new round: its answer may call for the command again
+                    backoff_ns = min(2 * backoff_ns, poll_ns)
+                waited_from = now
+            if _peer_lost(node, heard_ns, now):
+                peer_alive = False
+                break
+            got = io.recv_any(min(poll_s, max(0.0, (waited_from + period_ns - now) / 1e9)))
+            now = monotonic_ns()
+            if got is None:
                 if getattr(io, "exhausted", False):  # a replayed recording has ended
                     node.report.ended_by = "end_of_recording"
                     break
-                if _peer_lost(node, heard_ns, now):
-                    peer_alive = False
-                    break
                 continue
             bus, frame = got
-            if frame.frame_id in plant_ids:
+            node.plant_heard = False
+            name = node.ingest(frame.frame_id, frame.data, tick, bus=bus)
+            if node.plant_heard:
                 heard_ns = now
-            if frame.frame_id in state_ids:
+            link = node.links[bus]
+            if name is not None:
                 arrived.add((bus, frame.frame_id))
-            node.ingest(frame.frame_id, frame.data, tick, bus=bus)
+            elif link.plant_behind:  # the plant said it has not taken the last command on this bus
+                link.plant_behind = False
+                if bus in asked and bus not in resent and tick > 0:
+                    node.resend_command(io, bus)
+                    resent.add(bus)
+            elif (bus, frame.frame_id) in closing - arrived and bus not in asked and node.maybe_corrupted(bus, frame):
+                node.ask_again(io, bus, tick)  # the tick's frame may be the one rejected: ask at once
+                asked.add(bus)
+                waited_from = now
             read_ns += monotonic_ns() - now
-            if node.peer_ended:
+            if node.peer_ended or node.out_of_step:
                 break
         if node.report.ended_by in ("stop", "end_of_recording"):
+            break
+        if node.out_of_step:
+            node.report.ended_by = "out_of_step"
             break
         if node.peer_ended and arrived != closing:
             node.report.ended_by = "end_of_run"
             break
         t1 = monotonic_ns()
+        while peer_alive and (got := io.recv_any(0.0)) is not None:  # already here: not an answer to this tick
+            node.ingest(got[1].frame_id, got[1].data, tick, bus=got[0])
+        for link in node.links:
+            link.plant_behind = False
         tau = node.update(tick, peer_alive=peer_alive)
         t2 = monotonic_ns()
         node.send_tick(io, tick, tau, tick % every == 0 or not peer_alive)
@@ -565,3 +737,8 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
     node.report.timing = stats.summary()
     node.finish_report()
     return node.report
+
+
+def _missing_buses(arrived: set[tuple[int, int]], closing: set[tuple[int, int]], legs: int) -> list[int]:
+    missing = closing - arrived
+    return [bus for bus in range(legs) if any(b == bus for b, _ in missing)]

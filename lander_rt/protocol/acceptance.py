@@ -1,11 +1,20 @@
 """The one rule by which a receiver accepts a frame of one kind, and acts on nothing else.
 
 A frame is accepted when it decodes (the DBC's length, the E2E CRC, every signal inside its DBC
-range), is not late, and its alive counter follows the last accepted one within the budget (E2E
-Profile 1, ``e2e.CounterCheck``). A frame that fails is counted under its reason
-(``lander_rt.protocol.rejection``) and yields nothing; frames skipped within the budget are
-counted as lost in sequence. Every receiver uses it: the node for the plant's state frames and
-the ground's NodeCommand, the plant emulator for the node's TorqueCommand.
+range), is not late, and its alive counter is the one the receiver expects. A frame that fails
+is counted under its reason (``lander_rt.protocol.rejection``) and yields nothing. What "the
+counter it expects" means depends on the mode:
+
+- **real time** (``accept``): the counter follows the last accepted one within the budget (E2E
+  Profile 1, ``e2e.CounterCheck``, with its resynchronisation after a longer gap); frames skipped
+  within the budget are counted as lost in sequence;
+- **lockstep** (``accept_tick``): the counter is the tick's (tick mod 15), the CRC also covers the
+  rest of the tick (its epoch, tick div 15, sent by neither side: ``e2e.tick_epoch``), and no frame
+  of this kind has been taken for that tick yet: the tick key. Exactly one frame of each kind
+  closes a tick; a duplicate, a babbled frame, a frame replayed from another tick closes nothing.
+
+Every receiver uses it: the node for the plant's state frames and the ground's NodeCommand, the
+plant emulator for the node's TorqueCommand.
 """
 from __future__ import annotations
 
@@ -25,17 +34,23 @@ def total_lost(losts) -> dict[str, int]:
 
 
 class Acceptance:
-    """The acceptance of one frame kind: its codec, its alive-counter check, where it counts."""
+    """The acceptance of one frame kind: its codec, its alive-counter check, where it counts.
+    ``last_data``: the bytes of the last frame accepted (a lockstep receiver tells a repeated
+    frame from a stuck counter by them)."""
 
     def __init__(self, codec: MessageCodec, rejected: RejectionCounts, lost: dict[str, int], max_delta: int):
         self.codec = codec
         self.rejected = rejected
         self.lost = lost            # frame name -> frames lost in sequence, shared by a receiver's kinds
+        self.resynced: dict[str, int] = {}  # frame name -> resynchronisations after a gap beyond the budget
         self._counter = e2e.CounterCheck(max_delta)
+        self._taken: int | None = None      # lockstep: the counter of the last tick taken
+        self.last_data: bytes | None = None
+        self.last_reason = Rejection.NONE   # lockstep: why the last frame was not taken (NONE: it was)
 
     def accept(self, data: bytes, late: bool = False) -> tuple[float, ...] | None:
-        """The frame's physical values if it is accepted, else None (and the rejection counted).
-        ``late``: the receiver found it received too long before the tick's deadline."""
+        """Real time: the frame's physical values if it is accepted, else None (and the rejection
+        counted). ``late``: the receiver found it received too long before the tick's deadline."""
         name = self.codec.name
         try:
             counter, values = self.codec.decode(data)
@@ -48,8 +63,49 @@ class Acceptance:
             return None
         if self._counter.lost:
             self.lost[name] = self._counter.lost
+        if self._counter.resyncs:
+            self.resynced[name] = self._counter.resyncs
+        self.last_data = data
         return values
+
+    def accept_tick(self, data: bytes, tick: int) -> tuple[float, ...] | None:
+        """Lockstep: the values of tick ``tick``'s frame of this kind (its counter and epoch, none
+        taken for it yet), else None and the rejection counted: ``crc`` for a frame of another epoch
+        (another tick's with the same counter), ``repeated`` for the counter of the frame last taken
+        (a duplicate, or the frames sent again), ``sequence`` for any other."""
+        name = self.codec.name
+        counter = tick % e2e.COUNTER_MODULO
+        try:
+            got, values = self.codec.decode(data, e2e.tick_epoch(tick))
+        except FrameError as err:
+            reason = err.reason
+            if reason == Rejection.CRC and counter == 0 and tick > 0 and self._is_previous_ticks(data, tick - 1):
+                reason = Rejection.REPEATED  # the tick before, across an epoch's edge
+            self.rejected.count(name, reason)
+            self.last_reason = reason
+            return None
+        if got == counter and self._taken != counter:
+            self._taken = counter
+            self.last_data = data
+            self.last_reason = Rejection.NONE
+            return values
+        self.last_reason = (Rejection.COUNTER if got >= e2e.COUNTER_MODULO else
+                            Rejection.REPEATED if got == self._taken else Rejection.SEQUENCE)
+        self.rejected.count(name, self.last_reason)
+        return None
+
+    def _is_previous_ticks(self, data: bytes, tick: int) -> bool:
+        try:
+            got, _ = self.codec.decode(data, e2e.tick_epoch(tick))
+        except FrameError:
+            return False
+        return got == tick % e2e.COUNTER_MODULO
+
+    def is_last_taken(self, data: bytes) -> bool:
+        """Whether ``data`` is the very frame last taken (the sender sending it again)."""
+        return data == self.last_data
 
     def reset(self) -> None:
         """Forget the last accepted counter: the next valid frame is accepted whatever its counter."""
         self._counter.reset()
+        self._taken = None

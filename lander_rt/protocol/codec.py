@@ -88,6 +88,7 @@ class MessageCodec:
         )
         self.data_id = self.frame_id
         self._crc_start = e2e.data_id_start(self.data_id)
+        self._epoch_cache: tuple[int | None, int] = (None, self._crc_start)  # the last lockstep epoch, its CRC start
         self._bounds = tuple((s.minimum, s.maximum) for s in self.signals)
         self._fields = tuple((s.start, (1 << s.length) - 1, (1 << (s.length - 1)) if s.signed else 0,
                               1 << s.length, s.scale, s.offset, s.minimum, s.maximum) for s in self.signals)
@@ -97,9 +98,21 @@ class MessageCodec:
             raise ValueError(f"{self.name} has {len(self.signals)} signals "
                              f"({', '.join(s.name for s in self.signals)}), got {len(values)} values")
 
-    def encode(self, values: Sequence[float], counter: int) -> bytes:
+    def _start(self, epoch: int | None) -> int:
+        """The CRC's start: the data ID's, continued over a lockstep tick's epoch where one is given."""
+        if epoch is None:
+            return self._crc_start
+        cached = self._epoch_cache  # one tuple, rebound whole: node and plant threads share a codec
+        if cached[0] == epoch:
+            return cached[1]
+        start = e2e.epoch_start(self._crc_start, epoch)
+        self._epoch_cache = (epoch, start)
+        return start
+
+    def encode(self, values: Sequence[float], counter: int, epoch: int | None = None) -> bytes:
         """The frame for physical values (one per signal, in signal order) and an alive counter
-        (taken modulo 15). ValueError for a value outside its DBC range or a wrong count."""
+        (taken modulo 15); ``epoch``: a lockstep tick's (e2e.tick_epoch), which its CRC then covers.
+        ValueError for a value outside its DBC range or a wrong count."""
         if len(values) != len(self.signals):
             self._arity(values)
         raw = (counter % e2e.COUNTER_MODULO) << 8
@@ -108,7 +121,8 @@ class MessageCodec:
                 raise self._out_of_range(values)
             raw |= (round((v - offset) / scale) & mask) << start
         body = raw.to_bytes(self.length, "little")
-        crc = e2e.p01_crc(body, self._crc_start) if self.length == 8 else e2e.p01_crc_any(body, self._crc_start)
+        crc_start = self._start(epoch)
+        crc = e2e.p01_crc(body, crc_start) if self.length == 8 else e2e.p01_crc_any(body, crc_start)
         return bytes((crc,)) + body[1:]
 
     def saturate(self, values: Sequence[float]) -> tuple[float, ...]:
@@ -128,12 +142,13 @@ class MessageCodec:
                                   f"[{s.minimum:g}, {s.maximum:g}] {s.unit}")
         return ValueError(f"{self.name}: out of range")
 
-    def decode(self, data: bytes) -> tuple[int, tuple[float, ...]]:
-        """(counter, physical values) of a received frame; FrameError if it must be rejected."""
+    def decode(self, data: bytes, epoch: int | None = None) -> tuple[int, tuple[float, ...]]:
+        """(counter, physical values) of a received frame (``epoch``: a lockstep tick's, which its CRC
+        covers); FrameError if it must be rejected."""
         if len(data) != self.length:
             raise FrameError(Rejection.LENGTH, f"{self.name}: {len(data)} bytes, expected {self.length}")
-        if (e2e.p01_crc(data, self._crc_start) if self.length == 8 else e2e.p01_crc_any(data, self._crc_start)) \
-                != data[0]:
+        crc_start = self._crc_start if epoch is None else self._start(epoch)
+        if (e2e.p01_crc(data, crc_start) if self.length == 8 else e2e.p01_crc_any(data, crc_start)) != data[0]:
             raise FrameError(Rejection.CRC, f"{self.name}: CRC mismatch")
         raw = int.from_bytes(data, "little")
         out = []

@@ -39,6 +39,20 @@ def data_id_start(data_id: int) -> int:
     return crc8_sae_j1850(bytes([(data_id >> 8) & 0xFF]), crc, False)
 
 
+EPOCH_MODULO = 1 << 16  # a lockstep tick's epoch: its high part, two bytes
+
+
+def tick_epoch(tick: int) -> int:
+    """A lockstep tick's epoch: the part of the tick its 4-bit alive counter does not carry (tick div 15,
+    two bytes), which the CRC of the tick's frames covers without sending it."""
+    return (tick // COUNTER_MODULO) % EPOCH_MODULO
+
+
+def epoch_start(start: int, epoch: int) -> int:
+    """The CRC register after a data ID's start (``data_id_start``) and an epoch's two bytes."""
+    return crc8_sae_j1850(bytes((epoch & 0xFF, epoch >> 8)), start, False)
+
+
 # Two bytes per step: PAIR_TABLE[(r ^ b0) << 8 | b1] = T[T[r ^ b0] ^ b1] (64 KiB, built once).
 PAIR_TABLE = bytes(CRC8_TABLE[CRC8_TABLE[x] ^ b] for x in range(256) for b in range(256))
 
@@ -64,7 +78,7 @@ def p01_crc_any(data: bytes, start: int) -> int:
 
 
 class CounterCheck:
-    """The receiving side of the alive counter, one per frame kind.
+    """The receiving side of the alive counter in real time, one per frame kind.
 
     accept(counter) -> Rejection.NONE (accepted), COUNTER (not a Profile 1 counter: 15),
     REPEATED (the last accepted counter again: a replay or a duplicate), or SEQUENCE (a jump of
@@ -72,6 +86,13 @@ class CounterCheck:
     counter is compared with the last *accepted* one: a rejected frame never becomes the
     reference, so it never costs a valid successor. ``lost`` counts the frames skipped by
     accepted jumps (lost in sequence), which receivers publish.
+
+    Resynchronisation (as AUTOSAR E2E's SyncCounter): a frame beyond the window is rejected and its
+    counter kept as a candidate; the next frame whose counter follows the candidate by one is
+    accepted and becomes the reference (``resyncs`` counts them). So after a gap longer than the
+    window the second valid frame is accepted, while a lone frame beyond the window (a babbled one
+    that passed the CRC, a replayed one) costs nothing: the sender's next frame still follows the
+    old reference and clears the candidate.
     """
 
     def __init__(self, max_delta: int = 4):
@@ -80,6 +101,8 @@ class CounterCheck:
         self.max_delta = max_delta
         self.last: int | None = None
         self.lost = 0
+        self.resyncs = 0
+        self._candidate: int | None = None
 
     def accept(self, counter: int) -> Rejection:
         if not 0 <= counter < COUNTER_MODULO:
@@ -90,12 +113,25 @@ class CounterCheck:
         delta = (counter - self.last) % COUNTER_MODULO
         if delta == 0:
             return Rejection.REPEATED
-        if delta > self.max_delta:
-            return Rejection.SEQUENCE
-        self.lost += delta - 1
-        self.last = counter
-        return Rejection.NONE
+        if delta <= self.max_delta:
+            self.lost += delta - 1
+            self.last = counter
+            self._candidate = None
+            return Rejection.NONE
+        if self._candidate is not None and (counter - self._candidate) % COUNTER_MODULO == 1:
+            self.last = counter
+            self._candidate = None
+            self.resyncs += 1
+            return Rejection.NONE
+        self._candidate = counter
+        return Rejection.SEQUENCE
 
     def reset(self) -> None:
         """Forget the last accepted counter (after a reset: the next frame is the reference)."""
         self.last = None
+        self._candidate = None
+
+
+def previous_counter(counter: int) -> int:
+    """The alive counter one frame before ``counter``."""
+    return (counter - 1) % COUNTER_MODULO

@@ -23,6 +23,9 @@ class Rejection(enum.IntEnum):
     LATE = 6         # received longer than the stale budget before the tick's deadline
     UNKNOWN_ID = 7   # an ID the DBC does not define (or an extended, remote or error frame)
     COUNTER = 8      # an alive counter Profile 1 does not use (15)
+    NOT_VALID = 9    # a sensor frame whose Valid bit says the sensor has no reading (its counter kept, not its values)
+    NOT_FRESH = 10   # a NodeCommand without the node's current challenge (replayed, or from another run), or a
+                     # PlantStatus whose Tick does not advance
 
     @property
     def key(self) -> str:
