@@ -71,8 +71,8 @@ def main() -> None:
     try:
         for tick in range(args.ticks):
             counter = tick % 15
-            frames = [proto["HipState"].encode((0.70, 0.01), counter), proto["KneeState"].encode((0.71, -0.02), counter),
-                      proto["FootForce"].encode((120.0, 2.0), counter)]
+            frames = [proto["HipState"].encode((0.70, 0.01, 1.0), counter), proto["KneeState"].encode((0.71, -0.02, 1.0), counter),
+                      proto["FootForce"].encode((120.0, 2.0, 1.0), counter)]
             for fid, data in zip(ids, frames):
                 plant.send(FRAME.pack(fid, 8, data))
             # raw

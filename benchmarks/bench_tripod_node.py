@@ -45,9 +45,9 @@ ns = time.perf_counter_ns
 def state_frames(proto, counter: int, leg: int) -> list[tuple[int, bytes]]:
     """One leg's three state frames of a tick (slightly different per leg: the legs differ)."""
     d = 0.01 * leg
-    return [(proto["HipState"].frame_id, proto["HipState"].encode((0.70 + d, 0.01), counter)),
-            (proto["KneeState"].frame_id, proto["KneeState"].encode((0.71 - d, -0.02), counter)),
-            (proto["FootForce"].frame_id, proto["FootForce"].encode((120.0 + 10 * leg, 2.0), counter))]
+    return [(proto["HipState"].frame_id, proto["HipState"].encode((0.70 + d, 0.01, 1.0), counter)),
+            (proto["KneeState"].frame_id, proto["KneeState"].encode((0.71 - d, -0.02, 1.0), counter)),
+            (proto["FootForce"].frame_id, proto["FootForce"].encode((120.0 + 10 * leg, 2.0, 1.0), counter))]
 
 
 def imu_frames(proto, counter: int) -> list[tuple[int, bytes]]:

@@ -65,11 +65,14 @@ static int32_t input_fault(const lrt_supervisor_config *cfg, const lrt_superviso
     return LRT_FAULT_NONE;
 }
 
-static bool all_fresh(const lrt_supervisor_input *in)
+/* Every input has a valid sample no older than the stale budget: what staying ACTIVE needs. A
+ * newer sample on every tick is not asked for: three buses' frames straddle a node's reads at
+ * random, and a streak that a tick of jitter broke did not end in 3 s over three buses. */
+static bool all_alive(const lrt_supervisor_config *cfg, const lrt_supervisor_input *in)
 {
     int k;
     for (k = 0; k < LRT_INPUT_KINDS; ++k) {
-        if (in->input_age[k] != 0) return false;
+        if (in->input_age[k] < 0 || in->input_age[k] > cfg->stale_budget) return false;
     }
     return true;
 }
@@ -115,7 +118,7 @@ int32_t lrt_supervisor_step(const lrt_supervisor_config *cfg, const lrt_controll
         if (fault != LRT_FAULT_NONE) enter(s, LRT_LIFECYCLE_FAULT, fault);
     }
     if (s->lifecycle == LRT_LIFECYCLE_FAULT) return s->lifecycle;
-    if (!all_fresh(in)) {
+    if (!all_alive(cfg, in)) {
         s->fresh_streak = 0;
     } else if (s->fresh_streak < cfg->arm_fresh) { /* saturated: no overflow on a long wait */
         ++s->fresh_streak;

@@ -5,7 +5,8 @@
  * One step per control tick, after lrt_impedance_torque(), called alike by the controller
  * node and by the lockstep simulation:
  *   INACTIVE  commands zero torque; becomes ACTIVE once arming was requested and every
- *             input has been fresh for arm_fresh consecutive ticks;
+ *             input has been alive (a valid sample within the stale budget) for arm_fresh
+ *             consecutive ticks: arm_fresh ticks after the last input's first sample, at most;
  *   ACTIVE    commands the law's torque, unless this tick latches a fault;
  *   FAULT     commands zero torque, latched until a reset request (then INACTIVE: arming
  *             must be requested again).
@@ -47,7 +48,7 @@ enum { LRT_REQUEST_ARM = 1, LRT_REQUEST_DISARM = 2, LRT_REQUEST_RESET = 4 };
  * without its unit (stale_budget <-> supervisor.stale_budget_ticks, lander_rt/cfields.py). */
 typedef struct {
     int32_t stale_budget;            /* ticks: an input with no valid sample for longer is stale */
-    int32_t arm_fresh;               /* ticks: every input fresh this long before arming takes effect */
+    int32_t arm_fresh;               /* ticks: every input alive this long before arming takes effect */
     double joint_limit_margin;       /* rad: beyond a joint limit by more than this ... */
     int32_t joint_limit_hold;        /* ticks: ... this many consecutive ticks latches FAULT */
     int32_t latch_torque_saturated;  /* 1: TORQUE_SATURATED latches FAULT at once; 0: reported only */
@@ -59,7 +60,7 @@ typedef struct {
     int32_t lifecycle;               /* LRT_LIFECYCLE_* */
     int32_t fault;                   /* LRT_FAULT_*: why FAULT latched; NONE otherwise */
     int32_t arm_requested;           /* 1 once an ARM request arrived (cleared by disarm or reset) */
-    int32_t fresh_streak;            /* ticks: consecutive steps with every input fresh */
+    int32_t fresh_streak;            /* ticks: consecutive steps with every input alive (within the budget) */
     int32_t beyond_limit;            /* ticks: consecutive ACTIVE steps beyond a joint limit by the margin */
     int64_t tick;                    /* steps taken */
 } lrt_supervisor_state;

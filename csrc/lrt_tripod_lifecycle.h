@@ -5,7 +5,7 @@
  * One step per control tick, after each leg's lrt_impedance_torque(), called alike by the
  * controller node and by the lockstep simulation:
  *   - the legs arm together: an ARM request takes effect on the first tick on which every
- *     leg not in FAULT would become ACTIVE (each leg's own rule: every input fresh for
+ *     leg not in FAULT would become ACTIVE (each leg's own rule: every input alive for
  *     arm_fresh ticks, the law evaluated), and on that tick all of them do;
  *   - a leg's fault does what leg_fault_policy says to the others:
  *       ISOLATE  the faulted leg commands zero torque (its own FAULT); the others go on;

@@ -22,7 +22,7 @@ import sys
 import threading
 import time
 
-from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments, add_controller_arguments,
+from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments,
                            add_settings_arguments, bus_where, channel_list, check_outputs, config, finite_float,
                            open_transport,
                            positive_float, positive_int, say, settings_from, signal_exit, stop_on_signals)
@@ -467,7 +467,9 @@ def register_demo(sub) -> None:
     p.add_argument("--channels", type=channel_list, default=None, metavar="CH0,CH1,CH2", help="a tripod's three "
                    f"buses (default: {','.join(DEMO_GROUPS)} for udp_multicast, vcan0,vcan1,vcan2 for socketcan)")
     p.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time (default: real time)")
-    add_controller_arguments(p)
+    p.add_argument("--lander", type=pathlib.Path, default=None, help="the node's lander file: its controller's model "
+                   "(default: the scenario's lander:, as simulate flies it; the plant's true lander is the scenario's)")
+    p.add_argument("--gains", type=pathlib.Path, default=None, help="the node's gains file (default: the scenario's gains:)")
     p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod: the node's "
                    "policy instead of the lander file's (default: the lander file's)")
     p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo, a tripod's "
@@ -508,6 +510,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     sc = load_tripod_scenario(args.scenario) if tripod else load_scenario(args.scenario)
     if args.duration_s is not None:
         sc = sc.with_duration(args.duration_s)
+    # The node flies the scenario's lander and gains, as simulate does, unless told otherwise.
+    args.lander = args.lander or (sc.path.parent / sc.scenario.lander)
+    args.gains = args.gains or (sc.path.parent / sc.scenario.gains)
     config.load_lander(args.lander)  # a bad file is refused here, in one line, not in a child process
     config.load_gains(args.gains)
     out = args.output or pathlib.Path("out") / ("demo_tripod" if tripod else "demo")

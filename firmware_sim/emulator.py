@@ -203,6 +203,8 @@ class BusPlant:
                                         else self._holds[bus].acceptance.rejected, {}, e2e.COUNTER_MODULO - 1)
                              for bus in range(self.legs)]
         self.published: list[list[tuple[int, bytes]]] = [[] for _ in range(self.legs)]  # this tick's state frames
+        self._hellos = [0] * self.legs  # lockstep: the node's ControllerStatus before its first command, per bus
+        self._taken: set[int] = set()   # lockstep: the buses whose command of this tick has been taken
         request = protocol["TickRequest"]
         self._tick_request_id = request.frame_id
         self._requests = [Acceptance(request, self.report.rejected if self.legs == 1
@@ -279,8 +281,11 @@ class BusPlant:
         if frame.frame_id != self._command.frame_id:
             if frame.frame_id == self._tick_request_id:
                 self._tick_request(frame.data, bus)
-            elif self.take_other(frame, bus) and self._holds[bus].commands == 0:  # asked again before the first
-                self.republish(bus)
+            elif self.take_other(frame, bus) and self._holds[bus].commands == 0:
+                self._hellos[bus] += 1
+                if self._hellos[bus] > 1:  # the node says it is here again: it has not got the first tick
+                    self.publish_status(True, buses=(bus,))
+                    self.republish(bus)
             return False
         hold = self._holds[bus]
         if hold.take_tick(frame.data, self.report.ticks):
@@ -298,8 +303,11 @@ class BusPlant:
         if asked > 1:  # an old request (a duplicate, a replay): this tick's frames are not what it asks for
             self._requests[bus].rejected.count("TickRequest", Rejection.NOT_FRESH)
             return
-        self.publish_status(True, buses=(bus,))
-        self.republish(bus)
+        if asked == 0:  # the node lacks this tick's frames here: its tick (PlantStatus) and the frames again
+            self.publish_status(True, buses=(bus,))
+            self.republish(bus)
+        elif bus not in self._taken:  # it waits for the next tick: this bus's command did not come; say so
+            self.publish_status(True, buses=(bus,))
 
     def take_other(self, frame, bus: int) -> bool:
         """Another of the node's frames; True if it is a valid ControllerStatus (a tripod logs it:
@@ -369,7 +377,7 @@ class BusPlant:
         for it again."""
         self.report.mode = "lockstep"
         started = False
-        taken: set[int] = set()
+        taken = self._taken
         while self.report.ticks < self.n_ticks:
             if stop():
                 return self._finish(True, "stop")
@@ -380,6 +388,7 @@ class BusPlant:
                     if frame.frame_id == self._command.frame_id or not self.take_other(frame, bus):
                         continue
                     started = True
+                    self._hellos[bus] += 1
                     self.publish_state(True)
                     continue
                 if self.take_tick_command(frame, bus):

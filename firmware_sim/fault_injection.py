@@ -157,6 +157,8 @@ class FaultInjectingBus(can.BusABC):
                 self._put(m, fault)
 
     def _send(self, msg: can.Message) -> None:
+        if self._frozen:  # the whole sender, every ID
+            return
         name = self._names.get(msg.arbitration_id)
         if name is None:
             self._put(msg)
@@ -169,8 +171,6 @@ class FaultInjectingBus(can.BusABC):
         history = self._history.setdefault(msg.arbitration_id, deque(maxlen=self.plan.replay_depth))
         earlier = history[self.rng.randrange(len(history))] if history else None
         history.append(data)
-        if self._frozen:
-            return
         if self._silenced(msg, name, index):
             return
         fault = self.plan.schedule.get(index)

@@ -374,17 +374,30 @@ class ReplayFrameIO(FrameIO):
     recv() returns the next recorded frame once its time offset has elapsed on the
     monotonic clock (at once with realtime=False); send() drops the node's answers
     (recording them if asked: the recording of a replay holds the answers only).
+
+    ``own_ids``: the IDs the replaying receiver sends itself (a recording of the bus holds its
+    earlier self's frames): never given back, as a bus does not give a sender its own frames.
+    ``barrier_ids`` (lockstep): a recorded frame with one of these IDs is where the recorded sender
+    answered; the frames after it are held back until this receiver has sent a frame with an ID of
+    ``release_ids`` (its own answer, or its asking for more), so a lockstep replay sees, tick by
+    tick, what had arrived before each answer.
     """
 
     records_received = False
 
-    def __init__(self, path: str, record: str | None = None, realtime: bool = True):
+    def __init__(self, path: str, record: str | None = None, realtime: bool = True,
+                 own_ids: frozenset[int] = frozenset(), barrier_ids: frozenset[int] = frozenset(),
+                 release_ids: frozenset[int] = frozenset()):
         recording = read_recording(path)  # RecordingError, before anything is opened, if there is none
         super().__init__(record)
         self.warnings = recording.warnings  # what could not be read (a truncated file): said, not hidden
         self._messages = recording.messages
         self._next = 0
         self._realtime = realtime
+        self._own = own_ids | barrier_ids
+        self._barriers = barrier_ids
+        self._releases = release_ids | barrier_ids
+        self._answers = 0  # answers sent and not yet matched by a recorded barrier
         self._t0_rec = self._messages[0].timestamp if self._messages else 0.0
         self._t0 = time.monotonic()
 
@@ -393,9 +406,18 @@ class ReplayFrameIO(FrameIO):
         return self._next >= len(self._messages)
 
     def _send_internal(self, frame_id: int, data: bytes) -> None:
-        pass
+        if frame_id in self._releases:
+            self._answers += 1
 
     def _recv_internal(self, timeout):
+        while not self.exhausted and self._messages[self._next].arbitration_id in self._own:
+            if self._messages[self._next].arbitration_id in self._barriers:
+                if not self._answers:  # the recorded answer: nothing after it until this receiver answers
+                    if timeout:
+                        time.sleep(min(timeout, 0.001))
+                    return None
+                self._answers -= 1
+            self._next += 1
         if self.exhausted:
             if timeout:
                 time.sleep(timeout)

@@ -3,6 +3,7 @@
 The flight side's subcommands are here:
 
   node          the controller node on a CAN bus (real time at 1 kHz, or lockstep)
+  command       a ground station's request to the node (arm, disarm, reset), with its challenge
   bus-load      worst-case bus load of the DBC's cyclic frames
   torque        evaluate the impedance law at one joint state and foot force
   export-gains  write a gains YAML file as a C header for a flight build
@@ -195,7 +196,7 @@ def bus_options(args: argparse.Namespace) -> dict:
     return dict(getattr(args, "bus_option", None) or [])
 
 
-def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+def add_bus_arguments(parser: argparse.ArgumentParser, lockstep: bool = True, record: bool = True) -> None:
     parser.add_argument("--interface", default="socketcan", help="python-can interface: socketcan, udp_multicast "
                         "(processes on one machine, no kernel CAN), pcan, kvaser, ... (default socketcan)")
     parser.add_argument("--channel", default="vcan0", help="python-can channel: vcan0, can0, a multicast group "
@@ -207,10 +208,12 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bus-option", type=bus_option, action="append", metavar="KEY=VALUE",
                         help="a further argument of the python-can bus, e.g. port=43113 for udp_multicast "
                              "(repeatable; default: none)")
-    parser.add_argument("--lockstep", action="store_true", help="lockstep: the node drives time, one tick per frame (default: real time, 1 kHz "
-                        "on the wall clock)")
-    parser.add_argument("--record", default=None, help="record the traffic into this file, its format by extension: "
-                        ".log (candump), .blf, .asc, .csv, .trc, .mf4, .db (default: no recording)")
+    if lockstep:
+        parser.add_argument("--lockstep", action="store_true", help="lockstep: the plant's frames drive time, one tick "
+                            "per tick key (default: real time, 1 kHz on the wall clock)")
+    if record:
+        parser.add_argument("--record", default=None, help="record the traffic into this file, its format by "
+                            "extension: .log (candump), .blf, .asc, .csv, .trc, .mf4, .db (default: no recording)")
     parser.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN (default: SocketCAN's raw socket, "
                         "python-can's path on other interfaces)")
 
@@ -332,7 +335,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     from lander_rt.core import Controller
     from lander_rt.loop import request_realtime
     from lander_rt.core import Lifecycle
-    from lander_rt.node import ControllerNode, NodeSettings, SchedulerTooLarge, run_lockstep, run_realtime
+    from lander_rt.node import ControllerNode, NodeSettings, SchedulerTooLarge, replay_io, run_lockstep, run_realtime
     from lander_rt.protocol.busload import check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
@@ -349,21 +352,25 @@ def cmd_node(args: argparse.Namespace) -> int:
         from lander_rt.schedule import load_schedule
 
         schedule = load_schedule(args.schedule)
-    controller = Controller(config.load_lander(args.lander), config.load_gains(args.gains))
+    gains = config.load_gains(args.gains)
+    controller = Controller(config.load_lander(args.lander), gains)
     try:
         node = ControllerNode(controller, protocol, settings_from(NodeSettings, args), armed=args.arm,
                               legs=TRIPOD_LEGS if args.channels else 1, policy=args.leg_fault_policy,
                               schedule=schedule)
     except SchedulerTooLarge as err:
         raise CommandError(f"--schedule {args.schedule}: {err}") from None
+    node.report.lander = flown_files(args.lander, args.gains, gains, args.schedule, schedule)
+    say("node: flies " + ", ".join(f"{kind} {entry['file']} ({entry['crc']})"
+                                   for kind, entry in node.report.lander.items()))
     stopping = stop_on_signals()
     print_new = _node_transitions_printer(node)
 
     def stop() -> bool:
         print_new()
-        return bool(stopping) or (args.replay is not None and io.exhausted)
+        return bool(stopping)
 
-    io = (canbus.ReplayFrameIO(str(args.replay), record=args.record) if args.replay
+    io = (replay_io(args.replay, protocol, args.lockstep, record=args.record) if args.replay
           else open_transport(args, args.bitrate))
     for warning in getattr(io, "warnings", ()):
         say(f"node: replay {args.replay}: {warning}")
@@ -408,6 +415,54 @@ def cmd_node(args: argparse.Namespace) -> int:
         return code
     # A tripod's lander DEGRADED has a leg in FAULT: an ended run says so too.
     return 0 if node.state not in (Lifecycle.FAULT, Lifecycle.DEGRADED) or args.allow_fault else EXIT_FAULT
+
+
+def flown_files(lander: pathlib.Path, gains_path: pathlib.Path, gains, schedule_path, schedule) -> dict:
+    """The files a node flies, each with its CRC: the lander file's bytes (zlib CRC-32), the gains' and
+    the schedule's as their exported headers say (LRT_GAINS_CRC32, LRT_SCHEDULE_CRC32)."""
+    import zlib
+
+    from lander_rt import c_headers
+
+    out = {"lander": {"file": str(lander), "crc": f"file CRC-32 0x{zlib.crc32(lander.read_bytes()):08X}"},
+           "gains": {"file": str(gains_path), "crc": f"LRT_GAINS_CRC32 0x{c_headers.gains_crc32(gains):08X}"}}
+    if schedule is not None:
+        from lander_rt.schedule import schedule_crc32
+
+        out["schedule"] = {"file": str(schedule_path), "crc": f"LRT_SCHEDULE_CRC32 0x{schedule_crc32(schedule):08X}"}
+    return out
+
+
+# ---------------------------------------------------------------------- command
+def register_command(sub) -> None:
+    from lander_rt.protocol.commanding import REQUESTS
+
+    p = sub.add_parser("command", help="send the node a request (arm, disarm, reset) as a ground station does",
+                       description="A ground station's NodeCommand: each request waits for the node's challenge "
+                                   "(NodeChallenge), carries it, and waits for the node to draw a new one (accepted) "
+                                   "or to count it refused. Exit 0 if every request was accepted, 2 otherwise.")
+    p.add_argument("requests", nargs="+", choices=sorted(REQUESTS), metavar="REQUEST",
+                   help=f"one or more of {', '.join(sorted(REQUESTS))}, sent in order (e.g. reset arm)")
+    add_bus_arguments(p, lockstep=False, record=False)
+    p.add_argument("--timeout", type=positive_float, default=2.0, help="s to wait for the node's challenge, and "
+                   "for its answer to each request (default 2)")
+    p.set_defaults(func=cmd_command)
+
+
+def cmd_command(args: argparse.Namespace) -> int:
+    from lander_rt.protocol.codec import default_protocol
+    from lander_rt.protocol.commanding import NodeCommander, send_request
+
+    protocol = default_protocol()
+    args.record = None
+    commander = NodeCommander(protocol)
+    with open_transport(args) as io:
+        for request in args.requests:
+            outcome = send_request(io, protocol, request, args.timeout, commander=commander)
+            say(f"command {request}: {outcome.detail}")
+            if not outcome.accepted:
+                return EXIT_CONFIG
+    return 0
 
 
 # ---------------------------------------------------------------------- bus-load
@@ -538,7 +593,8 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------- the parser
-FLIGHT_COMMANDS = (register_node, register_bus_load, register_torque, register_export_gains, register_export_schedule,
+FLIGHT_COMMANDS = (register_node, register_command, register_bus_load, register_torque, register_export_gains,
+                   register_export_schedule,
                    register_check,
                    register_schema)
 

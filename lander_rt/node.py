@@ -558,8 +558,11 @@ class ControllerNode:
                 io.send_on(bus, self._challenge_id, self.challenge_frame(bus))
 
     def send_status(self, io) -> None:
+        """ControllerStatus and NodeChallenge on every bus (lockstep: the node says it is here)."""
+        self._challenge_due = False
         for bus in range(self.legs):
             io.send_on(bus, self._status_codec.frame_id, self.status_frame(0, bus))
+            io.send_on(bus, self._challenge_id, self.challenge_frame(bus))
 
     def ask_again(self, io, bus: int, tick: int) -> None:
         """Lockstep: ask the plant on ``bus`` for tick ``tick``'s frames again (TickRequest); it answers
@@ -586,6 +589,19 @@ class ControllerNode:
             self.report.lost.update(total_lost(link.lost for link in self.links))
 
 
+def replay_io(path, protocol: Protocol, lockstep: bool, record: str | None = None, realtime: bool = True):
+    """A recording replayed into a node (lander_rt.bus.ReplayFrameIO): the node's own frames in it are
+    not given back; in lockstep each recorded TorqueCommand holds back what follows it until the node
+    has answered (or asked for more), so the node takes each tick as the recorded node did."""
+    from lander_rt.bus import ReplayFrameIO
+
+    own = frozenset(m.frame_id for m in protocol.messages.values() if m.senders == ("Controller",))
+    command = frozenset({protocol["TorqueCommand"].frame_id}) if lockstep else frozenset()
+    ask = frozenset({protocol["TickRequest"].frame_id}) if lockstep else frozenset()
+    return ReplayFrameIO(str(path), record=record, realtime=realtime, own_ids=own, barrier_ids=command,
+                         release_ids=ask)
+
+
 # ---------------------------------------------------------------------- drivers
 # Both drivers take a FrameIO (one bus) or a MultiFrameIO (leg i on bus i): recv_any() gives
 # (bus, frame), send_on() sends on one bus.
@@ -596,7 +612,8 @@ def _peer_lost(node: ControllerNode, since_ns: int | None, now_ns: int) -> bool:
 def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lambda: False,
                  loop: PeriodicLoop | None = None) -> NodeReport:
     """The node at a fixed rate on absolute deadlines: drain frames, update, send. Ends after
-    n_ticks, on stop(), on the plant's EndOfRun, or when the peer is silent for peer_limit_s."""
+    n_ticks, on stop(), on the plant's EndOfRun, at the end of a replayed recording, or when the
+    peer is silent for peer_limit_s."""
     loop = loop or PeriodicLoop(node.settings.period_s, capacity=min(n_ticks or STATS_CAPACITY, STATS_CAPACITY))
     offset_wall = time.time() - monotonic_ns() / 1e9  # deadlines are monotonic; frame times wall
     every = node.settings.status_every_ticks
@@ -615,6 +632,8 @@ def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lamb
         node.send_tick(io, tick, tau, tick % every == 0, loop.stats.misses)
         if node.peer_ended:
             ended.append("end_of_run")
+        elif getattr(io, "exhausted", False):  # a replayed recording has ended
+            ended.append("end_of_recording")
         elif _peer_lost(node, node.peer_seen_ns, monotonic_ns()):
             ended.append("peer_limit")
 
@@ -696,8 +715,8 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             bus, frame = got
             node.plant_heard = False
             name = node.ingest(frame.frame_id, frame.data, tick, bus=bus)
-            if node.plant_heard:
-                heard_ns = now
+            if node.plant_heard and (name is not None or heard_ns is None):
+                heard_ns = now  # alive: the tick goes on (a plant that only answers, never sends the tick, is not)
             link = node.links[bus]
             if name is not None:
                 arrived.add((bus, frame.frame_id))

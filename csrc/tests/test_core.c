@@ -267,15 +267,28 @@ static void test_tripod_lifecycle(void)
     CHECK(lrt_tripod_lifecycle_check(&cfg) == LRT_CONFIG_OK);
     CHECK(lrt_tripod_lifecycle_check(&bad) == LRT_CONFIG_BAD_SUPERVISOR);
 
-    /* The legs arm together: leg 2's force sensor is late for its first 5 ticks, so no leg arms
-     * before leg 2 has been fresh for arm_fresh ticks; then all three at once. */
+    /* The legs arm together: leg 2's force sensor has no sample for its first 5 ticks, so no leg
+     * arms before leg 2 has been alive for arm_fresh ticks; then all three at once. */
     lrt_tripod_lifecycle_init(&s, 0);
     for (i = 0; i < 20; ++i) {
         int32_t lifecycle;
-        tripod_inputs(in, i < 5 ? 2 : -1, 1);
+        tripod_inputs(in, i < 5 ? 2 : -1, -1);
         lifecycle = lrt_tripod_lifecycle_step(&cfg, &leg, &c, &s, in, i == 0 ? (uint32_t)LRT_REQUEST_ARM : 0u, law, tau);
         CHECK(lifecycle == (i >= 14 ? LRT_LIFECYCLE_ACTIVE : LRT_LIFECYCLE_INACTIVE));
         CHECK(i >= 14 ? tau[0] == 10.0 && tau[3] == -6.0 && tau[4] == 30.0 : all_zero(tau, 0, 6));
+    }
+    /* Arming on jittery inputs (a sample 0 to 3 ticks old, the budget: three asynchronous buses)
+     * takes effect on the tenth tick after the request all the same: bounded, in ticks. */
+    {
+        lrt_tripod_lifecycle_state j;
+        int k;
+        lrt_tripod_lifecycle_init(&j, 0);
+        for (i = 0; i < 12; ++i) {
+            tripod_inputs(in, -1, 0);
+            for (k = 0; k < 9; ++k) in[k / 3].input_age[k % 3] = (int32_t)((i * 7 + k * 5) % 4);
+            CHECK(lrt_tripod_lifecycle_step(&cfg, &leg, &c, &j, in, i == 0 ? (uint32_t)LRT_REQUEST_ARM : 0u, law,
+                                            tau) == (i >= 9 ? LRT_LIFECYCLE_ACTIVE : LRT_LIFECYCLE_INACTIVE));
+        }
     }
     /* isolate: leg 1's force sensor stale beyond the budget faults leg 1 alone; DEGRADED. */
     tripod_inputs(in, 1, 4);

@@ -75,6 +75,7 @@ class MessageCodec:
         self.length: int = message.length
         self.cycle_time_ms: int | None = message.cycle_time
         self.buses: tuple[int, ...] = buses  # the legs' buses it travels on (the DBC's "Buses" attribute)
+        self.senders: tuple[str, ...] = tuple(message.senders)  # the DBC's transmitter (Controller, Plant, ...)
         names = [s.name for s in message.signals]
         if names[:2] != list(E2E_SIGNALS):
             raise ValueError(f"{self.name}: the first two signals must be Crc and Counter")

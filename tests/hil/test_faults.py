@@ -2,14 +2,13 @@
 test on udp_multicast here and one on vcan0 in the VM.
 
 Lockstep (node and plant as threads, the injector between the plant and the bus, or between the
-node and the bus): every fault is counted under its reason, exactly as the injector's log says
-(``expected_counts``), and the frames lost in sequence per kind; the node holds the last valid input
-for at most the stale budget (3 ticks), so a short fault leaves it ACTIVE and a longer silence
-latches FAULT STALE_INPUT on the budget's tick, with zero torque from then on; the plant holds the
-last valid command for the budget, then zero torque. Delays and the reorder of two frames of
-different kinds change nothing (bit-identical). Nothing is added after, or held back from, a
-tick's last frame in lockstep (FaultPlan.burst_last). Real time: a withheld frame is only lost in
-sequence, a silence past the budget latches STALE_INPUT, a frozen plant PEER_TIMEOUT.
+node and the bus): the closing rule (the tick key, lander_rt/node.py ``run_lockstep``) makes every
+fault cost only wall-clock time. Whatever the fault, whichever frame it hits, the trajectory and
+the node's lifecycle are bit-identical to the clean run, one plant tick per node tick; a corrupt
+or extra frame is counted under its reason, a frame withheld is asked for again (TickRequest) and
+comes. Real time: a withheld frame is lost in sequence, a silence past the budget latches
+STALE_INPUT, a frozen plant PEER_TIMEOUT, and after a gap beyond the counter's budget the second
+valid frame is taken again (the resynchronisation).
 """
 from __future__ import annotations
 
@@ -21,7 +20,7 @@ import numpy as np
 import pytest
 
 from firmware_sim.emulator import PlantEmulator, PlantSettings
-from firmware_sim.fault_injection import FaultClass, FaultInjectingBus, FaultPlan, expected_counts
+from firmware_sim.fault_injection import FaultClass, FaultInjectingBus, FaultPlan
 from firmware_sim.scenario import load_scenario
 from harness import PEER_LIMIT_S, WAIT_S, run_realtime_pair
 from lander_rt import bus as canbus
@@ -33,7 +32,8 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios
 _channels = itertools.count()
 TICK = 100                  # the faults hit this tick's frames
 BUDGET = 3                  # the lander's supervisor.stale_budget_ticks
-HIP, KNEE = 3 * TICK, 3 * TICK + 1  # their indices among the plant's state frames (FootForce last)
+HIP, KNEE, FOOT = 3 * TICK, 3 * TICK + 1, 3 * TICK + 2  # their indices among the plant's state frames
+FAST = NodeSettings(peer_limit_s=PEER_LIMIT_S, retransmit_s=0.005)
 
 
 def scenario(duration_s: float = 0.3):
@@ -41,7 +41,7 @@ def scenario(duration_s: float = 0.3):
 
 
 def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | None = None, interface="virtual",
-             channel=None):
+             channel=None, settings: NodeSettings = FAST):
     """A lockstep run, node and plant as threads; the injectors wrap the plant's or the node's bus."""
     channel = channel or f"faults-{next(_channels)}"
     p = default_protocol()
@@ -52,7 +52,7 @@ def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | Non
     if node_plan is not None:
         node_bus = injectors["node"] = FaultInjectingBus(node_bus, p, node_plan, seed=2)
     try:
-        node = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(peer_limit_s=PEER_LIMIT_S), armed=True)
+        node = ControllerNode(Controller(sc.lander, sc.gains), p, settings, armed=True)
         plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
         th = threading.Thread(target=run_lockstep, args=(node, canbus.frame_io(node_bus), plant.n_ticks + 1), daemon=True)
         th.start()
@@ -66,38 +66,114 @@ def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | Non
 
 
 def states(plan_schedule: dict[int, FaultClass], **kw) -> FaultPlan:
-    return FaultPlan(targets=STATE_FRAMES, schedule=plan_schedule, burst_last=("FootForce",), **kw)
+    return FaultPlan(targets=STATE_FRAMES, schedule=plan_schedule, **kw)
+
+
+def commands(schedule: dict[int, FaultClass], **kw) -> FaultPlan:
+    return FaultPlan(targets=("TorqueCommand",), schedule=schedule, **kw)
 
 
 @pytest.fixture(scope="module")
 def clean():
     node, plant, _ = lockstep(scenario())
-    assert node.report.rejected.total == 0 and node.report.transitions[-1][1] == "ACTIVE"
+    # (On a loaded machine a tick can take longer than retransmit_s even here: the node then asks,
+    # and the copies it gets are counted as repeated; what is computed is the same.)
+    assert node.report.transitions[-1][1] == "ACTIVE" and node.report.ended_by == "end_of_run"
+    assert set(node.report.rejected.by_reason()) <= {"repeated"}
     return node, plant
 
 
-@pytest.mark.parametrize("fault, lost", [(FaultClass.DROP, 1), (FaultClass.FLIP1, 1), (FaultClass.FLIP2, 1),
-                                         (FaultClass.WRONG_LENGTH, 1), (FaultClass.STUCK_COUNTER, 1),
-                                         (FaultClass.DUPLICATE, 0), (FaultClass.BABBLE, 0)])
-def test_a_corrupt_or_extra_state_frame_is_counted_and_the_node_rides_through(fault, lost):
-    node, plant, inj = lockstep(scenario(), states({KNEE: fault}))
-    log = inj["plant"].log
-    assert [(e.index, e.fault) for e in log] == [(KNEE, fault)]
-    assert node.report.rejected.by_frame() == expected_counts(log)
-    assert node.report.rejected.total == (10 if fault == FaultClass.BABBLE else 1)
-    assert node.report.lost == ({"KneeState": lost} if lost else {})
-    assert [t[1:] for t in node.report.transitions] == [("INACTIVE", "NONE"), ("ACTIVE", "NONE")]
-    assert np.all(np.isfinite(plant.log[:, 11:13]))
-
-
-@pytest.mark.parametrize("fault", [FaultClass.DELAY, FaultClass.REORDER])
-def test_a_delay_or_a_reorder_of_two_kinds_changes_nothing(clean, fault):
-    index = HIP  # a reorder swaps HipState with the KneeState after it
-    node, plant, inj = lockstep(scenario(), states({index: fault}, delay_s=0.5))
-    assert [(e.index, e.fault) for e in inj["plant"].log] == [(index, fault)]
-    assert node.report.rejected.total == 0 and node.report.lost == {}
+def same_run(clean, node, plant) -> None:
+    """Bit for bit the clean run: every row the plant logged, the node's lifecycle, one plant tick per node tick."""
     np.testing.assert_array_equal(plant.log, clean[1].log)
     assert node.report.transitions == clean[0].report.transitions
+    assert node.report.ticks == clean[0].report.ticks and plant.report.ticks == clean[1].report.ticks
+    assert node.report.ended_by == "end_of_run" and plant.report.ended_by == "end"
+
+
+# What the node counts for the frame a fault puts on the bus in lockstep, where it is certain.
+STATE_COUNTS = {FaultClass.FLIP1: "crc", FaultClass.FLIP2: "crc", FaultClass.WRONG_LENGTH: "length",
+                FaultClass.STUCK_COUNTER: "repeated", FaultClass.DUPLICATE: "repeated"}
+
+
+@pytest.mark.parametrize("fault", [f for f in FaultClass if f != FaultClass.FROZEN])
+@pytest.mark.parametrize("index", [HIP, KNEE, FOOT], ids=["hip", "knee", "foot_force"])
+def test_any_fault_on_any_state_frame_changes_nothing_that_is_computed(clean, fault, index):
+    node, plant, inj = lockstep(scenario(), states({index: fault}, delay_s=0.05, silence_frames=7))
+    assert [(e.index, e.fault) for e in inj["plant"].log if e.length] == [(index, fault)]
+    same_run(clean, node, plant)
+    rejected = node.report.rejected.by_reason()
+    if fault in STATE_COUNTS:
+        assert rejected.get(STATE_COUNTS[fault], 0) >= 1, rejected
+    if fault in (FaultClass.DROP, FaultClass.SILENCE, FaultClass.FLIP1, FaultClass.WRONG_LENGTH,
+                 FaultClass.STUCK_COUNTER):
+        assert node.report.asked >= 1  # the tick's frame did not come (or not whole): asked for again
+    if fault == FaultClass.BABBLE:
+        assert node.report.rejected.total >= 10  # every babbled frame counted, none taken
+
+
+@pytest.mark.parametrize("fault", [f for f in FaultClass if f != FaultClass.FROZEN])
+def test_any_fault_on_a_command_changes_nothing_that_is_computed(clean, fault):
+    node, plant, inj = lockstep(scenario(), node_plan=commands({TICK: fault}, delay_s=0.05, silence_frames=7))
+    assert [(e.index, e.fault) for e in inj["node"].log if e.length] == [(TICK, fault)]
+    same_run(clean, node, plant)
+    if fault in (FaultClass.DROP, FaultClass.SILENCE, FaultClass.FLIP1, FaultClass.WRONG_LENGTH,
+                 FaultClass.STUCK_COUNTER):
+        # The plant never took the command: the node asked, the plant said its tick, the node sent it again.
+        assert node.report.asked >= 1 and node.report.retransmitted >= 1
+    if fault in (FaultClass.DUPLICATE, FaultClass.BABBLE, FaultClass.REPLAY):
+        assert plant.report.rejected.total >= (10 if fault == FaultClass.BABBLE else 1)
+
+
+@pytest.mark.parametrize("name, plant_plan, node_plan", [
+    # issue 21's cases: a node sending each command twice; ten babbled frames after each command
+    # (not redrawn: one in 256 passes the CRC); a bad-CRC set of state frames ahead of each burst
+    ("every command twice", None, commands({}, rate=1.0, classes=(FaultClass.DUPLICATE,))),
+    ("babble after every command", None, commands({}, rate=1.0, classes=(FaultClass.BABBLE,))),
+    ("babble after every state frame", FaultPlan(rate=1.0, classes=(FaultClass.BABBLE,)), None),
+    ("a replay after every frame", FaultPlan(rate=1.0, classes=(FaultClass.REPLAY,)),
+     FaultPlan(rate=1.0, classes=(FaultClass.REPLAY,))),
+    ("a reorder of every state frame", FaultPlan(targets=STATE_FRAMES, rate=1.0, classes=(FaultClass.REORDER,)), None),
+    ("every class on every ID, both ways, 20 %", FaultPlan(rate=0.2, delay_s=0.002),
+     FaultPlan(rate=0.2, delay_s=0.002)),
+])
+def test_a_storm_on_the_bus_changes_nothing_that_is_computed(clean, name, plant_plan, node_plan):
+    node, plant, _ = lockstep(scenario(), plant_plan, node_plan)
+    same_run(clean, node, plant)
+
+
+def test_a_bad_crc_set_ahead_of_each_burst_is_counted_and_answered_once(clean):
+    """A bad-CRC copy of every state frame ahead of it (the old rule answered such a set as a tick's)."""
+    class BadAhead:
+        def __init__(self, io):
+            self.io = io
+
+        def send_on(self, bus, frame_id, data):
+            if frame_id in ids:
+                self.io.send_on(bus, frame_id, bytes((data[0] ^ 0xFF,)) + data[1:])
+            self.io.send_on(bus, frame_id, data)
+
+        def recv_any(self, timeout):
+            return self.io.recv_any(timeout)
+
+    ids = {default_protocol()[n].frame_id for n in STATE_FRAMES}
+    sc = scenario()
+    channel = f"faults-{next(_channels)}"
+    p = default_protocol()
+    plant_bus, node_bus = canbus.open_bus("virtual", channel), canbus.open_bus("virtual", channel)
+    try:
+        node = ControllerNode(Controller(sc.lander, sc.gains), p, FAST, armed=True)
+        plant = PlantEmulator(sc, BadAhead(canbus.frame_io(plant_bus)), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
+        th = threading.Thread(target=run_lockstep, args=(node, canbus.frame_io(node_bus), plant.n_ticks + 1), daemon=True)
+        th.start()
+        plant.run_lockstep()
+        th.join(WAIT_S)
+    finally:
+        plant_bus.shutdown()
+        node_bus.shutdown()
+    same_run(clean, node, plant)
+    assert node.report.rejected.by_reason()["crc"] >= 3 * plant.report.ticks
+    assert node.report.commands_sent == node.report.ticks  # one command per tick, not two
 
 
 def test_a_slow_first_command_changes_nothing(clean):
@@ -105,59 +181,16 @@ def test_a_slow_first_command_changes_nothing(clean):
     command is slow gets no second copy of that tick to take for a new one."""
     node, plant, inj = lockstep(scenario(), node_plan=commands({0: FaultClass.DELAY}, delay_s=0.8))
     assert [e.fault for e in inj["node"].log] == [FaultClass.DELAY]
-    assert node.report.rejected.total == 0
-    np.testing.assert_array_equal(plant.log, clean[1].log)
-    assert node.report.ticks == clean[0].report.ticks
+    same_run(clean, node, plant)
 
 
-@pytest.mark.parametrize("ticks", [2, 3, 5])
-def test_a_silent_plant_is_held_for_the_stale_budget_then_faults(ticks):
-    node, plant, inj = lockstep(scenario(), states({HIP: FaultClass.SILENCE}, silence_frames=ticks))
-    log = inj["plant"].log
-    rejected = node.report.rejected.by_frame()
-    assert len(log) == 3 * ticks
-    assert {k: n for k, n in rejected.items() if k.endswith(":crc")} == expected_counts(log)
-    faults = [t for t in node.report.transitions if t[1] == "FAULT"]
-    if ticks <= BUDGET:
-        assert faults == [] and node.report.lost == {name: ticks for name in STATE_FRAMES}
-        assert rejected == expected_counts(log)
-    else:  # silent from TICK: 4 ticks old at TICK + 3, FAULT then, and zero torque from there on
-        assert faults == [(TICK + BUDGET, "FAULT", "STALE_INPUT")]
-        assert np.all(plant.log[TICK + BUDGET + 1:, 11:13] == 0.0)
-        # After a gap beyond the counter budget the valid frames are out of sequence until the
-        # counter comes round again (the fault stays latched until a reset restarts the inputs).
-        assert {k.split(":")[1] for k in rejected} == {"crc", "sequence", "repeated"}
-
-
-def commands(schedule: dict[int, FaultClass], **kw) -> FaultPlan:
-    return FaultPlan(targets=("TorqueCommand",), schedule=schedule, burst_last=("TorqueCommand",), **kw)
-
-
-@pytest.mark.parametrize("fault", [FaultClass.DROP, FaultClass.FLIP1, FaultClass.WRONG_LENGTH,
-                                   FaultClass.STUCK_COUNTER])
-def test_a_corrupt_command_is_counted_and_the_plant_holds_the_last_valid_one(clean, fault):
-    node, plant, inj = lockstep(scenario(), node_plan=commands({TICK: fault}))
-    assert plant.report.rejected.by_frame() == expected_counts(inj["node"].log) and plant.report.rejected.total == 1
-    assert plant.report.command_timeouts == 0
-    # The rejected tick applied the previous tick's command.
-    np.testing.assert_array_equal(plant.log[TICK, 11:13], plant.log[TICK - 1, 11:13])
-    np.testing.assert_array_equal(plant.log[:TICK, :], clean[1].log[:TICK, :])
-
-
-def test_commands_silent_past_the_budget_drive_the_plant_to_zero_torque():
-    node, plant, inj = lockstep(scenario(), node_plan=commands({TICK: FaultClass.SILENCE}, silence_frames=6))
-    rejected = plant.report.rejected.by_frame()
-    assert rejected["TorqueCommand:crc"] == 6 == expected_counts(inj["node"].log)["TorqueCommand:crc"]
-    held = plant.log[TICK - 1, 11:13]
-    for k in range(TICK, TICK + BUDGET):
-        np.testing.assert_array_equal(plant.log[k, 11:13], held)
-    assert np.all(plant.log[TICK + BUDGET:TICK + 6, 11:13] == 0.0) and plant.report.command_timeouts == 1
-    # Past a gap beyond the counter budget the commands are out of sequence until the counter
-    # comes round (at most 15 frames), zero torque meanwhile; then valid commands again.
-    out_of_sequence = rejected.get("TorqueCommand:sequence", 0) + rejected.get("TorqueCommand:repeated", 0)
-    assert 0 < out_of_sequence < 15
-    assert np.all(plant.log[TICK + 6:TICK + 6 + out_of_sequence, 11:13] == 0.0)
-    assert np.all(plant.log[TICK + 6 + out_of_sequence, 11:13] != 0.0)
+def test_a_silent_plant_in_lockstep_is_a_dead_peer():
+    """Frozen after tick 100: the node asks, hears nothing, and latches PEER_TIMEOUT at its peer limit."""
+    settings = NodeSettings(peer_limit_s=0.5, watchdog_s=0.5, retransmit_s=0.005)
+    node, plant, inj = lockstep(scenario(), states({HIP: FaultClass.FROZEN}), settings=settings)
+    assert node.report.transitions[-1][1:] == ("FAULT", "PEER_TIMEOUT") and node.report.ended_by == "peer_limit"
+    assert node.report.asked >= 5  # asked again and again, each time after a longer wait
+    assert node.report.ticks == TICK + 1  # the tick it waited for, answered with zero torque
 
 
 def realtime(sc, plant_plan: FaultPlan, settings: NodeSettings):
@@ -167,8 +200,8 @@ def realtime(sc, plant_plan: FaultPlan, settings: NodeSettings):
 
 @pytest.mark.realtime
 def test_real_time_withheld_silent_and_frozen_plants():
-    """Real time (the only mode where frames are truly withheld): a dropped frame is lost in
-    sequence, not rejected; 50 ms of silence latches STALE_INPUT; a frozen plant PEER_TIMEOUT."""
+    """Real time (no asking again): a dropped frame is lost in sequence, not rejected; 150 frames
+    (50 ms) of silence latch STALE_INPUT; a frozen plant PEER_TIMEOUT."""
     relaxed = NodeSettings(stale_budget_ticks=10, watchdog_s=0.5)  # two 1 kHz loops share this interpreter
     node, _, inj = realtime(scenario(1.0), states({600: FaultClass.DROP}), relaxed)
     # Index 600 is tick 200's HipState. The plant's alive counter counts ticks, so a tick it
@@ -177,7 +210,7 @@ def test_real_time_withheld_silent_and_frozen_plants():
     lost = node.report.lost
     assert lost.get("HipState", 0) == lost.get("KneeState", 0) + 1, lost
     assert node.report.rejected.by_reason().get("crc", 0) == 0
-    node, _, _ = realtime(scenario(1.0), states({600: FaultClass.SILENCE}, silence_frames=50), relaxed)
+    node, _, _ = realtime(scenario(1.0), states({600: FaultClass.SILENCE}, silence_frames=150), relaxed)
     assert ("FAULT", "STALE_INPUT") in [t[1:] for t in node.report.transitions]
     # Frozen: the inputs go stale after the budget; with a budget longer than the watchdog, the
     # watchdog speaks first.
@@ -188,12 +221,13 @@ def test_real_time_withheld_silent_and_frozen_plants():
     assert node.report.transitions[-1][1:] == ("FAULT", "PEER_TIMEOUT")
 
 
-def test_smoke_on_udp_multicast():
+def test_smoke_on_udp_multicast(clean):
     """The injector on python-can's udp_multicast (two buses of one process on loopback)."""
-    plan = states({HIP: FaultClass.FLIP2, KNEE + 30: FaultClass.DUPLICATE, HIP + 60: FaultClass.BABBLE})
-    node, plant, inj = lockstep(scenario(0.2), plan, interface="udp_multicast", channel="239.74.163.9")
-    assert node.report.rejected.by_frame() == expected_counts(inj["plant"].log)
-    assert node.report.rejected.total == 12 and node.report.transitions[-1][1] == "ACTIVE"
+    plan = states({HIP: FaultClass.FLIP2, KNEE + 30: FaultClass.DUPLICATE, HIP + 60: FaultClass.BABBLE,
+                   HIP + 90: FaultClass.DROP})
+    node, plant, inj = lockstep(scenario(), plan, interface="udp_multicast", channel="239.74.163.9")
+    same_run(clean, node, plant)
+    assert node.report.rejected.by_frame()["HipState:crc"] >= 1 and node.report.asked >= 2
 
 
 @pytest.mark.vcan
@@ -201,6 +235,9 @@ def test_smoke_on_vcan_with_the_node_as_a_process(tmp_path):
     """On vcan0: the plant in this process behind the injector, the node as its own process."""
     import json
 
+    from firmware_sim.simulate import simulate
+    from dbc_reference import dbc_quantized
+    from firmware_sim.landing import COLUMNS
     from harness import VcanTransport
 
     t = VcanTransport()
@@ -208,14 +245,20 @@ def test_smoke_on_vcan_with_the_node_as_a_process(tmp_path):
         sc = scenario(0.2)
         handle = t.start_node(sc, 10**6, tmp_path)
         p = default_protocol()
-        plan = states({HIP: FaultClass.DROP, KNEE + 30: FaultClass.STUCK_COUNTER, KNEE + 60: FaultClass.BABBLE})
+        plan = states({HIP: FaultClass.DROP, KNEE + 30: FaultClass.STUCK_COUNTER, KNEE + 60: FaultClass.BABBLE,
+                       FOOT + 90: FaultClass.REPLAY})
         bus = FaultInjectingBus(canbus.open_bus("socketcan", t.channel), p, plan, seed=4)
         try:
-            PlantEmulator(sc, canbus.frame_io(bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S)).run_lockstep()
+            plant = PlantEmulator(sc, canbus.frame_io(bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
+            plant.run_lockstep()
         finally:
             bus.shutdown()
         node = t.node_report(handle)
-        assert node["rejected"] == expected_counts(bus.log) and sum(node["rejected"].values()) == 12
         assert node["ended_by"] == "end_of_run" and json.dumps(node["transitions"][-1]) == '[9, "ACTIVE", "NONE"]'
+        assert node["asked"] >= 1 and sum(node["rejected"].values()) >= 11
+        ref = simulate(dbc_quantized(sc)).series
+        for name, col in COLUMNS:
+            if name not in ("status", "lifecycle", "fault"):
+                np.testing.assert_array_equal(plant.log[:, col], ref[name], err_msg=name)
     finally:
         t.close()

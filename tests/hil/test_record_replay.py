@@ -11,7 +11,7 @@ from firmware_sim.emulator import PlantEmulator
 from firmware_sim.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
-from lander_rt.node import ControllerNode, NodeSettings, run_lockstep
+from lander_rt.node import ControllerNode, NodeSettings, replay_io, run_lockstep
 from lander_rt.protocol.codec import default_protocol
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -41,7 +41,7 @@ def test_recorded_run_replays_into_the_controller_exactly(tmp_path, suffix):
     assert len(sent) == plant.n_ticks
     assert sum(m.arbitration_id == p["FootForce"].frame_id for m in recorded) == plant.n_ticks
 
-    replay = canbus.ReplayFrameIO(str(record), record=str(tmp_path / f"replayed{suffix}"), realtime=False)
+    replay = replay_io(record, p, lockstep=True, record=str(tmp_path / f"replayed{suffix}"), realtime=False)
     again = ControllerNode(Controller(sc.lander, sc.gains), p, NodeSettings(), armed=True)
     run_lockstep(again, replay, 10**9)  # no bound: the recording's EndOfRun ends the replay
     replay.close()

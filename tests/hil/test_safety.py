@@ -3,8 +3,8 @@
 The lockstep simulation (``simulate``) runs the core's supervisor step in C exactly as the
 controller node does over CAN, fed the same inputs: a scenario that drives the knee through its
 limit latches FAULT JOINT_LIMIT at the same tick both ways, and so does a silent sensor
-(FAULT STALE_INPUT). In lockstep a tick is closed by frames, never by a timeout, so delaying
-frames by half a second changes nothing that is computed.
+(FAULT STALE_INPUT). In lockstep a tick is closed by its frames (the tick key), never by a timeout, so
+delaying frames by half a second changes nothing that is computed.
 """
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def test_a_silent_sensor_latches_stale_input_at_the_same_tick_in_simulate_and_ov
     budget = sc.lander.supervisor.stale_budget_ticks
     assert first_fault(ref) == (100 + budget, 1)  # the last valid sample at tick 99: 4 > 3 ticks old
     assert node_fault(node) == (100 + budget, "STALE_INPUT")
-    assert node["rejected"] == {"FootForce:crc": 200}  # in lockstep the silent frames come with a broken CRC
+    assert node["rejected"] == {"FootForce:not_valid": 200}  # in lockstep the silent frames come with Valid = 0
     for name, col in COLUMNS:
         if name in PHYSICAL:
             np.testing.assert_array_equal(log[:, col], ref[name], err_msg=name)
@@ -135,7 +135,7 @@ def test_the_plant_holds_a_rejected_command_for_at_most_the_stale_budget(ticks_b
     counter = 0
     for k in range(5 + ticks_bad + 2):
         good = k < 5 or k >= 5 + ticks_bad
-        data = cmd.encode((100.0 + k, -50.0, 0, 0, 0, 0), counter)
+        data = cmd.encode((100.0 + k, -50.0, 0, 0, 0, 0), counter)  # real time's rule (take_command)
         if good:
             counter += 1
         else:

@@ -15,7 +15,7 @@ from dbc_reference import dbc_quantized
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 DROP_S = 1.0 if IN_VM else 2.0  # the touchdown (0.024 s) and the impact; the VM is slow
-BAD_FROM_S = 0.2                # bus 1's state frames carry a broken CRC from here on ...
+BAD_FROM_S = 0.2                # leg 1's sensors have no reading from here on ...
 BAD_RUN_S = 0.5 if IN_VM else DROP_S  # ... to the end of a run this long
 # What the plant cannot see: the controller's lifecycle (heard at 10 Hz) and its law's status bits.
 CONTROLLER_COLUMNS = ("status", "lifecycle", "fault")
@@ -26,8 +26,8 @@ def tilted():
 
 
 def bus_1_corrupt():
-    """Tilted, and every state frame of leg 1 (bus 1) sent with a broken CRC from BAD_FROM_S on: in
-    lockstep the plant sends a silent input's frames so (firmware_sim/sensors.py)."""
+    """Tilted, and leg 1's three sensors silent from BAD_FROM_S on: in lockstep the plant sends their
+    frames with Valid = 0 (no reading), so the node's ticks still close (firmware_sim/emulator.py)."""
     silent = {name: {"silent_from_s": BAD_FROM_S} for name in ("hip", "knee", "foot_force")}
     return tilted().with_duration(BAD_RUN_S).with_overrides(legs=[{}, {"sensors": silent}, {}])
 
@@ -61,13 +61,13 @@ def test_killing_the_plant_faults_every_leg(transport, tmp_path):
 
 
 @pytest.mark.parametrize("policy", ["isolate", "all"])
-def test_bad_crcs_on_bus_1_fault_leg_1_and_the_policy_decides_the_others(transport, tmp_path, policy):
+def test_no_reading_on_bus_1_faults_leg_1_and_the_policy_decides_the_others(transport, tmp_path, policy):
     sc = bus_1_corrupt()
     log, node = transport.run_lockstep_landing(sc, tmp_path, policy=policy)
     legs = node["legs"]
-    assert legs[0]["rejected"] == {} and legs[2]["rejected"] == {}  # only bus 1's frames were bad
+    assert legs[0]["rejected"] == {} and legs[2]["rejected"] == {}  # only bus 1's frames had no reading
     bad_ticks = round((BAD_RUN_S - BAD_FROM_S) * 1000)
-    assert legs[1]["rejected"] == {f"{name}:crc": bad_ticks for name in ("FootForce", "HipState", "KneeState")}
+    assert legs[1]["rejected"] == {f"{name}:not_valid": bad_ticks for name in ("FootForce", "HipState", "KneeState")}
     budget = sc.lander.supervisor.stale_budget_ticks
     fault_tick = round(BAD_FROM_S * 1000) + budget  # the last valid frame at BAD_FROM_S - 1 ms, stale after the budget
     assert [t for t, leg, s, f in node["leg_transitions"] if leg == 1 and s == "FAULT"] == [fault_tick]
@@ -176,3 +176,41 @@ def test_a_plant_stopped_says_end_of_run_so_the_node_ends_then_not_at_its_peer_l
     # the plant published tick 100's frames before its EndOfRun: the node answers that tick or not,
     # as the three buses' frames are read round robin
     assert node["ticks"] in (100, 101)
+
+
+def test_a_storm_on_bus_1_changes_nothing_that_is_computed(tmp_path):
+    """Lockstep over three buses, every class of fault on every frame of bus 1, both ways, at 20 %
+    (babble not redrawn, replays, reorders, drops): the tilted landing bit for bit as without them,
+    one plant tick per node tick (the tick key, per bus)."""
+    from firmware_sim.fault_injection import FaultInjectingBus, FaultPlan
+    from harness import VirtualTransport
+    from lander_rt.node import NodeSettings
+    from lander_rt.protocol.codec import default_protocol
+
+    sc = tilted().with_duration(0.3)
+    runs = []
+    for storm in (False, True):
+        t = VirtualTransport()
+        try:
+            if storm:  # the injectors wrap bus 1 of the plant's and of the node's transport
+                real_bus = t.bus
+
+                def bus(index=0, real_bus=real_bus):
+                    b = real_bus(index)
+                    return FaultInjectingBus(b, default_protocol(), FaultPlan(rate=0.2, delay_s=0.002),
+                                             seed=len(t._buses)) if index == 1 else b
+                t.bus = bus
+            settings = NodeSettings(watchdog_s=5.0, peer_limit_s=5.0, retransmit_s=0.005)
+            emulator = t._emulator(sc)
+            handle = t.start_node(sc, emulator.n_ticks + 1, tmp_path, settings=settings)
+            emulator.run_lockstep()
+            runs.append((emulator.log[: emulator.report.ticks], t.node_report(handle)))
+        finally:
+            t.close()
+    (clean_log, clean_node), (log, node) = runs
+    np.testing.assert_array_equal(log, clean_log)
+    assert node["transitions"] == clean_node["transitions"] and node["ticks"] == clean_node["ticks"]
+    assert sum(node["legs"][1]["rejected"].values()) > 0 and node["asked"] > 0
+    # Buses 0 and 2 saw no fault: at most copies of their own frames, sent again when the node asked
+    # every bus at once (no frame of the tick had come yet).
+    assert set(node["legs"][0]["rejected_by_reason"]) | set(node["legs"][2]["rejected_by_reason"]) <= {"repeated"}

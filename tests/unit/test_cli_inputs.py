@@ -25,7 +25,7 @@ def recording(path: pathlib.Path, n: int = 100) -> pathlib.Path:
     with can.Logger(str(path)) as log:
         for i in range(n):
             log.on_message_received(can.Message(timestamp=1.0 + i * 1e-3, arbitration_id=p["HipState"].frame_id,
-                                                data=p["HipState"].encode((0.7, 0.0), i % 15), is_extended_id=False))
+                                                data=p["HipState"].encode((0.7, 0.0, 1.0), i % 15), is_extended_id=False))
     return path
 
 
@@ -70,7 +70,7 @@ def test_a_truncated_recording_replays_what_it_holds_with_a_warning(tmp_path, ca
     out = capsys.readouterr().out
     n = len(list(can.LogReader(str(tmp_path / f"cut{suffix}")))) if suffix == ".blf" else 0  # python-can's count
     assert f"node: replay {tmp_path / f'cut{suffix}'}: {warning.format(n=n)}" in out
-    assert json.loads(stats.read_text())["ended_by"] == "stop"
+    assert json.loads(stats.read_text())["ended_by"] == "end_of_recording"  # not "stop" (issue 21)
 
 
 def test_a_corrupt_text_recording_replays_up_to_the_damage_and_says_where(tmp_path, capsys):
@@ -87,14 +87,14 @@ def test_replay_rejects_an_extended_id_as_the_live_path_does(tmp_path):
     p = default_protocol()
     hip = p["HipState"]
     log = tmp_path / "ext.log"
-    log.write_text(f"(1.000000) vcan0 {hip.frame_id:08X}#{hip.encode((0.7, 0.0), 0).hex().upper()}\n"
-                   f"(1.001000) vcan0 {hip.frame_id:03X}#{hip.encode((0.7, 0.0), 1).hex().upper()}\n")
+    log.write_text(f"(1.000000) vcan0 {hip.frame_id:08X}#{hip.encode((0.7, 0.0, 1.0), 0).hex().upper()}\n"
+                   f"(1.001000) vcan0 {hip.frame_id:03X}#{hip.encode((0.7, 0.0, 1.0), 1).hex().upper()}\n")
     replay = canbus.ReplayFrameIO(str(log), realtime=False)
     replayed = [replay.recv(0), replay.recv(0)]
     with can.Bus(interface="virtual", channel="ext-id") as tx, can.Bus(interface="virtual", channel="ext-id") as rx:
         live = canbus.frame_io(rx)
-        tx.send(can.Message(arbitration_id=hip.frame_id, data=hip.encode((0.7, 0.0), 0), is_extended_id=True))
-        tx.send(can.Message(arbitration_id=hip.frame_id, data=hip.encode((0.7, 0.0), 1), is_extended_id=False))
+        tx.send(can.Message(arbitration_id=hip.frame_id, data=hip.encode((0.7, 0.0, 1.0), 0), is_extended_id=True))
+        tx.send(can.Message(arbitration_id=hip.frame_id, data=hip.encode((0.7, 0.0, 1.0), 1), is_extended_id=False))
         received = [live.recv(1.0), live.recv(1.0)]
     assert [f.frame_id for f in replayed] == [f.frame_id for f in received] == [canbus.REJECTED_ID, hip.frame_id]
 

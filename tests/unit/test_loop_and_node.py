@@ -34,8 +34,8 @@ def test_loop_keeps_absolute_deadlines_and_counts_overruns():
 def test_node_stays_inactive_until_armed_and_fresh(lander, case_a):
     p = default_protocol()
     node = ControllerNode(Controller(lander, case_a), p, NodeSettings(arm_fresh_ticks=3), armed=False)
-    frames = [p["HipState"].encode((0.7, 0.0), 0), p["KneeState"].encode((0.7, 0.0), 0),
-              p["FootForce"].encode((100.0, 0.0), 0)]
+    frames = [p["HipState"].encode((0.7, 0.0, 1.0), 0), p["KneeState"].encode((0.7, 0.0, 1.0), 0),
+              p["FootForce"].encode((100.0, 0.0, 1.0), 0)]
     for tick in range(5):
         for f, name in zip(frames, STATE_FRAMES):
             node.ingest(p[name].frame_id, p[name].encode(p[name].decode(f)[1], tick), tick)
@@ -44,7 +44,8 @@ def test_node_stays_inactive_until_armed_and_fresh(lander, case_a):
     node.request(Request.ARM)
     states = []
     for tick in range(5, 10):
-        for name, values in (("HipState", (0.7, 0.0)), ("KneeState", (0.7, 0.0)), ("FootForce", (100.0, 0.0))):
+        for name, values in (("HipState", (0.7, 0.0, 1.0)), ("KneeState", (0.7, 0.0, 1.0)),
+                             ("FootForce", (100.0, 0.0, 1.0))):
             node.ingest(p[name].frame_id, p[name].encode(values, tick % 15), tick)
         tau = node.update(tick)
         states.append(node.state)
@@ -58,7 +59,7 @@ def test_node_stays_inactive_until_armed_and_fresh(lander, case_a):
 def test_peer_watchdog_faults_the_node(lander, case_a):
     p = default_protocol()
     node = ControllerNode(Controller(lander, case_a), p, NodeSettings(watchdog_s=0.05), armed=True)
-    node.ingest(p["HipState"].frame_id, p["HipState"].encode((0.7, 0.0), 0), 0)
+    node.ingest(p["HipState"].frame_id, p["HipState"].encode((0.7, 0.0, 1.0), 0), 0)
     node.update(0, monotonic_ns())
     assert node.state == Lifecycle.INACTIVE
     node.update(1, monotonic_ns() + int(0.2e9))
@@ -109,7 +110,7 @@ def test_realtime_request_asks_for_each_privilege_and_says_what_it_got():
 
 def feed(node, p, tick, hip, knee, force):
     for name, values in (("HipState", hip), ("KneeState", knee), ("FootForce", force)):
-        node.ingest(p[name].frame_id, p[name].encode(values, tick % 15), tick)
+        node.ingest(p[name].frame_id, p[name].encode((*values, 1.0), tick % 15), tick)  # Valid
 
 
 def test_node_acts_on_the_cores_status_for_frames_inside_the_dbc_ranges(lander, case_a):
@@ -188,3 +189,95 @@ def test_a_reset_restarts_the_watchdog_so_a_dead_plant_is_caught_again(lander, c
 def test_a_peer_limit_shorter_than_the_watchdog_is_refused():
     with pytest.raises(ValueError, match="must not be shorter than watchdog_s"):
         NodeSettings(watchdog_s=0.1, peer_limit_s=0.05)
+
+
+def command(p, node_or_challenge, request, counter=0) -> bytes:
+    challenge = getattr(node_or_challenge, "challenge", node_or_challenge)
+    return p["NodeCommand"].encode((request, challenge), counter)
+
+
+def test_a_lifecycle_command_is_acted_on_only_with_the_current_challenge(lander, case_a):
+    """A replayed RESET + ARM (issue 21: it cleared a latched JOINT_LIMIT and re-armed the node) is
+    refused: each accepted command draws a new challenge, so a copy of one carries a stale one; so
+    does a command from another run (another node's challenge), whatever its E2E counter."""
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
+    ref = lander.controller.reference_pose
+    for tick in range(10):
+        feed(node, p, tick, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
+        node.update(tick)
+    for tick in range(10, 20):  # beyond the knee's limit for the hold: FAULT JOINT_LIMIT, latched
+        feed(node, p, tick, (3.2, 0.0), (3.2, 0.0), (0.0, 0.0))
+        node.update(tick)
+    assert (node.state, node.fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
+    heard = node.challenge  # the ground's reset and arm, both with the challenge it heard
+    node.ingest(p["NodeCommand"].frame_id, command(p, heard, 3, 0), 20)
+    node.ingest(p["NodeCommand"].frame_id, command(p, heard, 1, 1), 20)
+    feed(node, p, 20, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
+    node.update(20)
+    assert node.state == Lifecycle.INACTIVE and node.report.refused_commands == 1  # the arm's challenge was used
+    recorded = [command(p, heard, 3, 0), command(p, node, 1, 2)]  # what a recording of the bus holds
+    node.ingest(p["NodeCommand"].frame_id, recorded[1], 21)  # the arm with the new challenge: accepted
+    arm = recorded[1]
+    for tick in range(21, 32):
+        feed(node, p, tick, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
+        node.update(tick)
+    assert node.state == Lifecycle.ACTIVE
+    for tick in range(32, 42):
+        feed(node, p, tick, (3.2, 0.0), (3.2, 0.0), (0.0, 0.0))
+        node.update(tick)
+    assert (node.state, node.fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
+    # The recording replayed (counters 0 and 1, then its arm again), and a command from another
+    # node's run: every one refused, the fault stays latched.
+    other = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=False)
+    for k, frame in enumerate([*recorded, arm, command(p, other, 3, 5), command(p, other, 1, 6)]):
+        node.ingest(p["NodeCommand"].frame_id, frame, 42 + k)
+        feed(node, p, 42 + k, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
+        node.update(42 + k)
+    assert (node.state, node.fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
+    # The duplicate of the arm right after it is E2E's to refuse (its counter repeated); the rest not fresh.
+    rejected = node.report.rejected.by_frame()
+    assert (rejected["NodeCommand:not_fresh"], rejected["NodeCommand:repeated"]) == (5, 1)
+    assert node.report.refused_commands == 5
+    # NodeChallenge says the challenge and the refusals, as the ground reads them.
+    challenge, refused = p["NodeChallenge"].decode(node.challenge_frame())[1]
+    assert (int(challenge), int(refused)) == (node.challenge, 5)
+
+
+def test_a_sensor_frame_without_a_reading_keeps_the_sequence_but_not_its_values(lander, case_a):
+    """Valid = 0 (a sensor that says it has no reading): counted not_valid, its values never taken, the
+    input ages as if silent, and STALE_INPUT after the budget."""
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
+    for tick in range(12):
+        feed(node, p, tick, (0.7, 0.0), (0.7, 0.0), (100.0, 0.0))
+        node.update(tick)
+    assert node.state == Lifecycle.ACTIVE
+    before = node.links[0].law_inputs()
+    for tick in range(12, 16):
+        for name, values in (("HipState", (0.7, 0.0, 1.0)), ("KneeState", (0.7, 0.0, 1.0)),
+                             ("FootForce", (900.0, 9.0, 0.0))):  # the force sensor: no reading
+            node.ingest(p[name].frame_id, p[name].encode(values, tick % 15), tick)
+        node.update(tick)
+        assert node.links[0].law_inputs()[4:] == before[4:]  # the last valid force, never 900 N
+    assert node.report.transitions[-1] == (15, "FAULT", "STALE_INPUT")  # 4 ticks old at tick 15
+    assert node.report.rejected.by_frame() == {"FootForce:not_valid": 4} and node.report.lost == {}
+
+
+def plant_status(p, tick, counter, end=0, held=0, timeout=0):
+    return p["PlantStatus"].encode((1, timeout, tick, 0, end, 0, held), counter)
+
+
+def test_a_plant_status_is_taken_only_while_its_tick_does_not_fall_back(lander, case_a):
+    """PlantStatus's Tick is its freshness: a replayed EndOfRun from earlier (a smaller Tick) is refused;
+    what the plant says of its command holds and timeouts reaches the node's report."""
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
+    old_end = plant_status(p, 100, 0, end=1)
+    for k, (tick, held, timeout) in enumerate(((200, 2, 0), (300, 5, 1), (400, 0, 0), (500, 3, 1))):
+        node.ingest(p["PlantStatus"].frame_id, plant_status(p, tick, k + 1, held=held, timeout=timeout), tick)
+    node.ingest(p["PlantStatus"].frame_id, old_end, 501)
+    assert not node.peer_ended and node.report.rejected.by_frame() == {"PlantStatus:not_fresh": 1}
+    assert node.report.plant == {"held_ticks": 10, "command_timeouts": 2}
+    node.ingest(p["PlantStatus"].frame_id, plant_status(p, 600, 6, end=1), 600)
+    assert node.peer_ended

@@ -19,7 +19,7 @@ from lander_rt.protocol.rejection import Rejection, RejectionCounts
 PROTOCOL = default_protocol()
 DB = cantools.database.load_file(str(DBC_PATH))
 CONTROL_FRAMES = ["TorqueCommand", "HipState", "KneeState", "FootForce", "NodeCommand", "ControllerStatus",
-                  "PlantStatus"]
+                  "PlantStatus", "NodeChallenge", "TickRequest"]
 
 
 def test_crc8_check_value():
@@ -126,9 +126,23 @@ def test_counter_check_accepts_sequence_and_rejects_replay():
     assert c.accept(19 % 15) == Rejection.REPEATED        # last accepted: 4
     assert c.accept(10) == Rejection.SEQUENCE             # an old frame replayed (a jump of 6)
     assert c.accept(6) == Rejection.NONE and c.lost == 1  # 5 was lost: within the budget
-    assert c.accept(14) == Rejection.SEQUENCE             # a jump of 8: rejected
-    assert c.accept(0) == Rejection.SEQUENCE              # the reference is still 6, not the rejected 14
-    assert c.accept(7) == Rejection.NONE and c.lost == 1  # ...so the valid successor of 6 is not lost
+    assert c.accept(14) == Rejection.SEQUENCE             # a jump of 8: rejected (and a candidate)
+    assert c.accept(7) == Rejection.NONE and c.lost == 1  # the reference is still 6, not the rejected 14
+    assert c.resyncs == 0
+
+
+def test_after_a_gap_beyond_the_budget_the_second_valid_frame_is_taken():
+    """AUTOSAR E2E's resynchronisation: a frame beyond the window is a candidate; the next one that
+    follows it by one is taken and becomes the reference. A lone one changes nothing."""
+    c = e2e.CounterCheck(max_delta=4)
+    assert c.accept(0) == Rejection.NONE
+    # 9 frames lost (1..9): 10 is beyond the window, 11 follows it: taken, the sender resynchronised.
+    assert c.accept(10) == Rejection.SEQUENCE and c.accept(11) == Rejection.NONE and c.resyncs == 1
+    assert c.accept(12) == Rejection.NONE and c.last == 12
+    # A lone frame beyond the window (babble that passed the CRC, a replay) costs the sender nothing.
+    assert c.accept(7) == Rejection.SEQUENCE and c.accept(13) == Rejection.NONE and c.resyncs == 1
+    # ...nor a repeated candidate: two frames must follow one another.
+    assert c.accept(3) == Rejection.SEQUENCE and c.accept(3) == Rejection.SEQUENCE and c.last == 13
 
 
 def test_counter_15_is_rejected_and_never_becomes_the_reference():
@@ -141,15 +155,45 @@ def test_counter_15_is_rejected_and_never_becomes_the_reference():
 
 @given(counters=st.lists(st.integers(0, 15), max_size=60), max_delta=st.integers(1, 14))
 def test_a_rejected_counter_never_moves_the_reference(counters, max_delta):
+    """The reference is always the last accepted counter; a counter beyond the window is accepted only
+    right after one it follows by one (the resynchronisation), never two rejections in a row."""
     c = e2e.CounterCheck(max_delta)
-    reference = None
+    reference, beyond = None, set()  # counters rejected as out of sequence since the last acceptance
     for k in counters:
         before = c.last
-        if c.accept(k):
+        reason = c.accept(k)
+        if reason:
             assert c.last == before
+            if reason == Rejection.SEQUENCE:
+                beyond.add(k)
         else:
-            reference = k
+            if before is not None and not 0 < (k - before) % 15 <= max_delta:
+                assert (k - 1) % 15 in beyond  # a resynchronisation: it follows a rejected one by one
+            reference, beyond = k, set()
     assert c.last == reference
+
+
+def test_lockstep_takes_one_frame_per_kind_and_tick_by_counter_and_epoch():
+    """The tick key: tick k's counter (k mod 15) and its epoch (k div 15) in the CRC; one frame per tick."""
+    codec = PROTOCOL["FootForce"]
+    rejected = RejectionCounts()
+    acceptance = Acceptance(codec, rejected, {}, max_delta=4)
+
+    def frame(tick, value=10.0):
+        return codec.encode((value, 1.0, 1.0), tick, e2e.tick_epoch(tick))
+
+    assert acceptance.accept_tick(frame(31), 31) == codec.quantize((10.0, 1.0, 1.0))
+    assert acceptance.accept_tick(frame(31), 31) is None                 # a duplicate: repeated
+    assert acceptance.accept_tick(frame(31, 20.0), 31) is None           # another with the same key: repeated
+    assert acceptance.accept_tick(frame(16), 31) is None                 # tick 16: the same counter, another epoch
+    assert acceptance.accept_tick(frame(32), 31) is None                 # a later tick's
+    assert acceptance.accept_tick(frame(31), 32) is None                 # at tick 32, tick 31's again: repeated
+    assert acceptance.accept_tick(codec.encode((10.0, 1.0, 1.0), 32), 32) is None  # no epoch: not a lockstep frame
+    assert acceptance.accept_tick(frame(32), 32) is not None
+    assert rejected.by_frame() == {"FootForce:crc": 2, "FootForce:repeated": 3, "FootForce:sequence": 1}
+    # Across an epoch's edge the tick before is still told from corruption: repeated, not crc.
+    assert acceptance.accept_tick(frame(44), 44) is not None and acceptance.accept_tick(frame(44), 45) is None
+    assert rejected.by_frame()["FootForce:repeated"] == 4
 
 
 def test_rejections_are_counted_by_frame_and_reason():
@@ -166,13 +210,13 @@ def test_acceptance_decodes_checks_the_counter_and_counts_each_rejection():
     codec = PROTOCOL["FootForce"]
     rejected, lost = RejectionCounts(), {}
     acceptance = Acceptance(codec, rejected, lost, max_delta=4)
-    assert acceptance.accept(codec.encode((10.0, 1.0), 0)) == codec.quantize((10.0, 1.0))
-    bad = bytearray(codec.encode((20.0, 1.0), 1))
+    assert acceptance.accept(codec.encode((10.0, 1.0, 1.0), 0)) == codec.quantize((10.0, 1.0, 1.0))
+    bad = bytearray(codec.encode((20.0, 1.0, 1.0), 1))
     bad[3] ^= 0x10
-    assert acceptance.accept(bytes(bad)) is None                                # crc
-    assert acceptance.accept(codec.encode((20.0, 1.0), 0)) is None              # repeated
-    assert acceptance.accept(codec.encode((20.0, 1.0), 1), late=True) is None   # late
-    assert acceptance.accept(codec.encode((30.0, 1.0), 3)) == codec.quantize((30.0, 1.0))
+    assert acceptance.accept(bytes(bad)) is None                                     # crc
+    assert acceptance.accept(codec.encode((20.0, 1.0, 1.0), 0)) is None              # repeated
+    assert acceptance.accept(codec.encode((20.0, 1.0, 1.0), 1), late=True) is None   # late
+    assert acceptance.accept(codec.encode((30.0, 1.0, 1.0), 3)) == codec.quantize((30.0, 1.0, 1.0))
     assert rejected.by_frame() == {"FootForce:crc": 1, "FootForce:late": 1, "FootForce:repeated": 1}
     assert lost == {"FootForce": 2}  # counters 1 and 2 never accepted
 
@@ -193,7 +237,7 @@ def test_dbc_cycle_times_follow_the_control_period_and_status_cadence():
 
 
 def test_each_frame_names_its_buses_and_the_imu_travels_on_bus_0_only():
-    assert DB.version == "lander_rt 4"
+    assert DB.version == "lander_rt 5"
     assert PROTOCOL.buses == (0, 1, 2)  # leg i on bus i
     for name, m in PROTOCOL.messages.items():
         assert m.buses == ((0,) if name.startswith("Imu") else (0, 1, 2)), name
@@ -222,15 +266,16 @@ def test_the_imu_attitude_travels_as_a_vector_part_with_w_non_negative(q):
 
 def test_bus_load_of_the_dbc_fits_each_bus():
     assert frame_bits(8) == 135
-    # Every frame the DBC puts on a leg's bus: four at 1 kHz, two heartbeats at 10 Hz, NodeCommand
-    # (on demand) and NavEstimate at 10 Hz; on bus 0 also the IMU's two frames at 100 Hz.
+    # Every frame the DBC puts on a leg's bus: four at 1 kHz, three heartbeats (ControllerStatus,
+    # PlantStatus, NodeChallenge) at 10 Hz, NodeCommand and TickRequest (on demand) and NavEstimate at
+    # 10 Hz; on bus 0 also the IMU's two frames at 100 Hz.
     for bus in (0, 1, 2):
         load = bus_load(PROTOCOL, bus=bus)
         imu = 2 if bus == 0 else 0
         assert {name for name, *_ in load.rows} == {m.name for m in PROTOCOL.on_bus(bus)}
-        assert load.load == pytest.approx((4 * 1000 + imu * 100 + 4 * 10) * 135 / 1e6)
+        assert load.load == pytest.approx((4 * 1000 + imu * 100 + 6 * 10) * 135 / 1e6)
         assert load.load <= 0.70
-    assert "bus 0: worst-case load 57.2 %" in bus_load(PROTOCOL, bus=0).table()
+    assert "bus 0: worst-case load 57.5 %" in bus_load(PROTOCOL, bus=0).table()
     assert check_bus_load(PROTOCOL).bus == 0  # the most loaded
 
 

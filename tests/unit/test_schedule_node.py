@@ -42,7 +42,7 @@ def tick_with(node, tick, force=0.0, nav=None, counter=None, bus_count=1):
     for bus in range(bus_count):
         values = {"HipState": HIP, "KneeState": KNEE, "FootForce": (force if bus == 0 else 0.0, 0.0)}
         for name in STATE_FRAMES:
-            node.ingest(P[name].frame_id, P[name].encode(values[name], tick % 15), tick, bus=bus)
+            node.ingest(P[name].frame_id, P[name].encode((*values[name], 1.0), tick % 15), tick, bus=bus)
     return node.update(tick)
 
 

@@ -13,7 +13,7 @@ from lander_rt.protocol.imu import attitude_signals
 from test_cli_inputs import NODE, one_line_error
 
 P = default_protocol()
-STATE = {"HipState": (0.70, 0.01), "KneeState": (0.71, -0.02), "FootForce": (120.0, 2.0)}
+STATE = {"HipState": (0.70, 0.01, 1.0), "KneeState": (0.71, -0.02, 1.0), "FootForce": (120.0, 2.0, 1.0)}  # Valid
 
 
 def virtual_buses(name: str, n: int = 3):
@@ -99,7 +99,8 @@ def test_a_node_command_on_any_bus_acts_on_the_whole_lander(lander, case_a):
     for tick in range(12):
         fresh_tick(node, tick)
     assert node.state == Lifecycle.INACTIVE
-    node.ingest(P["NodeCommand"].frame_id, P["NodeCommand"].encode((1,), 0), 12, bus=2)  # arm, on bus 2
+    arm = P["NodeCommand"].encode((1, node.challenge), 0)  # arm, on bus 2, with the node's challenge
+    node.ingest(P["NodeCommand"].frame_id, arm, 12, bus=2)
     for tick in range(12, 14):
         fresh_tick(node, tick)
     assert node.state == Lifecycle.ACTIVE

@@ -1,0 +1,110 @@
+"""The ground station's side of NodeCommand: a command the node acts on carries its challenge.
+
+The node publishes NodeChallenge (every 100 ms and at once after each change, on every bus); a
+NodeCommand is acted on only if it carries the challenge the node sent last, and the node draws a
+new one after each command it accepts (lander_rt/node.py). So a command is fresh by construction,
+and a command replayed from earlier in a run, or from another run's recording, is refused
+(counted ``not_fresh``; NodeChallenge.Refused says how many). ``NodeCommander`` keeps the newest
+challenge heard and makes a request's frame; ``send_request`` does the whole exchange over a
+transport. Pure frames here, the transport is passed in.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from lander_rt.protocol import e2e
+from lander_rt.protocol.acceptance import Acceptance
+from lander_rt.protocol.codec import Protocol
+from lander_rt.protocol.rejection import RejectionCounts
+
+REQUESTS = {"arm": 1, "disarm": 2, "reset": 3}  # NodeCommand.Request (lander.dbc)
+
+
+class NoChallenge(LookupError):
+    """No NodeChallenge has been heard yet: a command could not be fresh."""
+
+
+class NodeCommander:
+    """The newest NodeChallenge heard (on any bus: the node's challenge is the lander's), and
+    NodeCommand frames that carry it."""
+
+    def __init__(self, protocol: Protocol, rejected: RejectionCounts | None = None):
+        self.rejected = rejected if rejected is not None else RejectionCounts()
+        self._challenges: dict[int, Acceptance] = {}
+        self._challenge_codec = protocol["NodeChallenge"]
+        self._command = protocol["NodeCommand"]
+        self.challenge: int | None = None
+        self.refused: int | None = None    # NodeChallenge.Refused: commands the node refused so far
+        self._counter = 0
+
+    @property
+    def challenge_id(self) -> int:
+        return self._challenge_codec.frame_id
+
+    @property
+    def command_id(self) -> int:
+        return self._command.frame_id
+
+    def hear(self, frame_id: int, data: bytes, bus: int = 0) -> bool:
+        """A frame from the node: True if it is a valid NodeChallenge (its challenge now the newest)."""
+        if frame_id != self._challenge_codec.frame_id:
+            return False
+        acceptance = self._challenges.get(bus)
+        if acceptance is None:
+            acceptance = self._challenges[bus] = Acceptance(self._challenge_codec, self.rejected, {},
+                                                            e2e.COUNTER_MODULO - 1)
+        values = acceptance.accept(data)
+        if values is None:
+            return False
+        self.challenge, self.refused = int(values[0]), int(values[1])
+        return True
+
+    def command(self, request: int) -> bytes:
+        """A NodeCommand frame for ``request`` (REQUESTS) with the newest challenge; NoChallenge if none."""
+        if self.challenge is None:
+            raise NoChallenge("no NodeChallenge heard from the node yet")
+        frame = self._command.encode((request, self.challenge), self._counter)
+        self._counter = (self._counter + 1) % e2e.COUNTER_MODULO
+        return frame
+
+
+@dataclass(frozen=True)
+class Outcome:
+    request: str
+    accepted: bool
+    detail: str
+
+
+def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: int = 1,
+                 commander: NodeCommander | None = None) -> Outcome:
+    """One request over ``io`` (a FrameIO or MultiFrameIO): wait for the node's challenge, send the
+    command on bus 0, then wait for the node's answer: a new challenge (accepted) or a higher
+    Refused (refused). Each wait ends after ``timeout_s``."""
+    commander = commander or NodeCommander(protocol)
+    deadline = time.monotonic() + timeout_s
+    while commander.challenge is None:
+        if not _hear(io, commander, deadline):
+            return Outcome(request, False, f"no NodeChallenge from the node within {timeout_s:g} s: is a node "
+                                           f"running on this bus?")
+    before, refused = commander.challenge, commander.refused
+    io.send_on(0, commander.command_id, commander.command(REQUESTS[request]))
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if not _hear(io, commander, deadline):
+            return Outcome(request, False, f"the node did not answer within {timeout_s:g} s")
+        if commander.challenge != before:
+            return Outcome(request, True, "accepted: the node drew a new challenge")
+        if refused is not None and commander.refused is not None and commander.refused > refused:
+            return Outcome(request, False, "refused by the node (not fresh)")
+
+
+def _hear(io, commander: NodeCommander, deadline: float) -> bool:
+    """Frames until a valid NodeChallenge is heard (True) or the deadline passes (False)."""
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return False
+        got = io.recv_any(min(left, 0.05))
+        if got is not None and commander.hear(got[1].frame_id, got[1].data, got[0]):
+            return True
