@@ -47,6 +47,7 @@ from lander_rt.protocol.codec import NAV_FRAME, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import Rejection, RejectionCounts
 
 COMMAND = "TorqueCommand"
+LINGER_S = 0.1  # lockstep: after EndOfRun, how long a quiet bus means the node has it (it asks within 50 ms)
 
 
 @dataclass(frozen=True)
@@ -205,6 +206,7 @@ class BusPlant:
         self.published: list[list[tuple[int, bytes]]] = [[] for _ in range(self.legs)]  # this tick's state frames
         self._hellos = [0] * self.legs  # lockstep: the node's ControllerStatus before its first command, per bus
         self._taken: set[int] = set()   # lockstep: the buses whose command of this tick has been taken
+        self._started = False           # lockstep: the first tick published
         request = protocol["TickRequest"]
         self._tick_request_id = request.frame_id
         self._requests = [Acceptance(request, self.report.rejected if self.legs == 1
@@ -272,6 +274,18 @@ class BusPlant:
             self.last_heard_ns = monotonic_ns()
         self.report.commands = sum(h.commands for h in self._holds)
         return True
+
+    def lockstep_frame(self, frame, bus: int) -> bool:
+        """Lockstep: each frame received, in order; True if it is this tick's command on its bus. Before
+        the first tick is published there is no tick to take a command for: a valid ControllerStatus
+        (the node says it is here) publishes it."""
+        if not self._started:
+            if frame.frame_id != self._command.frame_id and self.take_other(frame, bus):
+                self._started = True
+                self._hellos[bus] += 1
+                self.publish_state(True)
+            return False
+        return self.take_tick_command(frame, bus)
 
     def take_tick_command(self, frame, bus: int) -> bool:
         """Lockstep: a frame from ``bus``; True if it is this tick's TorqueCommand there (the tick key).
@@ -359,6 +373,8 @@ class BusPlant:
             self.tau = (0.0,) * (2 * self.legs)
         if ended_by in ("end", "diverged", "stop"):  # stopped too: the node ends now, not at its peer limit
             self.publish_status(lockstep, end_of_run=True)
+            if lockstep and ended_by != "stop":
+                self._linger()
         self.report.zero_torque_at_end = not any(self.tau)
         if self.legs > 1:
             self.report.lost = total_lost(h.acceptance.lost for h in self._holds)
@@ -368,6 +384,15 @@ class BusPlant:
                                 for bus, h in enumerate(self._holds)]
         return self.report
 
+    def _linger(self, quiet_s: float = LINGER_S) -> None:
+        """Lockstep, once the run has ended: a node still asking for a tick (its EndOfRun lost on the way)
+        is answered with EndOfRun again, until it has been quiet for ``quiet_s``."""
+        request = self.protocol["TickRequest"].frame_id
+        while (got := self.io.recv_any(quiet_s)) is not None:
+            bus, frame = got
+            if frame.frame_id == request and self._requests[bus].accept(frame.data) is not None:
+                self.publish_status(True, end_of_run=True, buses=(bus,))
+
     # ------------------------------------------------------------------ drivers
     def run_lockstep(self, stop=lambda: False, poll_s: float = 0.2) -> PlantReport:
         """Tick k once its TorqueCommand has been taken on every bus (the tick key), then what has
@@ -376,7 +401,6 @@ class BusPlant:
         to a node that listens; a ControllerStatus again before the first command is the node asking
         for it again."""
         self.report.mode = "lockstep"
-        started = False
         taken = self._taken
         while self.report.ticks < self.n_ticks:
             if stop():
@@ -384,20 +408,13 @@ class BusPlant:
             got = self.io.recv_any(poll_s)
             if got is not None:
                 bus, frame = got
-                if not started:
-                    if frame.frame_id == self._command.frame_id or not self.take_other(frame, bus):
-                        continue
-                    started = True
-                    self._hellos[bus] += 1
-                    self.publish_state(True)
-                    continue
-                if self.take_tick_command(frame, bus):
+                if self.lockstep_frame(frame, bus):
                     taken.add(bus)
                     if len(taken) < self.legs:
                         continue
                     taken.clear()
                     while (late := self.io.recv_any(0.0)) is not None:  # already here: not tick k + 1's
-                        self.take_tick_command(late[1], late[0])
+                        self.lockstep_frame(late[1], late[0])
                     if not self.step():
                         return self._finish(True, "diverged")
                     if self.report.ticks < self.n_ticks:
@@ -465,8 +482,11 @@ class PlantEmulator(BusPlant):
         self.publish_navigation()
         m = self.sensors.sample(self.plant.sensor_truth())
         self.published[0] = send_state_frames(self.io, 0, self._codecs, m, self.report.ticks,
-                                              [self.sensors.silent(i, self.report.ticks)
-                                               for i in range(len(self._codecs))], lockstep)
+                                              self.silent_inputs(self.report.ticks), lockstep)
+
+    def silent_inputs(self, tick: int) -> list[bool]:
+        """Which inputs (hip, knee, foot force) have no reading at this tick (the scenario's sensors)."""
+        return [self.sensors.silent(i, tick) for i in range(len(self._codecs))]
 
     def advance(self, tick: int) -> bool:
         """Log this tick's row with its command, update the metrics, advance one tick."""

@@ -102,19 +102,22 @@ COUNTED_AS = {
 
 class WireLog:
     """Every frame an injector put on its bus, compactly: its ID, its bytes (short ones zero-padded,
-    with their length) and the fault that made it (FAULT_CODES; 0: as its sender sent it)."""
+    with their length), the fault that made it (FAULT_CODES; 0: as its sender sent it) and its origin:
+    the index, among the frames its sender sent (FaultInjectingBus.sends), of the one it was sent for."""
 
     def __init__(self):
         self.ids = array.array("H")
         self.lengths = array.array("B")
         self.data = bytearray()
         self.faults = array.array("B")
+        self.origins = array.array("q")
 
-    def add(self, frame_id: int, data: bytes, fault: FaultClass | None) -> None:
+    def add(self, frame_id: int, data: bytes, fault: FaultClass | None, origin: int = -1) -> None:
         self.ids.append(frame_id)
         self.lengths.append(len(data))
         self.data += data.ljust(8, b"\0")[:8]
         self.faults.append(0 if fault is None else FAULT_CODES[fault])
+        self.origins.append(origin)
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -135,6 +138,7 @@ class FaultInjectingBus(can.BusABC):
         self.rng = random.Random(seed)
         self.log: list[Injected] = []
         self.wire: WireLog | None = WireLog() if record_wire else None
+        self.sends: WireLog | None = WireLog() if record_wire else None  # what its owner sent, before any fault
         names = plan.targets if plan.targets is not None else tuple(protocol.messages)
         self._names = {protocol[n].frame_id: n for n in names}
         self._index = 0
@@ -142,19 +146,23 @@ class FaultInjectingBus(can.BusABC):
         self._history: dict[int, deque] = {}     # frame ID -> its last replay_depth frames as sent
         self._silent = 0                          # target frames left silent
         self._frozen = False
-        self._held: list[tuple[can.Message, FaultClass | None]] = []  # reordered: sent after the next frame
+        self._held: list[tuple[can.Message, FaultClass | None, int]] = []  # reordered: sent after the next frame
         self._puts = 0
-        self._delayed: list[tuple[float, can.Message]] = []  # real time: (release at, frame)
+        self._origin = -1
+        self._delayed: list[tuple[float, can.Message, int]] = []  # real time: (release at, frame, origin)
 
     # ------------------------------------------------------------------ python-can
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self._release_delayed()
+        if self.sends is not None:
+            self.sends.add(msg.arbitration_id, bytes(msg.data), None)
+        self._origin = len(self.sends) - 1 if self.sends is not None else -1
         held, puts = len(self._held), self._puts
         self._send(msg)
         if held and self._puts > puts:  # frames reordered before this one follow the first frame put after them
             earlier, self._held = self._held[:held], self._held[held:]
-            for m, fault in earlier:
-                self._put(m, fault)
+            for m, fault, origin in earlier:
+                self._put(m, fault, origin)
 
     def _send(self, msg: can.Message) -> None:
         if self._frozen:  # the whole sender, every ID
@@ -209,13 +217,13 @@ class FaultInjectingBus(can.BusABC):
                 time.sleep(self.plan.delay_s)
                 self._put(msg, fault)
             else:
-                self._delayed.append((time.monotonic() + self.plan.delay_s, msg))
+                self._delayed.append((time.monotonic() + self.plan.delay_s, msg, self._origin))
         elif fault == FaultClass.DUPLICATE:
             self._put(msg)
             self._put(self._copy(msg, bytes(msg.data)), fault)
         elif fault == FaultClass.REORDER:
             on_bus = 0
-            self._held.append((msg, fault))
+            self._held.append((msg, fault, self._origin))
         elif fault in (FaultClass.FLIP1, FaultClass.FLIP2):
             data = bytearray(msg.data)
             for bit in self.rng.sample(range(8 * len(data)), 1 if fault == FaultClass.FLIP1 else 2):
@@ -246,11 +254,11 @@ class FaultInjectingBus(can.BusABC):
         self.log.append(Injected(index, name, fault, on_bus, COUNTED_AS.get(fault), length))
 
     # ------------------------------------------------------------------ frames
-    def _put(self, msg: can.Message, fault: FaultClass | None = None) -> None:
+    def _put(self, msg: can.Message, fault: FaultClass | None = None, origin: int | None = None) -> None:
         self.bus.send(msg)
         self._puts += 1
         if self.wire is not None:
-            self.wire.add(msg.arbitration_id, bytes(msg.data), fault)
+            self.wire.add(msg.arbitration_id, bytes(msg.data), fault, self._origin if origin is None else origin)
 
     @staticmethod
     def _copy(msg: can.Message, data: bytes) -> can.Message:
@@ -259,10 +267,10 @@ class FaultInjectingBus(can.BusABC):
     def _release_delayed(self) -> None:
         if self._delayed:
             now = time.monotonic()
-            due = [m for t, m in self._delayed if t <= now]
-            self._delayed = [(t, m) for t, m in self._delayed if t > now]
-            for m in due:
-                self._put(m, FaultClass.DELAY)
+            due = [(m, o) for t, m, o in self._delayed if t <= now]
+            self._delayed = [d for d in self._delayed if d[0] > now]
+            for m, origin in due:
+                self._put(m, FaultClass.DELAY, origin)
 
 
 def protect(frame: bytearray, frame_id: int, counter: int) -> None:

@@ -347,7 +347,7 @@ class ControllerNode:
         name = self._state_ids.get(frame_id)
         if name is None:
             if frame_id == self._node_command_id:
-                values = link.requests.accept(data)
+                values = link.requests.accept_unsequenced(data)  # fresh by its challenge, not its counter
                 if values is not None:
                     self._node_command(link, int(values[0]), int(values[1]))
             elif frame_id == self._plant_status_id:
@@ -408,8 +408,6 @@ class ControllerNode:
         self.request(NODE_COMMAND_REQUESTS[request])
         self.challenge = secrets.randbits(32)
         self._challenge_due = True
-        for other in self.links:  # the challenge is the freshness now: a new sender may start its counter anew
-            other.requests.reset()
 
     def _plant_status(self, link: BusLink, status: dict, tick: int) -> None:
         """A PlantStatus that passed E2E: its Tick must not fall back (a replayed one does; in lockstep it is

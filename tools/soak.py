@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
-"""The fault soak (firmware_sim/soak.py): node and plant in lockstep with random faults.
+"""The fault soak (firmware_sim/soak.py): node, plant and ground with random faults on every ID,
+both ways, every frame audited by what its receiver did with it.
 
     .venv/bin/python tools/soak.py --ticks 1000000 [--seed 1] [--rate 0.01] [--json out/soak.json]
+    .venv/bin/python tools/soak.py --ticks 1000000 --realtime     # two processes at 1 kHz (about 17 min)
 
-Prints the figures (ticks, ticks ACTIVE, faults injected and detected by class, ticks to the safe
-state) and the invariants; exit status 1 if one failed. tests/hil/test_soak.py runs a short one.
+Prints the figures (ticks, ticks ACTIVE, faults injected per class, what the receivers counted per
+class and reason, forged frames taken, ticks to zero torque after a dropout past the stale budget)
+and the invariants; exit status 1 if one failed. tests/hil/test_soak.py runs short ones.
 """
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import json
 import pathlib
 import sys
 
-from firmware_sim.soak import soak
+from firmware_sim.soak import soak, soak_realtime
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -22,11 +25,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--ticks", type=int, default=1_000_000)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rate", type=float, default=0.01, help="chance of a fault per state frame")
+    ap.add_argument("--rate", type=float, default=0.01, help="chance of a fault per frame sent (the ground's x10)")
+    ap.add_argument("--dropouts", type=float, default=5e-4, help="chance per tick of a sensor dropout at the plant")
+    ap.add_argument("--realtime", action="store_true", help="node and plant as two processes at 1 kHz on "
+                    "udp_multicast (default: lockstep, three threads on python-can's virtual bus)")
     ap.add_argument("--json", type=pathlib.Path, default=None)
     ap.add_argument("--scenario", type=pathlib.Path, default=ROOT / "configs" / "scenarios" / "short_drop_case_a.yaml")
     args = ap.parse_args()
-    figures = soak(args.scenario, args.ticks, seed=args.seed, rate=args.rate)
+    run = soak_realtime if args.realtime else soak
+    figures = run(args.scenario, args.ticks, seed=args.seed, rate=args.rate, dropouts_per_tick=args.dropouts)
     text = json.dumps(figures, indent=2)
     print(text)
     if args.json:

@@ -68,6 +68,16 @@ class Acceptance:
         self.last_data = data
         return values
 
+    def accept_unsequenced(self, data: bytes) -> tuple[float, ...] | None:
+        """A frame whose freshness its receiver checks by its content (NodeCommand's challenge), not by
+        the alive counter: decoded and range-checked only, so a frame refused by that check cannot
+        take the counter a genuine one will carry."""
+        try:
+            return self.codec.decode(data)[1]
+        except FrameError as err:
+            self.rejected.count(self.codec.name, err.reason)
+            return None
+
     def accept_tick(self, data: bytes, tick: int) -> tuple[float, ...] | None:
         """Lockstep: the values of tick ``tick``'s frame of this kind (its counter and epoch, none
         taken for it yet), else None and the rejection counted: ``crc`` for a frame of another epoch

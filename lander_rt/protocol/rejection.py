@@ -42,9 +42,11 @@ class RejectionCounts:
     def __init__(self, parent: RejectionCounts | None = None) -> None:
         self._counts: Counter[tuple[str, Rejection]] = Counter()
         self._parent = parent  # counts of a whole receiver, of which these (one bus's) are part
+        self.last: Rejection = Rejection.NONE  # the reason last counted (an audit reads it frame by frame)
 
     def count(self, frame: str, reason: Rejection) -> None:
         self._counts[frame, reason] += 1
+        self.last = reason
         if self._parent is not None:
             self._parent.count(frame, reason)
 

@@ -235,13 +235,14 @@ def test_a_lifecycle_command_is_acted_on_only_with_the_current_challenge(lander,
         feed(node, p, 42 + k, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
         node.update(42 + k)
     assert (node.state, node.fault) == (Lifecycle.FAULT, Fault.JOINT_LIMIT)
-    # The duplicate of the arm right after it is E2E's to refuse (its counter repeated); the rest not fresh.
-    rejected = node.report.rejected.by_frame()
-    assert (rejected["NodeCommand:not_fresh"], rejected["NodeCommand:repeated"]) == (5, 1)
-    assert node.report.refused_commands == 5
+    assert node.report.refused_commands == 6 and node.report.rejected.by_frame()["NodeCommand:not_fresh"] == 6
     # NodeChallenge says the challenge and the refusals, as the ground reads them.
     challenge, refused = p["NodeChallenge"].decode(node.challenge_frame())[1]
-    assert (int(challenge), int(refused)) == (node.challenge, 5)
+    assert (int(challenge), int(refused)) == (node.challenge, 6)
+    # A refused frame does not take the alive counter the ground's next one carries: fresh, it is acted on.
+    node.ingest(p["NodeCommand"].frame_id, command(p, node, 3, 0), 48)
+    node.update(48)
+    assert node.state == Lifecycle.INACTIVE
 
 
 def test_a_sensor_frame_without_a_reading_keeps_the_sequence_but_not_its_values(lander, case_a):
