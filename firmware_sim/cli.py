@@ -255,7 +255,7 @@ def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, fi
     show another table, are removed). Returns (rows, {"summary", "figures"}), or (exit code, {}) as
     fly_resumably."""
     from firmware_sim import sweep as sw
-    from lander_rt.cli import write_atomically
+    from lander_rt.outputs import write_atomically
 
     t0 = time.perf_counter()
     done = sw.SweepProgress()
@@ -282,7 +282,8 @@ def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly, com
     """``fly()`` (a sweep's run_sweep / run_envelope / a study's run_study reporting into done): its
     rows, or on Ctrl-C or SIGTERM the exit code, with what was recorded and the command that resumes
     said (``resume``, default ``lander-rt sweep FILE [-o OUT]``); a torn last row and the reused landings said."""
-    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+    from lander_rt.cli import EXIT_INTERRUPTED, EXIT_TERMINATED
+    from lander_rt.termination import Terminated
 
     try:
         rows = fly()

@@ -16,9 +16,11 @@ import io
 import os
 import pathlib
 import socket
+import tempfile
 from typing import Iterable
 
 from lander_rt.errors import CommandError
+from lander_rt.outputs import TEMP_PREFIX, refuse_links_and_devices
 from lander_rt.config import GainsConfig
 
 GAIN_KEYS = tuple(GainsConfig.model_fields)  # every impedance parameter, in the schema's order
@@ -105,14 +107,23 @@ def read_table(path: pathlib.Path) -> list[dict]:
 
 
 def write_table(path: pathlib.Path, rows: list[dict], columns: tuple[str, ...] = RESULT_COLUMNS) -> None:
-    """landings.csv: rows in order, written to a temporary name and renamed into place."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", newline="") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(columns)
-        for r in rows:
-            writer.writerow([_fmt(r[k]) for k in columns])
-    os.replace(tmp, path)
+    """landings.csv: rows in order, written to a temporary name and renamed into place. On a full disk
+    (or any failure) no temporary is left, and the error says what is kept and how to go on."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=TEMP_PREFIX, suffix=".csv")
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            writer = csv.writer(f, lineterminator="\n")
+            writer.writerow(columns)
+            for r in rows:
+                writer.writerow([_fmt(r[k]) for k in columns])
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as err:
+        os.unlink(tmp)
+        raise TableError(f"{path}: could not be written: {err.strerror}; every landing flown is kept in "
+                         f"{path.parent / LandingRecord.NAME}: free some room and run the same command again, "
+                         f"it writes the table from there without flying them again") from None
 
 
 class LandingRecord:
@@ -134,6 +145,10 @@ class LandingRecord:
         self._lock = self._file = None
 
     def __enter__(self) -> "LandingRecord":
+        try:
+            refuse_links_and_devices(self.folder, "output", what="folder")
+        except CommandError as err:
+            raise TableError(str(err).removeprefix("output ")) from None
         if self.folder.exists() and not self.folder.is_dir():
             raise TableError(f"{self.folder}: is a file, not a sweep's folder")
         try:
@@ -187,9 +202,14 @@ class LandingRecord:
 
     def append(self, rows: list[dict]) -> None:
         writer = csv.writer(self._file, lineterminator="\n")
-        for r in rows:
-            writer.writerow([_fmt(r[k]) for k in self.columns])
-        self._sync()
+        try:
+            for r in rows:
+                writer.writerow([_fmt(r[k]) for k in self.columns])
+            self._sync()
+        except OSError as err:
+            raise TableError(f"{self.path}: could not record more landings: {err.strerror}; the {len(self.rows)} "
+                             f"recorded before are kept (a row cut short is dropped when the record is read again): "
+                             f"free some room and run the same command again to go on from there") from None
         self.rows.extend(rows)
 
     def _sync(self) -> None:

@@ -6,12 +6,18 @@ folder of the user's own files is refused, never emptied). ``write`` then fills 
 folder beside it and swaps it into place: an interrupted or failed write leaves the previous
 run's folder as it was, a finished one leaves only this run's files. The swap is two renames
 with SIGINT and SIGTERM held off between them; only a kill in those microseconds leaves the
-folder absent (never mixed), with the previous run beside it as ``.NAME.old-*``.
+folder absent (never mixed), with the previous run beside it as ``.lrt-HASH.old-PID-*``.
+
+The folder follows the output rule (lander_rt/outputs.py): never a symbolic link, a device or a
+FIFO. Staging folders are named ``.lrt-HASH.new-PID-*`` (HASH: the folder's name's CRC, so any name
+that fits fits them; PID: their maker's): a run removes those beside its folder whose maker has
+died (a SIGKILLed run's), never a live run's.
 """
 from __future__ import annotations
 
 import contextlib
 import os
+import zlib
 import pathlib
 import shutil
 import signal
@@ -20,7 +26,7 @@ import threading
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-from lander_rt.cli import current_umask
+from lander_rt.outputs import TEMP_PREFIX, current_umask, refuse_links_and_devices
 from lander_rt.errors import CommandError
 
 
@@ -59,6 +65,10 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
     """The output folder of a run about to start (OutputFolderError, before any work, if unusable)."""
     path = pathlib.Path(path)
     names = frozenset(names)
+    try:
+        refuse_links_and_devices(path, "output", what="folder")
+    except CommandError as err:
+        raise OutputFolderError(str(err).removeprefix("output ")) from None
     if path.exists() and not path.is_dir():
         raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
     if path.is_dir():
@@ -71,13 +81,45 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
         shutil.rmtree(_staging_beside(path))
     except OSError as err:
         raise OutputFolderError(f"{path}: cannot write in {path.parent}: {err.strerror}") from None
+    remove_stale_staging(path)
     return RunFolder(path, names)
 
 
-def _staging_beside(path: pathlib.Path) -> pathlib.Path:
+def _tag(path: pathlib.Path) -> str:
+    return f"{TEMP_PREFIX}{zlib.crc32(os.fsencode(path.name)):08x}"
+
+
+def _staging_beside(path: pathlib.Path, kind: str = "new") -> pathlib.Path:
     """A fresh, empty folder on the same file system as path (its parent made if need be)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    return pathlib.Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.new-"))
+    return pathlib.Path(tempfile.mkdtemp(dir=path.parent, prefix=f"{_tag(path)}.{kind}-{os.getpid()}-"))
+
+
+def remove_stale_staging(path: pathlib.Path) -> list[pathlib.Path]:
+    """Remove the staging folders beside ``path`` whose maker has died (a run killed with SIGKILL); a
+    live run's stay. Returns those removed."""
+    removed = []
+    parent = path.parent if str(path.parent) else pathlib.Path(".")
+    for entry in parent.glob(f"{_tag(path)}.*-*-*"):
+        try:
+            pid = int(entry.name.split(".", 2)[2].split("-")[1])
+        except (IndexError, ValueError):
+            continue
+        if pid == os.getpid() or _alive(pid):
+            continue
+        shutil.rmtree(entry, ignore_errors=True)
+        removed.append(entry)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 @contextlib.contextmanager
@@ -106,7 +148,7 @@ def _swap_into_place(staging: pathlib.Path, path: pathlib.Path) -> None:
     old = None
     with signals_held():
         if path.exists():
-            old = pathlib.Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
+            old = _staging_beside(path, "old")
             os.rmdir(old)
             os.rename(path, old)
         os.rename(staging, path)

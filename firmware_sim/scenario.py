@@ -173,15 +173,9 @@ def names_top_level_key(path: str | pathlib.Path, key: str) -> bool:
 
 
 def load_named(path: pathlib.Path, key: str, name: str, load):
-    """The file that ``path`` names under ``key`` (relative to path's folder), loaded; a missing one is
-    named with the key and where it was looked for (ConfigError)."""
-    p = pathlib.Path(name)
-    resolved = p if p.is_absolute() else path.parent / p
-    if not resolved.exists():
-        raise config.ConfigError(str(path), [
-            f"{key}: {name!r} not found (looked for {resolved.resolve()}; relative paths are relative to "
-            f"the folder of the file that names it)"])
-    return load(resolved)
+    """The file that ``path`` names under ``key`` (relative to path's folder), loaded; any problem with it
+    said as that key's (lander_rt.config.load_referenced)."""
+    return config.load_referenced(path, key, name, load)
 
 
 def load_scenario(path: str | pathlib.Path) -> LoadedScenario:

@@ -16,6 +16,7 @@ from firmware_sim.landing import Landing, allocate_log, metrics_dict, series_of,
 from firmware_sim.plant import ffi, lib, plant_struct_values
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import sensor_struct_values
+from lander_rt import termination
 from lander_rt.core import Controller, GainScheduler, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
 from lander_rt.node import NAV_STALE_TICKS
@@ -166,6 +167,7 @@ def fly_logged(run, log: np.ndarray, name: str, progress: bool = False, chunk_ti
         bar = tqdm(total=round(run.n_ticks * PERIOD_S, 3), unit="sim s", desc=name, leave=False)
     while run.ticks < run.n_ticks:
         start = run.ticks
+        termination.check()  # a SIGTERM Python swallowed in a callback stops the flying here
         n = run.run(min(chunk_ticks, run.n_ticks - start), log[start:])
         if bar is not None:
             bar.update(n * PERIOD_S)

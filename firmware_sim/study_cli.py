@@ -157,7 +157,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from firmware_sim import optimize as om
     from firmware_sim import sweep as sw
     from lander_rt import c_headers, config
-    from lander_rt.cli import write_atomically
+    from lander_rt.outputs import write_atomically
 
     opt = om.load_optimization(args.optimization)
     if args.samples is not None or args.evaluations is not None:

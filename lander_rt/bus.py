@@ -61,6 +61,7 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
     (docs/can.md), and a virtual bus has none. BusUnavailable if it cannot be opened."""
     if bitrate is not None and interface not in ("socketcan", "virtual"):
         kwargs["bitrate"] = bitrate
+    _check_options(interface, kwargs)
     try:
         try:
             return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
@@ -71,6 +72,8 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
             raise
     except can.CanInterfaceNotImplementedError as err:
         raise BusUnavailable(f"--interface {interface}: {err}") from None
+    except ValueError as err:  # python-can's own checks of an option (a port that is not a number, ...)
+        raise BusUnavailable(f"--interface {interface} --channel {channel}: {err}") from None
     except (OSError, can.CanError) as err:
         if interface == "socketcan" and getattr(err, "errno", None) == errno.EAFNOSUPPORT:
             raise BusUnavailable(
@@ -84,6 +87,26 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
                 "udp_multicast": " (its channel is a multicast group, e.g. 239.74.163.2, and --bus-option port=N "
                                  "its port)"}.get(interface, "")
         raise BusUnavailable(f"--interface {interface} --channel {channel}: cannot open: {reason}{hint}") from None
+
+
+def _check_options(interface: str, options: dict) -> None:
+    """BusUnavailable for a --bus-option the interface does not take (python-can would ignore it)."""
+    import inspect
+
+    from can.interfaces import BACKENDS
+
+    if not options or interface not in BACKENDS:
+        return
+    module, name = BACKENDS[interface]
+    try:
+        cls = getattr(__import__(module, fromlist=[name]), name)
+    except ImportError:
+        return  # its own error, when it is opened
+    taken = {p for c in (cls, can.BusABC) for p in inspect.signature(c.__init__).parameters} - {"self", "kwargs", "args"}
+    unknown = sorted(set(options) - taken - {"bitrate"})
+    if unknown:
+        raise BusUnavailable(f"--bus-option {unknown[0]}: python-can's {interface} interface takes no such option; "
+                             f"its options: {', '.join(sorted(taken - {'channel', 'receive_own_messages'}))}")
 
 
 class FrameIO:

@@ -28,13 +28,13 @@ import os
 import pathlib
 import signal
 import sys
-import tempfile
 from importlib.metadata import entry_points
 
 from lander_rt import config
 from lander_rt.errors import CommandError
-from lander_rt.outputs import check_output_file
+from lander_rt.outputs import check_output_file, write_atomically
 from lander_rt.shipped import shipped_config
+from lander_rt.termination import Terminated, Termination
 
 EXIT_CONFIG = 2      # a user error: one line naming what is wrong
 EXIT_FAULT = 3       # the node ended in FAULT (without --allow-fault); a simulation diverged
@@ -49,26 +49,6 @@ DEFAULT_GAINS = "gains/case_a.yaml"
 
 def say(*parts) -> None:
     print(*parts, flush=True)
-
-
-def current_umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def write_atomically(path: pathlib.Path, text: str) -> None:
-    """Replace ``path`` only once the whole text is written (an old file survives any failure)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~current_umask())  # mkstemp's 0600 is for its name, not the file we deliver
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def stop_on_signals() -> list:
@@ -119,14 +99,23 @@ def finite_float(text: str) -> float:
     return _number(text, lambda v: True, "a finite number")
 
 
+def input_paths(args: argparse.Namespace) -> dict:
+    """The files a run reads, by option (an output may be none of them)."""
+    return {option: getattr(args, name, None) for option, name in
+            (("--lander", "lander"), ("--gains", "gains"), ("--schedule", "schedule"), ("--replay", "replay"),
+             ("the scenario", "scenario"))}
+
+
 def check_outputs(args: argparse.Namespace) -> None:
-    """--record and --stats, checked before a run starts (RecordingError in one line)."""
+    """--record and --stats, checked before a run starts (one line): neither an input nor the other."""
     from lander_rt.recording import check_record_path
 
+    inputs = input_paths(args)
     if getattr(args, "record", None):
-        check_record_path(args.record)
+        check_record_path(args.record, inputs)
+        inputs["--record"] = pathlib.Path(args.record)
     if getattr(args, "stats", None):
-        check_output_file(args.stats, "--stats")
+        check_output_file(args.stats, "--stats", inputs)
 
 
 def add_settings_arguments(parser: argparse.ArgumentParser, settings_class) -> None:
@@ -336,11 +325,15 @@ def cmd_node(args: argparse.Namespace) -> int:
     from lander_rt.loop import request_realtime
     from lander_rt.core import Lifecycle
     from lander_rt.node import ControllerNode, NodeSettings, SchedulerTooLarge, replay_io, run_lockstep, run_realtime
-    from lander_rt.protocol.busload import check_bus_load
+    from lander_rt.protocol.busload import BusOverloaded, check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
     protocol = default_protocol()
-    check_bus_load(protocol, args.bitrate)
+    try:
+        check_bus_load(protocol, args.bitrate)
+    except BusOverloaded as err:
+        raise CommandError(f"--bitrate {args.bitrate}: {str(err).splitlines()[0].rstrip(':')}: the DBC's frames do not fit "
+                           f"(lander-rt bus-load --bitrate {args.bitrate} shows each bus)") from None
     check_outputs(args)
     if args.channels and args.replay:
         raise CommandError("--replay drives a single leg's node from one bus's recording; it does not go with "
@@ -482,8 +475,8 @@ def cmd_bus_load(args: argparse.Namespace) -> int:
     try:
         check_bus_load(protocol, args.bitrate, args.rate)
     except BusOverloaded as err:
-        print(f"refused: {str(err).splitlines()[0]}", file=sys.stderr)
-        return 4
+        print(f"lander-rt bus-load: refused: {str(err).splitlines()[0].rstrip(':')}", file=sys.stderr)
+        return EXIT_CONFIG
     return 0
 
 
@@ -499,14 +492,20 @@ def cmd_export_gains(args: argparse.Namespace) -> int:
     from lander_rt import c_headers
 
     gains = config.load_gains(args.gains)
-    return write_header(args.output, lambda: c_headers.gains_header(gains, str(args.gains)),
-                        c_headers.gains_crc32(gains))
+    return write_header(args.output, lambda: c_headers.gains_header(gains, printable(args.gains)),
+                        c_headers.gains_crc32(gains), {"the gains file": args.gains})
 
 
-def write_header(output: pathlib.Path | None, header, crc: int) -> int:
-    """A generated header (``header()``) to stdout, or whole to output (checked before it is made)."""
+def printable(path) -> str:
+    """A path as text that any file or terminal takes (a name that is not UTF-8 shown with escapes)."""
+    return os.fsencode(str(path)).decode("utf-8", "backslashreplace")
+
+
+def write_header(output: pathlib.Path | None, header, crc: int, inputs: dict) -> int:
+    """A generated header (``header()``) to stdout, or whole to output (checked before it is made:
+    never over one of ``inputs``)."""
     if output is not None:
-        check_output_file(output, "-o")
+        check_output_file(output, "-o", inputs)
     text = header()
     if output is None:
         sys.stdout.write(text)
@@ -533,7 +532,10 @@ def cmd_export_schedule(args: argparse.Namespace) -> int:
     GainScheduler(config.load_lander(args.lander), loaded)  # the core's own check of every band
     if gs.node_note(loaded):
         print(f"lander-rt export-schedule: note: {gs.node_note(loaded).removeprefix('; ')}", file=sys.stderr)
-    return write_header(args.output, lambda: gs.schedule_header(loaded, str(args.schedule)), gs.schedule_crc32(loaded))
+    inputs = {"the schedule file": args.schedule, "--lander": args.lander,
+              **{f"band {i}'s gains": path for i, path in enumerate(loaded.gains_paths)}}
+    return write_header(args.output, lambda: gs.schedule_header(loaded, printable(args.schedule)),
+                        gs.schedule_crc32(loaded), inputs)
 
 
 KINDS_GROUP = "lander_rt.config_kinds"  # kinds of file the ground side adds: scenario, sweep
@@ -624,24 +626,34 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class Terminated(BaseException):
-    """SIGTERM, where a subcommand does not stop on it by itself (stop_on_signals)."""
-
-
-def _terminate(*_) -> None:
-    raise Terminated
-
-
 def main(argv: list[str] | None = None) -> int:
+    if sys.stdout is None:  # started with its output closed (>&-): whatever it said would be lost
+        if sys.stderr is not None:
+            print("lander-rt: standard output is closed: nothing it says could be read; give it a file (> out.txt) "
+                  "or /dev/null", file=sys.stderr)
+        return EXIT_CONFIG
     try:
         args = build_parser().parse_args(argv)
     except KeyboardInterrupt:  # Ctrl-C while the subcommands load
         print("lander-rt: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    try:  # SIGTERM unwinds like Ctrl-C: a half-written output is removed
-        previous = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread (an embedding caller): its own handling stays
-        previous = None
+    with Termination() as termination:  # SIGTERM unwinds like Ctrl-C: a half-written output is removed
+        try:
+            rc = _run(args)
+        except Terminated:  # while an error was being said
+            rc = _terminated(args)
+        termination.disarm()
+        if termination.caught and rc != EXIT_TERMINATED:  # raised where Python swallowed it: say it now
+            rc = _terminated(args, "its output stands as written")
+    return rc
+
+
+def _terminated(args, note: str = "") -> int:
+    print(f"lander-rt {args.command}: terminated" + (f" ({note})" if note else ""), file=sys.stderr)
+    return EXIT_TERMINATED
+
+
+def _run(args) -> int:
     try:
         return args.func(args)
     except config.ConfigError as err:
@@ -654,18 +666,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lander-rt {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Terminated:
-        print(f"lander-rt {args.command}: terminated", file=sys.stderr)
-        return EXIT_TERMINATED
+        return _terminated(args)
     except BrokenPipeError:  # the reader left (| head): stop quietly, as cat does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
     except OSError as err:  # a path the user gave that cannot be written or read (a folder, read-only, full)
-        where = f"{err.filename}: " if err.filename else ""
+        where = f"{printable(err.filename)}: " if err.filename else ""
         print(f"lander-rt {args.command}: {where}{err.strerror or err}", file=sys.stderr)
         return EXIT_CONFIG
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

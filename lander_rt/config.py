@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import pathlib
 import types
@@ -371,6 +372,8 @@ def _describe(info: Any) -> str:
     if "unit" in extra:
         kind = "an integer" if info.annotation is int else "a number"
         return f"{kind} in {_allowed_range(info)} {extra['unit']}: {info.description}"
+    if info.annotation is bool:
+        return f"true or false: {info.description}"
     return info.description or "a section"
 
 
@@ -454,21 +457,82 @@ def parse(kind_or_model: str | type[T], data: Any, source: str = "<data>") -> T:
     try:
         return model.model_validate(data)  # type: ignore[return-value]
     except ValidationError as err:
-        if data and not set(data) & set(model.model_fields):  # another kind of file: one line, not one per key
+        looks = _looks_like(model, data) if data else ""
+        if data and (looks or not set(data) & set(model.model_fields)):  # another kind of file: one line
             keys = ", ".join(map(str, data))
             keys = keys if len(keys) <= 80 else keys[:77] + "..."
-            raise ConfigError(source, [f"none of its top-level keys ({keys}) belongs in this kind of file"
-                                       f"{_looks_like(model, data)}; allowed keys here: {', '.join(model.model_fields)}"]
-                              ) from None
+            mine = _kind_name(model)
+            kind = f" {_a(mine)} file" if mine else " this kind of file"
+            if looks:
+                raise ConfigError(source, [f"not{kind}{looks}"]) from None
+            raise ConfigError(source, [f"none of its top-level keys ({keys}) belongs in{kind}; allowed keys "
+                                       f"here: {', '.join(model.model_fields)}"]) from None
         raise ConfigError(source, sorted(set(_problems(model, err)))) from None
 
 
+# What takes each kind of file (flight side's, and the ground side's of the lander_rt.config_kinds
+# entry points): a file given to the wrong command is named for what it is, in one line.
+TAKEN_BY = {"lander": "lander-rt node --lander FILE", "gains": "lander-rt export-gains FILE, node --gains FILE",
+            "ground": "a scenario's ground: key", "schedule": "lander-rt export-schedule FILE, node --schedule FILE",
+            "scenario": "lander-rt simulate FILE", "tripod-scenario": "lander-rt simulate FILE",
+            "tripod": "a tripod scenario's tripod: key", "sweep": "lander-rt sweep FILE",
+            "envelope": "lander-rt sweep FILE", "robustness": "lander-rt robustness FILE",
+            "tripod-robustness": "lander-rt robustness FILE", "optimize": "lander-rt optimize FILE",
+            "compare-schedule": "lander-rt compare-schedule FILE"}
+CONFIG_KINDS_GROUP = "lander_rt.config_kinds"  # the ground side's kinds (pyproject.toml)
+
+
+@functools.lru_cache(maxsize=None)
+def _all_kinds() -> tuple[tuple[str, type[BaseModel]], ...]:
+    """Every kind of file this installation knows: the flight side's, then the ground side's."""
+    from importlib.metadata import entry_points
+
+    kinds = list(SCHEMAS.items())
+    for ep in entry_points(group=CONFIG_KINDS_GROUP):
+        if ep.name not in SCHEMAS:
+            try:
+                kinds.append((ep.name, ep.load()().model))
+            except ImportError:  # the ground side not installed
+                continue
+    return tuple(kinds)
+
+
+def _a(name: str) -> str:
+    return f"{'an' if name[0] in 'aeiou' else 'a'} {name}"
+
+
+def _kind_name(model: type[BaseModel]) -> str | None:
+    return next((name for name, m in _all_kinds() if m is model), None)
+
+
 def _looks_like(model: type[BaseModel], data: dict) -> str:
-    """': it looks like a lander file' where every key of data is a key of another flight-side kind."""
-    for name, other in SCHEMAS.items():
-        if other is not model and set(data) <= set(other.model_fields):
-            return f": it looks like a {name} file"
+    """': it looks like a lander file (lander-rt node --lander FILE takes it)' where every key of data is a
+    key of another kind and that kind's required keys are there."""
+    for name, other in _all_kinds():
+        required = {k for k, f in other.model_fields.items() if f.is_required()}
+        if other is not model and set(data) <= set(other.model_fields) and required <= set(data):
+            return f": it looks like {_a(name)} file ({TAKEN_BY.get(name, f'lander-rt check {name} FILE')} takes it)"
     return ""
+
+
+def load_referenced(path: pathlib.Path, key: str, name: str, load: Callable[[pathlib.Path], Any]) -> Any:
+    """The file that the file at ``path`` names under ``key`` (relative to path's folder), loaded; every
+    problem with it (missing, empty name, a folder, another kind of file, a bad key in it) said as the
+    naming file's key's, with the file named (ConfigError)."""
+    path = pathlib.Path(path)
+    if not str(name).strip():
+        raise ConfigError(str(path), [f"key '{key}': empty; give the path of a file"])
+    p = pathlib.Path(name)
+    resolved = p if p.is_absolute() else path.parent / p
+    if not resolved.exists():
+        raise ConfigError(str(path), [
+            f"key '{key}': {name!r} not found (looked for {resolved.resolve()}; relative paths are relative to "
+            f"the folder of the file that names it)"])
+    try:
+        return load(resolved)
+    except ConfigError as err:
+        raise ConfigError(str(path), [f"key '{key}' ({name}): {problem}" if err.path == str(resolved) else
+                                      f"key '{key}' ({name}): {err.path}: {problem}" for problem in err.problems]) from None
 
 
 def load(kind_or_model: str | type[T], path: str | pathlib.Path) -> T:

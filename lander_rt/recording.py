@@ -87,15 +87,16 @@ def read_recording(path: str | pathlib.Path) -> Recording:
     return Recording(path, messages, warnings)
 
 
-def check_record_path(text: str) -> str:
-    """--record's path: a format python-can writes, in a folder that exists, not a folder itself."""
+def check_record_path(text: str, inputs: dict | None = None) -> str:
+    """--record's path: a format python-can writes, by the output rule (lander_rt/outputs.py), none of
+    ``inputs``."""
     path = pathlib.Path(text)
     kind = _suffix(path)
     if kind not in MESSAGE_WRITERS:
         raise RecordingError(f"--record {text}: python-can cannot write a {kind or 'suffix-less'} file; use "
                              f"{', '.join(sorted(MESSAGE_WRITERS))} (.log is candump's)")
     try:
-        check_output_file(path, "--record")
+        check_output_file(path, "--record", inputs)
     except CommandError as err:
         raise RecordingError(str(err)) from None
     return text

@@ -27,6 +27,11 @@ class LoadedSchedule:
     gains: tuple[config.GainsConfig, ...]   # each band's
 
     @property
+    def gains_paths(self) -> list[pathlib.Path]:
+        """Each band's gains file, as the schedule names it (relative to its folder)."""
+        return [p if p.is_absolute() else self.path.parent / p for p in (pathlib.Path(b.gains) for b in self.config.bands)]
+
+    @property
     def edges(self) -> list[float]:
         """Band i covers edges[i] <= v < edges[i + 1]: increasing, fastest descent first."""
         b = self.config.bands
@@ -56,14 +61,8 @@ def load_schedule(path: str | pathlib.Path) -> LoadedSchedule:
     """A schedule file and its bands' gains files (ConfigError naming the key on any problem)."""
     path = pathlib.Path(path)
     cfg = config.load(config.GainScheduleConfig, path)
-    gains = []
-    for i, band in enumerate(cfg.bands):
-        p = pathlib.Path(band.gains)
-        resolved = p if p.is_absolute() else path.parent / p
-        if not resolved.exists():
-            raise config.ConfigError(str(path), [f"bands[{i}].gains: {band.gains!r} not found (looked for "
-                                                  f"{resolved.resolve()}; relative to the schedule's folder)"])
-        gains.append(config.load_gains(resolved))
+    gains = [config.load_referenced(path, f"bands[{i}].gains", band.gains, config.load_gains)
+             for i, band in enumerate(cfg.bands)]
     return LoadedSchedule(path, cfg, tuple(gains))
 
 
