@@ -341,8 +341,9 @@ def register_sweep_query(sub) -> None:
 
 def cmd_sweep_query(args: argparse.Namespace) -> int:
     from firmware_sim import sweep as sw
+    from firmware_sim.landing_table import read_gain_sweep_table
 
-    rows = sw.read_table(args.table)
+    rows = read_gain_sweep_table(args.table)
     found = sw.robust_gains(rows, args.v_min, args.v_max, args.tau_hip_max, args.tau_knee_max)
     lo, hi = sorted((args.v_min, args.v_max))
     say(f"gain sets admissible at every swept velocity in [{lo:g}, {hi:g}] m/s"

@@ -16,6 +16,7 @@ import io
 import os
 import pathlib
 import socket
+import stat
 import tempfile
 from typing import Iterable
 
@@ -85,9 +86,28 @@ def _parse(text: str, path: pathlib.Path, columns: Iterable[str] | None = None) 
     return rows
 
 
+MAX_TABLE_BYTES = 1 << 30  # a gain sweep's table read whole: a million landings is about 0.6 GB
+
+
 def read_table(path: pathlib.Path) -> list[dict]:
-    """A sweep's landings.csv (or its record), each row typed; TableError in one line if it is not one."""
+    """A gain sweep's landings.csv (or its record), each row typed; TableError in one line if it is not
+    one: a FIFO, a device or a file over MAX_TABLE_BYTES is refused before it is read, and another
+    study's table (an envelope's, a robustness study's) is named for what it is."""
     path = pathlib.Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise TableError(f"{path}: no such file") from None
+    except OSError as err:
+        raise TableError(f"{path}: cannot read: {err.strerror}") from None
+    if stat.S_ISDIR(mode):
+        raise TableError(f"{path}: is a folder, not a table (a sweep's table is its folder's landings.csv)")
+    if not stat.S_ISREG(mode):
+        raise TableError(f"{path}: not a regular file (a FIFO or a device): a table is a file")
+    size = os.stat(path).st_size
+    if size > MAX_TABLE_BYTES:
+        raise TableError(f"{path}: {size / 2**30:.1f} GiB; a table of at most {MAX_TABLE_BYTES >> 30} GiB is read "
+                         f"(about a million landings)")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -104,6 +124,22 @@ def read_table(path: pathlib.Path) -> list[dict]:
     if "index" not in header or "verdict" not in header:
         raise TableError(f"{path}: not a sweep's table (its first line names no 'index' and 'verdict' columns)")
     return _parse(text, path)
+
+
+def read_gain_sweep_table(path: pathlib.Path) -> list[dict]:
+    """A gain sweep's landings.csv (what sweep-query reads); another study's table is named for what it is."""
+    rows = read_table(path)
+    header = set(rows[0]) if rows else set()
+    for column, kind in (("x", "a tripod envelope's"), ("draw", "a robustness study's"),
+                         ("error_fraction", "a schedule comparison's")):
+        if column in header and "admissible" not in header:
+            raise TableError(f"{path}: {kind} table, not a gain sweep's: sweep-query looks for gain sets admissible "
+                             f"over velocities (lander-rt sweep FILE with gains: writes one); this one's "
+                             f"summary.json and figures say what it found")
+    missing = [c for c in RESULT_COLUMNS if rows and c not in header]
+    if missing:
+        raise TableError(f"{path}: not a gain sweep's table (no column {missing[0]!r})")
+    return rows
 
 
 def write_table(path: pathlib.Path, rows: list[dict], columns: tuple[str, ...] = RESULT_COLUMNS) -> None:

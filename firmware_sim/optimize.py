@@ -32,6 +32,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from firmware_sim import budget
 from firmware_sim import robustness as rb
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named
@@ -139,6 +140,8 @@ class Optimization:
 def load_optimization(path: str | pathlib.Path) -> Optimization:
     path = pathlib.Path(path)
     cfg = config.load(OptimizeConfig, path)
+    budget.check_landings(path, f"{cfg.optimizer.evaluations:,} evaluations x {cfg.samples:,} draws",
+                          cfg.optimizer.evaluations * cfg.samples, "optimizer.evaluations or samples")
     study = load_named(path, "study", cfg.study, rb.load_study)
     start = load_named(path, "start", cfg.start, config.load_gains)
     if cfg.seed == study.config.seed:

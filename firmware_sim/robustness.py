@@ -31,6 +31,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from firmware_sim import budget
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
 from firmware_sim.scenario import LoadedScenario, checked, load_named, load_scenario, names_top_level_key
@@ -233,7 +234,9 @@ class Study:
         return self.config.release_gap_m
 
     def check_size(self) -> None:
-        """ConfigError if the study is larger than its kind allows (a single leg's: never)."""
+        """ConfigError if the study is larger than the budget (firmware_sim/budget.py) or its kind allows."""
+        budget.check_landings(self.path, f"{self.config.samples:,} draws x {len(self.candidates)} candidates",
+                              self.config.samples * len(self.candidates), "samples (or --samples)")
 
     @functools.cached_property
     def draws(self) -> dict[str, np.ndarray]:
@@ -360,6 +363,8 @@ def load_study(path: str | pathlib.Path) -> Study:
         raise config.ConfigError(str(path), ["a tripod's study (it names tripod_scenario:), not a single leg's: "
                                              "`lander-rt check tripod-robustness` checks it"])
     cfg = config.load(RobustnessConfig, path)
+    budget.check_landings(path, f"{cfg.samples:,} draws x {len(cfg.candidates)} candidates",
+                          cfg.samples * len(cfg.candidates), "samples")
     base = load_named(path, "scenario", cfg.scenario, load_scenario)
     candidates = {name: load_named(path, f"candidates.{name}", f, load_candidate) for name, f in cfg.candidates.items()}
     study = Study(path, cfg, base, candidates)

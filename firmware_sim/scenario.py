@@ -70,7 +70,7 @@ class Scenario(Schema):
     ground: str = Field(..., description="the ground file")
     gravity_mps2: float = quantity("m/s^2", "true gravity along -y", ge=0.0, le=100.0)
     initial: InitialState
-    duration_s: float = quantity("s", "simulated time", gt=0.0, le=1e5)
+    duration_s: float = quantity("s", "simulated time: at least one control tick", ge=1e-3, le=1e5)
     contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
         ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
     arm_delay_ticks: int = quantity("tick", "the ground's arm request arrives at this tick; the controller is "
@@ -118,9 +118,9 @@ class LoadedScenario:
 
     def with_overrides(self, gains: config.GainsConfig | None = None, **fields) -> "LoadedScenario":
         """A copy with other gains and/or scenario fields replaced (sections as partial dicts), validated again."""
-        data = self.scenario.model_dump()
+        data = self.scenario.model_dump(exclude_unset=True)  # what the file gave: its defaults come again
         for key, value in fields.items():
-            data[key] = {**data[key], **value} if isinstance(value, dict) else value
+            data[key] = {**data.get(key, {}), **value} if isinstance(value, dict) else value
         scenario = config.parse(Scenario, data, f"{self.path} (overridden)")
         return checked(LoadedScenario(self.path, scenario, self.lander, gains or self.gains, self.ground,
                                       self.schedule), f"{self.path} (overridden)")

@@ -21,6 +21,7 @@ from typing import Annotated
 
 from pydantic import Field
 
+from firmware_sim import budget
 from firmware_sim import robustness as rb
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named, load_scenario
@@ -77,6 +78,11 @@ class Comparison:
 def load_comparison(path: str | pathlib.Path) -> Comparison:
     path = pathlib.Path(path)
     cfg = config.load(CompareConfig, path)
+    v = cfg.descent_velocities
+    velocities = len(v) if isinstance(v, list) else budget.range_count(v.start_mps, v.stop_mps, v.step_mps)
+    variants = len(cfg.fixed) + len(cfg.error_fractions)
+    budget.check_landings(path, f"{variants} variants x {velocities:,} velocities", variants * velocities,
+                          "the velocities (a larger step_mps)")
     base = load_named(path, "scenario", cfg.scenario, load_scenario)
     candidates = {name: load_named(path, f"fixed.{name}", f, config.load_gains) for name, f in cfg.fixed.items()}
     if SCHEDULE in candidates:

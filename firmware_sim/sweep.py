@@ -29,6 +29,7 @@ from typing import Annotated, Callable, Iterable, Iterator, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
+from firmware_sim import budget
 from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS, LandingRecord, read_table, write_table
 from firmware_sim.run_folder import signals_held
 from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
@@ -116,7 +117,7 @@ class SweepConfig(Schema):
 
 def range_values(start: float, stop: float, step: float) -> list[float]:
     """start, start +- step, ... up to stop inclusive (step > 0, toward stop), rounded to 1e-12."""
-    n = int(math.floor(abs(stop - start) / step + 1e-9)) + 1
+    n = budget.range_count(start, stop, step)
     sign = -1.0 if stop < start else 1.0
     return [round(start + sign * i * step, 12) for i in range(n)]
 
@@ -126,6 +127,15 @@ class Sweep:
     path: pathlib.Path
     config: SweepConfig
     base: LoadedScenario
+
+    def counts(self) -> tuple[int, int]:
+        """(gain sets, velocities) the sweep makes, counted from the file's numbers (nothing made)."""
+        c, v = self.config, self.config.descent_velocities
+        velocities = len(v) if isinstance(v, list) else budget.range_count(v.start_mps, v.stop_mps, v.step_mps)
+        ranges = [r for r in c.gains.values() if isinstance(r, ParameterRange)]
+        if not ranges:
+            return 1, velocities
+        return (math.prod(r.num for r in ranges) if c.mode == "grid" else c.samples), velocities
 
     def velocities(self) -> list[float]:
         v = self.config.descent_velocities
@@ -191,6 +201,10 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
         reached = {k: getattr(v, end) if isinstance(v, ParameterRange) else v for k, v in cfg.gains.items()}
         config.parse(config.GainsConfig, {**base.gains.model_dump(), **reached}, f"{path} (gains, each range at its {end})")
     sweep = Sweep(path, cfg, base)
+    gain_sets, velocities = sweep.counts()
+    budget.check_landings(path, f"{gain_sets:,} gain sets x {velocities:,} velocities", gain_sets * velocities,
+                          "num (grid), samples (random, latin_hypercube), or the velocities (a list, or a larger "
+                          "step_mps)")
     g, gap = base.scenario.gravity_mps2, cfg.release_gap_m
     slowest, floor = min(abs(v) for v in sweep.velocities()), math.sqrt(2.0 * g * gap)
     if slowest <= floor:
@@ -343,6 +357,8 @@ def fly(outdir: pathlib.Path, path: str, points: list[tuple], keys: list[str], c
     ``table(rows by key)`` makes landings.csv's rows, written with ``finish`` under the folder's lock."""
     report = report if report is not None else SweepProgress()
     report.total = len(points)
+    if scheduler:  # before the folder is touched: a scheduler that cannot serve is one line, and nothing written
+        probe_scheduler(scheduler)
     with LandingRecord(outdir, path, columns) as record:
         report.torn_row = record.torn
         known = {r["landing_key"]: r for r in record.rows}
@@ -425,12 +441,72 @@ def _execute(path: str, chunks: list, workers: int | None, scheduler: str | None
 SCHEDULER_TIMEOUT_S = 5.0
 
 
+HANDSHAKE_MAX_BYTES = 1 << 20  # a Dask scheduler's handshake is a few hundred bytes
+
+
+def probe_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """SchedulerUnreachable in one line unless a Dask scheduler answers at ``address`` within timeout_s:
+    connected, and its handshake (distributed's TCP framing: an 8-byte length, then the frames) read
+    whole with that deadline, no more than HANDSHAKE_MAX_BYTES, and well formed. A silent service, or
+    one that sends anything else, is refused before distributed reads from it (distributed would wait
+    without end, or allocate whatever length the bytes claim). The dask extra missing: one line too."""
+    import socket
+    import struct
+    import time
+    from urllib.parse import urlsplit
+
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise SchedulerUnreachable(f"--scheduler {address}: needs Dask's distributed, which is not installed: "
+                                   f"pip install 'lander_rt[sim,dask]'") from None
+    url = urlsplit(address if "://" in address else f"tcp://{address}")
+    if url.scheme != "tcp":  # tls://, inproc:// (a LocalCluster in this process): distributed's own timeout
+        return
+    if url.hostname is None or url.port is None:
+        raise SchedulerUnreachable(f"--scheduler {address}: give tcp://HOST:PORT (a Dask scheduler's address)")
+
+    def refuse(why: str) -> SchedulerUnreachable:
+        return SchedulerUnreachable(f"--scheduler {address}: {why}")
+
+    deadline = time.monotonic() + timeout_s
+    try:
+        with socket.create_connection((url.hostname, url.port), timeout=timeout_s) as s:
+            def read(n: int) -> bytes:
+                data = b""
+                while len(data) < n:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        raise refuse(f"no Dask scheduler answered within {timeout_s:g} s (the service said nothing "
+                                     f"a scheduler says)")
+                    s.settimeout(left)
+                    chunk = s.recv(n - len(data))
+                    if not chunk:
+                        raise refuse("the service closed the connection: not a Dask scheduler")
+                    data += chunk
+                return data
+
+            (size,) = struct.unpack("<Q", read(8))
+            if not 16 <= size <= HANDSHAKE_MAX_BYTES:
+                raise refuse(f"what it sent is not a Dask scheduler's handshake (a message of {size} bytes)")
+            body = read(size)
+            (frames,) = struct.unpack_from("<Q", body)
+            if not 1 <= frames <= 64 or 8 + 8 * frames > size or sum(
+                    struct.unpack_from(f"<{frames}Q", body, 8)) > size - 8 - 8 * frames:
+                raise refuse("what it sent is not a Dask scheduler's handshake")
+    except SchedulerUnreachable:
+        raise
+    except (OSError, struct.error) as err:
+        why = "no answer" if isinstance(err, TimeoutError) else (getattr(err, "strerror", None) or str(err))
+        raise refuse(f"no Dask scheduler answered within {timeout_s:g} s ({why})") from None
+
+
 def _execute_on_dask(path: str, chunks: list, scheduler: str, run: Callable) -> Iterable[list[dict]]:
     from distributed import Client, as_completed
 
     try:
         client = Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
-    except (OSError, TimeoutError, ValueError) as err:
+    except Exception as err:  # distributed raises what its comms raise
         raise SchedulerUnreachable(f"--scheduler {scheduler}: no Dask scheduler answered within "
                                    f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: {str(err)[:80]})") from None
     futures = []

@@ -102,6 +102,7 @@ class TripodStudy(rb.Study):
         return self.base.scenario.initial.first_foot_clearance_m
 
     def check_size(self) -> None:
+        super().check_size()
         n = self.config.samples * len(self.candidates)
         if n > TRIPOD_MAX_LANDINGS:
             raise config.ConfigError(str(self.path), [

@@ -122,7 +122,7 @@ class TripodScenario(Schema):
     tripod: str = Field(..., description="the tripod file (the body, the hips, the segments' inertias)")
     gravity_mps2: float = quantity("m/s^2", "true gravity along -y", ge=0.0, le=100.0)
     initial: TripodRelease
-    duration_s: float = quantity("s", "simulated time", gt=0.0, le=1e5)
+    duration_s: float = quantity("s", "simulated time: at least one control tick", ge=1e-3, le=1e5)
     contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
         ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
     slope_deg: float = quantity("deg", "the ground descends along +X at this angle (the lander is not told)",
@@ -199,9 +199,9 @@ class LoadedTripodScenario:
     def with_overrides(self, where: str | None = None, **changes) -> "LoadedTripodScenario":
         """A copy with top-level keys changed, validated again: a dict merges into its section, anything
         else (a number, a list such as legs: or feet:) replaces the key's value whole."""
-        data = self.scenario.model_dump()
+        data = self.scenario.model_dump(exclude_unset=True)  # what the file gave: its defaults come again
         for key, value in changes.items():
-            data[key] = {**data[key], **value} if isinstance(value, dict) else value
+            data[key] = {**data.get(key, {}), **value} if isinstance(value, dict) else value
         scenario = config.parse(TripodScenario, data, where or f"{self.path} (overridden)")
         return dataclasses.replace(self, scenario=scenario)
 

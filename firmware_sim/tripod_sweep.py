@@ -20,6 +20,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from firmware_sim import budget
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named, names_top_level_key
 from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
@@ -66,6 +67,10 @@ class Axis(Schema):
             return [float(v) for v in self.values]
         return gain_sweep.range_values(self.start, self.stop, self.step)
 
+    def count(self) -> int:
+        """How many values the axis has (none made)."""
+        return len(self.values) if self.values is not None else budget.range_count(self.start, self.stop, self.step)
+
 
 class EnvelopeConfig(Schema):
     """configs/sweeps/tripod_*.yaml. Paths are relative to the file."""
@@ -104,6 +109,8 @@ def load_envelope(path: str | pathlib.Path) -> Envelope:
         raise config.ConfigError(str(path), ["a gain sweep (it names scenario:), not a tripod envelope: "
                                              "`lander-rt check sweep` checks it"])
     cfg = config.load(EnvelopeConfig, path)
+    budget.check_landings(path, f"{cfg.x.count():,} x {cfg.y.count():,} points", cfg.x.count() * cfg.y.count(),
+                          "the axes' values (a larger step)")
     env = Envelope(path, cfg, load_named(path, "tripod_scenario", cfg.tripod_scenario, load_tripod_scenario))
     if env.base.scenario.initial.body_height_m is not None:
         raise config.ConfigError(str(path), [

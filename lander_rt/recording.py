@@ -44,6 +44,10 @@ def read_recording(path: str | pathlib.Path) -> Recording:
     """Every readable frame of a recording; RecordingError if there is none to replay."""
     path = pathlib.Path(path)
     kind = _suffix(path)
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a folder, not a recording ({', '.join(sorted(MESSAGE_READERS))})")
+    if path.exists() and not path.is_file():
+        raise RecordingError(f"{path}: not a regular file (a FIFO or a device), not a recording")
     if kind not in MESSAGE_READERS:
         raise RecordingError(f"{path}: cannot replay a {kind or 'suffix-less'} file; recordings are "
                              f"{', '.join(sorted(MESSAGE_READERS))}")

@@ -75,11 +75,11 @@ def scenario_file(sc, tmp: pathlib.Path) -> pathlib.Path:
     """The scenario as a file (with its overrides), naming the same lander, gains, ground."""
     import yaml
 
-    data = sc.scenario.model_dump()
+    data = sc.scenario.model_dump(exclude_unset=True)
     for key in ("lander", "gains", "ground") + (("tripod",) if is_tripod(sc) else ()):
-        data[key] = str((sc.path.parent / data[key]).resolve())
+        data[key] = str((sc.path.parent / getattr(sc.scenario, key)).resolve())
     for foot in data.get("feet", ()):
-        if foot["ground"] is not None:
+        if foot.get("ground") is not None:
             foot["ground"] = str((sc.path.parent / foot["ground"]).resolve())
     if data.get("schedule") is not None:
         data["schedule"] = str((sc.path.parent / data["schedule"]).resolve())
