@@ -240,7 +240,7 @@ def figure3(rows: list[dict], context=None):
     return fig
 
 
-VERDICT_COLORS = {"no_touchdown": "k", "diverged": "tab:purple", "escape": "tab:red", "bounce": "tab:orange",
+VERDICT_COLORS = {"no_touchdown": "k", "diverged": "tab:purple", "through_ground": "tab:brown", "escape": "tab:red", "bounce": "tab:orange",
                   "soft": "tab:green"}  # drawn in this order: soft on top
 
 
@@ -269,14 +269,24 @@ def verdicts(rows: list[dict], context):
     cens = np.array([censored(r) for r in rows])
     verdict = _column(rows, "verdict")
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 7.5))
+    # A log axis has no 0: a landing whose deciding value is 0 (no rise, no lift) is drawn on the floor
+    # line, a decade below the smallest value above 0, with its own marker and count.
+    positive = ratio[np.isfinite(ratio) & (ratio > 0.0)]
+    floor = 10.0 ** np.floor(np.log10(min(positive.min(), 1.0) / 10.0)) if positive.size else 0.1
+    zero = np.isfinite(ratio) & (ratio <= 0.0)
+    shown = np.where(zero, floor, ratio)
     for zorder, (name, color) in enumerate(VERDICT_COLORS.items(), start=2):
-        for is_cens, marker, note in ((False, "o", ""), (True, "^", " (stopped early: at least)")):
-            sel = (verdict == name) & (cens == is_cens)
+        for is_cens, is_zero, marker, note in ((False, False, "o", ""), (True, False, "^", " (stopped early: at least)"),
+                                               (False, True, "v", " at 0 (on the floor line)"),
+                                               (True, True, "v", " at 0, stopped early")):
+            sel = (verdict == name) & (cens == is_cens) & (zero == is_zero)
             if sel.any():
-                ax1.scatter(v[sel], ratio[sel], s=22 if name == "soft" else 12, marker=marker, zorder=zorder,
+                ax1.scatter(v[sel], shown[sel], s=22 if name == "soft" else 12, marker=marker, zorder=zorder,
                             facecolors=color if not is_cens else "none", edgecolors=color,
                             label=f"{name}{note}: {sel.sum()}")
     ax1.axhline(1.0, color="0.3", lw=0.8, ls="--", label="threshold (1)")
+    if zero.any():
+        ax1.axhline(floor, color="0.6", lw=0.8, ls=":", label="floor line: a deciding value of 0")
     ax1.set_yscale("log")
     ax1.set_ylabel("deciding value / threshold")
     ax1.set_title("(a) escape: airborne CoM velocity / escape velocity; else max(body rise, foot lift) / limit",

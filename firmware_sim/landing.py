@@ -7,7 +7,9 @@ a verdict and a summary whose keys are public (``summary.json``).
 
 Verdicts (docs/model.md §11), in order of precedence: *diverged*: the integration left the
 plant's physical bounds or turned non-finite (lrt_plant_state_valid), so this is not a landing;
-*no_touchdown*: the foot never reached the ground; *escape*, *bounce*, *soft*:
+*through_ground*: the body ends below the ground (y_b < 0: the leg folded and the body went through,
+a lander far heavier than its legs or its ground can hold); *no_touchdown*: the foot never reached
+the ground; *escape*, *bounce*, *soft*:
 *soft*: after touchdown the foot never lifts more than
 ``max_foot_lift_m``, the body never rises more than ``max_body_rise_m`` above its touchdown
 height, and at the end the foot is down and |dy_b| < ``settle_speed_mps``. *escape*: while
@@ -50,7 +52,7 @@ COLUMNS = (
     ("fault", lib.LRT_LOG_FAULT),
 )
 INTEGER_COLUMNS = {"status": np.uint32, "lifecycle": np.int32, "fault": np.int32}
-VERDICTS = ("diverged", "no_touchdown", "escape", "bounce", "soft")  # in order of precedence
+VERDICTS = ("diverged", "through_ground", "no_touchdown", "escape", "bounce", "soft")  # in order of precedence
 N_COLUMNS = lib.LRT_LOG_COLUMNS
 Y_B, DY_B, Y_F, T = lib.LRT_LOG_Y_B, lib.LRT_LOG_DY_B, lib.LRT_LOG_Y_F, lib.LRT_LOG_T
 
@@ -150,6 +152,8 @@ def verdict(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged: 
     v = sc.scenario.verdict
     if diverged:
         return "diverged"
+    if final_row[Y_B] < 0.0:
+        return "through_ground"
     if not metrics["touched"]:
         return "no_touchdown"
     if metrics["liftoffs"] > 0 and metrics["max_airborne_com_velocity"] > escape_velocity(sc, metrics)[1]:

@@ -152,6 +152,11 @@ def load_optimization(path: str | pathlib.Path) -> Optimization:
         for end in ("min", "max"):
             config.parse(config.GainsConfig, {**start.model_dump(), k: getattr(b, end)},
                          f"{path} (parameters.{k}.{end})")
+        if not b.min <= getattr(start, k) <= b.max:  # the search starts from the start, and is never worse
+            raise config.ConfigError(str(path), [
+                f"parameters.{k}: the start's value {getattr(start, k):g} ({cfg.start}) lies outside the range "
+                f"[{b.min:g}, {b.max:g}]; the search starts from the start and reports its P(soft): widen the range "
+                f"to include it, or give a start inside it"])
     if cfg.uncertainty:
         data = study.config.model_dump()
         data["uncertainty"].update({k: d.model_dump() for k, d in cfg.uncertainty.items()})

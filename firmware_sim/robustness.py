@@ -214,7 +214,7 @@ class Study:
     base: LoadedScenario
     candidates: dict[str, config.GainsConfig | LoadedSchedule]   # a gain set, or a schedule
     kind = "single_leg"
-    verdicts = ("soft", "bounce", "escape", "diverged", "no_touchdown")   # the table's, in its order
+    verdicts = ("soft", "bounce", "escape", "through_ground", "diverged", "no_touchdown")   # the table's, in its order
     rise_key = "max_body_rebound_m"   # a row's rise after touchdown (m): how the worst cases are ordered
 
     @property
@@ -538,8 +538,8 @@ def as_run(study: Study) -> str:
 
 
 # ---------------------------------------------------------------------- the statistics
-VERDICT_ORDER = ("soft", "bounce", "escape", "tip_over", "diverged", "no_touchdown")   # every kind's
-SEVERITY = {"diverged": 0, "escape": 1, "tip_over": 2, "bounce": 3, "no_touchdown": 4}
+VERDICT_ORDER = ("soft", "bounce", "escape", "tip_over", "through_ground", "diverged", "no_touchdown")   # every kind's
+SEVERITY = {"diverged": 0, "through_ground": 1, "escape": 2, "tip_over": 3, "bounce": 4, "no_touchdown": 5}
 
 
 def wilson_interval(soft: int, n: int, confidence: float = 0.95) -> tuple[float, float]:

@@ -15,7 +15,8 @@ import numpy as np
 from firmware_sim.robustness import VERDICT_ORDER, by_candidate, wilson_interval
 
 VERDICT_COLOURS = {"soft": "tab:green", "bounce": "tab:orange", "escape": "tab:red", "tip_over": "tab:purple",
-                   "diverged": "black", "no_touchdown": "tab:gray"}
+                   "diverged": "black", "no_touchdown": "tab:gray",
+                   "through_ground": "tab:brown"}
 BINS = 10
 
 

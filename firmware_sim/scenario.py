@@ -30,12 +30,19 @@ class InitialState(Schema):
     knee_rad: float = quantity("rad", "knee angle q20 at release", ge=-math.pi, le=math.pi)
 
 
-class PlantMismatch(Schema):
-    """How the true lander differs from the controller's model (1 = equal)."""
+# A mismatch, not another lander: within a factor of 10 of the model either way. A zero or vanishing
+# mass or inertia (0, 1e-300) is no body or segment at all: the plant's mass matrix turns singular and
+# its accelerations unbounded (a 10 kN m torque in flight); a body 100 times the model's is another
+# lander (it goes through the ground: verdict through_ground).
+MISMATCH_RANGE = dict(ge=0.1, le=10.0)
 
-    body_mass_scale: float = quantity("1", "true m_b / model m_b", default=1.0, gt=0.0, le=100.0)
-    segment_mass_scale: float = quantity("1", "true m_i / model m_i, both segments", default=1.0, gt=0.0, le=100.0)
-    inertia_scale: float = quantity("1", "true I_i / model I_i, both segments", default=1.0, ge=0.0, le=100.0)
+
+class PlantMismatch(Schema):
+    """How the true lander differs from the controller's model (1 = equal), within a factor of 10."""
+
+    body_mass_scale: float = quantity("1", "true m_b / model m_b", default=1.0, **MISMATCH_RANGE)
+    segment_mass_scale: float = quantity("1", "true m_i / model m_i, both segments", default=1.0, **MISMATCH_RANGE)
+    inertia_scale: float = quantity("1", "true I_i / model I_i, both segments", default=1.0, **MISMATCH_RANGE)
 
 
 class VerdictSettings(Schema):

@@ -398,9 +398,20 @@ def _chunks(items: list, size: int) -> Iterator[list]:
 
 def _worker_start() -> None:
     """A local worker leaves Ctrl-C to the sweep, which stops the pool, and dies on the pool's
-    SIGTERM as a process does (not with the command line's handler it was forked with): no traceback."""
+    SIGTERM as a process does (not with the command line's handler it was forked with): no traceback.
+    A sweep killed outright (SIGKILL) takes its workers with it (Linux's parent-death signal), and a
+    worker writing to a sweep that is gone dies as a Unix process does (SIGPIPE), silently: no
+    BrokenPipeError tracebacks from orphans."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)
+    try:
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):  # not Linux: the SIGPIPE rule alone
+        pass
 
 
 def _run_chunk_args(args: tuple) -> list[dict]:

@@ -60,12 +60,12 @@ def check_output_file(path: pathlib.Path, option: str, inputs: dict[str, pathlib
     """An output file's path checked before the run: a regular file or none yet, not one of ``inputs``
     (option -> path), in a folder that exists and takes files, its name short enough."""
     path = pathlib.Path(path)
-    refuse_links_and_devices(path, option)
-    if path.is_dir():
-        raise CommandError(f"{option} {path}: is a folder; give a file name")
     if len(os.fsencode(path.name)) > NAME_MAX:
         raise CommandError(f"{option} {path}: the file name is {len(os.fsencode(path.name))} bytes long; a name "
                            f"has at most {NAME_MAX}")
+    refuse_links_and_devices(path, option)
+    if path.is_dir():
+        raise CommandError(f"{option} {path}: is a folder; give a file name")
     for other, given in (inputs or {}).items():
         if given is not None and pathlib.Path(given).exists() and _is_same(path, pathlib.Path(given)):
             raise CommandError(f"{option} {path}: is also the input {other}; a run never writes over what it reads")

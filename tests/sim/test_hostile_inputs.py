@@ -1,0 +1,263 @@
+"""What a hostile user can give the ground side's commands (issue 21): output folders that are links;
+files that ask for a billion landings; tables that are devices, FIFOs or another study's; a scheduler
+that says nothing or junk; runs shorter than a tick; plants that are not a mismatch but another
+lander; files of another kind; a full disk; a killed sweep. One line each, in bounded time and
+memory, nothing replaced, no traceback."""
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import socket
+import stat
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from lander_rt import cli
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs"
+CASE_A = CONFIGS / "scenarios" / "case_a.yaml"
+SHORT = CONFIGS / "scenarios" / "short_drop_case_a.yaml"
+
+
+def one_line(capsys, argv, code: int = cli.EXIT_CONFIG) -> str:
+    assert cli.main(argv) == code
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def scenario_with(tmp_path: pathlib.Path, base: pathlib.Path, text: str = "", **replace) -> pathlib.Path:
+    """A copy of a shipped scenario, its files named absolutely, with keys replaced and lines added."""
+    body = base.read_text().replace("../", f"{CONFIGS}/")
+    lines = []
+    for line in body.splitlines():
+        key = line.split(":", 1)[0]
+        lines.append(f"{key}: {replace.pop(key)}" if key in replace and not line.startswith(" ") else line)
+    path = tmp_path / f"s{len(list(tmp_path.glob('s*.yaml')))}.yaml"
+    path.write_text("\n".join(lines) + "\n" + text)
+    return path
+
+
+def test_an_output_folder_that_is_a_link_or_a_loop_is_refused_before_the_run(tmp_path, capsys):
+    real = tmp_path / "real"
+    real.mkdir()
+    (tmp_path / "link").symlink_to(real)
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    for name in ("link", "loop"):
+        t0 = time.monotonic()
+        assert "symbolic link" in one_line(capsys, ["simulate", str(SHORT), "--no-figures", "--no-progress",
+                                                     "-o", str(tmp_path / name)])
+        assert time.monotonic() - t0 < 1.0  # before the landing is flown
+    assert (tmp_path / "link").is_symlink() and list(real.iterdir()) == [] and sorted(
+        p.name for p in tmp_path.iterdir()) == ["link", "loop", "real"]
+
+
+def test_a_long_folder_name_that_fits_is_written_and_a_killed_runs_staging_is_removed(tmp_path):
+    from firmware_sim import run_folder
+
+    out = tmp_path / ("o" * 250)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # a pid no process has now
+    stale = tmp_path / f"{run_folder._tag(out)}.new-{dead.pid}-abcd1234"
+    live = tmp_path / f"{run_folder._tag(out)}.new-1-abcd1234"  # init's: alive
+    stale.mkdir()
+    live.mkdir()
+    (stale / "series.csv").write_text("half")
+    assert cli.main(["simulate", str(SHORT), "--duration-s", "0.05", "--no-figures", "--no-progress",
+                     "-o", str(out)]) == 0
+    assert (out / "summary.json").is_file() and not stale.exists() and live.exists()
+
+
+@pytest.mark.parametrize("body, said", [
+    ("mode: grid\ngains:\n  b_fx_nspm: {min: 1.0, max: 3000.0, num: 10000}\n  k_fx_npm: {min: 1.0, max: 3000.0, num: "
+     "10000}\n  k_fy_npm: {min: 1.0, max: 3000.0, num: 10000}\ndescent_velocities: [-0.5]\n",
+     "1,000,000,000,000 gain sets x 1 velocities"),
+    ("mode: random\nsamples: 10000000\ngains:\n  k_fy_npm: {min: 1.0, max: 3000.0}\ndescent_velocities: [-0.5]\n",
+     "10,000,000 gain sets"),
+    ("gains:\n  k_fy_npm: 8.0\ndescent_velocities: {start_mps: -0.3, stop_mps: -1.4, step_mps: 1.0e-9}\n",
+     "1,100,000,000 velocities"),
+])
+def test_a_sweep_that_asks_for_a_billion_landings_is_refused_at_once(tmp_path, capsys, body, said):
+    path = tmp_path / "big.yaml"
+    path.write_text(f"scenario: {SHORT}\n{body}")
+    for argv in (["check", "sweep", str(path)], ["sweep", str(path), "-o", str(tmp_path / "out"), "--no-figures"]):
+        t0 = time.monotonic()
+        line = one_line(capsys, argv)
+        assert said in line and "at most 1,000,000" in line and time.monotonic() - t0 < 5.0
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_table_that_is_a_device_a_fifo_or_another_studys_is_refused_without_reading_it(tmp_path, capsys):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    paths = [fifo]
+    if os.geteuid() == 0:  # CI: a device like /dev/zero, which a plain read would never finish
+        os.mknod(tmp_path / "zero", 0o666 | stat.S_IFCHR, os.makedev(1, 5))
+        paths.append(tmp_path / "zero")
+    for path in paths:
+        t0 = time.monotonic()
+        assert "not a regular file" in one_line(capsys, ["sweep-query", str(path), "--v-min", "-1", "--v-max", "-0.5"])
+        assert time.monotonic() - t0 < 2.0
+    env = tmp_path / "env.yaml"
+    env.write_text(f"tripod_scenario: {CONFIGS / 'scenarios' / 'tripod_tilt10.yaml'}\nx: {{key: tilt_deg, values: "
+                   f"[0.0]}}\ny: {{key: descent_velocity_mps, values: [-0.4]}}\nafter_touchdown_s: 1.0\n")
+    assert cli.main(["sweep", str(env), "-o", str(tmp_path / "env"), "--no-figures", "--no-progress",
+                     "--workers", "1"]) == 0
+    capsys.readouterr()
+    assert "a tripod envelope's table, not a gain sweep's" in one_line(
+        capsys, ["sweep-query", str(tmp_path / "env" / "landings.csv"), "--v-min", "-1", "--v-max", "-0.3"])
+
+
+def _listener(reply: bytes | None) -> tuple[int, threading.Event]:
+    """A TCP service on localhost: silent (reply None) or sending reply on each connection."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    done = threading.Event()
+
+    def serve():
+        server.settimeout(0.2)
+        conns = []
+        while not done.is_set():
+            try:
+                conn, _ = server.accept()
+                conns.append(conn)
+                if reply is not None:
+                    conn.sendall(reply)
+            except OSError:
+                continue
+        for c in conns:
+            c.close()
+        server.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server.getsockname()[1], done
+
+
+@pytest.mark.parametrize("reply, said", [(None, "no Dask scheduler answered within 5 s"),
+                                         (os.urandom(4096), "not a Dask scheduler's handshake")])
+def test_a_scheduler_that_is_silent_or_talks_junk_is_refused_within_its_deadline(tmp_path, capsys, reply, said):
+    port, done = _listener(reply)
+    sweep = tmp_path / "small.yaml"
+    sweep.write_text(f"scenario: {SHORT}\ngains:\n  k_fy_npm: 8.0\ndescent_velocities: [-0.5]\n")
+    try:
+        t0 = time.monotonic()
+        assert said in one_line(capsys, ["sweep", str(sweep), "-o", str(tmp_path / "out"), "--no-figures",
+                                         "--no-progress", "--scheduler", f"tcp://127.0.0.1:{port}"])
+        assert time.monotonic() - t0 < 7.0 and not (tmp_path / "out").exists()
+    finally:
+        done.set()
+
+
+@pytest.mark.parametrize("scenario", [CASE_A, CONFIGS / "scenarios" / "tripod_short_drop_case_a.yaml"],
+                         ids=["single_leg", "tripod"])
+def test_a_run_of_one_tick_flies_and_draws_and_a_shorter_one_is_refused(tmp_path, capsys, scenario):
+    assert cli.main(["simulate", str(scenario), "--duration-s", "0.001", "--no-progress", "-o",
+                     str(tmp_path / "one")]) == 0  # with its figures
+    capsys.readouterr()
+    assert "at least one control tick" in one_line(capsys, ["simulate", str(scenario), "--duration-s", "0.0001",
+                                                            "--no-figures", "--no-progress", "-o", str(tmp_path / "x")])
+
+
+@pytest.mark.parametrize("key, value", [("body_mass_scale", 100.0), ("segment_mass_scale", 1e-300),
+                                        ("inertia_scale", 0.0)])
+def test_a_plant_that_is_another_lander_not_a_mismatch_is_refused(tmp_path, capsys, key, value):
+    path = scenario_with(tmp_path, CASE_A, f"plant:\n  {key}: {value!r}\n")
+    assert "[0.1, 10]" in one_line(capsys, ["check", "scenario", str(path)])
+
+
+def test_a_body_that_goes_through_the_ground_is_judged_so(tmp_path, capsys):
+    mud = tmp_path / "mud.yaml"
+    mud.write_text("contact: {stiffness_npm: 1.0, damping_nspm: 1.0}\n"
+                   "friction: {coefficient: 0.5, stiffness_npm: 10000.0, damping_nspm: 100.0}\n")
+    path = scenario_with(tmp_path, SHORT, ground=str(mud), gravity_mps2="9.81", duration_s="5.0")
+    assert cli.main(["simulate", str(path), "--no-figures", "--no-progress", "-o", str(tmp_path / "out")]) == 0
+    assert "THROUGH_GROUND" in capsys.readouterr().out
+
+
+def test_an_optimisation_whose_range_excludes_its_start_is_refused(tmp_path, capsys):
+    path = tmp_path / "opt.yaml"
+    path.write_text(f"study: {CONFIGS / 'robustness' / 'case_a.yaml'}\nstart: {CONFIGS / 'gains' / 'case_a.yaml'}\n"
+                    "samples: 4\nseed: 1\nparameters:\n  k_fy_npm: {min: 100.0, max: 3000.0}\n"
+                    "objective: {maximize: p_soft}\noptimizer: {evaluations: 4, population: 4, seed: 0}\n")
+    assert "lies outside the range [100, 3000]" in one_line(capsys, ["check", "optimize", str(path)])
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["sweep", str(CASE_A)], "not a sweep file: it looks like a scenario file (lander-rt simulate FILE takes it)"),
+    (["simulate", str(CONFIGS / "sweeps" / "figure2_map.yaml")], "it looks like a sweep file"),
+    (["robustness", str(CASE_A)], "it looks like a scenario file"),
+    (["simulate", str(CONFIGS / "robustness" / "case_a.yaml")], "it looks like a robustness file"),
+    (["optimize", str(CASE_A)], "not an optimize file"),
+])
+def test_a_file_given_to_another_command_is_named_for_what_it_is_in_one_line(tmp_path, capsys, argv, said):
+    assert said in one_line(capsys, [*argv, "-o", str(tmp_path / "out")])
+
+
+@pytest.mark.parametrize("value, said", [("DIR", "key 'gains' (DIR): not a regular file"),
+                                         ('""', "key 'gains': empty"),
+                                         (str(CONFIGS / "lander.yaml"), "key 'gains' (")])
+def test_a_referenced_file_that_cannot_be_one_is_named_by_the_key_that_names_it(tmp_path, capsys, value, said):
+    (tmp_path / "DIR").mkdir()
+    value = str(tmp_path / "DIR") if value == "DIR" else value
+    path = scenario_with(tmp_path, CASE_A, gains=value)
+    line = one_line(capsys, ["check", "scenario", str(path)])
+    assert line.startswith(str(path)) and said.replace("DIR", str(tmp_path / "DIR")) in line
+
+
+def test_a_boolean_key_says_true_or_false(tmp_path, capsys):
+    path = tmp_path / "b.yaml"
+    path.write_text(f"scenario: {SHORT}\ngains:\n  k_fy_npm: 8.0\ndescent_velocities: [-0.5]\nearly_verdict: maybe\n")
+    assert "expected true or false" in one_line(capsys, ["check", "sweep", str(path)])
+
+
+def test_a_full_disk_names_the_table_what_is_kept_and_how_to_go_on(tmp_path, monkeypatch):
+    import errno
+
+    from firmware_sim import landing_table
+
+    real = os.fsync
+
+    def full(fd):
+        if os.readlink(f"/proc/self/fd/{fd}").endswith(".csv") and ".lrt-" in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(fd)
+
+    monkeypatch.setattr(landing_table.os, "fsync", full)
+    with pytest.raises(landing_table.TableError) as err:
+        landing_table.write_table(tmp_path / "landings.csv", [], ("index",))
+    assert "landings.csv: could not be written: No space left on device" in str(err.value)
+    assert "landings.partial.csv" in str(err.value) and "run the same command again" in str(err.value)
+    assert list(tmp_path.iterdir()) == []  # no temporary left
+
+
+def test_a_sweep_killed_outright_leaves_no_traceback_and_no_orphan(tmp_path):
+    proc = subprocess.Popen([str(pathlib.Path(sys.executable).parent / "lander-rt"), "sweep",
+                             str(CONFIGS / "sweeps" / "figure2_map.yaml"), "-o", str(tmp_path / "out"), "--workers",
+                             "2", "--no-figures", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (tmp_path / "out" / "landings.partial.csv").exists():
+        time.sleep(0.2)
+    time.sleep(1.0)
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert children  # its workers
+    os.kill(proc.pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=30)
+    time.sleep(1.0)
+    assert "Traceback" not in err and "BrokenPipeError" not in err
+    assert not [c for c in children if _running(c)]  # the workers died with it (a zombie waits for init only)
+
+
+def _running(pid: str) -> bool:
+    try:
+        return pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False
