@@ -211,6 +211,7 @@ class NodeReport:
     rejected: RejectionCounts = field(default_factory=RejectionCounts)
     lost: dict = field(default_factory=dict)          # frame kind -> frames lost in sequence
     activation_tick: int | None = None
+    inputs_tick: int | None = None                    # the first tick with a valid sample of every input
     ticks: int = 0
     commands_sent: int = 0
     ended_by: str = "running"                         # ticks, stop, end_of_run, end_of_recording, peer_limit
@@ -230,6 +231,7 @@ class NodeReport:
             "ticks": self.ticks,
             "commands_sent": self.commands_sent,
             "activation_tick": self.activation_tick,
+            "inputs_tick": self.inputs_tick,
             "transitions": self.transitions,
             "rejected": self.rejected.by_frame(),
             "rejected_by_reason": self.rejected.by_reason(),
@@ -470,6 +472,8 @@ class ControllerNode:
             qs.append((q1, q2))
             link.law_status = law.status
             link.status_union |= law.status
+        if self.report.inputs_tick is None and all(law is not None for law in laws):
+            self.report.inputs_tick = tick  # arming takes effect arm_fresh_ticks - 1 later (docs/supervisor.md)
         tau = self.supervisor.step_legs(laws, qs, [link.input_ages(tick) for link in self.links], alive,
                                         int(self._pending))
         self._pending = Request.NONE

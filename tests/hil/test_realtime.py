@@ -83,13 +83,12 @@ def test_realtime_short_drop_lands_softly_on_native_vcan(tmp_path):
 
 
 TRIPOD_S = 3.0  # the tilted tripod's touchdown (0.236 s), its impact and its first rebound
-# In real time the plant releases the lander as it starts, and the node arms once every input has
-# been fresh (a new frame this tick) for arm_fresh_ticks consecutive ticks. Over three buses, with
-# node and plant as two 1 kHz loops whose phases are random, the default 10 took 0.05-0.86 s after
-# release in 12 runs here (a deadline missed by either loop, or a burst of frames that straddles the
-# node's read, breaks the streak), and once did not happen within 3 s. So this test arms on one
-# fresh tick (--arm-fresh 1, and the lockstep reference alike) and releases with 0.1 m of air under
-# the first foot (touchdown at 0.236 s, not the scenario's 0.024 s).
+# In real time the plant releases the lander as it starts; the node arms arm_fresh_ticks after every
+# input has a valid sample (docs/supervisor.md, "Arming, bounded in ticks"; before issue 21 it took
+# 0.05 to 0.86 s over three buses, once more than 3 s). This test still releases with 0.1 m of air
+# under the first foot (touchdown at 0.236 s, not the scenario's 0.024 s) and arms on one tick
+# (--arm-fresh 1, and the lockstep reference alike), as it did before; the arming test below keeps
+# the default.
 CLEARANCE_M = 0.1
 ARM_FRESH_TICKS = 1
 
@@ -127,16 +126,17 @@ def check_tripod_landing(summary: dict, node: dict, ref: dict) -> None:
     assert node["ended_by"] == "end_of_run"  # the node ran until the plant's end
 
 
-def fly_tripod_in_real_time(tmp_path, bus_args: list[str]) -> tuple[dict, dict]:
+def fly_tripod_in_real_time(tmp_path, bus_args: list[str], sc=None, arm_fresh: int = ARM_FRESH_TICKS
+                            ) -> tuple[dict, dict]:
     """The node and the plant as two processes in real time (each with its own interpreter), on the
     buses bus_args names. Returns (the plant's summary, the node's --stats)."""
     from harness import LineReader, cli, scenario_file
 
-    sc, _ = tripod_reference()
+    sc = sc or tripod_reference()[0]
     root = pathlib.Path(__file__).resolve().parents[2]
     stats = tmp_path / "node.json"
     node = LineReader(cli("node", "--arm", *bus_args, "--stale-budget", "10", "--watchdog", "0.5",
-                          "--arm-fresh", str(ARM_FRESH_TICKS),
+                          "--arm-fresh", str(arm_fresh),
                           "--lander", str(sc.path.parent / sc.scenario.lander), "--gains",
                           str(sc.path.parent / sc.scenario.gains), "--stats", str(stats), "--allow-fault"), root)
     plant = None
@@ -170,3 +170,34 @@ def test_realtime_tilted_tripod_lands_over_udp_multicast_as_two_processes(tmp_pa
 def test_realtime_tilted_tripod_lands_on_native_vcan0_to_vcan2(tmp_path):
     summary, node = fly_tripod_in_real_time(tmp_path, ["--channels", "vcan0,vcan1,vcan2"])
     check_tripod_landing(summary, node, tripod_reference()[1])
+
+
+@pytest.mark.realtime
+def test_a_tripod_arms_within_its_ticks_under_load(tmp_path):
+    """Issue 21: arming over three buses in real time, under the load of a second test suite on this
+    2-core machine, the default arm_fresh_ticks (10) and the shipped release (24 ms of air): it takes
+    effect exactly arm_fresh_ticks - 1 ticks after the node first has every input, before touchdown."""
+    import subprocess
+    import sys
+    import time
+
+    from lander_rt.bus import free_udp_base_port
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    load = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/unit",
+                             "-k", "not realtime"], cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3.0)  # the second suite past its collection, running tests
+        sc = load_tripod_scenario(SCENARIOS / "tripod_tilt10.yaml").with_duration(0.5)
+        groups = "239.74.163.25,239.74.163.26,239.74.163.27"
+        summary, node = fly_tripod_in_real_time(tmp_path, ["--interface", "udp_multicast", "--channels", groups,
+                                                           "--bus-option", f"port={free_udp_base_port(3)}"],
+                                                sc=sc, arm_fresh=10)
+    finally:
+        load.kill()
+        load.wait()
+    assert node["activation_tick"] - node["inputs_tick"] == 9  # arm_fresh_ticks - 1: bounded, in ticks
+    # The plant released at its tick 0, whose frames gave the node every input: active some 10 ms later,
+    # before the first foot's touchdown at 24 ms (the plant hears it only at ControllerStatus's 10 Hz).
+    assert (node["activation_tick"] - node["inputs_tick"] + 1) * 1e-3 < summary["touchdown_time_s"] < 0.05
+    assert node["final_state"] == "ACTIVE"

@@ -43,7 +43,8 @@ def test_error_in_a_named_file_names_that_file(tmp_path):
     p.write_text(text)
     with pytest.raises(config.ConfigError) as exc:
         load_scenario(p)
-    assert exc.value.path == str(gains) and "missing key 'm_fy_kg'" in str(exc.value)
+    # The naming file and key first (issue 21), then the named file and its problem.
+    assert exc.value.path == str(p) and f"key 'gains' ({gains}): missing key 'm_fy_kg'" in str(exc.value)
 
 
 def test_scenario_schema_lists_defaults():
