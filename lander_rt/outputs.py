@@ -38,7 +38,7 @@ def refuse_links_and_devices(path: pathlib.Path, option: str, what: str = "file"
                            f"through a link: give the path it points to")
     try:
         mode = os.stat(path).st_mode
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # (a folder on the way that is a file: said by the caller)
         return
     except OSError as err:
         raise CommandError(f"{option} {path}: cannot look at it: {err.strerror}") from None

@@ -10,6 +10,7 @@ import pytest
 from firmware_sim import report
 from firmware_sim.scenario import Scenario, load_scenario
 from lander_rt import cli, config
+from lander_rt.outputs import current_umask
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 
@@ -116,7 +117,7 @@ def test_a_missing_named_file_names_the_key_and_the_path_it_resolved_to(tmp_path
     with pytest.raises(config.ConfigError) as exc:
         load_scenario(p)
     assert exc.value.path == str(p)
-    assert exc.value.problems == [f"{key}: '../nowhere/{key}.yaml' not found (looked for "
+    assert exc.value.problems == [f"key '{key}': '../nowhere/{key}.yaml' not found (looked for "
                                   f"{(tmp_path.parent / 'nowhere' / f'{key}.yaml').resolve()}; relative paths are "
                                   f"relative to the folder of the file that names it)"]
 
@@ -174,7 +175,7 @@ def test_a_run_folder_holds_one_runs_files(tmp_path, capsys):
     assert {f"{k}.png" for k in report.FIGURES} <= set(_folder(out))
     assert cli.main(["simulate", str(p), "-o", str(out), "--no-progress", "--no-figures"]) == 0
     assert sorted(_folder(out)) == ["series.csv", "summary.json", "summary.txt"]  # no figures of the run before
-    assert oct(out.stat().st_mode & 0o777) == oct(0o777 & ~cli.current_umask())
+    assert oct(out.stat().st_mode & 0o777) == oct(0o777 & ~current_umask())
 
 
 @pytest.mark.parametrize("make, message", [

@@ -236,5 +236,5 @@ def test_a_missing_base_scenario_names_the_key_and_the_path(tmp_path):
     p = _sweep_with(tmp_path, scenario="../nowhere.yaml")
     with pytest.raises(config.ConfigError) as exc:
         sw.load_sweep(p)
-    assert exc.value.problems[0].startswith(f"scenario: '../nowhere.yaml' not found (looked for "
+    assert exc.value.problems[0].startswith(f"key 'scenario': '../nowhere.yaml' not found (looked for "
                                             f"{(tmp_path.parent / 'nowhere.yaml').resolve()};")

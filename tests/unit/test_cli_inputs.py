@@ -46,7 +46,7 @@ def written(path: pathlib.Path, data: bytes | None) -> pathlib.Path:
     ("missing.log", None, "missing.log: no such file"),
     ("empty.log", b"", "empty.log: empty, no frames to replay"),
     ("bin.blf", bytes(range(256)) * 8, "bin.blf: not a readable .blf recording (BLFParseError"),
-    ("folder.log", "folder", "not a regular file"),
+    ("folder.log", "folder", "is a folder, not a recording"),
     ("x.pcap", b"x", "cannot replay a .pcap file"),
 ])
 def test_a_recording_that_cannot_be_replayed_is_named_in_one_line(tmp_path, capsys, name, data, message):

@@ -68,8 +68,8 @@ def test_a_file_of_another_kind_is_one_line_naming_what_it_looks_like(kind, path
     with pytest.raises(config.ConfigError) as err:
         config.load(kind, CONFIGS / path)
     (problem,) = err.value.problems
-    assert "none of its top-level keys" in problem and f"it looks like a {looks_like} file" in problem
-    assert "allowed keys here: " + ", ".join(config.SCHEMAS[kind].model_fields) in problem
+    assert problem.startswith(f"not a {kind} file: it looks like a {looks_like} file (")
+    assert config.TAKEN_BY[looks_like] in problem  # and what takes it
 
 
 def test_a_misspelt_required_key_is_one_line_naming_the_right_one(tmp_path):
