@@ -183,7 +183,7 @@ def test_demo_command_runs_both_processes_on_vcan(tmp_path):
     scenario = t._scenario_file(sc, tmp_path)
     out = tmp_path / "demo"
     proc = subprocess.run(cli("demo", str(scenario), "--lockstep", "--interface", "socketcan", "--channel", "vcan0",
-                              "--output", str(out), "--no-figures"),
+                              "--output", str(out), "--no-figures", "--start-timeout", str(WAIT_S)),
                           capture_output=True, text=True, timeout=WAIT_S * 5, cwd=t.root)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert (out / "series.csv").is_file() and (out / "plant.json").is_file() and (out / "node.json").is_file()

@@ -113,17 +113,23 @@ def feed(node, p, tick, hip, knee, force):
         node.ingest(p[name].frame_id, p[name].encode((*values, 1.0), tick % 15), tick)  # Valid
 
 
+def active_node(lander, gains, p):
+    """An armed node fed ten ticks at the reference pose, at rest (ACTIVE from then on)."""
+    node = ControllerNode(Controller(lander, gains), p, NodeSettings(), armed=True)
+    ref = lander.controller.reference_pose
+    for tick in range(10):
+        feed(node, p, tick, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
+        node.update(tick)
+    return node
+
+
 def test_node_acts_on_the_cores_status_for_frames_inside_the_dbc_ranges(lander, case_a):
     """Both joints at 3.2 rad, rates 80 rad/s, 8 kN on the foot (every value inside its DBC
     range): the law saturates at the joint limit; the supervisor latches FAULT JOINT_LIMIT on the
     hold's tenth tick and the node commands zero torque from then on. The command frames carry
     the status bits of each tick, ControllerStatus their union."""
     p = default_protocol()
-    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
-    ref = lander.controller.reference_pose
-    for tick in range(10):
-        feed(node, p, tick, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
-        node.update(tick)
+    node = active_node(lander, case_a, p)
     assert node.state == Lifecycle.ACTIVE
     commands = []
     for tick in range(10, 22):
@@ -201,11 +207,8 @@ def test_a_lifecycle_command_is_acted_on_only_with_the_current_challenge(lander,
     refused: each accepted command draws a new challenge, so a copy of one carries a stale one; so
     does a command from another run (another node's challenge), whatever its E2E counter."""
     p = default_protocol()
-    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
+    node = active_node(lander, case_a, p)
     ref = lander.controller.reference_pose
-    for tick in range(10):
-        feed(node, p, tick, (ref.hip_rad, 0.0), (ref.knee_rad, 0.0), (0.0, 0.0))
-        node.update(tick)
     for tick in range(10, 20):  # beyond the knee's limit for the hold: FAULT JOINT_LIMIT, latched
         feed(node, p, tick, (3.2, 0.0), (3.2, 0.0), (0.0, 0.0))
         node.update(tick)
