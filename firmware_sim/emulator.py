@@ -82,6 +82,7 @@ class PlantReport:
     command_timeouts: int = 0        # transitions into zero torque after the commands stopped or went bad
     held_ticks: int = 0              # ticks a held command was applied (no valid new one; real time)
     republished: int = 0             # lockstep: ticks' frames sent again (the node asked)
+    copies: int = 0                  # lockstep: commands received twice because the plant said it lacked one
     zero_torque_at_end: bool = False
     caught_up_ticks: int = 0         # real time: ticks stepped to catch up after a late wake
     mode: str = "lockstep"
@@ -322,6 +323,7 @@ class BusPlant:
             self.republish(bus)
         elif bus not in self._taken:  # it waits for the next tick: this bus's command did not come; say so
             self.publish_status(True, buses=(bus,))
+            self._holds[bus].acceptance.expect_copy(self.report.ticks)  # the node sends it again
 
     def take_other(self, frame, bus: int) -> bool:
         """Another of the node's frames; True if it is a valid ControllerStatus (a tripod logs it:
@@ -376,10 +378,12 @@ class BusPlant:
             if lockstep and ended_by != "stop":
                 self._linger()
         self.report.zero_torque_at_end = not any(self.tau)
+        self.report.copies = sum(h.acceptance.copies for h in self._holds)
         if self.legs > 1:
             self.report.lost = total_lost(h.acceptance.lost for h in self._holds)
             self.report.legs = [{"bus": bus, "commands": h.commands, "command_timeouts": h.timeouts,
                                  "rejected": h.acceptance.rejected.by_frame(), "lost": dict(h.acceptance.lost),
+                                 "copies": h.acceptance.copies,
                                  "zero_torque_at_end": not any(self.tau[2 * bus:2 * bus + 2])}
                                 for bus, h in enumerate(self._holds)]
         return self.report

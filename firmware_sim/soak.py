@@ -114,7 +114,10 @@ class AuditedNode(ControllerNode):
     def ingest(self, frame_id, data, tick, rx_wall_s=None, deadline_wall_s=None, bus=0):
         before, challenge = self.report.rejected.total, self.challenge
         name = super().ingest(frame_id, data, tick, rx_wall_s, deadline_wall_s, bus)
-        self.audit.add(frame_id, data, _verdict(self.report.rejected, before), tick)
+        verdict = _verdict(self.report.rejected, before)
+        if verdict == TAKEN and name is None and frame_id in self._kind_index:
+            verdict = IGNORED  # a copy of a state frame already taken, asked for (Acceptance.expect_copy)
+        self.audit.add(frame_id, data, verdict, tick)
         if name is not None and self.lockstep and tick < len(self.took):
             self.took[tick, self._kind_index[frame_id]] = np.frombuffer(bytes(data).ljust(8, b"\0")[:8], np.uint8)
         if self.challenge != challenge:  # a NodeCommand acted on: the node drew a new challenge
@@ -559,7 +562,7 @@ def soak_realtime(scenario: pathlib.Path, ticks: int, seed: int = 1, rate: float
               *(["--mutant", mutant] if mutant else [])]
     p = default_protocol()
     t0 = time.perf_counter()
-    node = subprocess.Popen([sys.executable, "-m", "firmware_sim.soak", "--role", "node", *common],
+    node = subprocess.Popen([sys.executable, "-P", "-m", "firmware_sim.soak", "--role", "node", *common],
                             stdout=subprocess.PIPE, text=True)
     try:
         if "ready" not in (node.stdout.readline() or ""):
@@ -570,7 +573,8 @@ def soak_realtime(scenario: pathlib.Path, ticks: int, seed: int = 1, rate: float
         done = threading.Event()
         th = threading.Thread(target=ground.run, args=(done,), daemon=True)
         th.start()
-        plant = subprocess.run([sys.executable, "-m", "firmware_sim.soak", "--role", "plant", *common], timeout=None)
+        plant = subprocess.run([sys.executable, "-P", "-m", "firmware_sim.soak", "--role", "plant", *common],
+                               timeout=None)
         if plant.returncode != 0:
             raise RuntimeError(f"the soak's plant failed (exit {plant.returncode})")
         if node.wait(timeout=120) != 0:

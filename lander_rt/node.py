@@ -194,13 +194,23 @@ class BusLink:
             kind.seen = False
         self.peer_seen_ns = monotonic_ns()
 
+    def expect_copies(self, tick: int) -> None:
+        """Lockstep: the plant was asked for tick ``tick``'s frames again: one copy of each is its answer."""
+        for kind in self._kinds:
+            kind.acceptance.expect_copy(tick)
+
+    def copies(self) -> int:
+        """Lockstep: copies of state frames already taken, received in answer to an ask (not rejections)."""
+        return sum(kind.acceptance.copies for kind in self._kinds)
+
     def resynced(self) -> dict[str, int]:
         """State kinds resynchronised after a gap beyond the budget (real time), by name."""
         return {name: n for kind in self._kinds for name, n in kind.acceptance.resynced.items()}
 
     def report(self) -> dict:
         return {"bus": self.bus, "rejected": self.rejected.by_frame(), "rejected_by_reason": self.rejected.by_reason(),
-                "lost": dict(self.lost), "resynced": self.resynced(), "state_frame_age": self.ages.summary()}
+                "lost": dict(self.lost), "resynced": self.resynced(), "copies": self.copies(),
+                "state_frame_age": self.ages.summary()}
 
 
 @dataclass
@@ -222,6 +232,7 @@ class NodeReport:
     schedule: dict | None = None                      # a gain schedule's band, latch and counts
     asked: int = 0                                    # lockstep: TickRequests sent (a tick's frames late or corrupt)
     retransmitted: int = 0                            # lockstep: commands sent again (the plant had not taken one)
+    copies: int = 0                                   # lockstep: state frames received twice because asked for
     refused_commands: int = 0                         # NodeCommand frames refused as not fresh
     plant: dict = field(default_factory=lambda: {"held_ticks": 0, "command_timeouts": 0})  # what PlantStatus said
     lander: dict | None = None                        # the lander and gains files flown, with their CRCs
@@ -241,6 +252,7 @@ class NodeReport:
             "realtime_notes": self.realtime_notes,
             "asked": self.asked,
             "retransmitted": self.retransmitted,
+            "copies": self.copies,
             "refused_commands": self.refused_commands,
             "plant": dict(self.plant),
         }
@@ -573,7 +585,15 @@ class ControllerNode:
         io.send_on(bus, self._tick_request.frame_id,
                    self._tick_request.encode((tick % PLANT_TICK_MODULO,), link.request_counter))
         link.request_counter = (link.request_counter + 1) % e2e.COUNTER_MODULO
+        link.expect_copies(tick)
         self.report.asked += 1
+
+    def say_here_again(self, io, tick: int) -> None:
+        """Lockstep, before the plant is heard: ControllerStatus again; a plant that had published its
+        first tick publishes it again (copies asked for, on every bus)."""
+        self.send_status(io)
+        for link in self.links:
+            link.expect_copies(tick)
 
     def resend_command(self, io, bus: int) -> None:
         """Lockstep: the last TorqueCommand on ``bus`` again, byte for byte (the plant said it has not taken it)."""
@@ -585,6 +605,7 @@ class ControllerNode:
         if self.scheduler is not None:
             self.report.schedule = {"band": self.scheduler.band, "latched": self.scheduler.latched,
                                     **self.scheduler.counts}
+        self.report.copies = sum(link.copies() for link in self.links)
         if self.legs > 1:
             self.report.legs = [link.report() for link in self.links]
             self.report.lost.clear()
@@ -696,7 +717,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             period_ns = poll_ns if heard_ns is None else backoff_ns
             if now - waited_from >= period_ns:
                 if heard_ns is None:  # the plant publishes its first tick once it hears the node
-                    node.send_status(io)
+                    node.say_here_again(io, tick)
                 else:  # the tick's frames are late: ask where they are missing
                     for bus in _missing_buses(arrived, closing, node.legs):
                         node.ask_again(io, bus, tick)

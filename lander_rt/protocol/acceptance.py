@@ -36,7 +36,8 @@ def total_lost(losts) -> dict[str, int]:
 class Acceptance:
     """The acceptance of one frame kind: its codec, its alive-counter check, where it counts.
     ``last_data``: the bytes of the last frame accepted (a lockstep receiver tells a repeated
-    frame from a stuck counter by them)."""
+    frame from a stuck counter by them). ``copies``: lockstep, copies of the frame last taken that the
+    receiver had asked its sender for (``expect_copy``), neither taken nor counted as rejected."""
 
     def __init__(self, codec: MessageCodec, rejected: RejectionCounts, lost: dict[str, int], max_delta: int):
         self.codec = codec
@@ -47,6 +48,8 @@ class Acceptance:
         self._taken: int | None = None      # lockstep: the counter of the last tick taken
         self.last_data: bytes | None = None
         self.last_reason = Rejection.NONE   # lockstep: why the last frame was not taken (NONE: it was)
+        self.copies = 0                     # lockstep: copies asked for, received (not rejections)
+        self._copies_due: dict[int, int] = {}  # ... and still expected: tick counter -> copies
 
     def accept(self, data: bytes, late: bool = False) -> tuple[float, ...] | None:
         """Real time: the frame's physical values if it is accepted, else None (and the rejection
@@ -91,18 +94,38 @@ class Acceptance:
             reason = err.reason
             if reason == Rejection.CRC and counter == 0 and tick > 0 and self._is_previous_ticks(data, tick - 1):
                 reason = Rejection.REPEATED  # the tick before, across an epoch's edge
-            self.rejected.count(name, reason)
             self.last_reason = reason
+            if not self._copy_asked_for(reason, data):
+                self.rejected.count(name, reason)
             return None
         if got == counter and self._taken != counter:
             self._taken = counter
             self.last_data = data
             self.last_reason = Rejection.NONE
+            self._copies_due = {counter: self._copies_due[counter]} if counter in self._copies_due else {}
             return values
         self.last_reason = (Rejection.COUNTER if got >= e2e.COUNTER_MODULO else
                             Rejection.REPEATED if got == self._taken else Rejection.SEQUENCE)
-        self.rejected.count(name, self.last_reason)
+        if not self._copy_asked_for(self.last_reason, data):
+            self.rejected.count(name, self.last_reason)
         return None
+
+    def expect_copy(self, tick: int) -> None:
+        """Lockstep: the receiver has asked the sender for tick ``tick``'s frame again (a TickRequest, or a
+        PlantStatus that says the command has not been taken): one copy of that frame, once taken, is
+        then the answer, not a fault (the original may have been only slow). Due until a later tick's
+        frame is taken (an answer may come after the receiver has asked for the next tick)."""
+        counter = tick % e2e.COUNTER_MODULO
+        self._copies_due[counter] = self._copies_due.get(counter, 0) + 1
+
+    def _copy_asked_for(self, reason: Rejection, data: bytes) -> bool:
+        """Whether a frame refused as ``repeated`` is a copy asked for: bit for bit the frame last taken,
+        with a copy still due (each ask allows one). Refused all the same; counted in ``copies``."""
+        if reason != Rejection.REPEATED or not self._copies_due.get(self._taken) or data != self.last_data:
+            return False
+        self._copies_due[self._taken] -= 1
+        self.copies += 1
+        return True
 
     def _is_previous_ticks(self, data: bytes, tick: int) -> bool:
         try:
@@ -119,3 +142,4 @@ class Acceptance:
         """Forget the last accepted counter: the next valid frame is accepted whatever its counter."""
         self._counter.reset()
         self._taken = None
+        self._copies_due = {}

@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import pathlib
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -41,7 +42,7 @@ def scenario(duration_s: float = 0.3):
 
 
 def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | None = None, interface="virtual",
-             channel=None, settings: NodeSettings = FAST):
+             channel=None, settings: NodeSettings = FAST, plant_class=PlantEmulator):
     """A lockstep run, node and plant as threads; the injectors wrap the plant's or the node's bus."""
     channel = channel or f"faults-{next(_channels)}"
     p = default_protocol()
@@ -53,7 +54,7 @@ def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | Non
         node_bus = injectors["node"] = FaultInjectingBus(node_bus, p, node_plan, seed=2)
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), p, settings, armed=True)
-        plant = PlantEmulator(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
+        plant = plant_class(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
         th = threading.Thread(target=run_lockstep, args=(node, canbus.frame_io(node_bus), plant.n_ticks + 1), daemon=True)
         th.start()
         plant.run_lockstep()
@@ -77,9 +78,9 @@ def commands(schedule: dict[int, FaultClass], **kw) -> FaultPlan:
 def clean():
     node, plant, _ = lockstep(scenario())
     # (On a loaded machine a tick can take longer than retransmit_s even here: the node then asks,
-    # and the copies it gets are counted as repeated; what is computed is the same.)
+    # and the copies it gets are its answer, ``copies``, not rejections.)
     assert node.report.transitions[-1][1] == "ACTIVE" and node.report.ended_by == "end_of_run"
-    assert set(node.report.rejected.by_reason()) <= {"repeated"}
+    assert node.report.rejected.by_reason() == {} and plant.report.rejected.by_reason() == {}
     return node, plant
 
 
@@ -91,9 +92,11 @@ def same_run(clean, node, plant) -> None:
     assert node.report.ended_by == "end_of_run" and plant.report.ended_by == "end"
 
 
-# What the node counts for the frame a fault puts on the bus in lockstep, where it is certain.
+# What the node counts for the frame a fault puts on the bus in lockstep, where it is certain (the
+# injector seals a stuck counter's frame with a valid CRC but without the tick's epoch, which it
+# does not know: crc; the copies the node then asks for are answers, not rejections).
 STATE_COUNTS = {FaultClass.FLIP1: "crc", FaultClass.FLIP2: "crc", FaultClass.WRONG_LENGTH: "length",
-                FaultClass.STUCK_COUNTER: "repeated", FaultClass.DUPLICATE: "repeated"}
+                FaultClass.STUCK_COUNTER: "crc", FaultClass.DUPLICATE: "repeated"}
 
 
 @pytest.mark.parametrize("fault", [f for f in FaultClass if f != FaultClass.FROZEN])
@@ -182,6 +185,27 @@ def test_a_slow_first_command_changes_nothing(clean):
     node, plant, inj = lockstep(scenario(), node_plan=commands({0: FaultClass.DELAY}, delay_s=0.8))
     assert [e.fault for e in inj["node"].log] == [FaultClass.DELAY]
     same_run(clean, node, plant)
+
+
+class SlowPlant(PlantEmulator):
+    """A plant that takes 30 ms over every 7th tick (a loaded host, the emulated VM): six times the
+    node's retransmit_s."""
+
+    def step(self):
+        if self.report.ticks % 7 == 3:
+            time.sleep(0.03)
+        return super().step()
+
+
+def test_a_slow_plant_is_asked_again_and_its_copies_are_answers_not_rejections(clean):
+    """The node asks a slow plant for the tick's frames (TickRequest, with backoff); the plant sends
+    them, then again for each ask: the copies are counted as copies, one per ask at most, and a
+    clean run's counts stay clean (CI saw 4 'repeated' per frame on a tripod in the VM)."""
+    node, plant, _ = lockstep(scenario(), plant_class=SlowPlant)
+    same_run(clean, node, plant)
+    assert node.report.asked >= 40 and 0 < node.report.copies <= 3 * node.report.asked
+    assert node.report.rejected.by_reason() == {} and plant.report.rejected.by_reason() == {}
+    assert node.report.as_dict()["copies"] == node.report.copies and plant.report.copies == 0
 
 
 def test_a_silent_plant_in_lockstep_is_a_dead_peer():

@@ -196,6 +196,36 @@ def test_lockstep_takes_one_frame_per_kind_and_tick_by_counter_and_epoch():
     assert rejected.by_frame()["FootForce:repeated"] == 4
 
 
+def test_lockstep_copies_asked_for_are_neither_taken_nor_rejections_and_no_more_than_asked():
+    """A receiver that asked for tick k's frame again (the original only slow) gets it twice: the
+    copy, bit for bit the frame taken, is its answer (``copies``); one per ask, for that tick only;
+    anything else with the key is refused as before."""
+    codec = PROTOCOL["FootForce"]
+    rejected = RejectionCounts()
+    acceptance = Acceptance(codec, rejected, {}, max_delta=4)
+
+    def frame(tick, value=10.0):
+        return codec.encode((value, 1.0, 1.0), tick, e2e.tick_epoch(tick))
+
+    acceptance.expect_copy(31)                                  # asked before the original came
+    assert acceptance.accept_tick(frame(31), 31) is not None    # the original, late
+    assert acceptance.accept_tick(frame(31), 31) is None        # the copy asked for
+    assert acceptance.copies == 1 and rejected.total == 0
+    assert acceptance.accept_tick(frame(31), 31) is None        # one copy per ask: a duplicate
+    assert rejected.by_frame() == {"FootForce:repeated": 1}
+    acceptance.expect_copy(31)
+    assert acceptance.accept_tick(frame(31, 20.0), 31) is None  # the key, not the bytes taken: a forgery
+    assert rejected.by_frame() == {"FootForce:repeated": 2} and acceptance.copies == 1
+    acceptance.expect_copy(32)                                  # asked for the next tick before 31's copy came
+    assert acceptance.accept_tick(frame(31), 32) is None        # tick 31's copy: still due
+    assert acceptance.accept_tick(frame(32), 32) is not None
+    assert acceptance.accept_tick(frame(31), 32) is None        # past tick 31: an old frame
+    assert acceptance.copies == 2 and rejected.by_frame() == {"FootForce:repeated": 2, "FootForce:sequence": 1}
+    acceptance.expect_copy(44)                                  # across an epoch's edge, as the repeated rule
+    assert acceptance.accept_tick(frame(44), 44) is not None and acceptance.accept_tick(frame(44), 45) is None
+    assert acceptance.copies == 3 and rejected.total == 3
+
+
 def test_rejections_are_counted_by_frame_and_reason():
     counts = RejectionCounts()
     for frame, reason in (("FootForce", Rejection.CRC), ("FootForce", Rejection.CRC),
