@@ -63,8 +63,11 @@ LEGAL = {("INACTIVE", "ACTIVE"), ("ACTIVE", "FAULT"), ("INACTIVE", "FAULT"), ("F
          ("ACTIVE", "INACTIVE")}
 SOAK_FAULTS = tuple(f for f in FaultClass if f != FaultClass.FROZEN)
 NODE_COMMAND_ID = default_protocol()["NodeCommand"].frame_id
-TAKEN, IGNORED = 0, 255          # an audit's verdicts besides the Rejection codes
-VERDICT_NAMES = {TAKEN: "taken", IGNORED: "ignored"}
+TAKEN, COPY, IGNORED = 0, 254, 255  # an audit's verdicts besides the Rejection codes
+# COPY: bit for bit a frame already taken, received after the receiver asked for it again (neither
+# taken nor a rejection: Acceptance.expect_copy); a duplicate the injector made then is one of them,
+# since nothing tells it from the copy asked for.
+VERDICT_NAMES = {TAKEN: "taken", COPY: "copy_asked_for", IGNORED: "ignored"}
 # The frames a receiver acts on (control): a forged one taken would change what is computed. The
 # others are heartbeats a receiver only logs or answers (ControllerStatus, NodeChallenge, TickRequest):
 # E2E's window lets a babbled one that passes the CRC through, and nothing is computed from it.
@@ -112,11 +115,9 @@ class AuditedNode(ControllerNode):
         self._kind_index = {self.protocol[n].frame_id: i for i, n in enumerate(STATE_FRAMES)}
 
     def ingest(self, frame_id, data, tick, rx_wall_s=None, deadline_wall_s=None, bus=0):
-        before, challenge = self.report.rejected.total, self.challenge
+        before, challenge, copies = self.report.rejected.total, self.challenge, self.links[bus].copies()
         name = super().ingest(frame_id, data, tick, rx_wall_s, deadline_wall_s, bus)
-        verdict = _verdict(self.report.rejected, before)
-        if verdict == TAKEN and name is None and frame_id in self._kind_index:
-            verdict = IGNORED  # a copy of a state frame already taken, asked for (Acceptance.expect_copy)
+        verdict = COPY if self.links[bus].copies() != copies else _verdict(self.report.rejected, before)
         self.audit.add(frame_id, data, verdict, tick)
         if name is not None and self.lockstep and tick < len(self.took):
             self.took[tick, self._kind_index[frame_id]] = np.frombuffer(bytes(data).ljust(8, b"\0")[:8], np.uint8)
@@ -160,11 +161,11 @@ class AuditedPlant(PlantEmulator):
             self.published_at[k, i] = np.frombuffer(data, np.uint8)
 
     def lockstep_frame(self, frame, bus):
-        before, k = self.report.rejected.total, self.report.ticks
+        before, k, copies = self.report.rejected.total, self.report.ticks, self._holds[bus].acceptance.copies
         taken = super().lockstep_frame(frame, bus)
         if taken:
             self.took[k] = np.frombuffer(bytes(frame.data).ljust(8, b"\0")[:8], np.uint8)
-        self._record(frame, before, taken)
+        self._record(frame, before, taken, self._holds[bus].acceptance.copies != copies)
         return taken
 
     def take_command(self, frame, bus=0):
@@ -173,12 +174,12 @@ class AuditedPlant(PlantEmulator):
         self._record(frame, before, self.report.commands != commands)
         return is_command
 
-    def _record(self, frame, before: int, taken: bool) -> None:
-        """TAKEN: a command taken; else the reason counted; a frame neither taken nor refused (a valid
-        ControllerStatus or TickRequest, a frame the plant does not listen to) is TAKEN only if it is not
-        a command."""
+    def _record(self, frame, before: int, taken: bool, copy: bool = False) -> None:
+        """TAKEN: a command taken; COPY: the command again, asked for; else the reason counted; a frame
+        neither taken nor refused (a valid ControllerStatus or TickRequest, a frame the plant does not
+        listen to) is TAKEN only if it is not a command."""
         rejected = self.report.rejected.total != before
-        verdict = int(self.report.rejected.last) if rejected else (
+        verdict = COPY if copy else int(self.report.rejected.last) if rejected else (
             TAKEN if taken or frame.frame_id != self._command.frame_id else IGNORED)
         self.audit.add(frame.frame_id, frame.data, verdict, self.report.ticks)
 

@@ -18,9 +18,12 @@ def test_short_lockstep_soak_keeps_every_invariant():
     node = figures["detected_by_receivers"]["plant->node"]
     # What the receivers counted, class by class: every frame a fault made refused under its reason.
     assert set(node["flip1"]) == set(node["flip2"]) == {"crc"} and set(node["wrong_length"]) == {"length"}
-    assert set(node["duplicate"]) == {"repeated"} and "taken" not in node["babble"]
-    assert "taken" not in node["replay"] and "taken" not in node["stuck_counter"]
-    assert set(figures["detected_by_receivers"]["node->plant"]["duplicate"]) == {"repeated"}
+    # (a duplicate that comes after the node asked for the tick again is one of the copies asked for:
+    # the same bits; then the plant's copy is the one refused as repeated)
+    assert "repeated" in node["duplicate"] and set(node["duplicate"]) <= {"repeated", "copy_asked_for"}
+    assert "taken" not in node["babble"] and "taken" not in node["replay"] and "taken" not in node["stuck_counter"]
+    plant = figures["detected_by_receivers"]["node->plant"]
+    assert "repeated" in plant["duplicate"] and set(plant["duplicate"]) <= {"repeated", "copy_asked_for"}
     assert figures["asked"] > 0 and figures["forged_taken"] == 0
     assert figures["latched"] == {"STALE_INPUT": figures["resets"]} and figures["resets"] >= 2
     assert figures["ticks_to_zero_torque_after_a_dropout_past_the_budget"]["max"] == 3  # the stale budget
