@@ -18,6 +18,7 @@ Transports are context managers; recording uses python-can's writers (candump .l
 """
 from __future__ import annotations
 
+import collections
 import errno
 import logging
 import select
@@ -32,7 +33,8 @@ from lander_rt.errors import CommandError
 from lander_rt.recording import read_recording
 
 REJECTED_ID = -1  # the frame_id of a frame that is not a classic 11-bit data frame
-EXTENDED, REMOTE, ERROR = 1, 2, 4  # what else a received frame may be
+EXTENDED, REMOTE, ERROR, FD, MALFORMED = 1, 2, 4, 8, 16  # what else a received frame may be (MALFORMED: what
+# the transport could not decode, or an ID beyond 29 bits)
 
 
 class Frame(NamedTuple):
@@ -72,7 +74,8 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
             raise
     except can.CanInterfaceNotImplementedError as err:
         raise BusUnavailable(f"--interface {interface}: {err}") from None
-    except ValueError as err:  # python-can's own checks of an option (a port that is not a number, ...)
+    except (ValueError, TypeError, OverflowError, struct.error) as err:
+        # python-can's own checks of an option (a port that is not a number, a hop limit below 0, ...)
         raise BusUnavailable(f"--interface {interface} --channel {channel}: {err}") from None
     except (OSError, can.CanError) as err:
         if interface == "socketcan" and getattr(err, "errno", None) == errno.EAFNOSUPPORT:
@@ -103,6 +106,10 @@ def _check_options(interface: str, options: dict) -> None:
     except ImportError:
         return  # its own error, when it is opened
     taken = {p for c in (cls, can.BusABC) for p in inspect.signature(c.__init__).parameters} - {"self", "kwargs", "args"}
+    for fixed in ("channel", "interface", "receive_own_messages"):
+        if fixed in options:
+            raise BusUnavailable(f"--bus-option {fixed}: set by lander_rt itself (--channel, --interface; a "
+                                 f"receiver never hears its own frames), not an option")
     unknown = sorted(set(options) - taken - {"bitrate"})
     if unknown:
         raise BusUnavailable(f"--bus-option {unknown[0]}: python-can's {interface} interface takes no such option; "
@@ -135,6 +142,8 @@ class FrameIO:
         if got is None:
             return None
         can_id, data, timestamp, flags = got
+        if flags & MALFORMED:
+            can_id = 0  # recorded as an error frame (its ID, if any, says nothing)
         if self._logger is not None and self.records_received:
             self._record(can_id, data, timestamp, flags)
         # tuple.__new__ skips NamedTuple's Python-level __new__: this runs for every frame at 1 kHz.
@@ -143,7 +152,8 @@ class FrameIO:
     def _record(self, can_id: int, data: bytes, timestamp: float, flags: int) -> None:
         self._logger.on_message_received(can.Message(
             timestamp=timestamp, arbitration_id=can_id, data=data, is_extended_id=bool(flags & EXTENDED),
-            is_remote_frame=bool(flags & REMOTE), is_error_frame=bool(flags & ERROR), channel=self.record_channel))
+            is_remote_frame=bool(flags & REMOTE), is_error_frame=bool(flags & (ERROR | MALFORMED)),
+            is_fd=bool(flags & FD), channel=self.record_channel))
 
     def share_recording(self, logger, channel: str) -> None:
         """Record into another's logger (MultiFrameIO's: one file for every bus), each frame with this
@@ -180,21 +190,58 @@ class FrameIO:
         self.close()
 
 
+ECHO_WINDOW = 256  # udp_multicast: frames sent whose echo is still expected, at most
+
+
 class BusFrameIO(FrameIO):
-    """Frames over any python-can bus."""
+    """Frames over any python-can bus.
+
+    On udp_multicast a socket hears its own datagrams (multicast loopback: the peers on this host
+    must hear them), which a CAN bus never gives its sender: each frame sent is remembered until its
+    echo comes back, and the echo is dropped (not given, not recorded)."""
 
     def __init__(self, bus: can.BusABC, record: str | None = None):
         super().__init__(record)
         self.bus = bus
+        self._echoes: dict[tuple[int, bytes], int] | None = {} if type(bus).__name__ == "UdpMulticastBus" else None
+        self._echo_order: collections.deque = collections.deque()
 
     def _send_internal(self, frame_id: int, data: bytes) -> None:
         self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        if self._echoes is not None:
+            key = (frame_id, bytes(data))
+            self._echoes[key] = self._echoes.get(key, 0) + 1
+            self._echo_order.append(key)
+            if len(self._echo_order) > ECHO_WINDOW:  # an echo that never came (the socket's queue overflowed)
+                self._forget(self._echo_order.popleft())
+
+    def _forget(self, key) -> None:
+        n = self._echoes.get(key, 0)
+        if n <= 1:
+            self._echoes.pop(key, None)
+        else:
+            self._echoes[key] = n - 1
 
     def _recv_internal(self, timeout):
-        msg = self.bus.recv(timeout)
-        if msg is None:
-            return None
-        return msg.arbitration_id, bytes(msg.data), msg.timestamp, _flags(msg)
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            try:
+                msg = self.bus.recv(timeout)
+            except (can.CanOperationError, ValueError, TypeError, KeyError, OverflowError):
+                # What the transport could not make into a message (a malformed UDP datagram on a
+                # udp_multicast group, say): a frame that is not a classic data frame, counted and refused.
+                return 0, b"", time.time(), MALFORMED
+            if msg is None:
+                return None
+            if self._echoes and not msg.is_extended_id and not msg.is_fd:
+                key = (msg.arbitration_id, bytes(msg.data))
+                if key in self._echoes:  # its own frame, back
+                    self._forget(key)
+                    self._echo_order.remove(key)
+                    if deadline is not None:
+                        timeout = max(0.0, deadline - time.monotonic())
+                    continue
+            return msg.arbitration_id, bytes(msg.data), msg.timestamp, _flags(msg)
 
 
 _CAN_FRAME = struct.Struct("=IB3x8s")  # struct can_frame: id, dlc, pad, data
@@ -380,8 +427,13 @@ def open_buses(interface: str, channels: list[str], bitrate: int | None = None, 
 
 
 def _flags(msg: can.Message) -> int:
-    return ((EXTENDED if msg.is_extended_id else 0) | (REMOTE if msg.is_remote_frame else 0)
-            | (ERROR if msg.is_error_frame else 0))
+    """What makes a message other than a classic 11-bit data frame (a CAN FD frame included: the DBC's
+    frames are classic CAN; python-can's udp_multicast carries FD frames by default)."""
+    flags = ((EXTENDED if msg.is_extended_id else 0) | (REMOTE if msg.is_remote_frame else 0)
+             | (ERROR if msg.is_error_frame else 0) | (FD if msg.is_fd else 0))
+    if not flags and not 0 <= msg.arbitration_id <= 0x7FF:
+        flags = MALFORMED
+    return flags
 
 
 def frame_io(bus: can.BusABC, record: str | None = None, fast: bool = True) -> FrameIO:

@@ -32,13 +32,14 @@ from importlib.metadata import entry_points
 
 from lander_rt import config
 from lander_rt.errors import CommandError
-from lander_rt.outputs import check_output_file, write_atomically
+from lander_rt.outputs import check_output_file, same_path, write_atomically
 from lander_rt.shipped import shipped_config
 from lander_rt.termination import Terminated, Termination
 
 EXIT_CONFIG = 2      # a user error: one line naming what is wrong
 EXIT_FAULT = 3       # the node ended in FAULT (without --allow-fault); a simulation diverged
 EXIT_PEER_LOST = 4   # the peer fell silent for --peer-limit
+EXIT_OUT_OF_STEP = 5  # lockstep broke: the plant took a command this node did not send
 EXIT_INTERRUPTED = 130  # Ctrl-C (SIGINT)
 EXIT_TERMINATED = 143   # SIGTERM
 EXIT_BROKEN_PIPE = 141  # the output's reader closed it (128 + SIGPIPE, as a shell reports it)
@@ -113,9 +114,10 @@ def check_outputs(args: argparse.Namespace) -> None:
     inputs = input_paths(args)
     if getattr(args, "record", None):
         check_record_path(args.record, inputs)
-        inputs["--record"] = pathlib.Path(args.record)
     if getattr(args, "stats", None):
         check_output_file(args.stats, "--stats", inputs)
+        if getattr(args, "record", None) and same_path(pathlib.Path(args.stats), pathlib.Path(args.record)):
+            raise CommandError(f"--stats {args.stats}: is also the --record file; give each output its own name")
 
 
 def add_settings_arguments(parser: argparse.ArgumentParser, settings_class) -> None:
@@ -400,9 +402,17 @@ def cmd_node(args: argparse.Namespace) -> int:
             f"{node.supervisor.leg_fault(bus).name}, rejected {leg['rejected_by_reason'] or 'none'}")
     if node.peer_diverged:
         say("node: the plant reported that its state diverged (PlantStatus Diverged): the run is not a landing")
+    foreign = {k: n for k, n in report.rejected.by_frame().items() if k.endswith(":foreign")}
+    if foreign:
+        say(f"node: frames with this node's own IDs came from another sender ({foreign}): a second controller "
+            f"on the bus, or frames replayed onto it")
     if report.ended_by == "peer_limit":
         say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)")
         return EXIT_PEER_LOST
+    if report.ended_by == "out_of_step":
+        say("node: the plant's PlantStatus says it is a tick ahead: it took a command this node did not send (a "
+            "second controller on the bus, or a forged frame); the run is not this node's, ended")
+        return EXIT_OUT_OF_STEP
     if (code := signal_exit(stopping)) is not None:  # stopped by the operator: statistics written, then say so
         say(f"node: stopped by {signal.Signals(stopping[0]).name}")
         return code

@@ -299,6 +299,7 @@ class ControllerNode:
                               self.report.lost if legs == 1 else {}) for bus in range(legs)]
         self._force_kinds = tuple(link.kinds["FootForce"] for link in self.links)  # a schedule's sensed force, per tick
         self._state_ids = {protocol[name].frame_id: name for name in STATE_FRAMES}
+        self._own_ids = {m.frame_id: name for name, m in protocol.messages.items() if m.senders == ("Controller",)}
         self._command_codec = protocol["TorqueCommand"]
         self._status_codec = protocol["ControllerStatus"]
         self._node_command_id = protocol["NodeCommand"].frame_id
@@ -381,6 +382,8 @@ class ControllerNode:
                     link.rejected.count(self._imu_ids[frame_id], Rejection.UNKNOWN_ID)
                 elif (values := imu.accept(data)) is not None:
                     link.imu_values[self._imu_ids[frame_id]] = values
+            elif frame_id in self._own_ids:  # a bus never gives a sender its own frames: another node's
+                link.rejected.count(self._own_ids[frame_id], Rejection.FOREIGN)
             elif frame_id not in self.protocol.by_id or frame_id < 0:
                 link.rejected.count(UNKNOWN_FRAME, Rejection.UNKNOWN_ID)
             return None

@@ -48,7 +48,8 @@ def refuse_links_and_devices(path: pathlib.Path, option: str, what: str = "file"
                            f"(a device or a FIFO would be replaced, or written through: refused)")
 
 
-def _is_same(a: pathlib.Path, b: pathlib.Path) -> bool:
+def same_path(a: pathlib.Path, b: pathlib.Path) -> bool:
+    """Whether two paths name one file: the same inode where both exist, else the same resolved path."""
     try:
         return os.path.samefile(a, b)
     except OSError:
@@ -67,7 +68,7 @@ def check_output_file(path: pathlib.Path, option: str, inputs: dict[str, pathlib
     if path.is_dir():
         raise CommandError(f"{option} {path}: is a folder; give a file name")
     for other, given in (inputs or {}).items():
-        if given is not None and pathlib.Path(given).exists() and _is_same(path, pathlib.Path(given)):
+        if given is not None and pathlib.Path(given).exists() and same_path(path, pathlib.Path(given)):
             raise CommandError(f"{option} {path}: is also the input {other}; a run never writes over what it reads")
     parent = path.parent if str(path.parent) else pathlib.Path(".")
     if parent.exists() and not parent.is_dir():

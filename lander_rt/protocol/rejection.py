@@ -26,6 +26,7 @@ class Rejection(enum.IntEnum):
     NOT_VALID = 9    # a sensor frame whose Valid bit says the sensor has no reading (its counter kept, not its values)
     NOT_FRESH = 10   # a NodeCommand without the node's current challenge (replayed, or from another run), or a
                      # PlantStatus whose Tick does not advance
+    FOREIGN = 11     # a frame with an ID only the receiver itself sends: another sender of it (a second node)
 
     @property
     def key(self) -> str:

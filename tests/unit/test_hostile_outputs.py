@@ -105,9 +105,20 @@ def test_a_closed_standard_output_is_said_not_lost(argv):
     (["node", "--interface", "udp_multicast", "--channel", "239.74.163.2", "--bus-option", "nosuch=1", "--ticks",
       "1", "--no-rt"], "takes no such option"),
     (["bus-load", "--bitrate", "100000"], "refused: bus 0 load"),
+    # the second hostile trial: a value python-can's socket code refuses, an option lander_rt sets itself
+    (["node", "--interface", "udp_multicast", "--channel", "239.74.163.2", "--bus-option", "hop_limit=-7",
+      "--ticks", "1", "--no-rt"], "--interface udp_multicast --channel 239.74.163.2: "),
+    (["node", "--interface", "udp_multicast", "--channel", "239.74.163.2", "--bus-option",
+      "receive_own_messages=True", "--ticks", "1", "--no-rt"], "set by lander_rt itself"),
 ])
 def test_a_bit_rate_or_a_bus_option_that_cannot_work_is_one_line(capsys, argv, said):
     assert said in one_line(capsys, argv)  # exit 2: 4 is a silent peer's, not a refusal
+
+
+def test_stats_and_recording_into_one_file_is_refused_before_anything_is_written(tmp_path, capsys):
+    both = tmp_path / "both.csv"
+    said = one_line(capsys, ["node", "--ticks", "5", "--record", str(both), "--stats", str(both), "--no-rt"])
+    assert "is also the --record file" in said and not both.exists()
 
 
 def test_replaying_a_folder_says_it_is_a_folder(tmp_path, capsys):

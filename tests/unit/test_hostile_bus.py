@@ -1,0 +1,78 @@
+"""What a hostile bus can put on a transport that is not a CAN frame (the second hostile trial of
+issue 21): a malformed datagram on a udp_multicast group, a CAN FD frame, a sender's own frames
+coming back to it (multicast loopback), a second sender of the node's own IDs."""
+from __future__ import annotations
+
+import socket
+
+import can
+import pytest
+
+from lander_rt import bus as canbus
+from lander_rt.core import Controller
+from lander_rt.node import ControllerNode
+from lander_rt.protocol.codec import default_protocol
+from lander_rt.recording import read_recording
+from firmware_sim.scenario import load_scenario
+from pathlib import Path
+
+GROUP = "239.74.163.77"
+SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "short_drop_case_a.yaml"
+
+
+@pytest.fixture
+def pair(tmp_path):
+    """Two udp_multicast transports on one group (a node's and a peer's), the node's recorded."""
+    port = canbus.free_udp_base_port(1)
+    node = canbus.open_frame_io("udp_multicast", GROUP, port=port, record=str(tmp_path / "node.log"))
+    peer = canbus.open_frame_io("udp_multicast", GROUP, port=port)
+    yield node, peer, port
+    node.close()
+    peer.close()
+
+
+def _next(io, timeout=2.0):
+    frame = io.recv(timeout)
+    assert frame is not None
+    return frame
+
+
+@pytest.mark.parametrize("datagram", [b"\xff\x00garbage", b"", b"\x81\xa1a\x01"], ids=["junk", "empty", "a_map"])
+def test_a_malformed_datagram_is_a_refused_frame_and_the_next_one_still_comes(pair, datagram):
+    node, peer, port = pair
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
+        s.sendto(datagram, (GROUP, port))
+    peer.send(0x210, bytes(8))
+    assert _next(node).frame_id == canbus.REJECTED_ID  # counted by its receiver, never acted on
+    assert _next(node)[:2] == (0x210, bytes(8))
+
+
+def test_a_can_fd_frame_is_refused_as_not_a_classic_frame(pair):
+    node, peer, _ = pair
+    peer.owned_bus.send(can.Message(arbitration_id=0x711, data=bytes(8), is_extended_id=False, is_fd=True,
+                                    bitrate_switch=True))
+    assert _next(node).frame_id == canbus.REJECTED_ID
+
+
+def test_a_senders_own_frames_do_not_come_back_to_it_nor_into_its_recording(pair, tmp_path):
+    node, peer, _ = pair
+    for k in range(3):
+        node.send(0x100, bytes([k]) * 8)
+    assert [_next(peer)[:2] for _ in range(3)] == [(0x100, bytes([k]) * 8) for k in range(3)]
+    peer.send(0x100, bytes([7]) * 8)   # the same ID from another sender does come
+    assert _next(node)[:2] == (0x100, bytes([7]) * 8)
+    assert node.recv(0.2) is None
+    node.close()
+    sent = [(m.arbitration_id, bytes(m.data)) for m in read_recording(str(tmp_path / "node.log")).messages]
+    assert sent == [(0x100, bytes([k]) * 8) for k in range(3)] + [(0x100, bytes([7]) * 8)]  # each once
+
+
+def test_the_nodes_own_ids_from_another_sender_are_counted_foreign():
+    sc = load_scenario(SCENARIO)
+    p = default_protocol()
+    node = ControllerNode(Controller(sc.lander, sc.gains), p)
+    for name in ("TorqueCommand", "ControllerStatus", "NodeChallenge", "TickRequest"):
+        node.ingest(p[name].frame_id, bytes(8), 0)
+    assert node.report.rejected.by_frame() == {"ControllerStatus:foreign": 1, "NodeChallenge:foreign": 1,
+                                               "TickRequest:foreign": 1, "TorqueCommand:foreign": 1}
