@@ -76,11 +76,17 @@ class Outcome:
     detail: str
 
 
+SETTLE_S = 0.25  # after a new challenge, how long a higher Refused is still awaited (NodeChallenge: 100 ms)
+
+
 def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: int = 1,
                  commander: NodeCommander | None = None) -> Outcome:
     """One request over ``io`` (a FrameIO or MultiFrameIO): wait for the node's challenge, send the
-    command on bus 0, then wait for the node's answer: a new challenge (accepted) or a higher
-    Refused (refused). Each wait ends after ``timeout_s``."""
+    command on bus 0, then wait for the node's answer: a higher Refused (refused), or a new challenge
+    and no higher Refused for SETTLE_S after it (accepted: a new challenge alone may be another
+    ground station's command, accepted first, which made this one stale). Each wait ends after
+    ``timeout_s``. (Without a MAC a recording of a node's NodeChallenge frames replayed onto a bus
+    passes for a node: docs/supervisor.md, "What the tick key cannot reject".)"""
     commander = commander or NodeCommander(protocol)
     deadline = time.monotonic() + timeout_s
     while commander.challenge is None:
@@ -90,13 +96,19 @@ def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: 
     before, refused = commander.challenge, commander.refused
     io.send_on(0, commander.command_id, commander.command(REQUESTS[request]))
     deadline = time.monotonic() + timeout_s
+    changed_at = None
     while True:
-        if not _hear(io, commander, deadline):
-            return Outcome(request, False, f"the node did not answer within {timeout_s:g} s")
-        if commander.challenge != before:
-            return Outcome(request, True, "accepted: the node drew a new challenge")
+        heard = _hear(io, commander, deadline if changed_at is None else min(deadline, changed_at + SETTLE_S))
         if refused is not None and commander.refused is not None and commander.refused > refused:
-            return Outcome(request, False, "refused by the node (not fresh)")
+            return Outcome(request, False, "refused by the node (not fresh: another command took its challenge "
+                                           "first, or this one was not the node's)" if changed_at is not None
+                           else "refused by the node (not fresh)")
+        if changed_at is not None and not heard:
+            return Outcome(request, True, "accepted: the node drew a new challenge and refused nothing")
+        if not heard:
+            return Outcome(request, False, f"the node did not answer within {timeout_s:g} s")
+        if changed_at is None and commander.challenge != before:
+            changed_at = time.monotonic()
 
 
 def _hear(io, commander: NodeCommander, deadline: float) -> bool:

@@ -76,3 +76,44 @@ def test_the_nodes_own_ids_from_another_sender_are_counted_foreign():
         node.ingest(p[name].frame_id, bytes(8), 0)
     assert node.report.rejected.by_frame() == {"ControllerStatus:foreign": 1, "NodeChallenge:foreign": 1,
                                                "TickRequest:foreign": 1, "TorqueCommand:foreign": 1}
+
+
+class _Node:
+    """A node's NodeChallenge frames as a ground station hears them: (challenge, refused) before the
+    command, then those the script gives after it; silence after that."""
+
+    def __init__(self, before, after):
+        from lander_rt.bus import Frame
+
+        self.p = default_protocol()
+        codec = self.p["NodeChallenge"]
+        frames = [codec.encode(values, k % 15) for k, values in enumerate([before, *after])]
+        self._frame = lambda data: Frame(codec.frame_id, data, 0.0)
+        self._pending = [frames[0]]
+        self._after = frames[1:]
+        self.sent = []
+
+    def send_on(self, bus, frame_id, data):
+        self.sent.append((frame_id, data))
+        self._pending.extend(self._after)
+
+    def recv_any(self, timeout):
+        import time
+
+        if self._pending:
+            return 0, self._frame(self._pending.pop(0))
+        time.sleep(timeout or 0.0)
+        return None
+
+
+@pytest.mark.parametrize("after, accepted", [
+    ([(2, 0), (2, 0)], True),              # a new challenge and nothing refused
+    ([(1, 1)], False),                     # refused
+    ([(2, 0), (2, 1)], False),             # another station's command took the challenge first; this one refused
+])
+def test_a_ground_command_is_accepted_only_if_the_node_refused_nothing_after_it(after, accepted):
+    from lander_rt.protocol.commanding import send_request
+
+    node = _Node((1, 0), after)
+    outcome = send_request(node, node.p, "arm", timeout_s=1.0)
+    assert len(node.sent) == 1 and outcome.accepted is accepted, outcome
