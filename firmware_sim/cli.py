@@ -247,8 +247,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+STUDY_FILES = ("landings.csv", "landings.partial.csv", "sweep.lock", "summary.json")  # every table's study
+STUDY_MARKERS = ("landings.csv", "landings.partial.csv", "sweep.lock")                  # ... that it wrote
+STUDY_INPUTS = ("sweep", "study", "optimization", "comparison")  # the argument naming a study's file
+
+
+def check_study_output(args: argparse.Namespace, outdir: pathlib.Path, names, markers=STUDY_MARKERS) -> None:
+    """The study folder rule (run_folder.check_study_folder) with the run's inputs."""
+    from firmware_sim import run_folder
+
+    inputs = [getattr(args, name) for name in STUDY_INPUTS if isinstance(getattr(args, name, None), pathlib.Path)]
+    run_folder.check_study_folder(outdir, names, markers, inputs)
+
+
 def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, figures, figure_names: list[str],
-              texts=lambda summary: {}, command: str = "sweep", resume: str | None = None):
+              texts=lambda summary: {}, command: str = "sweep", resume: str | None = None,
+              text_names: tuple[str, ...] = ()):
     """A table's command: ``fly(done, finish)`` (run_sweep, run_envelope, run_study), whose ``finish(rows)``
     writes, under the folder's lock, summary.json (``summarize(rows, wall_s)``), the ``texts(summary)``
     files and the figures (``figures(rows, summary)``; with --no-figures a previous run's, which would
@@ -257,6 +271,7 @@ def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, fi
     from firmware_sim import sweep as sw
     from lander_rt.outputs import write_atomically
 
+    check_study_output(args, outdir, (*STUDY_FILES, *figure_names, *text_names))
     t0 = time.perf_counter()
     done = sw.SweepProgress()
     written: dict = {}

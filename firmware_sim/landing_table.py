@@ -71,6 +71,13 @@ def _row(record: dict, where: str) -> dict:
 
 
 def _parse(text: str, path: pathlib.Path, columns: Iterable[str] | None = None) -> list[dict]:
+    try:
+        return _parse_rows(text.removeprefix("\ufeff"), path, columns)  # (a table saved by a spreadsheet: a BOM)
+    except csv.Error as err:  # a value past the csv module's field limit (131072 characters), a NUL
+        raise TableError(f"{path}: not a table a run wrote ({err}); move it away to start afresh") from None
+
+
+def _parse_rows(text: str, path: pathlib.Path, columns: Iterable[str] | None) -> list[dict]:
     reader = csv.DictReader(io.StringIO(text), restkey="_extra")
     header = reader.fieldnames or []
     if columns is not None and tuple(header) != tuple(columns):
@@ -109,7 +116,7 @@ def read_table(path: pathlib.Path) -> list[dict]:
         raise TableError(f"{path}: {size / 2**30:.1f} GiB; a table of at most {MAX_TABLE_BYTES >> 30} GiB is read "
                          f"(about a million landings)")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8").removeprefix("\ufeff")  # a spreadsheet's BOM
     except FileNotFoundError:
         raise TableError(f"{path}: no such file") from None
     except IsADirectoryError:
@@ -120,7 +127,7 @@ def read_table(path: pathlib.Path) -> list[dict]:
         raise TableError(f"{path}: cannot read: {err.strerror}") from None
     if not text.strip():
         raise TableError(f"{path}: empty, not a table")
-    header = text.split("\n", 1)[0].split(",")
+    header = text.split("\n", 1)[0].rstrip("\r").split(",")
     if "index" not in header or "verdict" not in header:
         raise TableError(f"{path}: not a sweep's table (its first line names no 'index' and 'verdict' columns)")
     return _parse(text, path)
@@ -189,7 +196,12 @@ class LandingRecord:
             raise TableError(f"{self.folder}: is a file, not a sweep's folder")
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            self._lock = open(self.folder / self.LOCK, "a+")
+            for name in (self.LOCK, self.NAME):  # never written through (a link planted in the folder)
+                refuse_links_and_devices(self.folder / name, "output")
+            self._lock = os.fdopen(os.open(self.folder / self.LOCK, os.O_RDWR | os.O_CREAT | os.O_APPEND
+                                           | os.O_NOFOLLOW, 0o666), "a+")
+        except CommandError as err:
+            raise TableError(str(err).removeprefix("output ")) from None
         except OSError as err:
             raise TableError(f"{self.folder}: cannot write there: {err.strerror}") from None
         try:

@@ -85,6 +85,47 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
     return RunFolder(path, names)
 
 
+def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterable[str],
+                       inputs: Iterable[pathlib.Path] = ()) -> None:
+    """A study's folder (a sweep's, a robustness study's, an optimisation's: written in place, so that an
+    interrupted study resumes), checked before anything is written (OutputFolderError): it does not
+    exist, or is empty, or is one such a study wrote: it holds one of ``markers`` (its journal, its
+    lock, its table) and nothing but ``names``, none of them a symbolic link, a device or a FIFO (a
+    file in it is never written through); and no input of the run lies in it."""
+    path = pathlib.Path(path)
+    names, markers = frozenset(names), frozenset(markers)
+    try:
+        refuse_links_and_devices(path, "output", what="folder")
+    except CommandError as err:
+        raise OutputFolderError(str(err).removeprefix("output ")) from None
+    if path.exists() and not path.is_dir():
+        raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
+    if not path.is_dir():
+        return
+    resolved = path.resolve()
+    for given in inputs:
+        if given is not None and pathlib.Path(given).resolve().parent == resolved:
+            raise OutputFolderError(f"{path}: holds this run's input {given}; a run never writes beside what it "
+                                    f"reads: choose another folder")
+    entries = sorted(path.iterdir())
+    if not entries:
+        return
+    foreign = [p.name for p in entries if p.name not in names]
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+        raise OutputFolderError(f"{path}: holds files this kind of run does not write ({shown}); choose a new or "
+                                f"empty folder")
+    if not any(p.name in markers for p in entries):
+        raise OutputFolderError(f"{path}: holds {', '.join(p.name for p in entries[:5])} but no "
+                                f"{' or '.join(sorted(markers))}: not a folder this kind of run wrote (its files "
+                                f"would be replaced); choose a new or empty folder")
+    for p in entries:
+        try:
+            refuse_links_and_devices(p, "output", what="folder" if p.is_dir() else "file")
+        except CommandError as err:
+            raise OutputFolderError(str(err).removeprefix("output ")) from None
+
+
 def _tag(path: pathlib.Path) -> str:
     return f"{TEMP_PREFIX}{zlib.crc32(os.fsencode(path.name)):08x}"
 

@@ -164,7 +164,9 @@ def fly_logged(run, log: np.ndarray, name: str, progress: bool = False, chunk_ti
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(run.n_ticks * PERIOD_S, 3), unit="sim s", desc=name, leave=False)
+        from lander_rt.outputs import ProgressStream
+        bar = tqdm(total=round(run.n_ticks * PERIOD_S, 3), unit="sim s", desc=name, leave=False,
+                   file=ProgressStream())
     while run.ticks < run.n_ticks:
         start = run.ticks
         termination.check()  # a SIGTERM Python swallowed in a callback stops the flying here

@@ -11,7 +11,8 @@ import pathlib
 import shlex
 import time
 
-from firmware_sim.cli import _figure_and_progress_modules, fly_resumably, fly_table, require_extra
+from firmware_sim.cli import (STUDY_FILES, STUDY_MARKERS, _figure_and_progress_modules, check_study_output,
+                              fly_resumably, fly_table, require_extra)
 from lander_rt.cli import CommandError, positive_int, say
 
 
@@ -119,7 +120,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         finish=finish), lambda rows, wall_s: rb.study_summary(study, rows, wall_s),
         lambda rows, summary: write_robustness_figures(summary, rows, outdir), ["robustness.png"],
         lambda summary: {"robustness.md": rb.summary_table(summary)}, "robustness",
-        resume_command(args, outdir, "robustness", args.study))
+        resume_command(args, outdir, "robustness", args.study), text_names=("robustness.md",))
     if isinstance(rows, int):
         return rows
     summary = written["summary"]
@@ -150,6 +151,9 @@ def register_optimize(sub) -> None:
     p.set_defaults(func=cmd_optimize)
 
 
+OPTIMIZE_FILES = ("gains.yaml", "gains.h", "optimize.json", "optimize.png", "evaluations")  # an optimisation's folder
+
+
 def cmd_optimize(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
     import dataclasses
@@ -172,6 +176,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     c = opt.config
     say(f"optimize {opt.path.name}: {', '.join(opt.names)} over {opt.study.path.name}'s uncertainty, "
         f"{c.samples} draws (seed {c.seed}) x at most {c.optimizer.evaluations} evaluations -> {outdir}")
+    check_study_output(args, outdir, OPTIMIZE_FILES, markers=("evaluations", "optimize.json"))
+    check_study_output(args, outdir / "evaluations", STUDY_FILES, STUDY_MARKERS)
     t0 = time.perf_counter()
     done = sw.SweepProgress()
     resume = resume_command(args, outdir, "optimize", args.optimization)
@@ -240,7 +246,7 @@ def cmd_compare_schedule(args: argparse.Namespace) -> int:
         finish=finish), lambda rows, wall_s: ss.comparison_summary(comp, rows, wall_s),
         lambda rows, summary: [write_figure(ss.comparison_figure(summary, rows), outdir / "compare.png")],
         ["compare.png"], lambda summary: {"compare.md": ss.comparison_table(summary)}, "compare-schedule",
-        resume_command(args, outdir, "compare-schedule", args.comparison))
+        resume_command(args, outdir, "compare-schedule", args.comparison), text_names=("compare.md",))
     if isinstance(rows, int):
         return rows
     print(ss.comparison_table(written["summary"]), end="")

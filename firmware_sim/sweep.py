@@ -369,7 +369,9 @@ def fly(outdir: pathlib.Path, path: str, points: list[tuple], keys: list[str], c
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=len(points), initial=report.reused, unit="landing", desc=pathlib.Path(path).stem)
+            from lander_rt.outputs import ProgressStream
+            bar = tqdm(total=len(points), initial=report.reused, unit="landing", desc=pathlib.Path(path).stem,
+                       file=ProgressStream())
         try:
             size = chunk_size or (4 if scheduler else 1)
             for rows in _execute(str(pathlib.Path(path).resolve()), list(_chunks([p for p, _ in todo], size)),

@@ -299,7 +299,8 @@ def write_animation(landing: Landing, path: pathlib.Path, progress: bool = False
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=len(frames), unit="frame", desc="tripod.gif", leave=False)
+            from lander_rt.outputs import ProgressStream
+            bar = tqdm(total=len(frames), unit="frame", desc="tripod.gif", leave=False, file=ProgressStream())
         anim.save(partial, writer=PillowWriter(fps=round(1 / FRAME_S)),
                   progress_callback=(lambda i, n: bar.update(1)) if bar is not None else None)
         if bar is not None:

@@ -13,6 +13,7 @@ import dataclasses
 import difflib
 import functools
 import math
+import os
 import pathlib
 import types
 import typing
@@ -379,7 +380,10 @@ def _describe(info: Any) -> str:
 
 def _value(v: Any, n: int = 60) -> str:
     """A value as a message shows it: its repr, cut short (a message stays one line whatever the value)."""
-    text = repr(v)
+    try:
+        text = repr(v)
+    except ValueError:  # an integer past Python's 4300-digit limit for its decimal form
+        return f"an integer of {v.bit_length()} bits"
     return text if len(text) <= n else text[: n - 3] + "..."
 
 
@@ -524,6 +528,9 @@ def load_referenced(path: pathlib.Path, key: str, name: str, load: Callable[[pat
         raise ConfigError(str(path), [f"key '{key}': empty; give the path of a file"])
     p = pathlib.Path(name)
     resolved = p if p.is_absolute() else path.parent / p
+    if os.path.lexists(resolved) and not resolved.exists():  # a link to nowhere, or a loop of links
+        raise ConfigError(str(path), [f"key '{key}': {name!r} is a symbolic link that leads to no file (a loop, or "
+                                      f"a missing target)"])
     if not resolved.exists():
         raise ConfigError(str(path), [
             f"key '{key}': {name!r} not found (looked for {resolved.resolve()}; relative paths are relative to "

@@ -107,3 +107,29 @@ def current_umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+class ProgressStream:
+    """Where a progress bar writes (standard error): a bar is a courtesy, so a closed or failing stream
+    (``2>&-``, ``2>/dev/full``) silences the bar and never the run."""
+
+    def __init__(self):
+        import sys
+
+        self._stream = sys.stderr
+        self.failed = self._stream is None
+
+    def write(self, text: str) -> int:
+        if not self.failed:
+            try:
+                return self._stream.write(text)
+            except (OSError, ValueError):
+                self.failed = True
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.failed:
+            try:
+                self._stream.flush()
+            except (OSError, ValueError):
+                self.failed = True

@@ -46,9 +46,12 @@ class _Loader(yaml.SafeLoader):
 
     def construct_yaml_int(self, node):
         text = self.construct_scalar(node)
-        if text.startswith("0o"):
-            return int(text[2:], 8)
-        return int(text, 16) if text.startswith("0x") else int(text, 10)
+        try:
+            if text.startswith("0o"):
+                return int(text[2:], 8)
+            return int(text, 16) if text.startswith("0x") else int(text, 10)
+        except ValueError:  # past Python's 4300-digit limit: beyond every range the schema allows
+            return float("-inf") if text.startswith("-") else float("inf")
 
     def construct_yaml_float(self, node):
         text = self.construct_scalar(node).lower()

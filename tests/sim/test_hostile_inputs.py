@@ -261,3 +261,98 @@ def _running(pid: str) -> bool:
         return pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
     except OSError:
         return False
+
+
+# ---------------------------------------------------------------- the second hostile trial (issue 21)
+def tiny_sweep(folder: pathlib.Path) -> pathlib.Path:
+    """Two landings (one gain set, two velocities), seconds to fly."""
+    path = folder / "tiny.yaml"
+    path.write_text(f"scenario: {SHORT}\ngains:\n  k_fy_npm: 8.0\ndescent_velocities: [-0.5, -0.4]\n")
+    return path
+
+
+def sweep_argv(sweep: pathlib.Path, out: pathlib.Path) -> list[str]:
+    return ["sweep", str(sweep), "-o", str(out), "--workers", "1", "--no-progress", "--no-figures"]
+
+
+def test_a_study_never_writes_into_a_folder_it_did_not_make_nor_beside_its_input(tmp_path, capsys):
+    sweep = tiny_sweep(tmp_path)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "summary.json").write_text("my notes\n")
+    (mine / "figure3.png").write_text("my picture\n")
+    assert "not a folder this kind of run wrote" in one_line(capsys, sweep_argv(sweep, mine))
+    assert sorted(p.read_text() for p in mine.iterdir()) == ["my notes\n", "my picture\n"]
+    sim = tmp_path / "sim"
+    assert cli.main(["simulate", str(SHORT), "--no-figures", "--no-progress", "-o", str(sim)]) == 0
+    capsys.readouterr()
+    assert "holds files this kind of run does not write" in one_line(capsys, sweep_argv(sweep, sim))
+    assert "holds this run's input" in one_line(capsys, sweep_argv(sweep, tmp_path))  # beside tiny.yaml
+    opt = tmp_path / "opt"
+    opt.mkdir()
+    (opt / "gains.yaml").write_text("mine\n")
+    assert "not a folder this kind of run wrote" in one_line(capsys, [
+        "optimize", str(CONFIGS / "robustness" / "optimize_case_a.yaml"), "-o", str(opt), "--no-progress"])
+    assert (opt / "gains.yaml").read_text() == "mine\n"
+    # its own folder: flown, then flown again (resumed, nothing flown twice)
+    out = tmp_path / "out"
+    assert cli.main(sweep_argv(sweep, out)) == 0 and cli.main(sweep_argv(sweep, out)) == 0
+
+
+@pytest.mark.parametrize("name", ["sweep.lock", "landings.partial.csv"])
+def test_a_link_planted_in_a_study_folder_is_refused_and_its_target_kept(tmp_path, capsys, name):
+    sweep = tiny_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(sweep_argv(sweep, out)) == 0
+    capsys.readouterr()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    (out / name).unlink(missing_ok=True)
+    (out / name).symlink_to(victim)
+    assert "symbolic link" in one_line(capsys, sweep_argv(sweep, out))
+    assert victim.read_text() == "precious\n"
+
+
+def test_yaml_and_tables_past_pythons_limits_are_one_line(tmp_path, capsys):
+    gains = (CONFIGS / "gains" / "case_a.yaml").read_text()
+    for i, big in enumerate(("1" + "0" * 4300, "0x1" + "0" * 3700)):
+        path = tmp_path / f"g{i}.yaml"
+        path.write_text(gains.replace("k_fx_npm: 8.0", f"k_fx_npm: {big}"))
+        assert "key 'k_fx_npm'" in one_line(capsys, ["check", "gains", str(path)])
+    table = tmp_path / "t.csv"
+    table.write_text("index,descent_velocity_mps,verdict\n" + "1" * 140000 + "\n")
+    assert "not a table a run wrote" in one_line(capsys, ["sweep-query", "--v-min=-0.6", "--v-max=-0.4", str(table)])
+    loop = tmp_path / "l1.yaml"
+    loop.symlink_to(tmp_path / "l2.yaml")
+    (tmp_path / "l2.yaml").symlink_to(loop)
+    path = scenario_with(tmp_path, SHORT, gains=str(loop))
+    assert "symbolic link that leads to no file" in one_line(capsys, ["check", "scenario", str(path)])
+
+
+def test_a_header_from_any_file_name_compiles_and_says_the_name(tmp_path):
+    import shutil
+
+    folder = tmp_path / 'q"x*'
+    folder.mkdir()
+    gains = folder / ' int evil = 1; ?\n.yaml'
+    shutil.copy(CONFIGS / "gains" / "case_a.yaml", gains)
+    header = tmp_path / "g.h"
+    assert cli.main(["export-gains", str(gains), "-o", str(header)]) == 0
+    (tmp_path / "t.c").write_text('#include "g.h"\nstatic const char *s = LRT_GAINS_SOURCE;\n'
+                                  'int main(void) { return s[0] != 32; }\n')
+    subprocess.run(["gcc", "-Wall", "-Werror", f"-I{ROOT / 'csrc'}", f"-I{tmp_path}", str(tmp_path / "t.c"),
+                    "-o", str(tmp_path / "t")], check=True)
+    assert subprocess.run([str(tmp_path / "t")]).returncode == 0
+    assert "int evil" not in header.read_text().split("*/")[1]  # the comment holds the whole name
+
+
+def test_a_closed_or_full_standard_error_silences_the_bar_not_the_run(tmp_path):
+    out = tmp_path / "sim"
+    lrt = str(pathlib.Path(sys.executable).parent / "lander-rt")
+    with open("/dev/full", "w") if os.path.exists("/dev/full") else open(os.devnull, "w") as full:
+        proc = subprocess.run([lrt, "simulate", str(SHORT), "--no-figures", "-o", str(out)], stderr=full,
+                              stdout=subprocess.DEVNULL)
+    assert proc.returncode == 0 and (out / "summary.json").exists()
+    proc = subprocess.run([lrt, "simulate", str(SHORT), "--no-figures", "-o", str(tmp_path / "s2")],
+                          stdout=subprocess.DEVNULL, preexec_fn=lambda: os.close(2))
+    assert proc.returncode == 0 and (tmp_path / "s2" / "summary.json").exists()

@@ -13,11 +13,8 @@ from lander_rt.core import Controller
 from lander_rt.node import ControllerNode
 from lander_rt.protocol.codec import default_protocol
 from lander_rt.recording import read_recording
-from firmware_sim.scenario import load_scenario
-from pathlib import Path
 
 GROUP = "239.74.163.77"
-SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "short_drop_case_a.yaml"
 
 
 @pytest.fixture
@@ -68,10 +65,9 @@ def test_a_senders_own_frames_do_not_come_back_to_it_nor_into_its_recording(pair
     assert sent == [(0x100, bytes([k]) * 8) for k in range(3)] + [(0x100, bytes([7]) * 8)]  # each once
 
 
-def test_the_nodes_own_ids_from_another_sender_are_counted_foreign():
-    sc = load_scenario(SCENARIO)
+def test_the_nodes_own_ids_from_another_sender_are_counted_foreign(lander, case_a):
     p = default_protocol()
-    node = ControllerNode(Controller(sc.lander, sc.gains), p)
+    node = ControllerNode(Controller(lander, case_a), p)
     for name in ("TorqueCommand", "ControllerStatus", "NodeChallenge", "TickRequest"):
         node.ingest(p[name].frame_id, bytes(8), 0)
     assert node.report.rejected.by_frame() == {"ControllerStatus:foreign": 1, "NodeChallenge:foreign": 1,
