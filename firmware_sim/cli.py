@@ -359,8 +359,10 @@ def cmd_sweep_query(args: argparse.Namespace) -> int:
     from firmware_sim.landing_table import read_gain_sweep_table
 
     rows = read_gain_sweep_table(args.table)
-    found = sw.robust_gains(rows, args.v_min, args.v_max, args.tau_hip_max, args.tau_knee_max)
     lo, hi = sorted((args.v_min, args.v_max))
+    swept = sw.check_query_table(rows, lo, hi, args.table)
+    found = sw.robust_gains(rows, args.v_min, args.v_max, args.tau_hip_max, args.tau_knee_max)
+    say(f"swept velocities in [{lo:g}, {hi:g}] m/s: {', '.join(f'{v:g}' for v in swept)}")
     say(f"gain sets admissible at every swept velocity in [{lo:g}, {hi:g}] m/s"
         + (f", hip <= {args.tau_hip_max:g} N m" if args.tau_hip_max else "")
         + (f", knee <= {args.tau_knee_max:g} N m" if args.tau_knee_max else "") + f": {len(found)}")

@@ -210,7 +210,7 @@ def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged
         "first_fault_time_s": metrics["first_fault_time"],
         "first_fault": Fault(metrics["first_fault"]).name,
         "status_union": metrics["status_union"],
-        "duration_s": s.duration_s,
+        "duration_s": round(round(s.duration_s / PERIOD_S) * PERIOD_S, 9),  # what was flown: whole ticks
         "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,
         "verdict": verdict(sc, metrics, final_row, diverged_at_s is not None),
     }

@@ -21,7 +21,7 @@ import tempfile
 from typing import Iterable
 
 from lander_rt.errors import CommandError
-from lander_rt.outputs import TEMP_PREFIX, refuse_links_and_devices
+from lander_rt.outputs import TEMP_PREFIX, current_umask, refuse_links_and_devices
 from lander_rt.config import GainsConfig
 
 GAIN_KEYS = tuple(GainsConfig.model_fields)  # every impedance parameter, in the schema's order
@@ -154,6 +154,7 @@ def write_table(path: pathlib.Path, rows: list[dict], columns: tuple[str, ...] =
     (or any failure) no temporary is left, and the error says what is kept and how to go on."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=TEMP_PREFIX, suffix=".csv")
     try:
+        os.fchmod(fd, 0o666 & ~current_umask())  # mkstemp's 0600 is for its name, not the table we deliver
         with os.fdopen(fd, "w", newline="") as f:
             writer = csv.writer(f, lineterminator="\n")
             writer.writerow(columns)

@@ -16,6 +16,7 @@ died (a SIGKILLed run's), never a live run's.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import zlib
 import pathlib
@@ -81,8 +82,34 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
         shutil.rmtree(_staging_beside(path))
     except OSError as err:
         raise OutputFolderError(f"{path}: cannot write in {path.parent}: {err.strerror}") from None
+    _lock(path)
     remove_stale_staging(path)
     return RunFolder(path, names)
+
+
+_LOCKS: dict[str, int] = {}  # folder -> the open lock a run holds on it until it exits
+
+
+def _lock(path: pathlib.Path) -> None:
+    """One run at a time into a folder: an exclusive lock on ``.lrt-HASH.lock`` beside it, held until
+    this process exits (a second run into it is refused, not raced: the last to finish would win)."""
+    key = str(path.resolve())
+    if key in _LOCKS:
+        return
+    lock = path.parent / f"{_tag(path)}.lock"
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666 & ~current_umask())
+    except OSError as err:
+        raise OutputFolderError(f"{path}: cannot lock it ({lock}: {err.strerror})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another run"
+        os.close(fd)
+        raise OutputFolderError(f"{path}: in use by {holder}; wait for it, or write into another folder") from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"a run (pid {os.getpid()})\n".encode(), 0)
+    _LOCKS[key] = fd
 
 
 def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterable[str],

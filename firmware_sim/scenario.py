@@ -164,6 +164,15 @@ def checked(sc: LoadedScenario, source: str) -> LoadedScenario:
             f"initial: the foot starts at y_f = {y_f:.4g} m, not above the ground (y = 0): at hip_rad {i.hip_rad:g}, "
             f"knee_rad {i.knee_rad:g} it hangs {reach:.4g} m below the body, so body_height_m must exceed "
             f"{reach:.4g} m (now {i.body_height_m:g})"])
+    i, lim = sc.scenario.initial, sc.lander.joint_limits
+    margin = sc.lander.supervisor.joint_limit_margin_rad
+    for joint, q in (("hip", i.hip_rad), ("knee", i.knee_rad)):
+        lo, hi = getattr(lim, f"{joint}_min_rad"), getattr(lim, f"{joint}_max_rad")
+        if not lo - margin <= q <= hi + margin:
+            raise config.ConfigError(source, [
+                f"initial.{joint}_rad: value {q:g} is beyond the lander's joint_limits [{joint}_min_rad, "
+                f"{joint}_max_rad] = [{lo:g}, {hi:g}] rad by more than supervisor.joint_limit_margin_rad "
+                f"({margin:.4g}): the node would latch FAULT JOINT_LIMIT before touchdown"])
     return sc
 
 

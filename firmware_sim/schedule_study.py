@@ -19,7 +19,7 @@ import pathlib
 from dataclasses import dataclass
 from typing import Annotated
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from firmware_sim import budget
 from firmware_sim import robustness as rb
@@ -51,6 +51,16 @@ class CompareConfig(Schema):
     release_gap_m: float = quantity("m", "released this far above contact", default=0.01, gt=0.0, le=100.0)
     fall_height_m: float = quantity("m", "H of the escape velocity sqrt(2 g H)", default=10.0, gt=0.0, le=1e7)
     settle_hold_s: float = quantity("s", "early verdict: settled this long ends a landing", default=2.0, gt=0.0, le=1e4)
+
+    @model_validator(mode="after")
+    def _distinct_errors(self) -> "CompareConfig":
+        seen: dict[float, int] = {}
+        for n, e in enumerate(self.error_fractions):
+            if e in seen:
+                raise ValueError(f"error_fractions[{n}] = {e:g} repeats error_fractions[{seen[e]}]: each error is "
+                                 f"flown once (a repeat would count its landings twice)")
+            seen[e] = n
+        return self
 
 
 @dataclass(frozen=True)

@@ -64,7 +64,20 @@ DESCENT_BOUNDS = {"ge": -20.0, "le": -1e-3}  # a descent velocity at touchdown, 
 class VelocityRange(Schema):
     start_mps: float = quantity("m/s", "first descent velocity (negative: down)", **DESCENT_BOUNDS)
     stop_mps: float = quantity("m/s", "last descent velocity, inclusive", **DESCENT_BOUNDS)
-    step_mps: float = quantity("m/s", "spacing", gt=0.0, le=20.0)
+    step_mps: float = quantity("m/s", "spacing (it divides stop - start: stop is flown)", gt=0.0, le=20.0)
+
+    @model_validator(mode="after")
+    def _stop_is_flown(self) -> "VelocityRange":
+        span = abs(self.stop_mps - self.start_mps)
+        steps = span / self.step_mps
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            last = self.start_mps + math.copysign(math.floor(steps + 1e-6) * self.step_mps,
+                                                  self.stop_mps - self.start_mps)
+            raise ValueError(f"step_mps = {self.step_mps:g} does not divide the {span:g} m/s from start_mps = "
+                             f"{self.start_mps:g} to stop_mps = {self.stop_mps:g}, so the last velocity flown would "
+                             f"be {last:.6g}, not stop_mps (inclusive); give a step that divides it or stop_mps = "
+                             f"{last:.6g}")
+        return self
 
 
 def _form(mapping_form: str, other_form: str):
@@ -568,6 +581,34 @@ def velocity_set_text(velocities: list[float], all_velocities: list[float]) -> s
         runs.append(current)
     parts = [f"[{r[0]:.2f}, {r[-1]:.2f}]" if len(r) > 1 else f"{{{r[0]:.2f}}}" for r in runs]
     return " U ".join(parts) if parts else "(none)"
+
+
+def check_query_table(rows: list[dict], lo: float, hi: float, path) -> list[float]:
+    """The swept velocities in [lo, hi] m/s of a gain sweep's table, if the question can be answered from
+    it (CommandError, one line, if not): the interval inside the table's velocities and holding one,
+    each landing (gain set, velocity) once, and each row's admissible consistent with its verdict."""
+    seen: dict[tuple, int] = {}
+    for r in rows:
+        key = (*(r[k] for k in GAIN_KEYS), r["descent_velocity_mps"])
+        if key in seen:
+            raise CommandError(f"{path}: rows {seen[key]} and {r['index']} are the same landing (gains and "
+                               f"velocity): not a table a sweep wrote")
+        seen[key] = r["index"]
+        if r["admissible"] and r["verdict"] != "soft":
+            raise CommandError(f"{path}: row {r['index']} is admissible with verdict {r['verdict']!r}: not a table "
+                               f"a sweep wrote (only a soft landing can be admissible)")
+    velocities = sorted({r["descent_velocity_mps"] for r in rows})
+    if not velocities:
+        raise CommandError(f"{path}: holds no landing")
+    if lo < velocities[0] - 1e-9 or hi > velocities[-1] + 1e-9:
+        raise CommandError(f"[{lo:g}, {hi:g}] m/s reaches beyond the velocities the table swept "
+                           f"([{velocities[0]:g}, {velocities[-1]:g}] m/s): a gain set is known only where it was "
+                           f"flown; give --v-min and --v-max inside them")
+    inside = [v for v in velocities if lo - 1e-9 <= v <= hi + 1e-9]
+    if not inside:
+        raise CommandError(f"[{lo:g}, {hi:g}] m/s holds none of the table's swept velocities "
+                           f"({', '.join(f'{v:g}' for v in velocities[:8])}{' ...' if len(velocities) > 8 else ''})")
+    return inside
 
 
 def robust_gains(rows: list[dict], v_min: float, v_max: float, tau_hip_max: float | None = None,

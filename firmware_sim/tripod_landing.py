@@ -386,7 +386,7 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "first_fault_leg": None if fault_leg < 0 else fault_leg,
         "first_fault": Fault(m["first_fault"]).name,
         "status_union": m["status_union"],
-        "duration_s": s.duration_s,
+        "duration_s": round(round(s.duration_s / PERIOD_S) * PERIOD_S, 9),  # what was flown: whole ticks
         "diverged_at_s": math.nan if diverged_at_s is None else diverged_at_s,
         "verdict": verdict(sc, m, final_row, h0, diverged_at_s is not None),
         "not_soft_because": not_soft_because(sc, m, final_row) if m["touched"] else ["no foot touched down"],

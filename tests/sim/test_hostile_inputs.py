@@ -356,3 +356,72 @@ def test_a_closed_or_full_standard_error_silences_the_bar_not_the_run(tmp_path):
     proc = subprocess.run([lrt, "simulate", str(SHORT), "--no-figures", "-o", str(tmp_path / "s2")],
                           stdout=subprocess.DEVNULL, preexec_fn=lambda: os.close(2))
     assert proc.returncode == 0 and (tmp_path / "s2" / "summary.json").exists()
+
+
+def test_a_query_is_answered_only_inside_the_velocities_a_table_swept_from_a_table_a_sweep_wrote(tmp_path, capsys):
+    sweep = tiny_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(sweep_argv(sweep, out)) == 0
+    capsys.readouterr()
+    table = out / "landings.csv"
+    query = ["sweep-query", str(table)]
+    assert "reaches beyond the velocities the table swept" in one_line(capsys, [*query, "--v-min=-100", "--v-max=100"])
+    assert "holds none of the table's swept velocities" in one_line(capsys, [*query, "--v-min=-0.46",
+                                                                            "--v-max=-0.44"])
+    text = table.read_text()
+    twice = tmp_path / "twice.csv"
+    twice.write_text(text + text.split("\n", 1)[1])
+    assert "are the same landing" in one_line(capsys, ["sweep-query", str(twice), "--v-min=-0.5", "--v-max=-0.4"])
+    cli.main([*query, "--v-min=-0.5", "--v-max=-0.4"])
+    assert "swept velocities in [-0.5, -0.4] m/s: -0.5, -0.4" in capsys.readouterr().out
+    assert oct(table.stat().st_mode & 0o777) == oct(0o666 & ~_umask())  # the table follows the umask
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@pytest.mark.parametrize("edit, said", [
+    ({"descent_velocities": "{start_mps: -0.40, stop_mps: -0.60, step_mps: 0.07}"}, "does not divide"),
+])
+def test_a_sweeps_inclusive_stop_is_flown_or_refused(tmp_path, capsys, edit, said):
+    path = tmp_path / "s.yaml"
+    path.write_text(f"scenario: {SHORT}\ngains:\n  k_fy_npm: 8.0\n"
+                    + "".join(f"{k}: {v}\n" for k, v in edit.items()))
+    assert said in one_line(capsys, ["check", "sweep", str(path)])
+
+
+def test_repeated_error_fractions_and_a_pose_beyond_the_joint_limits_are_refused(tmp_path, capsys):
+    body = (CONFIGS / "schedules" / "compare_case_a.yaml").read_text().replace("../", f"{CONFIGS}/")
+    lines = [("error_fractions: [0.1, 0.1]" if line.startswith("error_fractions") else line)
+             for line in body.splitlines()]
+    path = tmp_path / "c.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    assert "error_fractions[1] = 0.1 repeats error_fractions[0]" in one_line(capsys, ["check", "compare-schedule",
+                                                                                      str(path)])
+    text = (CONFIGS / "scenarios" / "short_drop_case_a.yaml").read_text().replace("../", f"{CONFIGS}/")
+    assert "knee_rad:" in text
+    import re
+
+    path = tmp_path / "pose.yaml"
+    path.write_text(re.sub(r"knee_rad: *[-0-9.e]+", "knee_rad: 3.0", text))
+    assert "initial.knee_rad: value 3 is beyond the lander's joint_limits" in one_line(capsys, ["check", "scenario",
+                                                                                                str(path)])
+
+
+def test_two_runs_into_one_folder_one_is_refused_and_the_summary_says_the_ticks_flown(tmp_path, capsys):
+    import json
+
+    from firmware_sim import report, run_folder
+
+    out = tmp_path / "sim"
+    run_folder.prepare(out, report.SIMULATION_FILES)  # this process holds the folder, as a run does until it ends
+    lrt = str(pathlib.Path(sys.executable).parent / "lander-rt")
+    second = subprocess.run([lrt, "simulate", str(SHORT), "--no-figures", "--no-progress", "-o", str(out)],
+                            capture_output=True, text=True)
+    assert second.returncode == cli.EXIT_CONFIG and "in use by a run (pid" in second.stderr and not out.exists()
+    assert cli.main(["simulate", str(SHORT), "--no-figures", "--no-progress", "--duration-s", "0.0025", "-o",
+                     str(tmp_path / "d")]) == 0
+    assert json.loads((tmp_path / "d" / "summary.json").read_text())["duration_s"] == 0.002  # two ticks flown
