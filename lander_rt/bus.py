@@ -66,7 +66,10 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
     _check_options(interface, kwargs)
     try:
         try:
-            return can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
+            bus = can.Bus(interface=interface, channel=channel, receive_own_messages=False, **kwargs)
+            if interface == "udp_multicast":
+                _drop_own_echoes(bus)
+            return bus
         except BaseException:
             # Some interfaces (udp_multicast) fail after BusABC.__init__: the half-built bus would log
             # "was not properly shut down" when collected, which is no leak of ours.
@@ -190,58 +193,74 @@ class FrameIO:
         self.close()
 
 
-ECHO_WINDOW = 256  # udp_multicast: frames sent whose echo is still expected, at most
-
-
 class BusFrameIO(FrameIO):
-    """Frames over any python-can bus.
-
-    On udp_multicast a socket hears its own datagrams (multicast loopback: the peers on this host
-    must hear them), which a CAN bus never gives its sender: each frame sent is remembered until its
-    echo comes back, and the echo is dropped (not given, not recorded)."""
+    """Frames over any python-can bus."""
 
     def __init__(self, bus: can.BusABC, record: str | None = None):
         super().__init__(record)
         self.bus = bus
-        self._echoes: dict[tuple[int, bytes], int] | None = {} if type(bus).__name__ == "UdpMulticastBus" else None
-        self._echo_order: collections.deque = collections.deque()
 
     def _send_internal(self, frame_id: int, data: bytes) -> None:
         self.bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
-        if self._echoes is not None:
-            key = (frame_id, bytes(data))
-            self._echoes[key] = self._echoes.get(key, 0) + 1
-            self._echo_order.append(key)
-            if len(self._echo_order) > ECHO_WINDOW:  # an echo that never came (the socket's queue overflowed)
-                self._forget(self._echo_order.popleft())
-
-    def _forget(self, key) -> None:
-        n = self._echoes.get(key, 0)
-        if n <= 1:
-            self._echoes.pop(key, None)
-        else:
-            self._echoes[key] = n - 1
 
     def _recv_internal(self, timeout):
+        try:
+            msg = self.bus.recv(timeout)
+        except (can.CanOperationError, ValueError, TypeError, KeyError, OverflowError):
+            # What the transport could not make into a message (a malformed UDP datagram on a
+            # udp_multicast group, say): a frame that is not a classic data frame, counted and refused.
+            return 0, b"", time.time(), MALFORMED
+        if msg is None:
+            return None
+        return msg.arbitration_id, bytes(msg.data), msg.timestamp, _flags(msg)
+
+
+ECHO_WINDOW = 256  # udp_multicast: frames sent whose echo is still awaited, at most
+
+
+def _drop_own_echoes(bus: can.BusABC) -> None:
+    """udp_multicast: a socket hears its own datagrams (multicast loopback, which the peers on this host
+    need), which a CAN bus never gives its sender. Each message sent on ``bus`` (by whatever wraps it: a
+    fault injector's frames too) is remembered until its echo comes back, and the echo is dropped."""
+    pending: dict[tuple, int] = {}
+    order: collections.deque = collections.deque()
+    send, recv_internal = bus.send, bus._recv_internal
+
+    def key(msg: can.Message) -> tuple:
+        return (msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame, msg.is_fd,
+                bytes(msg.data))
+
+    def forget(k: tuple) -> None:
+        n = pending.get(k, 0)
+        if n <= 1:
+            pending.pop(k, None)
+        else:
+            pending[k] = n - 1
+
+    def send_remembered(msg: can.Message, timeout: float | None = None) -> None:
+        send(msg, timeout)
+        k = key(msg)
+        pending[k] = pending.get(k, 0) + 1
+        order.append(k)
+        if len(order) > ECHO_WINDOW:  # an echo that never came (a receive queue overflowed)
+            forget(order.popleft())
+
+    def recv_without_echoes(timeout: float | None):
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
-            try:
-                msg = self.bus.recv(timeout)
-            except (can.CanOperationError, ValueError, TypeError, KeyError, OverflowError):
-                # What the transport could not make into a message (a malformed UDP datagram on a
-                # udp_multicast group, say): a frame that is not a classic data frame, counted and refused.
-                return 0, b"", time.time(), MALFORMED
-            if msg is None:
-                return None
-            if self._echoes and not msg.is_extended_id and not msg.is_fd:
-                key = (msg.arbitration_id, bytes(msg.data))
-                if key in self._echoes:  # its own frame, back
-                    self._forget(key)
-                    self._echo_order.remove(key)
-                    if deadline is not None:
-                        timeout = max(0.0, deadline - time.monotonic())
-                    continue
-            return msg.arbitration_id, bytes(msg.data), msg.timestamp, _flags(msg)
+            msg, filtered = recv_internal(timeout)
+            if msg is None or not pending:
+                return msg, filtered
+            k = key(msg)
+            if k not in pending:
+                return msg, filtered
+            forget(k)  # its own frame, back
+            order.remove(k)
+            if deadline is not None:  # (at 0 the next frame already queued is still read)
+                timeout = max(0.0, deadline - time.monotonic())
+
+    bus.send = send_remembered
+    bus._recv_internal = recv_without_echoes
 
 
 _CAN_FRAME = struct.Struct("=IB3x8s")  # struct can_frame: id, dlc, pad, data
