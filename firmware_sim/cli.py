@@ -15,6 +15,7 @@ import argparse
 import importlib
 import json
 import pathlib
+import shlex
 import shutil
 import signal
 import subprocess
@@ -24,7 +25,7 @@ import time
 
 from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arguments,
                            add_settings_arguments, bus_where, channel_list, check_outputs, config, finite_float,
-                           open_transport,
+                           open_transport, output_path,
                            positive_float, positive_int, say, settings_from, signal_exit, stop_on_signals)
 
 EXTRA = "sim"
@@ -106,7 +107,7 @@ def sweep_kind():
 def register_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="run a landing scenario in lockstep, with figures (ground side)")
     p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default: out/SCENARIO)")
+    p.add_argument("-o", "--output", type=output_path, default=None, help="output folder (default: out/SCENARIO)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a tqdm bar on stderr)")
     p.add_argument("--animate", action="store_true", help="a tripod scenario: also write tripod.gif (body and legs "
@@ -210,9 +211,9 @@ def register_sweep(sub) -> None:
                        "envelope (ground side)")
     p.add_argument("sweep", type=pathlib.Path, help="a sweep YAML file (configs/sweeps/*.yaml): a gain sweep, or a "
                    "tripod envelope (configs/sweeps/tripod_*_envelope.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/sweeps/NAME)")
+    p.add_argument("-o", "--output", type=output_path, default=None, help="output folder (default out/sweeps/NAME)")
     p.add_argument("--workers", type=positive_int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "
+    p.add_argument("--scheduler", type=scheduler_address, default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "
                    "does not answer within 5 s (default: local processes)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (a previous run's are removed: "
                    "they would show another table; default: write them)")
@@ -250,6 +251,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 STUDY_FILES = ("landings.csv", "landings.partial.csv", "sweep.lock", "summary.json")  # every table's study
 STUDY_MARKERS = ("landings.csv", "landings.partial.csv", "sweep.lock")                  # ... that it wrote
 STUDY_INPUTS = ("sweep", "study", "optimization", "comparison")  # the argument naming a study's file
+
+
+def scheduler_address(text: str) -> str:
+    """--scheduler's value (argparse type): not empty (an empty address is no scheduler)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty: give tcp://HOST:PORT (a Dask scheduler's address)")
+    return text
 
 
 def check_study_output(args: argparse.Namespace, outdir: pathlib.Path, names, markers=STUDY_MARKERS) -> None:
@@ -303,7 +311,8 @@ def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly, com
     try:
         rows = fly()
     except (KeyboardInterrupt, Terminated) as stop:
-        resume = resume or f"lander-rt sweep {args.sweep}" + (f" -o {outdir}" if args.output else "")
+        resume = resume or " ".join(shlex.quote(str(a)) for a in ("lander-rt", "sweep", args.sweep,
+                                                                  *(("-o", outdir) if args.output else ())))
         say(f"{command}: {'interrupted' if isinstance(stop, KeyboardInterrupt) else 'terminated'}: "
             f"{done.reused + done.flown} of {done.total} landings recorded in {outdir}/landings.partial.csv; "
             f"the same command resumes: {resume}")
@@ -382,7 +391,7 @@ def register_plant(sub) -> None:
                    "scenario (tripod_*.yaml) needs --channels")
     add_bus_arguments(p)
     add_settings_arguments(p, PlantSettings)
-    p.add_argument("--output", type=pathlib.Path, default=None, help="write series.csv, log.npy, plant.json into this "
+    p.add_argument("--output", type=output_path, default=None, help="write series.csv, log.npy, plant.json into this "
                    "folder (default: none written)")
     p.add_argument("--no-rt", action="store_true", help="do not ask for SCHED_FIFO and mlockall (default: real time "
                    "asks, as the node does, and says what was granted)")
@@ -491,7 +500,7 @@ def register_demo(sub) -> None:
     p.add_argument("--gains", type=pathlib.Path, default=None, help="the node's gains file (default: the scenario's gains:)")
     p.add_argument("--leg-fault-policy", choices=("isolate", "all"), default=None, help="a tripod: the node's "
                    "policy instead of the lander file's (default: the lander file's)")
-    p.add_argument("--output", type=pathlib.Path, default=None, help="output folder (default out/demo, a tripod's "
+    p.add_argument("--output", type=output_path, default=None, help="output folder (default out/demo, a tripod's "
                    "out/demo_tripod)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures (default: write them)")
     p.add_argument("--start-timeout", type=positive_float, default=60.0, help="s to wait for the node to be ready "

@@ -66,12 +66,27 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
     """The output folder of a run about to start (OutputFolderError, before any work, if unusable)."""
     path = pathlib.Path(path)
     names = frozenset(names)
+    if not path.is_absolute() and _current_folder_gone():
+        raise OutputFolderError(f"{path}: the current folder no longer exists (removed after the shell entered it): "
+                                f"cd to one first, or give an absolute path")
     try:
         refuse_links_and_devices(path, "output", what="folder")
     except CommandError as err:
         raise OutputFolderError(str(err).removeprefix("output ")) from None
     if path.exists() and not path.is_dir():
         raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
+    for above in path.parents:  # the first that exists must be a folder
+        if above.exists() or above.is_symlink():
+            if not above.is_dir():
+                raise OutputFolderError(f"{path}: {above} is a file, not a folder")
+            break
+    try:
+        here = pathlib.Path.cwd().resolve()
+    except FileNotFoundError:
+        here = None
+    if here is not None and path.is_dir() and (here == path.resolve() or path.resolve() in here.parents):
+        raise OutputFolderError(f"{path}: is the current folder or holds it; a run replaces its folder whole, so "
+                                f"give one beside it")
     if path.is_dir():
         foreign = sorted(p.name for p in path.iterdir() if p.name not in names)
         if foreign:
@@ -151,6 +166,14 @@ def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterab
             refuse_links_and_devices(p, "output", what="folder" if p.is_dir() else "file")
         except CommandError as err:
             raise OutputFolderError(str(err).removeprefix("output ")) from None
+
+
+def _current_folder_gone() -> bool:
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        return True
+    return False
 
 
 def _tag(path: pathlib.Path) -> str:

@@ -12,8 +12,8 @@ import shlex
 import time
 
 from firmware_sim.cli import (STUDY_FILES, STUDY_MARKERS, _figure_and_progress_modules, check_study_output,
-                              fly_resumably, fly_table, require_extra)
-from lander_rt.cli import CommandError, positive_int, say
+                              fly_resumably, fly_table, require_extra, scheduler_address)
+from lander_rt.cli import CommandError, output_path, positive_int, say
 
 
 def robustness_kind():
@@ -47,7 +47,7 @@ def _gains_option(text: str) -> tuple[str, pathlib.Path]:
 
 def add_engine_arguments(p) -> None:
     p.add_argument("--workers", type=positive_int, default=None, help="local processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "
+    p.add_argument("--scheduler", type=scheduler_address, default=None, help="a Dask scheduler address (tcp://host:8786); refused if it "
                    "does not answer within 5 s (default: local processes)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figure (a previous run's is removed; default: write it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a tqdm bar on stderr)")
@@ -59,7 +59,7 @@ def register_robustness(sub) -> None:
                        "numbers, Wilson intervals, McNemar's test)")
     p.add_argument("study", type=pathlib.Path, help="a robustness YAML file (configs/robustness/*.yaml; one that "
                    "names tripod_scenario: is a tripod's study)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/robustness/NAME)")
+    p.add_argument("-o", "--output", type=output_path, default=None, help="output folder (default out/robustness/NAME)")
     p.add_argument("--gains", type=_gains_option, action="append", default=[], metavar="NAME=GAINS.yaml",
                    help="another candidate (repeatable): a gains file (e.g. an optimised set) or a gain schedule, "
                    "beside the file's (default: the file's candidates only)")
@@ -144,7 +144,7 @@ def register_optimize(sub) -> None:
     p = sub.add_parser("optimize", help="impedance gains that maximise P(soft) over a robustness study's "
                        "uncertainty (differential evolution), as a gains YAML and its C header")
     p.add_argument("optimization", type=pathlib.Path, help="an optimisation YAML file (configs/robustness/optimize_*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="output folder (default out/optimize/NAME)")
+    p.add_argument("-o", "--output", type=output_path, default=None, help="output folder (default out/optimize/NAME)")
     p.add_argument("--samples", type=positive_int, default=None, help="draws per evaluation (default: the file's)")
     p.add_argument("--evaluations", type=positive_int, default=None, help="evaluation budget (default: the file's)")
     add_engine_arguments(p)
@@ -207,8 +207,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     say(f"{len(history)} evaluations, {done.flown} landings flown, {done.reused} reused, in {summary['wall_s']:.1f} s")
     say(f"wrote {gains_path}, {header_path} (CRC-32 {summary['gains_crc32']}), optimize.json"
         + "".join(f", {p.name}" for p in figures))
-    say(f"judge it on the study's own draws (a fresh sample): lander-rt robustness {opt.study.path} "
-        f"--gains optimised={gains_path}")
+    say(f"judge it on the study's own draws (a fresh sample): lander-rt robustness {shlex.quote(str(opt.study.path))} "
+        f"--gains {shlex.quote(f'optimised={gains_path}')}")
     return 0
 
 
@@ -226,7 +226,7 @@ def register_compare_schedule(sub) -> None:
     p = sub.add_parser("compare-schedule", help="a gain schedule against fixed gains over descent velocities, "
                        "with the navigation estimate exact and off (figure and table)")
     p.add_argument("comparison", type=pathlib.Path, help="a comparison YAML file (configs/schedules/compare_*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None,
+    p.add_argument("-o", "--output", type=output_path, default=None,
                    help="output folder (default out/schedules/NAME)")
     add_engine_arguments(p)
     p.set_defaults(func=cmd_compare_schedule)

@@ -203,7 +203,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser, lockstep: bool = True, re
         parser.add_argument("--lockstep", action="store_true", help="lockstep: the plant's frames drive time, one tick "
                             "per tick key (default: real time, 1 kHz on the wall clock)")
     if record:
-        parser.add_argument("--record", default=None, help="record the traffic into this file, its format by "
+        parser.add_argument("--record", type=output_str, default=None, help="record the traffic into this file, its format by "
                             "extension: .log (candump), .blf, .asc, .csv, .trc, .mf4, .db (default: no recording)")
     parser.add_argument("--generic-io", action="store_true", help="python-can send/recv even on SocketCAN (default: SocketCAN's raw socket, "
                         "python-can's path on other interfaces)")
@@ -283,7 +283,7 @@ def register_node(sub) -> None:
     p.add_argument("--arm", action="store_true", help="request arming at start (default: wait for a NodeCommand Arm on the bus)")
     p.add_argument("--ticks", type=positive_int, default=None, help="stop after this many ticks (default: run until "
                    "stopped, the plant's EndOfRun or the end of a replay)")
-    p.add_argument("--stats", type=pathlib.Path, default=None, help="write the run's report into this JSON file "
+    p.add_argument("--stats", type=output_path, default=None, help="write the run's report into this JSON file "
                    "(default: none)")
     p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording instead of a "
                    "bus (.log, .blf, .asc, ...; default: the bus)")
@@ -494,7 +494,7 @@ def cmd_bus_load(args: argparse.Namespace) -> int:
 def register_export_gains(sub) -> None:
     p = sub.add_parser("export-gains", help="write a gains file as a C header")
     p.add_argument("gains", type=pathlib.Path, help="a gains YAML file (configs/gains/*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="header path (default: stdout)")
+    p.add_argument("-o", "--output", type=output_path, default=None, help="header path (default: stdout)")
     p.set_defaults(func=cmd_export_gains)
 
 
@@ -528,7 +528,7 @@ def write_header(output: pathlib.Path | None, header, crc: int, inputs: dict) ->
 def register_export_schedule(sub) -> None:
     p = sub.add_parser("export-schedule", help="write a gain schedule file as a C header")
     p.add_argument("schedule", type=pathlib.Path, help="a schedule YAML file (configs/schedules/*.yaml)")
-    p.add_argument("-o", "--output", type=pathlib.Path, default=None, help="header path (default: stdout)")
+    p.add_argument("-o", "--output", type=output_path, default=None, help="header path (default: stdout)")
     p.add_argument("--lander", default=shipped_config(DEFAULT_LANDER), type=pathlib.Path,
                    help=f"the lander file whose controller checks each band (default: the shipped {DEFAULT_LANDER})")
     p.set_defaults(func=cmd_export_schedule)
@@ -623,7 +623,7 @@ def _register_unavailable(sub, name: str, err: Exception) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lander-rt", description="Impedance-controlled landing gear: "
+    parser = Parser(prog="lander-rt", description="Impedance-controlled landing gear: "
                                      "the controller node, its configuration, and (ground side) simulations.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for register in FLIGHT_COMMANDS:
@@ -634,6 +634,33 @@ def build_parser() -> argparse.ArgumentParser:
         except ImportError as err:
             _register_unavailable(sub, ep.name, err)
     return parser
+
+
+def output_str(text: str) -> str:
+    """output_path's rule for an option kept as a string (--record: python-can picks the format by it)."""
+    return str(output_path(text))
+
+
+def output_path(text: str) -> pathlib.Path:
+    """An output option's path (argparse type): not empty (which would be the current folder) and not
+    ``-`` (standard output is where a command writes without the option)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty: give a path")
+    if text == "-":
+        raise argparse.ArgumentTypeError("'-': give a file name (without the option the output goes to standard "
+                                         "output where it can)")
+    return pathlib.Path(text)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, whose help and usage, if they cannot be written (``--help > /dev/full``), say so
+    (argparse drops the error and exits 0); its subcommands' parsers are of this class too."""
+
+    def _print_message(self, message: str, file=None) -> None:
+        if message:
+            file = file or sys.stdout
+            file.write(message)
+            file.flush()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -647,6 +674,16 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # Ctrl-C while the subcommands load
         print("lander-rt: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # --help | head: the reader left
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    except OSError as err:  # --help > /dev/full (Parser lets it through)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # (nothing left to fail at exit)
+        try:
+            print(f"lander-rt: the help could not be written: {err.strerror or err}", file=sys.stderr)
+        except OSError:  # (standard error is the full one)
+            pass
+        return EXIT_CONFIG
     with Termination() as termination:  # SIGTERM unwinds like Ctrl-C: a half-written output is removed
         try:
             rc = _run(args)
@@ -682,8 +719,19 @@ def _run(args) -> int:
         return EXIT_BROKEN_PIPE
     except OSError as err:  # a path the user gave that cannot be written or read (a folder, read-only, full)
         where = f"{printable(err.filename)}: " if err.filename else ""
-        print(f"lander-rt {args.command}: {where}{err.strerror or err}", file=sys.stderr)
+        why = err.strerror or err
+        if not err.filename and _current_folder_gone():
+            why = "the current folder no longer exists (removed after the shell entered it): cd to one first"
+        print(f"lander-rt {args.command}: {where}{why}", file=sys.stderr)
         return EXIT_CONFIG
+
+
+def _current_folder_gone() -> bool:
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        return True
+    return False
 
 
 if __name__ == "__main__":

@@ -413,6 +413,8 @@ def _problems(model: type[BaseModel], err: ValidationError) -> Iterator[str]:
         e = {**e, "input": _Shown(_value(e.get("input")))}
         loc = tuple(e["loc"])
         key = _key(loc)
+        if not key.isascii() or not key.isprintable():  # a look-alike or invisible character: shown escaped
+            key = ascii(key)[1:-1] + " (escaped: not plain ASCII)"
         if e["type"] == "missing" and loc in misspelt.values():
             continue  # said with its misspelling
         if e["type"] == "extra_forbidden":
@@ -456,6 +458,8 @@ class _Shown(str):
 def parse(kind_or_model: str | type[T], data: Any, source: str = "<data>") -> T:
     """Validate already-read data against a schema; raise ConfigError naming ``source``."""
     model = SCHEMAS[kind_or_model] if isinstance(kind_or_model, str) else kind_or_model
+    if data is None:
+        raise ConfigError(source, ["the file is empty (or only comments): expected a mapping of keys"])
     if not isinstance(data, dict):
         raise ConfigError(source, [f"expected a mapping of keys at the top level, got {type(data).__name__}"])
     try:

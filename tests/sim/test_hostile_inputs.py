@@ -425,3 +425,13 @@ def test_two_runs_into_one_folder_one_is_refused_and_the_summary_says_the_ticks_
     assert cli.main(["simulate", str(SHORT), "--no-figures", "--no-progress", "--duration-s", "0.0025", "-o",
                      str(tmp_path / "d")]) == 0
     assert json.loads((tmp_path / "d" / "summary.json").read_text())["duration_s"] == 0.002  # two ticks flown
+
+
+def test_an_output_folder_under_a_file_or_holding_the_current_folder_is_named_so(tmp_path, capsys, monkeypatch):
+    (tmp_path / "afile").write_text("x")
+    argv = ["simulate", str(SHORT), "--no-figures", "--no-progress", "-o"]
+    assert "afile is a file, not a folder" in one_line(capsys, [*argv, str(tmp_path / "afile" / "sub")])
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    assert "is the current folder or holds it" in one_line(capsys, [*argv, "."])
+    assert "is the current folder or holds it" in one_line(capsys, [*argv, str(tmp_path)])

@@ -156,3 +156,32 @@ def _with_func(parser, func):
     for action in parser._subparsers._group_actions:
         action.choices["schema"].set_defaults(func=func)
     return parser
+
+
+def test_help_that_cannot_be_written_is_an_error_not_exit_0():
+    if not os.path.exists("/dev/full"):
+        pytest.fail("this test needs /dev/full (Linux)")
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-c", "import sys; from lander_rt.cli import main; sys.exit(main())",
+                               "torque", "--help"], stdout=full, stderr=subprocess.PIPE, text=True)
+    assert proc.returncode == cli.EXIT_CONFIG and "the help could not be written" in proc.stderr
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["export-gains", str(GAINS), "-o", ""], "empty: give a path"),
+    (["export-gains", str(GAINS), "-o", "-"], "'-': give a file name"),
+    (["node", "--stats", "", "--ticks", "1"], "empty: give a path"),
+])
+def test_an_empty_or_dash_output_path_is_refused(capsys, argv, said):
+    with pytest.raises(SystemExit) as done:
+        cli.main(argv)
+    assert done.value.code == cli.EXIT_CONFIG and said in capsys.readouterr().err
+
+
+def test_a_key_with_a_look_alike_character_is_shown_escaped_and_an_empty_file_says_so(tmp_path, capsys):
+    text = GAINS.read_text().replace("k_fx_npm", "k_f\u0445_npm")  # Cyrillic kha for the x
+    path = tmp_path / "g.yaml"
+    path.write_text(text, encoding="utf-8")
+    assert "k_f\\u0445_npm (escaped: not plain ASCII)" in one_line(capsys, ["check", "gains", str(path)])
+    path.write_text("# only a comment\n")
+    assert "the file is empty" in one_line(capsys, ["check", "gains", str(path)])
