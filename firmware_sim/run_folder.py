@@ -27,7 +27,7 @@ import threading
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-from lander_rt.outputs import TEMP_PREFIX, current_umask, refuse_links_and_devices
+from lander_rt.outputs import TEMP_PREFIX, current_folder_gone, current_umask, refuse_links_and_devices
 from lander_rt.errors import CommandError
 
 
@@ -66,20 +66,7 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
     """The output folder of a run about to start (OutputFolderError, before any work, if unusable)."""
     path = pathlib.Path(path)
     names = frozenset(names)
-    if not path.is_absolute() and _current_folder_gone():
-        raise OutputFolderError(f"{path}: the current folder no longer exists (removed after the shell entered it): "
-                                f"cd to one first, or give an absolute path")
-    try:
-        refuse_links_and_devices(path, "output", what="folder")
-    except CommandError as err:
-        raise OutputFolderError(str(err).removeprefix("output ")) from None
-    if path.exists() and not path.is_dir():
-        raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
-    for above in path.parents:  # the first that exists must be a folder
-        if above.exists() or above.is_symlink():
-            if not above.is_dir():
-                raise OutputFolderError(f"{path}: {above} is a file, not a folder")
-            break
+    _check_the_folder_itself(path)
     try:
         here = pathlib.Path.cwd().resolve()
     except FileNotFoundError:
@@ -136,12 +123,7 @@ def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterab
     file in it is never written through); and no input of the run lies in it."""
     path = pathlib.Path(path)
     names, markers = frozenset(names), frozenset(markers)
-    try:
-        refuse_links_and_devices(path, "output", what="folder")
-    except CommandError as err:
-        raise OutputFolderError(str(err).removeprefix("output ")) from None
-    if path.exists() and not path.is_dir():
-        raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
+    _check_the_folder_itself(path)
     if not path.is_dir():
         return
     resolved = path.resolve()
@@ -168,12 +150,23 @@ def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterab
             raise OutputFolderError(str(err).removeprefix("output ")) from None
 
 
-def _current_folder_gone() -> bool:
+def _check_the_folder_itself(path: pathlib.Path) -> None:
+    """An output folder's path (OutputFolderError if not one): reachable from the current folder, not a
+    link, a device or a FIFO, not a file, not under a file."""
+    if not path.is_absolute() and current_folder_gone():
+        raise OutputFolderError(f"{path}: the current folder no longer exists (removed after the shell entered it): "
+                                f"cd to one first, or give an absolute path")
     try:
-        os.getcwd()
-    except FileNotFoundError:
-        return True
-    return False
+        refuse_links_and_devices(path, "output", what="folder")
+    except CommandError as err:
+        raise OutputFolderError(str(err).removeprefix("output ")) from None
+    if path.exists() and not path.is_dir():
+        raise OutputFolderError(f"{path}: is not a folder (the output is a folder of files)")
+    for above in path.parents:  # the first that exists must be a folder
+        if above.exists() or above.is_symlink():
+            if not above.is_dir():
+                raise OutputFolderError(f"{path}: {above} is a file, not a folder")
+            break
 
 
 def _tag(path: pathlib.Path) -> str:

@@ -363,7 +363,7 @@ def _soak(scenario, ticks, seed, rate, dropouts_per_tick, retransmit_s) -> dict:
                                     daemon=True), threading.Thread(target=ground.run, args=(done,), daemon=True)]
         for th in threads:
             th.start()
-        plant.run_lockstep()
+        plant.run_lockstep(stop=lambda: not threads[0].is_alive())  # a node that ended early (out of step) ends it
         threads[0].join(60)
         done.set()
         threads[1].join(10)

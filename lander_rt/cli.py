@@ -32,7 +32,7 @@ from importlib.metadata import entry_points
 
 from lander_rt import config
 from lander_rt.errors import CommandError
-from lander_rt.outputs import check_output_file, same_path, write_atomically
+from lander_rt.outputs import check_output_file, current_folder_gone, same_path, write_atomically
 from lander_rt.shipped import shipped_config
 from lander_rt.termination import Terminated, Termination
 
@@ -720,18 +720,11 @@ def _run(args) -> int:
     except OSError as err:  # a path the user gave that cannot be written or read (a folder, read-only, full)
         where = f"{printable(err.filename)}: " if err.filename else ""
         why = err.strerror or err
-        if not err.filename and _current_folder_gone():
+        if not err.filename and current_folder_gone():
             why = "the current folder no longer exists (removed after the shell entered it): cd to one first"
         print(f"lander-rt {args.command}: {where}{why}", file=sys.stderr)
         return EXIT_CONFIG
 
-
-def _current_folder_gone() -> bool:
-    try:
-        os.getcwd()
-    except FileNotFoundError:
-        return True
-    return False
 
 
 if __name__ == "__main__":

@@ -103,6 +103,16 @@ def write_atomically(path: pathlib.Path, text: str) -> None:
         raise
 
 
+def current_folder_gone() -> bool:
+    """Whether the current folder was removed after this process entered it (a relative path then
+    names nothing)."""
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        return True
+    return False
+
+
 def current_umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
