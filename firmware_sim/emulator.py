@@ -47,6 +47,7 @@ from lander_rt.protocol.codec import NAV_FRAME, STATE_FRAMES, Protocol
 from lander_rt.protocol.rejection import Rejection, RejectionCounts
 
 COMMAND = "TorqueCommand"
+END_OF_RUN_FRAMES = 2  # PlantStatus EndOfRun frames at a run's end: the node ends on two in a row
 LINGER_S = 0.1  # lockstep: after EndOfRun, how long a quiet bus means the node has it (it asks within 50 ms)
 
 
@@ -82,6 +83,7 @@ class PlantReport:
     command_timeouts: int = 0        # transitions into zero torque after the commands stopped or went bad
     held_ticks: int = 0              # ticks a held command was applied (no valid new one; real time)
     republished: int = 0             # lockstep: ticks' frames sent again (the node asked)
+    saturated_commands: int = 0      # ticks whose command was beyond the lander's torque limits (applied at them)
     copies: int = 0                  # lockstep: commands received twice because the plant said it lacked one
     zero_torque_at_end: bool = False
     caught_up_ticks: int = 0         # real time: ticks stepped to catch up after a late wake
@@ -188,6 +190,8 @@ class BusPlant:
         self.protocol = protocol
         self.settings = settings
         self.stale_budget_ticks = budget
+        limits = lander.torque_limits
+        self._tau_max = (limits.hip_nm, limits.knee_nm) * self.legs  # N m: what the motor drivers can give
         self._command = protocol[COMMAND]
         self._status = protocol["PlantStatus"]
         self._status_buses = [b for b in protocol["PlantStatus"].buses if b < self.legs]
@@ -351,7 +355,10 @@ class BusPlant:
         """Each leg's command for this tick, then ``advance``. Returns False once the state has diverged."""
         k = self.report.ticks
         taus = [h.for_tick() for h in self._holds]
-        self.tau = tuple(v for tau in taus for v in tau)
+        tau = tuple(v for t in taus for v in t)
+        self.tau = tuple(min(m, max(-m, v)) for v, m in zip(tau, self._tau_max))  # the drivers' current limit
+        if self.tau != tau:
+            self.report.saturated_commands += 1
         self.report.command_timeouts = sum(h.timeouts for h in self._holds)
         self.report.held_ticks = sum(h.held_ticks for h in self._holds)
         ok = self.advance(k)
@@ -374,7 +381,8 @@ class BusPlant:
         if ended_by == "peer_limit":
             self.tau = (0.0,) * (2 * self.legs)
         if ended_by in ("end", "diverged", "stop"):  # stopped too: the node ends now, not at its peer limit
-            self.publish_status(lockstep, end_of_run=True)
+            for _ in range(END_OF_RUN_FRAMES):  # the node ends on two in a row (one could be a babbled frame)
+                self.publish_status(lockstep, end_of_run=True)
             if lockstep and ended_by != "stop":
                 self._linger()
         self.report.zero_torque_at_end = not any(self.tau)

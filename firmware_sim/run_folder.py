@@ -15,6 +15,7 @@ died (a SIGKILLed run's), never a live run's.
 """
 from __future__ import annotations
 
+import atexit
 import contextlib
 import fcntl
 import os
@@ -52,6 +53,8 @@ class RunFolder:
             except OSError as err:  # a full disk, a quota: the previous run's folder stays as it was
                 raise OutputFolderError(f"{self.path}: writing {err.filename or 'the run'} failed: {err.strerror}; "
                                         f"nothing was replaced") from None
+            for left in staging.glob(f"{TEMP_PREFIX}*.lock"):  # a lock a killed run inside left (demo's plant)
+                left.unlink()
             unknown = sorted(p.name for p in staging.iterdir() if p.name not in self.names)
             if unknown:
                 raise RuntimeError(f"a run wrote files it does not declare: {', '.join(unknown)}")
@@ -59,6 +62,7 @@ class RunFolder:
             _swap_into_place(staging, self.path)
         finally:
             shutil.rmtree(staging, ignore_errors=True)
+            release(self.path)
         return result
 
 
@@ -89,29 +93,56 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
     return RunFolder(path, names)
 
 
-_LOCKS: dict[str, int] = {}  # folder -> the open lock a run holds on it until it exits
+_LOCKS: dict[str, tuple[pathlib.Path, int]] = {}  # folder -> (lock file, its open descriptor) this run holds
 
 
 def _lock(path: pathlib.Path) -> None:
-    """One run at a time into a folder: an exclusive lock on ``.lrt-HASH.lock`` beside it, held until
-    this process exits (a second run into it is refused, not raced: the last to finish would win)."""
+    """One run at a time into a folder: an exclusive lock on ``.lrt-HASH.lock`` beside it, from the
+    check before the run until its folder is written (or the process exits): a second run into it is
+    refused, not raced (the last to finish would win). The file goes when the lock does; a lock taken on
+    a file another run has just removed is taken again on the new one."""
     key = str(path.resolve())
     if key in _LOCKS:
         return
     lock = path.parent / f"{_tag(path)}.lock"
-    try:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666 & ~current_umask())
-    except OSError as err:
-        raise OutputFolderError(f"{path}: cannot lock it ({lock}: {err.strerror})") from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another run"
-        os.close(fd)
-        raise OutputFolderError(f"{path}: in use by {holder}; wait for it, or write into another folder") from None
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666 & ~current_umask())
+        except OSError as err:
+            raise OutputFolderError(f"{path}: cannot lock it ({lock}: {err.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another run"
+            os.close(fd)
+            raise OutputFolderError(f"{path}: in use by {holder}; wait for it, or write into another folder") from None
+        try:
+            same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # removed by the run that held it, between our open and our lock: again
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"a run (pid {os.getpid()})\n".encode(), 0)
-    _LOCKS[key] = fd
+    if not _LOCKS:
+        atexit.register(_release_all)
+    _LOCKS[key] = (lock, fd)
+
+
+def release(path: pathlib.Path) -> None:
+    """This run's lock on ``path``'s folder let go, its file removed (the folder is written)."""
+    held = _LOCKS.pop(str(pathlib.Path(path).resolve()), None)
+    if held is not None:
+        lock, fd = held
+        with contextlib.suppress(OSError):
+            os.unlink(lock)
+        os.close(fd)
+
+
+def _release_all() -> None:
+    for key in list(_LOCKS):
+        release(pathlib.Path(key))
 
 
 def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterable[str],

@@ -63,6 +63,7 @@ MAX_AGE_TICKS = 2**30  # an input's age, capped (the supervisor's int32; any age
 AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (the newest)
 NAV_STALE_TICKS = 200    # a navigation estimate older than 200 ms is no longer valid (docs/schedule.md)
 PLANT_TICK_MODULO = 1 << 24  # PlantStatus.Tick's range
+PLANT_STATUS_CONFIRM = 2  # PlantStatus in a row that must say EndOfRun (or Diverged) before the node takes it
 
 
 class SchedulerTooLarge(ValueError):
@@ -157,6 +158,7 @@ class BusLink:
         self.plant_status = self._acceptance(protocol, "PlantStatus", e2e.COUNTER_MODULO - 1)
         self.plant_tick: int | None = None  # the newest PlantStatus.Tick accepted on this bus
         self.plant_behind = False           # lockstep: its last PlantStatus says it has not taken the last command
+        self.end_votes = self.diverged_votes = 0  # PlantStatus in a row saying EndOfRun, Diverged
         self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
                     if bus in protocol[name].buses}
         self.imu_values: dict[str, tuple] = {}   # the newest valid IMU frames (logged, not used by the law)
@@ -440,8 +442,12 @@ class ControllerNode:
         link.plant_tick = plant_tick
         link.plant_behind = self.lockstep and behind == 1
         self.plant_heard = True
-        self.peer_ended = self.peer_ended or bool(status["EndOfRun"])
-        self.peer_diverged = self.peer_diverged or bool(status["Diverged"])
+        # The run's end and a diverged plant, taken from two PlantStatus in a row that say so: a babbled
+        # frame that passes E2E (one in 256 of the CRC, inside the counter's window) is one, not two.
+        link.end_votes = link.end_votes + 1 if status["EndOfRun"] else 0
+        link.diverged_votes = link.diverged_votes + 1 if status["Diverged"] else 0
+        self.peer_ended = self.peer_ended or link.end_votes >= PLANT_STATUS_CONFIRM
+        self.peer_diverged = self.peer_diverged or link.diverged_votes >= PLANT_STATUS_CONFIRM
         self.report.plant["held_ticks"] += int(status["HeldTicks"])
         timed_out = bool(status["CommandTimeout"])
         if timed_out and not self._plant_timed_out:

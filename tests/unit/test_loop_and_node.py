@@ -284,4 +284,9 @@ def test_a_plant_status_is_taken_only_while_its_tick_does_not_fall_back(lander, 
     assert not node.peer_ended and node.report.rejected.by_frame() == {"PlantStatus:not_fresh": 1}
     assert node.report.plant == {"held_ticks": 10, "command_timeouts": 2}
     node.ingest(p["PlantStatus"].frame_id, plant_status(p, 600, 6, end=1), 600)
-    assert node.peer_ended
+    assert not node.peer_ended  # one EndOfRun could be a babbled frame that passed E2E
+    node.ingest(p["PlantStatus"].frame_id, plant_status(p, 601, 7, end=0), 601)
+    node.ingest(p["PlantStatus"].frame_id, plant_status(p, 602, 8, end=1), 602)
+    assert not node.peer_ended  # not two in a row
+    node.ingest(p["PlantStatus"].frame_id, plant_status(p, 603, 9, end=1), 603)
+    assert node.peer_ended      # the plant's two at its end
