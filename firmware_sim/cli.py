@@ -260,12 +260,13 @@ def scheduler_address(text: str) -> str:
     return text
 
 
-def check_study_output(args: argparse.Namespace, outdir: pathlib.Path, names, markers=STUDY_MARKERS) -> None:
+def check_study_output(args: argparse.Namespace, outdir: pathlib.Path, names, markers=STUDY_MARKERS,
+                       folders=()) -> None:
     """The study folder rule (run_folder.check_study_folder) with the run's inputs."""
     from firmware_sim import run_folder
 
     inputs = [getattr(args, name) for name in STUDY_INPUTS if isinstance(getattr(args, name, None), pathlib.Path)]
-    run_folder.check_study_folder(outdir, names, markers, inputs)
+    run_folder.check_study_folder(outdir, names, markers, inputs, folders)
 
 
 def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, figures, figure_names: list[str],
@@ -365,8 +366,12 @@ def register_sweep_query(sub) -> None:
 
 def cmd_sweep_query(args: argparse.Namespace) -> int:
     from firmware_sim import sweep as sw
-    from firmware_sim.landing_table import read_gain_sweep_table
+    from firmware_sim.landing_table import LandingRecord, read_gain_sweep_table
 
+    if args.table.name == LandingRecord.NAME:
+        raise CommandError(f"{args.table}: a sweep's journal (its landings as they finish, possibly from an edited or "
+                           f"unfinished sweep), not its table: query {args.table.with_name('landings.csv')} once the "
+                           f"sweep has finished")
     rows = read_gain_sweep_table(args.table)
     lo, hi = sorted((args.v_min, args.v_max))
     swept = sw.check_query_table(rows, lo, hi, args.table)

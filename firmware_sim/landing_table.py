@@ -49,12 +49,20 @@ def _fmt(v) -> str:
     return str(v)
 
 
+# Every verdict a landing can be given (firmware_sim/landing.py and tripod_landing.py VERDICTS; a test
+# holds them equal): a table's row with another was not written by a run.
+KNOWN_VERDICTS = frozenset({"soft", "bounce", "escape", "tip_over", "through_ground", "diverged", "no_touchdown"})
+
+
 def _row(record: dict, where: str) -> dict:
     row = {}
     for k, v in record.items():
         if v is None:
             raise TableError(f"{where}: fewer values than columns")
         try:
+            if k == "verdict" and v not in KNOWN_VERDICTS:
+                raise TableError(f"{where}: verdict {v[:40]!r} is not one a run gives ({', '.join(sorted(KNOWN_VERDICTS))})"
+                                 f": not a table a run wrote")
             if k in TEXT_COLUMNS:
                 row[k] = v
             elif k == "index":
@@ -84,7 +92,7 @@ def _parse_rows(text: str, path: pathlib.Path, columns: Iterable[str] | None) ->
         missing = [c for c in columns if c not in header]
         raise TableError(f"{path}: not a table of this kind of run (missing columns: "
                          f"{', '.join(missing[:4]) or 'none; other order'}): another kind's (a sweep's, a single leg's "
-                         f"or a tripod's study) or an earlier lander_rt's; move it away to start afresh")
+                         f"or a tripod's study) or an earlier lander_rt's; write into a new folder")
     rows = []
     for n, record in enumerate(reader, start=2):
         if "_extra" in record:
@@ -149,6 +157,22 @@ def read_gain_sweep_table(path: pathlib.Path) -> list[dict]:
     return rows
 
 
+def check_table_kind(path: pathlib.Path, columns: tuple[str, ...]) -> None:
+    """A study's landings.csv already in its folder must be this kind's (its header these columns), or the
+    study would replace another kind's table, or a file of the user's (TableError before anything is flown)."""
+    try:
+        with open(path, "rb") as f:
+            first = f.readline(1 << 16)
+    except FileNotFoundError:
+        return
+    except OSError as err:
+        raise TableError(f"{path}: cannot read it: {err.strerror}") from None
+    header = first.decode("utf-8", "replace").removeprefix("\ufeff").rstrip("\r\n").split(",")
+    if tuple(header) != tuple(columns):
+        raise TableError(f"{path}: not this kind of study's table (another kind's, or a file of your own): its "
+                         f"folder is another run's; choose a new or empty folder")
+
+
 def write_table(path: pathlib.Path, rows: list[dict], columns: tuple[str, ...] = RESULT_COLUMNS) -> None:
     """landings.csv: rows in order, written to a temporary name and renamed into place. On a full disk
     (or any failure) no temporary is left, and the error says what is kept and how to go on."""
@@ -198,7 +222,7 @@ class LandingRecord:
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             for name in (self.LOCK, self.NAME):  # never written through (a link planted in the folder)
-                refuse_links_and_devices(self.folder / name, "output")
+                refuse_links_and_devices(self.folder / name, "output", in_place=True)
             self._lock = os.fdopen(os.open(self.folder / self.LOCK, os.O_RDWR | os.O_CREAT | os.O_APPEND
                                            | os.O_NOFOLLOW, 0o666), "a+")
         except CommandError as err:

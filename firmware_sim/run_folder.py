@@ -23,6 +23,7 @@ import zlib
 import pathlib
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 from dataclasses import dataclass
@@ -79,11 +80,16 @@ def prepare(path: pathlib.Path, names: Iterable[str]) -> RunFolder:
         raise OutputFolderError(f"{path}: is the current folder or holds it; a run replaces its folder whole, so "
                                 f"give one beside it")
     if path.is_dir():
-        foreign = sorted(p.name for p in path.iterdir() if p.name not in names)
+        entries = list(path.iterdir())
+        foreign = sorted(p.name for p in entries if p.name not in names)
         if foreign:
             shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
             raise OutputFolderError(f"{path}: holds files a run does not write ({shown}); a run replaces its folder "
                                     f"whole, so choose a new or empty folder")
+        if entries and not _a_runs_folder(path):
+            raise OutputFolderError(f"{path}: holds {', '.join(sorted(p.name for p in entries)[:5])} but no run's "
+                                    f"summary.json or plant.json: not a folder a run wrote (it would be replaced "
+                                    f"whole); choose a new or empty folder")
     try:  # proven by doing it (root passes every access check, a read-only mount does not)
         shutil.rmtree(_staging_beside(path))
     except OSError as err:
@@ -110,6 +116,9 @@ def _lock(path: pathlib.Path) -> None:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666 & ~current_umask())
         except OSError as err:
             raise OutputFolderError(f"{path}: cannot lock it ({lock}: {err.strerror})") from None
+        if os.fstat(fd).st_nlink > 1 or not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise OutputFolderError(f"{path}: its lock {lock} has other names (hard links) or is not a file: remove it")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -146,7 +155,7 @@ def _release_all() -> None:
 
 
 def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterable[str],
-                       inputs: Iterable[pathlib.Path] = ()) -> None:
+                       inputs: Iterable[pathlib.Path] = (), folders: Iterable[str] = ()) -> None:
     """A study's folder (a sweep's, a robustness study's, an optimisation's: written in place, so that an
     interrupted study resumes), checked before anything is written (OutputFolderError): it does not
     exist, or is empty, or is one such a study wrote: it holds one of ``markers`` (its journal, its
@@ -174,11 +183,36 @@ def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterab
         raise OutputFolderError(f"{path}: holds {', '.join(p.name for p in entries[:5])} but no "
                                 f"{' or '.join(sorted(markers))}: not a folder this kind of run wrote (its files "
                                 f"would be replaced); choose a new or empty folder")
+    folders = frozenset(folders)
     for p in entries:
         try:
             refuse_links_and_devices(p, "output", what="folder" if p.is_dir() else "file")
         except CommandError as err:
             raise OutputFolderError(str(err).removeprefix("output ")) from None
+        if p.is_dir() != (p.name in folders):
+            raise OutputFolderError(f"{p}: is {'a folder' if p.is_dir() else 'a file'} where this kind of run "
+                                    f"writes {'a file' if p.is_dir() else 'a folder'}; choose a new or empty folder")
+
+
+RUN_MARKS = {"summary.json": "verdict", "plant.json": "ended_by"}  # a run's own file, and a key it always has
+
+
+def _a_runs_folder(path: pathlib.Path) -> bool:
+    """Whether a folder holds a file a run wrote, by its content: a summary.json with a verdict, a
+    plant.json with ended_by (a JSON object of at most 16 MiB)."""
+    import json
+
+    for name, key in RUN_MARKS.items():
+        f = path / name
+        try:
+            if f.is_symlink() or not f.is_file() or f.stat().st_size > 1 << 24:
+                continue
+            data = json.loads(f.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(data, dict) and key in data:
+            return True
+    return False
 
 
 def _check_the_folder_itself(path: pathlib.Path) -> None:

@@ -54,12 +54,10 @@ class CompareConfig(Schema):
 
     @model_validator(mode="after")
     def _distinct_errors(self) -> "CompareConfig":
-        seen: dict[float, int] = {}
-        for n, e in enumerate(self.error_fractions):
-            if e in seen:
-                raise ValueError(f"error_fractions[{n}] = {e:g} repeats error_fractions[{seen[e]}]: each error is "
-                                 f"flown once (a repeat would count its landings twice)")
-            seen[e] = n
+        try:
+            config.distinct(self.error_fractions, "error")
+        except ValueError as err:
+            raise ValueError(f"error_fractions{err} (a repeat would count its landings twice)") from None
         return self
 
 

@@ -176,7 +176,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     c = opt.config
     say(f"optimize {opt.path.name}: {', '.join(opt.names)} over {opt.study.path.name}'s uncertainty, "
         f"{c.samples} draws (seed {c.seed}) x at most {c.optimizer.evaluations} evaluations -> {outdir}")
-    check_study_output(args, outdir, OPTIMIZE_FILES, markers=("evaluations", "optimize.json"))
+    check_study_output(args, outdir, OPTIMIZE_FILES, markers=("evaluations", "optimize.json"), folders=("evaluations",))
     check_study_output(args, outdir / "evaluations", STUDY_FILES, STUDY_MARKERS)
     t0 = time.perf_counter()
     done = sw.SweepProgress()

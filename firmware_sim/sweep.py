@@ -27,10 +27,11 @@ from dataclasses import dataclass
 from typing import Annotated, Callable, Iterable, Iterator, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import AfterValidator, Field, model_validator
 
 from firmware_sim import budget
-from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS, LandingRecord, read_table, write_table
+from firmware_sim.landing_table import (GAIN_KEYS, RESULT_COLUMNS, LandingRecord, check_table_kind, read_table,
+                                        write_table)
 from firmware_sim.run_folder import signals_held
 from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
@@ -55,6 +56,9 @@ class ParameterRange(Schema):
             raise ValueError(f"min = {self.min} must not exceed max = {self.max}")
         if self.scale == "log" and self.min <= 0.0:
             raise ValueError(f"a log scale needs min > 0, got {self.min}")
+        if self.min == self.max and self.num > 1:
+            raise ValueError(f"min = max = {self.min} with num = {self.num}: {self.num} identical points; give num: 1 "
+                             f"(or the value alone)")
         return self
 
 
@@ -88,7 +92,8 @@ def _form(mapping_form: str, other_form: str):
 GainValue = config.either(_form("range", "value"), value=float, range=ParameterRange)
 DescentVelocity = Annotated[float, Field(strict=True, allow_inf_nan=False, **DESCENT_BOUNDS)]
 DescentVelocities = config.either(_form("range", "list"), range=VelocityRange,
-                                  list=Annotated[list[DescentVelocity], Field(min_length=1, max_length=100_000)])
+                                  list=Annotated[list[DescentVelocity], Field(min_length=1, max_length=100_000),
+                                                 AfterValidator(lambda v: config.distinct(v, "velocity"))])
 
 
 class Criteria(Schema):
@@ -372,6 +377,7 @@ def fly(outdir: pathlib.Path, path: str, points: list[tuple], keys: list[str], c
     report.total = len(points)
     if scheduler:  # before the folder is touched: a scheduler that cannot serve is one line, and nothing written
         probe_scheduler(scheduler)
+    check_table_kind(pathlib.Path(outdir) / "landings.csv", columns)
     with LandingRecord(outdir, path, columns) as record:
         report.torn_row = record.torn
         known = {r["landing_key"]: r for r in record.rows}

@@ -56,6 +56,11 @@ class Axis(Schema):
         ranged = (self.start, self.stop, self.step)
         if not ((self.values is None and None not in ranged) or (self.values is not None and ranged == (None,) * 3)):
             raise ValueError(f"{self.key}: give either values: [...] or all of start, stop, step (not both)")
+        if self.values is not None:
+            try:
+                config.distinct(self.values, "value")
+            except ValueError as err:
+                raise ValueError(f"{self.key}: values{err}") from None
         lo, hi = AXIS_BOUNDS[self.key]
         bad = [v for v in self.grid() if not (lo <= v <= hi and math.isfinite(v))]
         if bad:

@@ -81,6 +81,17 @@ def quantity(unit: str, meaning: str, default: Any = ..., **bounds: float) -> An
 _FORM = "~"
 
 
+def distinct(values: list, what: str = "entry") -> list:
+    """``values`` if no value repeats (ValueError naming the first repeat's position): a list of points
+    to fly, each flown once (a repeat would be flown and counted twice)."""
+    seen: dict = {}
+    for n, v in enumerate(values):
+        if v in seen:
+            raise ValueError(f"[{n}] = {v!r} repeats [{seen[v]}]: each {what} is flown once")
+        seen[v] = n
+    return values
+
+
 def either(choose: Callable[[Any], str], **forms: Any) -> Any:
     """The type of a value that takes one of several forms (a number or a range, a list or a
     range), ``choose(raw value)`` naming which: a bad value is judged against that form alone,

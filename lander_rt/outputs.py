@@ -31,17 +31,23 @@ def _special(mode: int) -> str | None:
     return None
 
 
-def refuse_links_and_devices(path: pathlib.Path, option: str, what: str = "file") -> None:
-    """CommandError if ``path`` is a symbolic link (a loop included), a device, a FIFO or a socket."""
+def refuse_links_and_devices(path: pathlib.Path, option: str, what: str = "file", in_place: bool = False) -> None:
+    """CommandError if ``path`` is a symbolic link (a loop included), a device, a FIFO or a socket; and,
+    for a file written in place (appended to, truncated: a journal, a lock), one with other names (hard
+    links), whose other names it would change too."""
     if path.is_symlink():
         raise CommandError(f"{option} {path}: is a symbolic link; an output is written as the {what} itself, never "
                            f"through a link: give the path it points to")
     try:
-        mode = os.stat(path).st_mode
+        st = os.stat(path)
     except (FileNotFoundError, NotADirectoryError):  # (a folder on the way that is a file: said by the caller)
         return
     except OSError as err:
         raise CommandError(f"{option} {path}: cannot look at it: {err.strerror}") from None
+    mode = st.st_mode
+    if in_place and stat.S_ISREG(mode) and st.st_nlink > 1:
+        raise CommandError(f"{option} {path}: has {st.st_nlink} names (hard links); it is written in place, which "
+                           f"would change the others: give it a file of its own")
     kind = _special(mode)
     if kind is not None:
         raise CommandError(f"{option} {path}: is {kind}, not a {what}; an output is a {what} a run writes whole "

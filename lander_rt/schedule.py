@@ -103,7 +103,7 @@ def schedule_header(s: LoadedSchedule, source: str) -> str:
     ]
     for band, g in zip(c.bands, s.gains):
         fields = ", ".join(f".{f.c_name} = {f.value(g)!r}" for f in GAIN_FIELDS)
-        lines.append(f"        {{{fields}}}, /* [{band.from_mps:g}, {band.to_mps:g}) m/s: {band.gains} */ \\")
+        lines.append(f"        {{{fields}}}, /* [{band.from_mps:g}, {band.to_mps:g}) m/s: {c_comment_text(band.gains)} */ \\")
     lines += [
         "    }, \\",
         f"    .default_band = {c.default_band}, \\",

@@ -399,7 +399,7 @@ def test_repeated_error_fractions_and_a_pose_beyond_the_joint_limits_are_refused
              for line in body.splitlines()]
     path = tmp_path / "c.yaml"
     path.write_text("\n".join(lines) + "\n")
-    assert "error_fractions[1] = 0.1 repeats error_fractions[0]" in one_line(capsys, ["check", "compare-schedule",
+    assert "error_fractions[1] = 0.1 repeats [0]" in one_line(capsys, ["check", "compare-schedule",
                                                                                       str(path)])
     text = (CONFIGS / "scenarios" / "short_drop_case_a.yaml").read_text().replace("../", f"{CONFIGS}/")
     assert "knee_rad:" in text
@@ -435,3 +435,90 @@ def test_an_output_folder_under_a_file_or_holding_the_current_folder_is_named_so
     monkeypatch.chdir(tmp_path / "here")
     assert "is the current folder or holds it" in one_line(capsys, [*argv, "."])
     assert "is the current folder or holds it" in one_line(capsys, [*argv, str(tmp_path)])
+
+
+# ---------------------------------------------------------------- the second round (issue 21)
+def test_a_folder_is_judged_by_what_is_in_it_not_only_by_its_names(tmp_path, capsys):
+    sweep = tiny_sweep(tmp_path)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "landings.csv").write_text("my data\n")
+    (mine / "summary.json").write_text("my notes\n")
+    assert "not this kind of study's table" in one_line(capsys, sweep_argv(sweep, mine))
+    assert sorted(p.read_text() for p in mine.iterdir()) == ["my data\n", "my notes\n"]
+    sim = tmp_path / "sim"
+    sim.mkdir()
+    (sim / "summary.txt").write_text("mine\n")
+    assert "not a folder a run wrote" in one_line(capsys, ["simulate", str(SHORT), "--no-figures", "--no-progress",
+                                                           "-o", str(sim)])
+    assert (sim / "summary.txt").read_text() == "mine\n"
+    out = tmp_path / "out"
+    assert cli.main(sweep_argv(sweep, out)) == 0
+    (out / "landings.partial.csv").unlink()  # its journal moved away: the table still says whose folder it is
+    capsys.readouterr()
+    env = tmp_path / "env.yaml"
+    env.write_text((CONFIGS / "sweeps" / "tripod_tilt_envelope.yaml").read_text().replace("../", f"{CONFIGS}/"))
+    assert "not this kind of study's table" in one_line(capsys, ["sweep", str(env), "-o", str(out), "--workers", "1",
+                                                                 "--no-progress", "--no-figures"])
+
+
+def test_a_hard_link_under_a_name_written_in_place_is_refused(tmp_path, capsys):
+    sweep = tiny_sweep(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    os.link(victim, out / "sweep.lock")
+    assert "has 2 names (hard links)" in one_line(capsys, sweep_argv(sweep, out))
+    assert victim.read_text() == "precious\n"
+
+
+def test_a_name_a_study_writes_as_a_file_that_is_a_folder_is_refused_before_flying(tmp_path, capsys):
+    sweep = tiny_sweep(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.lock").write_text("")
+    (out / "summary.json").mkdir()
+    assert "is a folder where this kind of run writes a file" in one_line(capsys, sweep_argv(sweep, out))
+    assert not (out / "landings.partial.csv").exists()
+
+
+def test_repeated_points_and_edited_journals_and_queries_of_a_journal_are_refused(tmp_path, capsys):
+    path = tmp_path / "v.yaml"
+    path.write_text(f"scenario: {SHORT}\ngains:\n  k_fy_npm: 8.0\ndescent_velocities: [-0.5, -0.5, -0.4]\n")
+    assert "[1] = -0.5 repeats [0]" in one_line(capsys, ["check", "sweep", str(path)])
+    path.write_text(f"scenario: {SHORT}\ngains:\n  k_fy_npm: {{min: 5, max: 5, num: 3}}\n"
+                    f"descent_velocities: [-0.5]\n")
+    assert "3 identical points" in one_line(capsys, ["check", "sweep", str(path)])
+    sweep = tiny_sweep(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(sweep_argv(sweep, out)) == 0
+    capsys.readouterr()
+    assert "a sweep's journal" in one_line(capsys, ["sweep-query", str(out / "landings.partial.csv"), "--v-min=-0.5",
+                                                   "--v-max=-0.4"])
+    journal = out / "landings.partial.csv"
+    text = journal.read_text()
+    verdict = next(v for v in ("soft", "bounce", "escape", "no_touchdown") if f",{v}," in text)
+    journal.write_text(text.replace(f",{verdict},", ",splendid,", 1))
+    (out / "landings.csv").unlink()
+    assert "verdict 'splendid' is not one a run gives" in one_line(capsys, sweep_argv(sweep, out))
+
+
+def test_every_verdict_a_run_gives_is_one_a_table_may_hold():
+    from firmware_sim import landing, landing_table, tripod_landing
+
+    assert landing_table.KNOWN_VERDICTS == set(landing.VERDICTS) | set(tripod_landing.VERDICTS)
+
+
+def test_a_schedules_band_paths_are_escaped_in_its_header(tmp_path):
+    import shutil
+
+    folder = tmp_path / "q*"
+    (folder / "schedules").mkdir(parents=True)
+    shutil.copytree(CONFIGS / "gains", folder / "gains")
+    shutil.copy(CONFIGS / "schedules" / "case_a_bands.yaml", folder / "schedules" / "s.yaml")
+    header = tmp_path / "s.h"
+    assert cli.main(["export-schedule", str(folder / "schedules" / "s.yaml"), "-o", str(header)]) == 0
+    (tmp_path / "t.c").write_text('#include "s.h"\nint main(void) { return 0; }\n')
+    subprocess.run(["gcc", "-Wall", "-Werror", "-fsyntax-only", f"-I{ROOT / 'csrc'}", f"-I{tmp_path}",
+                    str(tmp_path / "t.c")], check=True)
