@@ -461,6 +461,10 @@ def cmd_plant(args: argparse.Namespace) -> int:
         say(f"plant: {rep.ticks} ticks, {rep.commands} commands; no command for {emulator.settings.peer_limit_s:g} s "
             f"(--peer-limit): zero torque{' on every leg' if tripod else ''}, no verdict")
         return EXIT_PEER_LOST
+    if rep.ticks == 0 and folder and folder.path.exists():  # nothing flown: an earlier run's folder stays as it was
+        say(f"plant: stopped before its first tick ({rep.ended_by}): {folder.path}, an earlier run's, left as it was")
+        code = signal_exit(stopping)
+        return 0 if code is None else code
     landing = emulator.landing()
     if folder:
         folder.write(lambda staging: report.write_plant_run(landing, emulator.log[: rep.ticks], rep.as_dict(), staging,

@@ -212,7 +212,11 @@ class BusFrameIO(FrameIO):
             return 0, b"", time.time(), MALFORMED
         if msg is None:
             return None
-        return msg.arbitration_id, bytes(msg.data), msg.timestamp, _flags(msg)
+        try:
+            flags = _flags(msg)
+            return (0 if flags & MALFORMED else msg.arbitration_id), bytes(msg.data), float(msg.timestamp), flags
+        except (TypeError, ValueError, OverflowError):  # fields a CAN frame could not have (data None, ...)
+            return 0, b"", time.time(), MALFORMED
 
 
 ECHO_WINDOW = 256  # udp_multicast: frames sent whose echo is still awaited, at most
@@ -450,7 +454,11 @@ def _flags(msg: can.Message) -> int:
     frames are classic CAN; python-can's udp_multicast carries FD frames by default)."""
     flags = ((EXTENDED if msg.is_extended_id else 0) | (REMOTE if msg.is_remote_frame else 0)
              | (ERROR if msg.is_error_frame else 0) | (FD if msg.is_fd else 0))
-    if not flags and not 0 <= msg.arbitration_id <= 0x7FF:
+    # A transport that decodes what it receives (udp_multicast's msgpack) may give an ID that is a float
+    # or flags that are not booleans: not a frame a CAN controller could receive.
+    well_formed = type(msg.arbitration_id) is int and all(
+        type(f) is bool for f in (msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame, msg.is_fd))
+    if not well_formed or (not flags and not 0 <= msg.arbitration_id <= 0x7FF):
         flags = MALFORMED
     return flags
 

@@ -184,7 +184,12 @@ def open_transport(args: argparse.Namespace, bitrate: int | None = None):
 
 
 def bus_options(args: argparse.Namespace) -> dict:
-    return dict(getattr(args, "bus_option", None) or [])
+    given = getattr(args, "bus_option", None) or []
+    keys = [k for k, _ in given]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if twice:
+        raise CommandError(f"--bus-option {twice[0]}: given {keys.count(twice[0])} times; give it once")
+    return dict(given)
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser, lockstep: bool = True, record: bool = True) -> None:
@@ -283,7 +288,7 @@ def register_node(sub) -> None:
     p.add_argument("--arm", action="store_true", help="request arming at start (default: wait for a NodeCommand Arm on the bus)")
     p.add_argument("--ticks", type=positive_int, default=None, help="stop after this many ticks (default: run until "
                    "stopped, the plant's EndOfRun or the end of a replay)")
-    p.add_argument("--stats", type=output_path, default=None, help="write the run's report into this JSON file "
+    p.add_argument("--stats", type=output_file, default=None, help="write the run's report into this JSON file "
                    "(default: none)")
     p.add_argument("--replay", type=pathlib.Path, default=None, help="drive the node from a recording instead of a "
                    "bus (.log, .blf, .asc, ...; default: the bus)")
@@ -409,6 +414,10 @@ def cmd_node(args: argparse.Namespace) -> int:
     if report.ended_by == "peer_limit":
         say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)")
         return EXIT_PEER_LOST
+    if report.ended_by == "plant_mode":
+        say(f"node: the plant runs {'in real time' if args.lockstep else 'in lockstep'} (PlantStatus Mode) and this "
+            f"node {'in lockstep' if args.lockstep else 'in real time'}: start both with --lockstep, or neither")
+        return EXIT_CONFIG
     if report.ended_by == "out_of_step":
         say("node: the plant's PlantStatus says it is a tick ahead: it took a command this node did not send (a "
             "second controller on the bus, or a forged frame); the run is not this node's, ended")
@@ -494,7 +503,7 @@ def cmd_bus_load(args: argparse.Namespace) -> int:
 def register_export_gains(sub) -> None:
     p = sub.add_parser("export-gains", help="write a gains file as a C header")
     p.add_argument("gains", type=pathlib.Path, help="a gains YAML file (configs/gains/*.yaml)")
-    p.add_argument("-o", "--output", type=output_path, default=None, help="header path (default: stdout)")
+    p.add_argument("-o", "--output", type=output_file, default=None, help="header path (default: stdout)")
     p.set_defaults(func=cmd_export_gains)
 
 
@@ -528,7 +537,7 @@ def write_header(output: pathlib.Path | None, header, crc: int, inputs: dict) ->
 def register_export_schedule(sub) -> None:
     p = sub.add_parser("export-schedule", help="write a gain schedule file as a C header")
     p.add_argument("schedule", type=pathlib.Path, help="a schedule YAML file (configs/schedules/*.yaml)")
-    p.add_argument("-o", "--output", type=output_path, default=None, help="header path (default: stdout)")
+    p.add_argument("-o", "--output", type=output_file, default=None, help="header path (default: stdout)")
     p.add_argument("--lander", default=shipped_config(DEFAULT_LANDER), type=pathlib.Path,
                    help=f"the lander file whose controller checks each band (default: the shipped {DEFAULT_LANDER})")
     p.set_defaults(func=cmd_export_schedule)
@@ -638,7 +647,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def output_str(text: str) -> str:
     """output_path's rule for an option kept as a string (--record: python-can picks the format by it)."""
-    return str(output_path(text))
+    return str(output_file(text))
 
 
 def output_path(text: str) -> pathlib.Path:
@@ -650,6 +659,14 @@ def output_path(text: str) -> pathlib.Path:
         raise argparse.ArgumentTypeError("'-': give a file name (without the option the output goes to standard "
                                          "output where it can)")
     return pathlib.Path(text)
+
+
+def output_file(text: str) -> pathlib.Path:
+    """output_path's rule for a file (--stats, a header's -o): and not a name ending with / (a folder's)."""
+    path = output_path(text)
+    if text.endswith("/"):
+        raise argparse.ArgumentTypeError(f"{text}: ends with /, which names a folder; give a file name")
+    return path
 
 
 class Parser(argparse.ArgumentParser):

@@ -159,6 +159,7 @@ class BusLink:
         self.plant_tick: int | None = None  # the newest PlantStatus.Tick accepted on this bus
         self.plant_behind = False           # lockstep: its last PlantStatus says it has not taken the last command
         self.end_votes = self.diverged_votes = 0  # PlantStatus in a row saying EndOfRun, Diverged
+        self.mode_votes = 0                 # ... saying the other mode (lockstep, real time) than the node's
         self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
                     if bus in protocol[name].buses}
         self.imu_values: dict[str, tuple] = {}   # the newest valid IMU frames (logged, not used by the law)
@@ -323,6 +324,7 @@ class ControllerNode:
         self.peer_diverged = False    # ... and Diverged
         self.lockstep = False         # run_lockstep sets it: state frames are taken by the tick key
         self.out_of_step = False      # lockstep: the plant said it is a tick ahead (it took a forged command)
+        self.wrong_mode = False       # the plant runs in the other mode (PlantStatus Mode): the run cannot go on
         self.plant_heard = False      # a valid frame of the plant's was taken (the lockstep driver resets it)
         self._plant_timed_out = False
         self._tick_request = protocol["TickRequest"]
@@ -431,6 +433,8 @@ class ControllerNode:
     def _plant_status(self, link: BusLink, status: dict, tick: int) -> None:
         """A PlantStatus that passed E2E: its Tick must not fall back (a replayed one does; in lockstep it is
         the tick's or the one before), then what it says is taken."""
+        link.mode_votes = link.mode_votes + 1 if bool(status["Mode"]) != self.lockstep else 0
+        self.wrong_mode = self.wrong_mode or link.mode_votes >= PLANT_STATUS_CONFIRM  # (its ticks say nothing then)
         plant_tick = int(status["Tick"])
         ahead = None if link.plant_tick is None else (plant_tick - link.plant_tick) % PLANT_TICK_MODULO
         behind = (tick - plant_tick) % PLANT_TICK_MODULO  # lockstep: 0, or 1 when it has not taken the last command
@@ -664,6 +668,8 @@ def run_realtime(node: ControllerNode, io, n_ticks: int | None = None, stop=lamb
         node.send_tick(io, tick, tau, tick % every == 0, loop.stats.misses)
         if node.peer_ended:
             ended.append("end_of_run")
+        elif node.wrong_mode:
+            ended.append("plant_mode")
         elif getattr(io, "exhausted", False):  # a replayed recording has ended
             ended.append("end_of_recording")
         elif _peer_lost(node, node.peer_seen_ns, monotonic_ns()):
@@ -762,9 +768,12 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
                 asked.add(bus)
                 waited_from = now
             read_ns += monotonic_ns() - now
-            if node.peer_ended or node.out_of_step:
+            if node.peer_ended or node.out_of_step or node.wrong_mode:
                 break
         if node.report.ended_by in ("stop", "end_of_recording"):
+            break
+        if node.wrong_mode:
+            node.report.ended_by = "plant_mode"
             break
         if node.out_of_step:
             node.report.ended_by = "out_of_step"

@@ -95,12 +95,24 @@ def check_record_path(text: str, inputs: dict | None = None) -> str:
     """--record's path: a format python-can writes, by the output rule (lander_rt/outputs.py), none of
     ``inputs``."""
     path = pathlib.Path(text)
-    kind = _suffix(path)
-    if kind not in MESSAGE_WRITERS:
-        raise RecordingError(f"--record {text}: python-can cannot write a {kind or 'suffix-less'} file; use "
-                             f"{', '.join(sorted(MESSAGE_WRITERS))} (.log is candump's)")
-    try:
+    try:  # what the path is first (a device, a link, a folder), then what python-can makes of its suffix
         check_output_file(path, "--record", inputs)
     except CommandError as err:
         raise RecordingError(str(err)) from None
+    kind = _suffix(path)
+    writable = sorted(k for k in MESSAGE_WRITERS if k not in _MISSING_DEPENDENCY or not _MISSING_DEPENDENCY[k]())
+    if kind not in writable:
+        missing = f" (it needs the {_NEEDS[kind]} package, not installed)" if kind in _NEEDS else ""
+        raise RecordingError(f"--record {text}: python-can cannot write a {kind or 'suffix-less'} file here{missing}; "
+                             f"use {', '.join(writable)} (.log is candump's)")
     return text
+
+
+def _lacks(module: str):
+    import importlib.util
+
+    return lambda: importlib.util.find_spec(module) is None
+
+
+_NEEDS = {".mf4": "asammdf"}  # writers python-can lists whose optional dependency may be missing
+_MISSING_DEPENDENCY = {suffix: _lacks(module) for suffix, module in _NEEDS.items()}

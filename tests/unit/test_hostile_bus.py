@@ -45,6 +45,24 @@ def test_a_malformed_datagram_is_a_refused_frame_and_the_next_one_still_comes(pa
     assert _next(node)[:2] == (0x210, bytes(8))
 
 
+@pytest.mark.parametrize("fields", [
+    {"arbitration_id": 80.0, "is_extended_id": False, "dlc": 8},     # an ID that is a float
+    {"arbitration_id": 80, "is_extended_id": "", "dlc": 8},          # a flag that is not a boolean
+    {"arbitration_id": 80, "is_extended_id": False, "dlc": 8, "data": None},
+], ids=["float_id", "string_flag", "no_data"])
+def test_a_datagram_no_can_controller_could_receive_is_refused_and_never_recorded_as_a_frame(pair, fields, tmp_path):
+    import msgpack
+
+    node, peer, port = pair
+    message = {"timestamp": 0.0, "data": bytes(8), **fields}
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 1)
+        s.sendto(msgpack.packb(message, use_bin_type=True), (GROUP, port))
+    assert _next(node).frame_id == canbus.REJECTED_ID
+    node.close()  # the recording is written whole: an error frame for it
+    assert [m.is_error_frame for m in can.LogReader(str(tmp_path / "node.log"))] == [True]
+
+
 def test_a_can_fd_frame_is_refused_as_not_a_classic_frame(pair):
     node, peer, _ = pair
     peer.owned_bus.send(can.Message(arbitration_id=0x711, data=bytes(8), is_extended_id=False, is_fd=True,
