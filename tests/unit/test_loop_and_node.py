@@ -290,3 +290,15 @@ def test_a_plant_status_is_taken_only_while_its_tick_does_not_fall_back(lander, 
     assert not node.peer_ended  # not two in a row
     node.ingest(p["PlantStatus"].frame_id, plant_status(p, 603, 9, end=1), 603)
     assert node.peer_ended      # the plant's two at its end
+
+
+def test_a_plant_in_the_other_mode_is_taken_from_two_plant_status_in_a_row(lander, case_a):
+    """A real-time node hearing a lockstep plant (PlantStatus Mode 1) ends (plant_mode) instead of flying
+    on frames it cannot take; one such frame (a babbled one) is not enough."""
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(), armed=True)
+    lockstep_status = [p["PlantStatus"].encode((mode, 0, tick, 0, 0, 0, 0), tick) for tick, mode in
+                       ((1, 1), (2, 0), (3, 1), (4, 1))]
+    for k, frame in enumerate(lockstep_status):
+        node.ingest(p["PlantStatus"].frame_id, frame, k)
+        assert node.wrong_mode == (k == 3)
