@@ -275,12 +275,18 @@ def sweep_argv(sweep: pathlib.Path, out: pathlib.Path) -> list[str]:
     return ["sweep", str(sweep), "-o", str(out), "--workers", "1", "--no-progress", "--no-figures"]
 
 
+def user_folder(parent: pathlib.Path, files: dict[str, str]) -> pathlib.Path:
+    """A folder of the user's own files, named as a run's outputs are."""
+    mine = parent / "mine"
+    mine.mkdir()
+    for name, text in files.items():
+        (mine / name).write_text(text)
+    return mine
+
+
 def test_a_study_never_writes_into_a_folder_it_did_not_make_nor_beside_its_input(tmp_path, capsys):
     sweep = tiny_sweep(tmp_path)
-    mine = tmp_path / "mine"
-    mine.mkdir()
-    (mine / "summary.json").write_text("my notes\n")
-    (mine / "figure3.png").write_text("my picture\n")
+    mine = user_folder(tmp_path, {"summary.json": "my notes\n", "figure3.png": "my picture\n"})
     assert "not a folder this kind of run wrote" in one_line(capsys, sweep_argv(sweep, mine))
     assert sorted(p.read_text() for p in mine.iterdir()) == ["my notes\n", "my picture\n"]
     sim = tmp_path / "sim"
@@ -440,10 +446,7 @@ def test_an_output_folder_under_a_file_or_holding_the_current_folder_is_named_so
 # ---------------------------------------------------------------- the second round (issue 21)
 def test_a_folder_is_judged_by_what_is_in_it_not_only_by_its_names(tmp_path, capsys):
     sweep = tiny_sweep(tmp_path)
-    mine = tmp_path / "mine"
-    mine.mkdir()
-    (mine / "landings.csv").write_text("my data\n")
-    (mine / "summary.json").write_text("my notes\n")
+    mine = user_folder(tmp_path, {"landings.csv": "my data\n", "summary.json": "my notes\n"})
     assert "not this kind of study's table" in one_line(capsys, sweep_argv(sweep, mine))
     assert sorted(p.read_text() for p in mine.iterdir()) == ["my data\n", "my notes\n"]
     sim = tmp_path / "sim"
