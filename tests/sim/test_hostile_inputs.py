@@ -275,20 +275,22 @@ def sweep_argv(sweep: pathlib.Path, out: pathlib.Path) -> list[str]:
     return ["sweep", str(sweep), "-o", str(out), "--workers", "1", "--no-progress", "--no-figures"]
 
 
-def user_folder(parent: pathlib.Path, files: dict[str, str]) -> pathlib.Path:
-    """A folder of the user's own files, named as a run's outputs are."""
-    mine = parent / "mine"
+def sweep_refused_and_kept(tmp_path: pathlib.Path, capsys, files: dict[str, str], said: str) -> pathlib.Path:
+    """A sweep into a folder of the user's own files, named as a sweep's outputs are: refused, every file
+    kept. Returns the sweep."""
+    sweep = tiny_sweep(tmp_path)
+    mine = tmp_path / "mine"
     mine.mkdir()
     for name, text in files.items():
         (mine / name).write_text(text)
-    return mine
+    assert said in one_line(capsys, sweep_argv(sweep, mine))
+    assert sorted(p.read_text() for p in mine.iterdir()) == sorted(files.values())
+    return sweep
 
 
 def test_a_study_never_writes_into_a_folder_it_did_not_make_nor_beside_its_input(tmp_path, capsys):
-    sweep = tiny_sweep(tmp_path)
-    mine = user_folder(tmp_path, {"summary.json": "my notes\n", "figure3.png": "my picture\n"})
-    assert "not a folder this kind of run wrote" in one_line(capsys, sweep_argv(sweep, mine))
-    assert sorted(p.read_text() for p in mine.iterdir()) == ["my notes\n", "my picture\n"]
+    sweep = sweep_refused_and_kept(tmp_path, capsys, {"summary.json": "my notes\n", "figure3.png": "my picture\n"},
+                                   "not a folder this kind of run wrote")
     sim = tmp_path / "sim"
     assert cli.main(["simulate", str(SHORT), "--no-figures", "--no-progress", "-o", str(sim)]) == 0
     capsys.readouterr()
@@ -445,10 +447,8 @@ def test_an_output_folder_under_a_file_or_holding_the_current_folder_is_named_so
 
 # ---------------------------------------------------------------- the second round (issue 21)
 def test_a_folder_is_judged_by_what_is_in_it_not_only_by_its_names(tmp_path, capsys):
-    sweep = tiny_sweep(tmp_path)
-    mine = user_folder(tmp_path, {"landings.csv": "my data\n", "summary.json": "my notes\n"})
-    assert "not this kind of study's table" in one_line(capsys, sweep_argv(sweep, mine))
-    assert sorted(p.read_text() for p in mine.iterdir()) == ["my data\n", "my notes\n"]
+    sweep = sweep_refused_and_kept(tmp_path, capsys, {"landings.csv": "my data\n", "summary.json": "my notes\n"},
+                                   "not this kind of study's table")
     sim = tmp_path / "sim"
     sim.mkdir()
     (sim / "summary.txt").write_text("mine\n")
