@@ -500,6 +500,9 @@ class ReplayFrameIO(FrameIO):
         self._barriers = barrier_ids
         self._releases = release_ids | barrier_ids
         self._answers = 0  # answers sent and not yet matched by a recorded barrier
+        self._blocked = False  # held at a recorded barrier, waiting for an answer
+        self._last_answer: tuple | None = None  # the last recorded barrier passed ...
+        self._peer_since = False                # ... and whether a peer's frame came after it
         self._t0_rec = self._messages[0].timestamp if self._messages else 0.0
         self._t0 = time.monotonic()
 
@@ -508,17 +511,30 @@ class ReplayFrameIO(FrameIO):
         return self._next >= len(self._messages)
 
     def _send_internal(self, frame_id: int, data: bytes) -> None:
-        if frame_id in self._releases:
+        if frame_id in self._barriers:  # its answer (a command): the recorded one's frames follow
             self._answers += 1
+        elif frame_id in self._releases and self._blocked and not self._answers:
+            # its asking for more while held at a recorded answer it has not matched (the recorded node
+            # sent its command again): one release, never banked (a bank would run the replay ahead)
+            self._answers = 1
 
     def _recv_internal(self, timeout):
         while not self.exhausted and self._messages[self._next].arbitration_id in self._own:
-            if self._messages[self._next].arbitration_id in self._barriers:
-                if not self._answers:  # the recorded answer: nothing after it until this receiver answers
-                    if timeout:
-                        time.sleep(min(timeout, 0.001))
-                    return None
-                self._answers -= 1
+            m = self._messages[self._next]
+            if m.arbitration_id in self._barriers:
+                answer = (m.arbitration_id, bytes(m.data))
+                echo = answer == self._last_answer and not self._peer_since
+                # (a recording made on udp_multicast before its echo was dropped holds each frame the
+                # recorded node sent twice, with none of the peer's between: one answer)
+                if not echo:
+                    if not self._answers:  # the recorded answer: nothing after it until this receiver answers
+                        self._blocked = True
+                        if timeout:
+                            time.sleep(min(timeout, 0.001))
+                        return None
+                    self._answers -= 1
+                    self._last_answer, self._peer_since = answer, False
+            self._blocked = False
             self._next += 1
         if self.exhausted:
             if timeout:
@@ -534,4 +550,5 @@ class ReplayFrameIO(FrameIO):
                     return None
                 time.sleep(wait)
         self._next += 1
+        self._peer_since = True
         return msg.arbitration_id, bytes(msg.data), time.time(), _flags(msg)

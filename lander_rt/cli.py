@@ -370,7 +370,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         print_new()
         return bool(stopping)
 
-    io = (replay_io(args.replay, protocol, args.lockstep, record=args.record) if args.replay
+    io = (replay_io(args.replay, protocol, args.lockstep, record=args.record, realtime=not args.lockstep) if args.replay
           else open_transport(args, args.bitrate))
     for warning in getattr(io, "warnings", ()):
         say(f"node: replay {args.replay}: {warning}")

@@ -131,3 +131,33 @@ def test_a_ground_command_is_accepted_only_if_the_node_refused_nothing_after_it(
     node = _Node((1, 0), after)
     outcome = send_request(node, node.p, "arm", timeout_s=1.0)
     assert len(node.sent) == 1 and outcome.accepted is accepted, outcome
+
+
+def test_a_lockstep_replay_is_held_at_each_recorded_answer_and_never_runs_ahead(tmp_path):
+    """The recorded node's command holds back what follows it until the replaying node answers; its
+    echo (a recording made on udp_multicast before the echo was dropped) is one answer; a command the
+    recorded node sent again is passed when the replaying node asks (TickRequest), and an ask while
+    not held is not banked."""
+    from lander_rt.bus import ReplayFrameIO
+
+    path = tmp_path / "rec.log"
+    writer = can.Logger(str(path))
+    frames = [(0x200, b"a"), (0x100, b"c1"), (0x100, b"c1"), (0x200, b"b"), (0x100, b"c2"), (0x711, b"st"),
+              (0x100, b"c2"), (0x200, b"c"), (0x100, b"c3"), (0x200, b"d")]
+    for k, (frame_id, data) in enumerate(frames):
+        writer.on_message_received(can.Message(timestamp=float(k), arbitration_id=frame_id, data=data,
+                                               is_extended_id=False, channel="vcan0"))
+    writer.stop()
+    io = ReplayFrameIO(str(path), realtime=False, own_ids=frozenset({0x100, 0x713}), barrier_ids=frozenset({0x100}),
+                       release_ids=frozenset({0x713}))
+    got = lambda: (f := io.recv(0.0)) and f.data  # noqa: E731
+    assert got() == b"a" and got() is None            # held at c1
+    io.send(0x713, b"")                                # an ask while held and owed nothing: passes c1 ...
+    io.send(0x713, b"")                                # ... once (not banked)
+    assert got() == b"b" and got() is None            # c1's echo was no second answer; held at c2
+    io.send(0x100, b"x")
+    assert got() == b"st" and got() is None           # held at c2 sent again (after the peer's frame)
+    io.send(0x713, b"")
+    assert got() == b"c" and got() is None            # held at c3: the asks banked nothing
+    io.send(0x100, b"y")
+    assert got() == b"d"
