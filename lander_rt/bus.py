@@ -79,7 +79,8 @@ def open_bus(interface: str = "socketcan", channel: str = "vcan0", bitrate: int 
         raise BusUnavailable(f"--interface {interface}: {err}") from None
     except (ValueError, TypeError, OverflowError, struct.error) as err:
         # python-can's own checks of an option (a port that is not a number, a hop limit below 0, ...)
-        raise BusUnavailable(f"--interface {interface} --channel {channel}: {err}") from None
+        given = "".join(f" --bus-option {k}={v}" for k, v in kwargs.items() if k != "bitrate")
+        raise BusUnavailable(f"--interface {interface} --channel {channel}{given}: python-can refused it: {err}") from None
     except (OSError, can.CanError) as err:
         if interface == "socketcan" and getattr(err, "errno", None) == errno.EAFNOSUPPORT:
             raise BusUnavailable(

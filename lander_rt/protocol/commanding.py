@@ -36,6 +36,7 @@ class NodeCommander:
         self._command = protocol["NodeCommand"]
         self.challenge: int | None = None
         self.refused: int | None = None    # NodeChallenge.Refused: commands the node refused so far
+        self.bus = 0                       # the bus the newest challenge was heard on
         self._counter = 0
 
     @property
@@ -58,6 +59,7 @@ class NodeCommander:
         if values is None:
             return False
         self.challenge, self.refused = int(values[0]), int(values[1])
+        self.bus = bus  # a command goes out where the node was heard
         return True
 
     def command(self, request: int) -> bytes:
@@ -82,9 +84,9 @@ SETTLE_S = 0.25  # after a new challenge, how long a higher Refused is still awa
 def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: int = 1,
                  commander: NodeCommander | None = None) -> Outcome:
     """One request over ``io`` (a FrameIO or MultiFrameIO): wait for the node's challenge, send the
-    command on bus 0, then wait for the node's answer: a higher Refused (refused), or a new challenge
-    and no higher Refused for SETTLE_S after it (accepted: a new challenge alone may be another
-    ground station's command, accepted first, which made this one stale). Each wait ends after
+    command on the bus it was heard on, then wait for the node's answer: a higher Refused (refused),
+    or a new challenge and no higher Refused for SETTLE_S after it (accepted: a new challenge alone
+    may be another ground station's command, accepted first, which made this one stale). Each wait ends after
     ``timeout_s``. (Without a MAC a recording of a node's NodeChallenge frames replayed onto a bus
     passes for a node: docs/supervisor.md, "What the tick key cannot reject".)"""
     commander = commander or NodeCommander(protocol)
@@ -94,7 +96,7 @@ def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: 
             return Outcome(request, False, f"no NodeChallenge from the node within {timeout_s:g} s: is a node "
                                            f"running on this bus?")
     before, refused = commander.challenge, commander.refused
-    io.send_on(0, commander.command_id, commander.command(REQUESTS[request]))
+    io.send_on(commander.bus, commander.command_id, commander.command(REQUESTS[request]))
     deadline = time.monotonic() + timeout_s
     changed_at = None
     while True:

@@ -107,7 +107,7 @@ def test_a_closed_standard_output_is_said_not_lost(argv):
     (["bus-load", "--bitrate", "100000"], "refused: bus 0 load"),
     # the second hostile trial: a value python-can's socket code refuses, an option lander_rt sets itself
     (["node", "--interface", "udp_multicast", "--channel", "239.74.163.2", "--bus-option", "hop_limit=-7",
-      "--ticks", "1", "--no-rt"], "--interface udp_multicast --channel 239.74.163.2: "),
+      "--ticks", "1", "--no-rt"], "--bus-option hop_limit=-7: python-can refused it"),
     (["node", "--interface", "udp_multicast", "--channel", "239.74.163.2", "--bus-option",
       "receive_own_messages=True", "--ticks", "1", "--no-rt"], "set by lander_rt itself"),
 ])
