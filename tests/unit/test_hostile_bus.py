@@ -96,9 +96,10 @@ class _Node:
     """A node's NodeChallenge frames as a ground station hears them: (challenge, refused) before the
     command, then those the script gives after it; silence after that."""
 
-    def __init__(self, before, after):
+    def __init__(self, before, after, bus=0):
         from lander_rt.bus import Frame
 
+        self.bus = bus
         self.p = default_protocol()
         codec = self.p["NodeChallenge"]
         frames = [codec.encode(values, k % 15) for k, values in enumerate([before, *after])]
@@ -108,14 +109,14 @@ class _Node:
         self.sent = []
 
     def send_on(self, bus, frame_id, data):
-        self.sent.append((frame_id, data))
+        self.sent.append((bus, frame_id, data))
         self._pending.extend(self._after)
 
     def recv_any(self, timeout):
         import time
 
         if self._pending:
-            return 0, self._frame(self._pending.pop(0))
+            return self.bus, self._frame(self._pending.pop(0))
         time.sleep(timeout or 0.0)
         return None
 
@@ -161,3 +162,10 @@ def test_a_lockstep_replay_is_held_at_each_recorded_answer_and_never_runs_ahead(
     assert got() == b"c" and got() is None            # held at c3: the asks banked nothing
     io.send(0x100, b"y")
     assert got() == b"d"
+
+
+def test_a_ground_command_goes_out_on_the_bus_the_node_was_heard_on():
+    from lander_rt.protocol.commanding import send_request
+
+    node = _Node((1, 0), [(2, 0), (2, 0)], bus=1)  # a tripod's node heard on bus 1 only
+    assert send_request(node, node.p, "arm", timeout_s=1.0).accepted and node.sent[0][0] == 1
