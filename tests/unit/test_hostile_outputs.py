@@ -162,8 +162,9 @@ def test_help_that_cannot_be_written_is_an_error_not_exit_0():
     if not os.path.exists("/dev/full"):
         pytest.fail("this test needs /dev/full (Linux)")
     with open("/dev/full", "w") as full:
-        proc = subprocess.run([sys.executable, "-c", "import sys; from lander_rt.cli import main; sys.exit(main())",
-                               "torque", "--help"], stdout=full, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.run([sys.executable, "-P", "-c",  # -P: the installed package, not the working folder's
+                               "import sys; from lander_rt.cli import main; sys.exit(main())", "torque", "--help"],
+                              stdout=full, stderr=subprocess.PIPE, text=True)
     assert proc.returncode == cli.EXIT_CONFIG and "the help could not be written" in proc.stderr
 
 
