@@ -63,6 +63,7 @@ LEGAL = {("INACTIVE", "ACTIVE"), ("ACTIVE", "FAULT"), ("INACTIVE", "FAULT"), ("F
          ("ACTIVE", "INACTIVE")}
 SOAK_FAULTS = tuple(f for f in FaultClass if f != FaultClass.FROZEN)
 NODE_COMMAND_ID = default_protocol()["NodeCommand"].frame_id
+LOCKSTEP_PEER_LIMIT_S = 10.0  # lockstep, on one virtual bus: a party silent this long has ended (a mutant's run)
 TAKEN, COPY, IGNORED = 0, 254, 255  # an audit's verdicts besides the Rejection codes
 # COPY: bit for bit a frame already taken, received after the receiver asked for it again (neither
 # taken nor a rejection: Acceptance.expect_copy); a duplicate the injector made then is one of them,
@@ -352,9 +353,11 @@ def _soak(scenario, ticks, seed, rate, dropouts_per_tick, retransmit_s) -> dict:
     buses = {name: _injected(canbus.open_bus("virtual", channel), p, name, seed, rate, lockstep=True)
              for name in ("plant", "node", "ground")}
     dropouts = draw_dropouts(ticks, seed, dropouts_per_tick)
-    node = AuditedNode(Controller(sc.lander, sc.gains), p, NodeSettings(peer_limit_s=60.0, retransmit_s=retransmit_s),
+    node = AuditedNode(Controller(sc.lander, sc.gains), p, NodeSettings(peer_limit_s=LOCKSTEP_PEER_LIMIT_S,
+                                                                        retransmit_s=retransmit_s),
                        armed=True, n_ticks=ticks)
-    plant = AuditedPlant(sc, canbus.frame_io(buses["plant"]), p, PlantSettings(peer_limit_s=60.0), dropouts=dropouts)
+    plant = AuditedPlant(sc, canbus.frame_io(buses["plant"]), p, PlantSettings(peer_limit_s=LOCKSTEP_PEER_LIMIT_S),
+                         dropouts=dropouts)
     ground = Ground(canbus.frame_io(buses["ground"]), p, seed)
     done = threading.Event()
     t0 = time.perf_counter()
