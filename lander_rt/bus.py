@@ -214,8 +214,7 @@ class BusFrameIO(FrameIO):
         if msg is None:
             return None
         try:
-            flags = _flags(msg)
-            return (0 if flags & MALFORMED else msg.arbitration_id), bytes(msg.data), float(msg.timestamp), flags
+            return msg.arbitration_id, bytes(msg.data), float(msg.timestamp), _flags(msg)  # (recv zeroes a malformed ID)
         except (TypeError, ValueError, OverflowError):  # fields a CAN frame could not have (data None, ...)
             return 0, b"", time.time(), MALFORMED
 
@@ -457,8 +456,9 @@ def _flags(msg: can.Message) -> int:
              | (ERROR if msg.is_error_frame else 0) | (FD if msg.is_fd else 0))
     # A transport that decodes what it receives (udp_multicast's msgpack) may give an ID that is a float
     # or flags that are not booleans: not a frame a CAN controller could receive.
-    well_formed = type(msg.arbitration_id) is int and all(
-        type(f) is bool for f in (msg.is_extended_id, msg.is_remote_frame, msg.is_error_frame, msg.is_fd))
+    well_formed = (type(msg.arbitration_id) is int and type(msg.is_extended_id) is bool  # (no generator: 1 kHz)
+                   and type(msg.is_remote_frame) is bool and type(msg.is_error_frame) is bool
+                   and type(msg.is_fd) is bool)
     if not well_formed or (not flags and not 0 <= msg.arbitration_id <= 0x7FF):
         flags = MALFORMED
     return flags
