@@ -460,6 +460,11 @@ def cmd_plant(args: argparse.Namespace) -> int:
                                                                 **files))
         say(f"plant: {rep.ticks} ticks, {rep.commands} commands; no command for {emulator.settings.peer_limit_s:g} s "
             f"(--peer-limit): zero torque{' on every leg' if tripod else ''}, no verdict")
+        refused = {k: n for k, n in rep.rejected.by_frame().items() if k.startswith("TorqueCommand:")}
+        if refused:  # a node was there, but no frame of its was one this plant could take
+            say(f"plant: the TorqueCommand frames that came were refused ({refused}): a node "
+                f"{'in real time, or one stepping with another plant' if args.lockstep else 'in lockstep'}, "
+                f"or a bus that corrupts them")
         return EXIT_PEER_LOST
     if rep.ticks == 0 and folder and folder.path.exists():  # nothing flown: an earlier run's folder stays as it was
         say(f"plant: stopped before its first tick ({rep.ended_by}): {folder.path}, an earlier run's, left as it was")

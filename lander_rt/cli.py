@@ -39,7 +39,7 @@ from lander_rt.termination import Terminated, Termination
 EXIT_CONFIG = 2      # a user error: one line naming what is wrong
 EXIT_FAULT = 3       # the node ended in FAULT (without --allow-fault); a simulation diverged
 EXIT_PEER_LOST = 4   # the peer fell silent for --peer-limit
-EXIT_OUT_OF_STEP = 5  # lockstep broke: the plant took a command this node did not send
+EXIT_OUT_OF_STEP = 5  # lockstep broke: the plant took a command this node did not send, or a second plant answers
 EXIT_INTERRUPTED = 130  # Ctrl-C (SIGINT)
 EXIT_TERMINATED = 143   # SIGTERM
 EXIT_BROKEN_PIPE = 141  # the output's reader closed it (128 + SIGPIPE, as a shell reports it)
@@ -331,7 +331,8 @@ def cmd_node(args: argparse.Namespace) -> int:
     from lander_rt.core import Controller
     from lander_rt.loop import request_realtime
     from lander_rt.core import Lifecycle
-    from lander_rt.node import ControllerNode, NodeSettings, SchedulerTooLarge, replay_io, run_lockstep, run_realtime
+    from lander_rt.node import (SECOND_SENDER_TICKS, ControllerNode, NodeSettings, SchedulerTooLarge, replay_io,
+                                run_lockstep, run_realtime)
     from lander_rt.protocol.busload import BusOverloaded, check_bus_load
     from lander_rt.protocol.codec import default_protocol
 
@@ -411,8 +412,15 @@ def cmd_node(args: argparse.Namespace) -> int:
     if foreign:
         say(f"node: frames with this node's own IDs came from another sender ({foreign}): a second controller "
             f"on the bus, or frames replayed onto it")
+    conflicting = {k: n for k, n in report.rejected.by_frame().items() if k.endswith(":conflicting")}
+    if conflicting:
+        say(f"node: frames of ticks already taken came again with other contents ({conflicting}): a second plant "
+            f"on the bus, a recording of several buses replayed as one, or babble that passed the CRC")
     if report.ended_by == "peer_limit":
-        say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)")
+        refused = sum(link.refused_since_valid for link in node.links)
+        say(f"node: the peer was silent for {node.settings.peer_limit_s:g} s (--peer-limit)" + (
+            f": no valid state frame, though {refused} came and were refused since the last one (the plant steps "
+            f"with another node, runs in the other mode, or the bus corrupts its frames)" if refused else ""))
         return EXIT_PEER_LOST
     if report.ended_by == "plant_mode":
         say(f"node: the plant runs {'in real time' if args.lockstep else 'in lockstep'} (PlantStatus Mode) and this "
@@ -421,6 +429,10 @@ def cmd_node(args: argparse.Namespace) -> int:
     if report.ended_by == "out_of_step":
         say("node: the plant's PlantStatus says it is a tick ahead: it took a command this node did not send (a "
             "second controller on the bus, or a forged frame); the run is not this node's, ended")
+        return EXIT_OUT_OF_STEP
+    if report.ended_by == "second_plant":
+        say(f"node: {SECOND_SENDER_TICKS} ticks in a row brought two different frames of one kind for the tick: more "
+            f"than one plant answers on a bus; the run is not one plant's, ended")
         return EXIT_OUT_OF_STEP
     if (code := signal_exit(stopping)) is not None:  # stopped by the operator: statistics written, then say so
         say(f"node: stopped by {signal.Signals(stopping[0]).name}")

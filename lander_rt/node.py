@@ -64,6 +64,10 @@ AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (
 NAV_STALE_TICKS = 200    # a navigation estimate older than 200 ms is no longer valid (docs/schedule.md)
 PLANT_TICK_MODULO = 1 << 24  # PlantStatus.Tick's range
 PLANT_STATUS_CONFIRM = 2  # PlantStatus in a row that must say EndOfRun (or Diverged) before the node takes it
+# Lockstep: ticks in a row on which a bus brought a conflicting state frame (a valid frame of a tick taken, with
+# other contents) before the node ends the run as not one plant's. A babbled frame conflicts by chance with odds
+# of about 1 in 4096 (its counter 1 in 16, the CRC 1 in 256): three ticks in a row are not babble.
+SECOND_SENDER_TICKS = 3
 
 
 class SchedulerTooLarge(ValueError):
@@ -160,6 +164,9 @@ class BusLink:
         self.plant_behind = False           # lockstep: its last PlantStatus says it has not taken the last command
         self.end_votes = self.diverged_votes = 0  # PlantStatus in a row saying EndOfRun, Diverged
         self.mode_votes = 0                 # ... saying the other mode (lockstep, real time) than the node's
+        self.conflict_tick: int | None = None  # lockstep: the last tick a conflicting state frame came
+        self.conflict_ticks = 0             # ... and the ticks in a row (to it) that brought one
+        self.refused_since_valid = 0        # state frames refused since the last one taken (a peer limit says it)
         self.imu = {name: self._acceptance(protocol, name, e2e.COUNTER_MODULO - 1) for name in IMU_FRAMES
                     if bus in protocol[name].buses}
         self.imu_values: dict[str, tuple] = {}   # the newest valid IMU frames (logged, not used by the law)
@@ -324,6 +331,7 @@ class ControllerNode:
         self.peer_diverged = False    # ... and Diverged
         self.lockstep = False         # run_lockstep sets it: state frames are taken by the tick key
         self.out_of_step = False      # lockstep: the plant said it is a tick ahead (it took a forged command)
+        self.second_plant = False     # lockstep: SECOND_SENDER_TICKS ticks in a row brought conflicting state frames
         self.wrong_mode = False       # the plant runs in the other mode (PlantStatus Mode): the run cannot go on
         self.plant_heard = False      # a valid frame of the plant's was taken (the lockstep driver resets it)
         self._plant_timed_out = False
@@ -395,12 +403,18 @@ class ControllerNode:
         if self.lockstep:
             age_s = None
             values = kind.acceptance.accept_tick(data, tick)
+            if kind.acceptance.last_reason == Rejection.CONFLICTING and link.conflict_tick != tick:
+                link.conflict_ticks = link.conflict_ticks + 1 if link.conflict_tick == tick - 1 else 1
+                link.conflict_tick = tick
+                self.second_plant = self.second_plant or link.conflict_ticks >= SECOND_SENDER_TICKS
         else:
             age_s = None if rx_wall_s is None or deadline_wall_s is None else deadline_wall_s - rx_wall_s
             late = age_s is not None and age_s > self.stale_budget_ticks * self.settings.period_s
             values = kind.acceptance.accept(data, late)
         if values is None:
+            link.refused_since_valid += 1
             return None
+        link.refused_since_valid = 0
         link.peer_seen_ns = monotonic_ns()
         self.plant_heard = True
         if not values[2]:  # Valid = 0: the sensor has no reading; the frame is the plant's, its values are not
@@ -415,9 +429,9 @@ class ControllerNode:
 
     def maybe_corrupted(self, bus: int, frame) -> bool:
         """Lockstep: whether a state frame just rejected may be the tick's own, corrupted (any reason but
-        ``repeated``: an extra copy of a frame already taken says nothing of the one awaited)."""
+        ``repeated`` and ``conflicting``: another frame of a tick already taken says nothing of the one awaited)."""
         kind = self.links[bus].kinds.get(self._state_ids.get(frame.frame_id))
-        return kind is not None and kind.acceptance.last_reason != Rejection.REPEATED
+        return kind is not None and kind.acceptance.last_reason not in (Rejection.REPEATED, Rejection.CONFLICTING)
 
     def _node_command(self, link: BusLink, request: int, challenge: int) -> None:
         """A NodeCommand that passed E2E: acted on only with the current challenge (fresh), which is then
@@ -700,9 +714,13 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
     the plant said it lacks it, that command again: babble or a replay that follows one of them
     reaches a plant still waiting for it, which takes the command first. What is computed stays the
     same; asks and resends are counted (``asked``, ``retransmitted``). A PlantStatus a tick ahead
-    means the plant took a command this node did not send: the run ends (``out_of_step``).
+    means the plant took a command this node did not send: the run ends (``out_of_step``). So does a bus
+    that brings, SECOND_SENDER_TICKS ticks in a row, a valid state frame of the tick already taken with
+    other contents (``conflicting``): a second plant on it, or a recording of several buses replayed as
+    one (``second_plant``); the node cannot tell which plant is its own.
 
-    Before the plant is first heard the node waits; once heard, a silence of peer_limit_s latches
+    Before the plant is first heard the node waits (while its frames come and are all refused, for
+    peer_limit_s from the first: a plant stepping with another node); once heard, a silence of peer_limit_s latches
     FAULT PEER_TIMEOUT, sends that tick's zero-torque commands and ends the run (``ended_by``
     "peer_limit"). The plant's EndOfRun ends it too, and so does the end of a replayed recording."""
     node.lockstep = True
@@ -712,7 +730,9 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
     every = node.settings.status_every_ticks
     retransmit_ns = int(node.settings.retransmit_s * 1e9)
     poll_ns = int(poll_s * 1e9)
+    plant_ids = state_ids | {node.protocol["PlantStatus"].frame_id}
     heard_ns: int | None = None
+    refused_from_ns: int | None = None  # before the plant is heard: the first of its frames refused
     tick = 0
     node.report.ended_by = "ticks"
     node.send_status(io)  # here: the plant waits for this before its first tick
@@ -740,7 +760,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
                         resent.discard(bus)  # a new round: its answer may call for the command again
                     backoff_ns = min(2 * backoff_ns, poll_ns)
                 waited_from = now
-            if _peer_lost(node, heard_ns, now):
+            if _peer_lost(node, heard_ns if heard_ns is not None else refused_from_ns, now):
                 peer_alive = False
                 break
             got = io.recv_any(min(poll_s, max(0.0, (waited_from + period_ns - now) / 1e9)))
@@ -755,6 +775,8 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             name = node.ingest(frame.frame_id, frame.data, tick, bus=bus)
             if node.plant_heard and (name is not None or heard_ns is None):
                 heard_ns = now  # alive: the tick goes on (a plant that only answers, never sends the tick, is not)
+            elif heard_ns is None and refused_from_ns is None and frame.frame_id in plant_ids:
+                refused_from_ns = now  # a plant is there, none of its frames taken: the peer limit runs from here
             link = node.links[bus]
             if name is not None:
                 arrived.add((bus, frame.frame_id))
@@ -768,7 +790,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
                 asked.add(bus)
                 waited_from = now
             read_ns += monotonic_ns() - now
-            if node.peer_ended or node.out_of_step or node.wrong_mode:
+            if node.peer_ended or node.out_of_step or node.wrong_mode or node.second_plant:
                 break
         if node.report.ended_by in ("stop", "end_of_recording"):
             break
@@ -777,6 +799,9 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             break
         if node.out_of_step:
             node.report.ended_by = "out_of_step"
+            break
+        if node.second_plant:
+            node.report.ended_by = "second_plant"
             break
         if node.peer_ended and arrived != closing:
             node.report.ended_by = "end_of_run"

@@ -48,9 +48,13 @@ def read_recording(path: str | pathlib.Path) -> Recording:
         raise RecordingError(f"{path}: is a folder, not a recording ({', '.join(sorted(MESSAGE_READERS))})")
     if path.exists() and not path.is_file():
         raise RecordingError(f"{path}: not a regular file (a FIFO or a device), not a recording")
+    readable = sorted(k for k in MESSAGE_READERS if k not in _MISSING_DEPENDENCY or not _MISSING_DEPENDENCY[k]())
+    if kind in _NEEDS and kind not in readable:
+        raise RecordingError(f"{path}: python-can cannot read a {kind} file here (it needs the {_NEEDS[kind]} "
+                             f"package, not installed); recordings are {', '.join(readable)}")
     if kind not in MESSAGE_READERS:
         raise RecordingError(f"{path}: cannot replay a {kind or 'suffix-less'} file; recordings are "
-                             f"{', '.join(sorted(MESSAGE_READERS))}")
+                             f"{', '.join(readable)}")
     if not path.exists():
         raise RecordingError(f"{path}: no such file")
     if not path.is_file():

@@ -12,6 +12,7 @@ counter it expects" means depends on the mode:
   rest of the tick (its epoch, tick div 15, sent by neither side: ``e2e.tick_epoch``), and no frame
   of this kind has been taken for that tick yet: the tick key. Exactly one frame of each kind
   closes a tick; a duplicate, a babbled frame, a frame replayed from another tick closes nothing.
+  A valid frame of the tick taken with other contents is ``conflicting``: a second sender.
 
 Every receiver uses it: the node for the plant's state frames and the ground's NodeCommand, the
 plant emulator for the node's TorqueCommand.
@@ -85,7 +86,9 @@ class Acceptance:
         """Lockstep: the values of tick ``tick``'s frame of this kind (its counter and epoch, none
         taken for it yet), else None and the rejection counted: ``crc`` for a frame of another epoch
         (another tick's with the same counter), ``repeated`` for the counter of the frame last taken
-        (a duplicate, or the frames sent again), ``sequence`` for any other."""
+        (a duplicate, or the frames sent again), ``conflicting`` for that counter with other bytes than
+        the frame taken (a second sender of this kind: one sender never sends two contents for a tick),
+        ``sequence`` for any other."""
         name = self.codec.name
         counter = tick % e2e.COUNTER_MODULO
         try:
@@ -105,7 +108,8 @@ class Acceptance:
             self._copies_due = {counter: self._copies_due[counter]} if counter in self._copies_due else {}
             return values
         self.last_reason = (Rejection.COUNTER if got >= e2e.COUNTER_MODULO else
-                            Rejection.REPEATED if got == self._taken else Rejection.SEQUENCE)
+                            Rejection.SEQUENCE if got != self._taken else
+                            Rejection.REPEATED if data == self.last_data else Rejection.CONFLICTING)
         if not self._copy_asked_for(self.last_reason, data):
             self.rejected.count(name, self.last_reason)
         return None

@@ -83,7 +83,8 @@ SETTLE_S = 0.25  # after a new challenge, how long a higher Refused is still awa
 
 def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: int = 1,
                  commander: NodeCommander | None = None) -> Outcome:
-    """One request over ``io`` (a FrameIO or MultiFrameIO): wait for the node's challenge, send the
+    """One request over ``io`` (a FrameIO or MultiFrameIO): wait for the node's challenge and listen
+    SETTLE_S (a challenge that changes, or a Refused count that falls, is not one node's: not sent), send the
     command on the bus it was heard on, then wait for the node's answer: a higher Refused (refused),
     or a new challenge and no higher Refused for SETTLE_S after it (accepted: a new challenge alone
     may be another ground station's command, accepted first, which made this one stale). Each wait ends after
@@ -95,13 +96,20 @@ def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: 
         if not _hear(io, commander, deadline):
             return Outcome(request, False, f"no NodeChallenge from the node within {timeout_s:g} s: is a node "
                                            f"running on this bus?")
+    if (why := _not_one_nodes(io, commander, deadline)) is not None:
+        return Outcome(request, False, f"not sent: {why}")
     before, refused = commander.challenge, commander.refused
     io.send_on(commander.bus, commander.command_id, commander.command(REQUESTS[request]))
     deadline = time.monotonic() + timeout_s
     changed_at = None
+    highest = refused
     while True:
         heard = _hear(io, commander, deadline if changed_at is None else min(deadline, changed_at + SETTLE_S))
-        if refused is not None and commander.refused is not None and commander.refused > refused:
+        if commander.refused < highest:
+            return Outcome(request, False, f"unknown: the node's Refused count fell from {highest} to "
+                                           f"{commander.refused} after the command ({NOT_ONE_NODE})")
+        highest = commander.refused
+        if commander.refused > refused:
             return Outcome(request, False, "refused by the node (not fresh: another command took its challenge "
                                            "first, or this one was not the node's)" if changed_at is not None
                            else "refused by the node (not fresh)")
@@ -111,6 +119,25 @@ def send_request(io, protocol: Protocol, request: str, timeout_s: float, buses: 
             return Outcome(request, False, f"the node did not answer within {timeout_s:g} s")
         if changed_at is None and commander.challenge != before:
             changed_at = time.monotonic()
+
+
+NOT_ONE_NODE = "the NodeChallenge frames heard are not one node's: a replay, or a second node on the bus"
+
+
+def _not_one_nodes(io, commander: NodeCommander, deadline: float) -> str | None:
+    """Listen SETTLE_S before sending (two or more of the node's NodeChallenge): a node changes its
+    challenge only when it accepts a command, and its Refused count never falls. Why the frames heard
+    are not one node's, or None."""
+    challenge, refused = commander.challenge, commander.refused
+    until = min(deadline, time.monotonic() + SETTLE_S)
+    while _hear(io, commander, until):
+        if commander.refused < refused:
+            return f"the node's Refused count fell from {refused} to {commander.refused} ({NOT_ONE_NODE})"
+        refused = commander.refused
+        if commander.challenge != challenge:
+            return (f"the node's challenge changed before this command was sent (another ground station's command; "
+                    f"or {NOT_ONE_NODE}): try again")
+    return None
 
 
 def _hear(io, commander: NodeCommander, deadline: float) -> bool:

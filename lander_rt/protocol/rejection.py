@@ -27,6 +27,8 @@ class Rejection(enum.IntEnum):
     NOT_FRESH = 10   # a NodeCommand without the node's current challenge (replayed, or from another run), or a
                      # PlantStatus whose Tick does not advance
     FOREIGN = 11     # a frame with an ID only the receiver itself sends: another sender of it (a second node)
+    CONFLICTING = 12  # lockstep: a valid frame of a tick already taken, with other contents: a second sender of
+                      # its kind (a second plant or node, several buses' recording replayed as one)
 
     @property
     def key(self) -> str:

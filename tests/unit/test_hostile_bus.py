@@ -96,16 +96,16 @@ class _Node:
     """A node's NodeChallenge frames as a ground station hears them: (challenge, refused) before the
     command, then those the script gives after it; silence after that."""
 
-    def __init__(self, before, after, bus=0):
+    def __init__(self, before, after, bus=0, listened=()):
         from lander_rt.bus import Frame
 
         self.bus = bus
         self.p = default_protocol()
         codec = self.p["NodeChallenge"]
-        frames = [codec.encode(values, k % 15) for k, values in enumerate([before, *after])]
+        frames = [codec.encode(values, k % 15) for k, values in enumerate([before, *listened, *after])]
         self._frame = lambda data: Frame(codec.frame_id, data, 0.0)
-        self._pending = [frames[0]]
-        self._after = frames[1:]
+        self._pending = frames[:1 + len(listened)]     # heard before the command is sent
+        self._after = frames[1 + len(listened):]
         self.sent = []
 
     def send_on(self, bus, frame_id, data):
@@ -169,3 +169,102 @@ def test_a_ground_command_goes_out_on_the_bus_the_node_was_heard_on():
 
     node = _Node((1, 0), [(2, 0), (2, 0)], bus=1)  # a tripod's node heard on bus 1 only
     assert send_request(node, node.p, "arm", timeout_s=1.0).accepted and node.sent[0][0] == 1
+
+
+def test_a_second_plant_in_lockstep_is_conflicting_and_three_ticks_of_it_end_the_run(lander, case_a):
+    """Two plants answer on one bus (or a tripod's recording replayed as one bus): each tick brings two
+    valid frames of each kind with different contents. The first closes the tick, the other is counted
+    ``conflicting`` (an exact copy stays ``repeated``), and SECOND_SENDER_TICKS ticks in a row of it set
+    ``second_plant``; one conflicting tick (babble that passed the CRC) does not."""
+    from lander_rt.node import SECOND_SENDER_TICKS
+    from lander_rt.protocol import e2e
+
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p)
+    node.lockstep = True
+    hip = p["HipState"]
+
+    def frame(tick, q1):
+        return hip.encode((q1, 0.0, 1.0), tick, e2e.tick_epoch(tick))
+
+    assert node.ingest(hip.frame_id, frame(0, 0.5), 0) == "HipState"
+    node.ingest(hip.frame_id, frame(0, 0.5), 0)                    # the same frame again: repeated
+    node.ingest(hip.frame_id, frame(0, 0.6), 0)                    # another plant's: conflicting, one tick
+    assert node.report.rejected.by_frame() == {"HipState:conflicting": 1, "HipState:repeated": 1}
+    assert not node.second_plant and node.links[0].kinds["HipState"].values[0] == pytest.approx(0.5, abs=1e-3)
+    for tick in range(2, 2 + SECOND_SENDER_TICKS):                 # (tick 1 brings none: the streak starts again)
+        assert node.ingest(hip.frame_id, frame(tick, 0.5), tick) == "HipState"
+        assert not node.second_plant
+        node.ingest(hip.frame_id, frame(tick, 0.7), tick)
+    assert node.second_plant
+
+
+@pytest.mark.parametrize("listened, why", [
+    ([(1, 0), (1, 0)], None),                      # one node's challenge, steady: sent
+    ([(1, 0), (5, 0)], "challenge changed"),       # a replayed stream, or another station's command
+    ([(1, 3), (1, 0)], "Refused count fell"),      # a node's Refused never falls
+])
+def test_a_ground_command_is_sent_only_after_one_nodes_challenge_held_steady(listened, why):
+    """Issue 21's third hostile round (#23, #24): replayed or forged NodeChallenge frames beside a node
+    made the station say "refused by the node" when the node refused nothing, or "accepted" with no
+    node at all. It listens first: a challenge that changes with no command sent, or a Refused count
+    that falls, is not one node's."""
+    from lander_rt.protocol.commanding import send_request
+
+    node = _Node((1, 0), [(2, 0), (2, 0)], listened=listened)
+    outcome = send_request(node, node.p, "arm", timeout_s=1.0)
+    if why is None:
+        assert outcome.accepted and len(node.sent) == 1
+    else:
+        assert not outcome.accepted and not node.sent and why in outcome.detail, outcome
+
+
+def test_a_refused_count_that_falls_after_the_command_is_no_answer():
+    from lander_rt.protocol.commanding import send_request
+
+    node = _Node((1, 4), [(1, 2)])
+    outcome = send_request(node, node.p, "arm", timeout_s=1.0)
+    assert not outcome.accepted and "fell from 4 to 2" in outcome.detail, outcome
+
+
+def test_a_recording_whose_reader_needs_a_missing_package_says_which(tmp_path, monkeypatch):
+    """Issue 21's third round (#37): a .mf4 replay without asammdf was a message cut mid-word."""
+    from lander_rt import recording
+
+    monkeypatch.setitem(recording._MISSING_DEPENDENCY, ".mf4", lambda: True)
+    path = tmp_path / "run.mf4"
+    path.write_bytes(b"\x00" * 64)
+    with pytest.raises(recording.RecordingError) as err:
+        read_recording(path)
+    assert "needs the asammdf package" in str(err.value) and ".mf4" not in str(err.value).split("recordings are")[1]
+
+
+def test_a_lockstep_node_whose_plant_steps_with_another_node_ends_at_its_peer_limit(lander, case_a):
+    """Issue 21's third round (#58): a second lockstep node on a bus whose plant steps with the first
+    hears only frames of other ticks (refused). It waited for a plant forever; now the peer limit runs
+    from the first plant frame refused, and the node says it heard them."""
+    import time
+
+    from lander_rt.bus import Frame
+    from lander_rt.node import NodeSettings, run_lockstep
+    from lander_rt.protocol import e2e
+
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(peer_limit_s=0.3, watchdog_s=0.1), armed=True)
+    hip = p["HipState"]
+
+    class OtherNodesPlant:  # frames of ticks far ahead of this node's (another epoch): all refused
+        tick = 500
+
+        def send_on(self, bus, frame_id, data):
+            pass
+
+        def recv_any(self, timeout):
+            self.tick += 1
+            time.sleep(0.001)
+            return 0, Frame(hip.frame_id, hip.encode((0.1, 0.0, 1.0), self.tick, e2e.tick_epoch(self.tick)), 0.0)
+
+    started = time.monotonic()
+    report = run_lockstep(node, OtherNodesPlant(), 1000, stop=lambda: time.monotonic() - started > 5.0)
+    assert report.ended_by == "peer_limit"
+    assert node.links[0].refused_since_valid > 0 and report.rejected.total == node.links[0].refused_since_valid

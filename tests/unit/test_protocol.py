@@ -184,16 +184,17 @@ def test_lockstep_takes_one_frame_per_kind_and_tick_by_counter_and_epoch():
 
     assert acceptance.accept_tick(frame(31), 31) == codec.quantize((10.0, 1.0, 1.0))
     assert acceptance.accept_tick(frame(31), 31) is None                 # a duplicate: repeated
-    assert acceptance.accept_tick(frame(31, 20.0), 31) is None           # another with the same key: repeated
+    assert acceptance.accept_tick(frame(31, 20.0), 31) is None           # the same key, other contents: conflicting
     assert acceptance.accept_tick(frame(16), 31) is None                 # tick 16: the same counter, another epoch
     assert acceptance.accept_tick(frame(32), 31) is None                 # a later tick's
     assert acceptance.accept_tick(frame(31), 32) is None                 # at tick 32, tick 31's again: repeated
     assert acceptance.accept_tick(codec.encode((10.0, 1.0, 1.0), 32), 32) is None  # no epoch: not a lockstep frame
     assert acceptance.accept_tick(frame(32), 32) is not None
-    assert rejected.by_frame() == {"FootForce:crc": 2, "FootForce:repeated": 3, "FootForce:sequence": 1}
+    assert rejected.by_frame() == {"FootForce:conflicting": 1, "FootForce:crc": 2, "FootForce:repeated": 2,
+                                   "FootForce:sequence": 1}
     # Across an epoch's edge the tick before is still told from corruption: repeated, not crc.
     assert acceptance.accept_tick(frame(44), 44) is not None and acceptance.accept_tick(frame(44), 45) is None
-    assert rejected.by_frame()["FootForce:repeated"] == 4
+    assert rejected.by_frame()["FootForce:repeated"] == 3
 
 
 def test_lockstep_copies_asked_for_are_neither_taken_nor_rejections_and_no_more_than_asked():
@@ -214,13 +215,14 @@ def test_lockstep_copies_asked_for_are_neither_taken_nor_rejections_and_no_more_
     assert acceptance.accept_tick(frame(31), 31) is None        # one copy per ask: a duplicate
     assert rejected.by_frame() == {"FootForce:repeated": 1}
     acceptance.expect_copy(31)
-    assert acceptance.accept_tick(frame(31, 20.0), 31) is None  # the key, not the bytes taken: a forgery
-    assert rejected.by_frame() == {"FootForce:repeated": 2} and acceptance.copies == 1
+    assert acceptance.accept_tick(frame(31, 20.0), 31) is None  # the key, not the bytes taken: a second sender
+    assert rejected.by_frame() == {"FootForce:conflicting": 1, "FootForce:repeated": 1} and acceptance.copies == 1
     acceptance.expect_copy(32)                                  # asked for the next tick before 31's copy came
     assert acceptance.accept_tick(frame(31), 32) is None        # tick 31's copy: still due
     assert acceptance.accept_tick(frame(32), 32) is not None
     assert acceptance.accept_tick(frame(31), 32) is None        # past tick 31: an old frame
-    assert acceptance.copies == 2 and rejected.by_frame() == {"FootForce:repeated": 2, "FootForce:sequence": 1}
+    assert acceptance.copies == 2 and rejected.by_frame() == {"FootForce:conflicting": 1, "FootForce:repeated": 1,
+                                                              "FootForce:sequence": 1}
     acceptance.expect_copy(44)                                  # across an epoch's edge, as the repeated rule
     assert acceptance.accept_tick(frame(44), 44) is not None and acceptance.accept_tick(frame(44), 45) is None
     assert acceptance.copies == 3 and rejected.total == 3
