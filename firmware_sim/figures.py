@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from firmware_sim import verdicts as verdict_registry
 from firmware_sim.landing import Landing
 
 TORQUE_ZOOM_S = (-0.01, 0.05)  # the torques' zoom around touchdown, s
@@ -240,8 +241,7 @@ def figure3(rows: list[dict], context=None):
     return fig
 
 
-VERDICT_COLORS = {"no_touchdown": "k", "diverged": "tab:purple", "through_ground": "tab:brown", "escape": "tab:red", "bounce": "tab:orange",
-                  "soft": "tab:green"}  # drawn in this order: soft on top
+VERDICT_COLORS = {name: verdict_registry.COLOURS[name] for name in verdict_registry.LEG}  # drawn in this order: soft on top
 
 
 def deciding_ratio(row: dict, criteria) -> float:

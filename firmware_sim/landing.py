@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from firmware_sim.plant import ffi, lib
+from firmware_sim import verdicts
 from firmware_sim.scenario import LoadedScenario
 from lander_rt import config
 from lander_rt.core import Fault
@@ -52,7 +53,7 @@ COLUMNS = (
     ("fault", lib.LRT_LOG_FAULT),
 )
 INTEGER_COLUMNS = {"status": np.uint32, "lifecycle": np.int32, "fault": np.int32}
-VERDICTS = ("diverged", "through_ground", "no_touchdown", "escape", "bounce", "soft")  # in order of precedence
+VERDICTS = verdicts.LEG  # in order of precedence (firmware_sim/verdicts.py)
 N_COLUMNS = lib.LRT_LOG_COLUMNS
 Y_B, DY_B, Y_F, T = lib.LRT_LOG_Y_B, lib.LRT_LOG_DY_B, lib.LRT_LOG_Y_F, lib.LRT_LOG_T
 

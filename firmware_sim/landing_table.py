@@ -20,6 +20,7 @@ import stat
 import tempfile
 from typing import Iterable
 
+from firmware_sim import verdicts
 from lander_rt.errors import CommandError
 from lander_rt.outputs import TEMP_PREFIX, current_umask, refuse_links_and_devices
 from lander_rt.config import GainsConfig
@@ -49,10 +50,6 @@ def _fmt(v) -> str:
     return str(v)
 
 
-# Every verdict a landing can be given (firmware_sim/landing.py and tripod_landing.py VERDICTS; a test
-# holds them equal): a table's row with another was not written by a run.
-KNOWN_VERDICTS = frozenset({"soft", "bounce", "escape", "tip_over", "through_ground", "diverged", "no_touchdown"})
-
 
 def _row(record: dict, where: str) -> dict:
     row = {}
@@ -60,8 +57,8 @@ def _row(record: dict, where: str) -> dict:
         if v is None:
             raise TableError(f"{where}: fewer values than columns")
         try:
-            if k == "verdict" and v not in KNOWN_VERDICTS:
-                raise TableError(f"{where}: verdict {v[:40]!r} is not one a run gives ({', '.join(sorted(KNOWN_VERDICTS))})"
+            if k == "verdict" and v not in verdicts.KNOWN:  # a row with another was not written by a run
+                raise TableError(f"{where}: verdict {v[:40]!r} is not one a run gives ({', '.join(sorted(verdicts.KNOWN))})"
                                  f": not a table a run wrote")
             if k in TEXT_COLUMNS:
                 row[k] = v

@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from firmware_sim import budget
+from firmware_sim import verdicts as verdict_registry
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
 from firmware_sim.scenario import LoadedScenario, checked, load_named, load_scenario, names_top_level_key
@@ -214,7 +215,7 @@ class Study:
     base: LoadedScenario
     candidates: dict[str, config.GainsConfig | LoadedSchedule]   # a gain set, or a schedule
     kind = "single_leg"
-    verdicts = ("soft", "bounce", "escape", "through_ground", "diverged", "no_touchdown")   # the table's, in its order
+    verdicts = verdict_registry.table_order("leg")   # the table's, in its order
     rise_key = "max_body_rebound_m"   # a row's rise after touchdown (m): how the worst cases are ordered
 
     @property
@@ -538,8 +539,6 @@ def as_run(study: Study) -> str:
 
 
 # ---------------------------------------------------------------------- the statistics
-VERDICT_ORDER = ("soft", "bounce", "escape", "tip_over", "through_ground", "diverged", "no_touchdown")   # every kind's
-SEVERITY = {"diverged": 0, "through_ground": 1, "escape": 2, "tip_over": 3, "bounce": 4, "no_touchdown": 5}
 
 
 def wilson_interval(soft: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -572,7 +571,7 @@ def candidate_summary(study: Study, rows: list[dict]) -> dict:
     knee = np.array([r["peak_tau_knee_nm"] for r in rows]) if rows else np.zeros(1)
     hip = np.array([r["peak_tau_hip_nm"] for r in rows]) if rows else np.zeros(1)
     failed = [r for r in rows if not r["soft"]]
-    failed.sort(key=lambda r: (SEVERITY.get(r["verdict"], 9), -_finite(r[study.rise_key]),
+    failed.sort(key=lambda r: (verdict_registry.severity(r["verdict"]), -_finite(r[study.rise_key]),
                                -_finite(r["max_foot_lift_m"]), r["draw"]))
     return {
         "landings": n, "soft": soft, "p_soft": soft / n if n else math.nan, "wilson_95": [lo, hi],

@@ -12,11 +12,9 @@ import pathlib
 
 import numpy as np
 
-from firmware_sim.robustness import VERDICT_ORDER, by_candidate, wilson_interval
+from firmware_sim import verdicts
+from firmware_sim.robustness import by_candidate, wilson_interval
 
-VERDICT_COLOURS = {"soft": "tab:green", "bounce": "tab:orange", "escape": "tab:red", "tip_over": "tab:purple",
-                   "diverged": "black", "no_touchdown": "tab:gray",
-                   "through_ground": "tab:brown"}
 BINS = 10
 
 
@@ -60,11 +58,11 @@ def robustness_figure(summary: dict, rows: list[dict]):
     ax.legend(loc="upper left", ncol=2)
     ax = axes[0, 1]
     bottom = np.zeros(len(names))
-    for v in [v for v in VERDICT_ORDER if v in summary["candidates"][names[0]]["verdicts"]]:
+    for v in [v for v in verdicts.TABLE_ORDER if v in summary["candidates"][names[0]]["verdicts"]]:
         share = np.array([summary["candidates"][n]["verdicts"][v] / max(summary["candidates"][n]["landings"], 1)
                           for n in names])
         if share.any():
-            ax.bar(x, share, bottom=bottom, color=VERDICT_COLOURS[v], label=v.replace("_", " "))
+            ax.bar(x, share, bottom=bottom, color=verdicts.COLOURS[v], label=v.replace("_", " "))
             bottom += share
     ax.set_xticks(x, names)
     ax.set_ylim(0, 1.0)

@@ -21,7 +21,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from firmware_sim import budget
+from firmware_sim import budget, verdicts
 from firmware_sim import robustness as rb
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named, load_scenario
@@ -182,7 +182,7 @@ def comparison_summary(comp: Comparison, rows: list[dict], wall_s: float) -> dic
         out[variant_label(name, e)] = {
             "candidate": name, "error_fraction": e, "landings": len(rs), "soft": len(soft),
             "soft_velocities": gain_sweep.velocity_set_text(soft, velocities),
-            "verdicts": {v: sum(r["verdict"] == v for r in rs) for v in rb.VERDICT_ORDER},
+            "verdicts": {v: sum(r["verdict"] == v for r in rs) for v in verdicts.TABLE_ORDER},
             "max_peak_tau_knee_nm": max((r["peak_tau_knee_nm"] for r in rs), default=float("nan")),
             "refused": int(sum(r["schedule_refused"] for r in rs))}
     sched = comp.study.candidates[SCHEDULE]
@@ -203,7 +203,6 @@ def comparison_figure(summary: dict, rows: list[dict]):
     """Top: each variant's verdict at each descent velocity; bottom: its peak knee torque. The
     schedule's band edges dashed."""
     from firmware_sim.figures import _pyplot
-    from firmware_sim.robustness_figures import VERDICT_COLOURS
 
     plt = _pyplot()
     labels = list(summary["variants"])
@@ -213,10 +212,10 @@ def comparison_figure(summary: dict, rows: list[dict]):
     for y, label in enumerate(labels):
         v = summary["variants"][label]
         rs = [r for r in rows if r["candidate"] == v["candidate"] and r["error_fraction"] == v["error_fraction"]]
-        for verdict in rb.VERDICT_ORDER:
+        for verdict in verdicts.TABLE_ORDER:
             xs = [r["descent_velocity_mps"] for r in rs if r["verdict"] == verdict]
             if xs:
-                top.scatter(xs, [y] * len(xs), color=VERDICT_COLOURS[verdict], s=40, marker="s",
+                top.scatter(xs, [y] * len(xs), color=verdicts.COLOURS[verdict], s=40, marker="s",
                             label=verdict if verdict not in seen else None)
                 seen.add(verdict)
         line, = bottom.plot([r["descent_velocity_mps"] for r in rs], [r["peak_tau_knee_nm"] for r in rs],

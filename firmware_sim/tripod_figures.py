@@ -23,6 +23,7 @@ import pathlib
 
 import numpy as np
 
+from firmware_sim import verdicts
 from firmware_sim.figures import _pyplot, _save
 from firmware_sim.landing import Landing
 from firmware_sim.tripod import LEGS
@@ -325,8 +326,7 @@ def write_still(landing: Landing, path: pathlib.Path, t_s: float) -> pathlib.Pat
 
 
 # ---------------------------------------------------------------------- the envelope
-VERDICT_STYLE = {"soft": ("tab:green", "o"), "bounce": ("tab:orange", "s"), "tip_over": ("tab:purple", "X"),
-                 "escape": ("tab:red", "^"), "no_touchdown": ("0.6", "."), "diverged": ("k", "x")}
+VERDICT_STYLE = {name: (verdicts.BY_NAME[name].colour, verdicts.BY_NAME[name].marker) for name in verdicts.TRIPOD}
 
 
 def envelope_map(rows: list[dict], env):

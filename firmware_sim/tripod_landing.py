@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from firmware_sim import verdicts
 from firmware_sim.landing import Landing, allocate_series
 from firmware_sim.plant import ffi, lib
 from firmware_sim.sensors import sensor_struct_values
@@ -33,7 +34,7 @@ from lander_rt import config
 from lander_rt.core import LEG_FAULT_POLICIES, Controller, Fault, Lifecycle, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
 
-VERDICTS = ("diverged", "no_touchdown", "escape", "tip_over", "bounce", "soft")  # in order of precedence
+VERDICTS = verdicts.TRIPOD  # in order of precedence (firmware_sim/verdicts.py)
 STOPS = {lib.LRT_STOP_NONE: "end", lib.LRT_STOP_ESCAPE: "escape", lib.LRT_TRIPOD_STOP_TIP_OVER: "tip_over",
          lib.LRT_STOP_SETTLED: "settled", lib.LRT_STOP_DIVERGED: "diverged"}
 TIP_OVER_RULES = {0: None, 1: "tilt", 2: "outside_triangle"}

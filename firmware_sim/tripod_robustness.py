@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pydantic import Field, create_model
 
 from firmware_sim import robustness as rb
+from firmware_sim import verdicts as verdict_registry
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
 from firmware_sim.scenario import load_named, names_top_level_key
@@ -92,7 +93,7 @@ class TripodStudy(rb.Study):
 
     base: LoadedTripodScenario
     kind = "tripod"
-    verdicts = ("soft", "bounce", "escape", "tip_over", "diverged", "no_touchdown")
+    verdicts = verdict_registry.table_order("tripod")
     rise_key = "max_com_rise_m"
 
     def nominal(self) -> dict[str, float]:

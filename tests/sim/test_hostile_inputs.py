@@ -507,12 +507,6 @@ def test_repeated_points_and_edited_journals_and_queries_of_a_journal_are_refuse
     assert "verdict 'splendid' is not one a run gives" in one_line(capsys, sweep_argv(sweep, out))
 
 
-def test_every_verdict_a_run_gives_is_one_a_table_may_hold():
-    from firmware_sim import landing, landing_table, tripod_landing
-
-    assert landing_table.KNOWN_VERDICTS == set(landing.VERDICTS) | set(tripod_landing.VERDICTS)
-
-
 def test_a_schedules_band_paths_are_escaped_in_its_header(tmp_path):
     import shutil
 
