@@ -277,12 +277,12 @@ def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, fi
     files and the figures (``figures(rows, summary)``; with --no-figures a previous run's, which would
     show another table, are removed). Returns (rows, {"summary", "figures"}), or (exit code, {}) as
     fly_resumably."""
-    from firmware_sim import sweep as sw
+    from firmware_sim import engine
     from lander_rt.outputs import write_atomically
 
     check_study_output(args, outdir, (*STUDY_FILES, *figure_names, *text_names))
     t0 = time.perf_counter()
-    done = sw.SweepProgress()
+    done = engine.StudyProgress()
     written: dict = {}
 
     def finish(rows: list[dict]) -> None:

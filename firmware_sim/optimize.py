@@ -32,9 +32,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from firmware_sim import budget
+from firmware_sim import budget, engine
 from firmware_sim import robustness as rb
-from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named
 from lander_rt import config
 from lander_rt.config import Schema, quantity
@@ -197,10 +196,10 @@ class Evaluator:
     into one record (resumable), each landing keyed as a robustness landing is."""
 
     def __init__(self, opt: Optimization, outdir: pathlib.Path, workers=None, scheduler=None, say=lambda *_: None,
-                 report: gain_sweep.SweepProgress | None = None):
+                 report: engine.StudyProgress | None = None):
         self.opt, self.outdir, self.workers, self.scheduler, self.say = opt, outdir, workers, scheduler, say
         self.history: list[Evaluation] = []
-        self.report = report if report is not None else gain_sweep.SweepProgress()
+        self.report = report if report is not None else engine.StudyProgress()
         self.generation = 0
 
     def __call__(self, _func, xs) -> list[float]:
@@ -210,7 +209,7 @@ class Evaluator:
             return [math.inf] * len(xs)
         sets = {f"e{len(self.history) + i:05d}": self.opt.gains(x) for i, x in enumerate(xs[:budget])}
         study = self.opt.study.with_candidates(sets)
-        part = gain_sweep.SweepProgress()
+        part = engine.StudyProgress()
         try:
             rows = rb.run_study(study, self.outdir, workers=self.workers, scheduler=self.scheduler, progress=False,
                                 report=part)
@@ -233,7 +232,7 @@ class Evaluator:
 
 
 def optimize(opt: Optimization, outdir: pathlib.Path, workers=None, scheduler=None, say=lambda *_: None,
-             report: gain_sweep.SweepProgress | None = None) -> tuple[Evaluation, list[Evaluation]]:
+             report: engine.StudyProgress | None = None) -> tuple[Evaluation, list[Evaluation]]:
     """Run differential evolution within the evaluation budget; the best evaluation and all of them."""
     from scipy.optimize import differential_evolution
 

@@ -13,7 +13,7 @@ to touch down at the drawn velocity, in the same C loop with the same early verd
 scenario's verdicts. The settle window, the time after touchdown a landing has to come to rest,
 scales with gravity (``SettleWindow``): a weaker gravity settles more slowly. Escape is sqrt(2 g H)
 with ``fall_height_m``. A diverged integration is a failure; a saturated command is a flag counted
-apart, not a verdict. Landings run on the sweep's engine (``sweep.fly``): on all cores or a Dask
+apart, not a verdict. Landings run on the studies' engine (``engine.fly``): on all cores or a Dask
 cluster, recorded as they finish, resumed where an interruption stopped them.
 """
 from __future__ import annotations
@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from firmware_sim import budget
+from firmware_sim import budget, engine
 from firmware_sim import verdicts as verdict_registry
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
@@ -479,7 +479,7 @@ def landing_key(study: Study, draw: int, candidate: str) -> str:
         "gains": candidate_record(study.candidates[candidate]), "draw": study.sample(draw),
         "sensor_seed": int(study.sensor_seeds[draw]),
         "settings": [c.settle_window.model_dump(), c.release_gap_m, c.fall_height_m, c.settle_hold_s],
-        "engine": [ENGINE_VERSION, gain_sweep.ENGINE_VERSION, gain_sweep._package_version()],
+        "engine": [ENGINE_VERSION, gain_sweep.ENGINE_VERSION, engine.package_version()],
     }
     return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=repr).encode()).hexdigest()[:20]
 
@@ -509,10 +509,10 @@ def run_chunk(path: str, points: list[tuple]) -> list[dict]:
 
 
 def run_study(study: Study, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, report: gain_sweep.SweepProgress | None = None, finish=None, *,
+              progress: bool = True, report: engine.StudyProgress | None = None, finish=None, *,
               key=None, columns: tuple[str, ...] = RESULT_COLUMNS, run=None, chunk_size: int = 8) -> list[dict]:
     """Fly every landing not yet in outdir's record under the same key, then write landings.csv (and
-    ``finish(rows)``) under the folder's lock: resumable and interruptible as ``sweep.fly`` says.
+    ``finish(rows)``) under the folder's lock: resumable and interruptible as ``engine.fly`` says.
     key, columns, run, chunk_size: the kind's (a tripod's: firmware_sim/tripod_robustness.py)."""
     study.check_size()
     key = key or landing_key
@@ -523,7 +523,7 @@ def run_study(study: Study, outdir: pathlib.Path, workers: int | None = None, sc
     def table(known: dict[str, dict]) -> list[dict]:
         return [{**known[k], "index": i, "draw": d, "candidate": name} for (i, d, name, _), k in zip(points, keys)]
 
-    return gain_sweep.fly(outdir, str(study.path), points, keys, columns, table, run=run or run_chunk,
+    return engine.fly(outdir, str(study.path), points, keys, columns, table, run=run or run_chunk,
                           workers=workers, scheduler=scheduler, progress=progress, report=report, finish=finish,
                           chunk_size=chunk_size)
 

@@ -11,7 +11,6 @@ sweep's engine (resumable, on all cores or a Dask cluster).
 """
 from __future__ import annotations
 
-import dataclasses
 import functools
 import hashlib
 import json
@@ -21,7 +20,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from firmware_sim import budget, verdicts
+from firmware_sim import budget, engine, verdicts
 from firmware_sim import robustness as rb
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named, load_scenario
@@ -30,7 +29,7 @@ from firmware_sim.sweep import DescentVelocities, range_values
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
-from lander_rt.schedule import LoadedSchedule, load_schedule
+from lander_rt.schedule import load_schedule
 
 SCHEDULE = "schedule"
 
@@ -141,7 +140,7 @@ def landing_key(comp: Comparison, name: str, error: float, v: float) -> str:
                 "lander": study.base.lander.model_dump(), "ground": study.base.ground.model_dump(),
                 "candidate": rb.candidate_record(study.candidates[name]), "draw": comp.draw(v, error),
                 "settings": [c.settle_window.model_dump(), c.release_gap_m, c.fall_height_m, c.settle_hold_s],
-                "engine": [rb.ENGINE_VERSION, gain_sweep.ENGINE_VERSION, gain_sweep._package_version()]}
+                "engine": [rb.ENGINE_VERSION, gain_sweep.ENGINE_VERSION, engine.package_version()]}
     return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=repr).encode()).hexdigest()[:20]
 
 
@@ -164,7 +163,7 @@ def run_comparison(comp: Comparison, outdir: pathlib.Path, workers=None, schedul
         return [{**known[k], "index": i, "candidate": name, "error_fraction": e, "descent_velocity_mps": v}
                 for (i, name, e, v), k in zip(points, keys)]
 
-    return gain_sweep.fly(outdir, str(comp.path), points, keys, COLUMNS, table, run=run_chunk, workers=workers,
+    return engine.fly(outdir, str(comp.path), points, keys, COLUMNS, table, run=run_chunk, workers=workers,
                           scheduler=scheduler, progress=progress, report=report, finish=finish)
 
 

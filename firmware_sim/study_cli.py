@@ -11,6 +11,7 @@ import pathlib
 import shlex
 import time
 
+from firmware_sim import engine
 from firmware_sim.cli import (STUDY_FILES, STUDY_MARKERS, _figure_and_progress_modules, check_study_output,
                               fly_resumably, fly_table, require_extra, scheduler_address)
 from lander_rt.cli import CommandError, output_path, positive_int, say
@@ -159,7 +160,6 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     import dataclasses
 
     from firmware_sim import optimize as om
-    from firmware_sim import sweep as sw
     from lander_rt import c_headers, config
     from lander_rt.outputs import write_atomically
 
@@ -179,7 +179,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     check_study_output(args, outdir, OPTIMIZE_FILES, markers=("evaluations", "optimize.json"), folders=("evaluations",))
     check_study_output(args, outdir / "evaluations", STUDY_FILES, STUDY_MARKERS)
     t0 = time.perf_counter()
-    done = sw.SweepProgress()
+    done = engine.StudyProgress()
     resume = resume_command(args, outdir, "optimize", args.optimization)
     result = fly_resumably(args, outdir / "evaluations", done, lambda: om.optimize(
         opt, outdir, workers=args.workers, scheduler=args.scheduler, say=say, report=done), "optimize", resume)

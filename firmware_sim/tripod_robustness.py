@@ -22,7 +22,6 @@ A candidate is a gains file (every leg's) or a gain schedule.
 """
 from __future__ import annotations
 
-import dataclasses
 import functools
 import hashlib
 import json
@@ -32,9 +31,9 @@ from dataclasses import dataclass
 
 from pydantic import Field, create_model
 
+from firmware_sim import engine
 from firmware_sim import robustness as rb
 from firmware_sim import verdicts as verdict_registry
-from firmware_sim import sweep as gain_sweep
 from firmware_sim.landing_table import GAIN_KEYS
 from firmware_sim.scenario import load_named, names_top_level_key
 from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
@@ -225,7 +224,7 @@ def landing_key(study: TripodStudy, draw: int, candidate: str) -> str:
         "feet": [g.model_dump() for g in base.foot_grounds], "gains": rb.candidate_record(study.candidates[candidate]),
         "draw": study.sample(draw), "sensor_seed": int(study.sensor_seeds[draw]),
         "settings": [c.settle_window.model_dump(), c.fall_height_m, c.settle_hold_s],
-        "engine": ["tripod", ENGINE_VERSION, gain_sweep._package_version()],
+        "engine": ["tripod", ENGINE_VERSION, engine.package_version()],
     }
     return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=repr).encode()).hexdigest()[:20]
 
@@ -241,7 +240,7 @@ def run_chunk(path: str, points: list[tuple]) -> list[dict]:
 
 
 def run_study(study: TripodStudy, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
-              progress: bool = True, report: gain_sweep.SweepProgress | None = None, finish=None) -> list[dict]:
+              progress: bool = True, report: engine.StudyProgress | None = None, finish=None) -> list[dict]:
     """Fly every landing not yet in outdir's record, then write landings.csv (and ``finish(rows)``):
     resumable and interruptible as firmware_sim/sweep.py ``fly`` says (robustness.run_study)."""
     return rb.run_study(study, outdir, workers, scheduler, progress, report, finish, key=landing_key,

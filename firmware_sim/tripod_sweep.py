@@ -20,7 +20,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from firmware_sim import budget
+from firmware_sim import budget, engine
 from firmware_sim import sweep as gain_sweep
 from firmware_sim.scenario import load_named, names_top_level_key
 from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
@@ -168,7 +168,7 @@ def landing_key(env: Envelope, x: float, y: float) -> str:
         "feet": [g.model_dump() for g in sc.foot_grounds], "tripod": sc.tripod.model_dump(),
         "schedule": None if sc.schedule is None else sc.schedule.record(),
         "point": [c.x.key, x, c.y.key, y], "early": c.settle_hold_s if c.early_verdict else None,
-        "engine": [ENGINE_VERSION, gain_sweep._package_version()],
+        "engine": [ENGINE_VERSION, engine.package_version()],
     }
     return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=repr).encode()).hexdigest()[:20]
 
@@ -203,7 +203,7 @@ def run_chunk(path: str, points: list[tuple[int, float, float]]) -> list[dict]:
 
 
 def run_envelope(env: Envelope, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
-                 progress: bool = True, report: gain_sweep.SweepProgress | None = None, finish=None) -> list[dict]:
+                 progress: bool = True, report: engine.StudyProgress | None = None, finish=None) -> list[dict]:
     """Fly every point not yet in outdir's record, then write landings.csv (and ``finish(rows)``) under
     the folder's lock: resumable and interruptible as firmware_sim/sweep.py ``fly`` says."""
     points = env.points()
@@ -212,7 +212,7 @@ def run_envelope(env: Envelope, outdir: pathlib.Path, workers: int | None = None
     def table(known: dict[str, dict]) -> list[dict]:
         return [{**known[k], "index": i, "x": x, "y": y} for (i, x, y), k in zip(points, keys)]
 
-    return gain_sweep.fly(outdir, str(env.path), points, keys, COLUMNS, table, run=run_chunk, workers=workers,
+    return engine.fly(outdir, str(env.path), points, keys, COLUMNS, table, run=run_chunk, workers=workers,
                           scheduler=scheduler, progress=progress, report=report, finish=finish)
 
 

@@ -7,7 +7,7 @@ import pathlib
 
 import yaml
 
-from firmware_sim import sweep as sw
+from firmware_sim import landing_table
 from firmware_sim.scenario import load_scenario
 from firmware_sim.simulate import simulate
 from lander_rt import cli
@@ -54,6 +54,6 @@ def test_a_sweep_counts_diverged_rows_and_exits_0(tmp_path, capsys):
     path.write_text(yaml.safe_dump(data))
     assert cli.main(["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1", "--no-progress",
                      "--no-figures"]) == 0
-    rows = sw.read_table(tmp_path / "out" / "landings.csv")
+    rows = landing_table.read_table(tmp_path / "out" / "landings.csv")
     assert [r["verdict"] for r in rows] == ["diverged", "diverged"] and not any(r["admissible"] for r in rows)
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["verdicts"] == {"diverged": 2}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from firmware_sim import sweep as sw
+from firmware_sim import landing_table, sweep as sw
 from firmware_sim.simulate import simulate
 from lander_rt import cli, config
 
@@ -183,7 +183,7 @@ def test_sweep_command_writes_table_summary_and_figures(tmp_path, capsys):
     assert cli.main(["sweep", str(path), "-o", str(out), "--workers", "1", "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "6 landings" in text and "admissible descent velocities" in text
-    rows = sw.read_table(out / "landings.csv")
+    rows = landing_table.read_table(out / "landings.csv")
     assert len(rows) == 6 and set(sw.RESULT_COLUMNS) <= set(rows[0])
     for fig in ("figure2.png", "figure3.png", "verdicts.png"):
         assert (out / fig).read_bytes()[:4] == b"\x89PNG"

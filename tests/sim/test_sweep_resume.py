@@ -12,7 +12,7 @@ import time
 import pytest
 import yaml
 
-from firmware_sim import figures, landing_table, sweep as sw
+from firmware_sim import engine, figures, landing_table, sweep as sw
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -206,7 +206,7 @@ def test_an_unreachable_scheduler_and_zero_workers_are_refused_in_one_line(tmp_p
     t0 = time.monotonic()
     assert cli.main(["sweep", str(path), "-o", str(tmp_path / "f"), "--no-progress", "--no-figures",
                      "--scheduler", "tcp://127.0.0.1:9"]) == cli.EXIT_CONFIG
-    assert time.monotonic() - t0 < sw.SCHEDULER_TIMEOUT_S + 10
+    assert time.monotonic() - t0 < engine.SCHEDULER_TIMEOUT_S + 10
     err = capsys.readouterr().err
     assert err.startswith("lander-rt sweep: --scheduler tcp://127.0.0.1:9: no Dask scheduler answered within 5 s")
     assert err.count("\n") == 1
