@@ -228,7 +228,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if is_envelope(args.sweep):
         return envelope_command(args)
     from firmware_sim import sweep as sw
-    from firmware_sim.figures import SWEEP_FIGURES, write_sweep_figures
+    from firmware_sim.sweep_figures import SWEEP_FIGURES, write_sweep_figures
 
     sweep = sw.load_sweep(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
@@ -331,7 +331,7 @@ def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly, com
 def envelope_command(args: argparse.Namespace) -> int:
     """``sweep`` of a tripod envelope file: verdicts over two release parameters, and their map."""
     from firmware_sim import tripod_sweep as ts
-    from firmware_sim.tripod_figures import write_envelope_figures
+    from firmware_sim.envelope_figures import write_envelope_figures
 
     env = ts.load_envelope(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / env.path.stem

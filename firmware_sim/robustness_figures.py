@@ -35,9 +35,9 @@ def _binned(x: np.ndarray, soft: np.ndarray, edges: np.ndarray):
 
 
 def robustness_figure(summary: dict, rows: list[dict]):
-    from firmware_sim.figures import _pyplot
+    from firmware_sim.plotting import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     groups = by_candidate(rows)
     names = list(summary["candidates"])
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.5))
@@ -108,9 +108,9 @@ def write_robustness_figures(summary: dict, rows: list[dict], outdir: pathlib.Pa
 
 def optimization_figure(summary: dict):
     """P(soft) of every evaluation in order with the best so far, and the knee torque against P(soft)."""
-    from firmware_sim.figures import _pyplot
+    from firmware_sim.plotting import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     h = summary["history"]
     n = np.array([e["number"] for e in h])
     p = np.array([e["p_soft"] for e in h])
@@ -144,6 +144,6 @@ def optimization_figure(summary: dict):
 
 def write_figure(fig, path: pathlib.Path) -> pathlib.Path:
     """Save and close a figure, whole or not at all (the previous one stays)."""
-    from firmware_sim.figures import save_png
+    from firmware_sim.plotting import save_png
 
     return save_png(fig, pathlib.Path(path), dpi=110)

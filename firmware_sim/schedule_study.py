@@ -201,9 +201,9 @@ def comparison_table(summary: dict) -> str:
 def comparison_figure(summary: dict, rows: list[dict]):
     """Top: each variant's verdict at each descent velocity; bottom: its peak knee torque. The
     schedule's band edges dashed."""
-    from firmware_sim.figures import _pyplot
+    from firmware_sim.plotting import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     labels = list(summary["variants"])
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(12, 8), sharex=True,
                                       gridspec_kw={"height_ratios": [1.1, 1.0]})

@@ -23,8 +23,7 @@ import pathlib
 
 import numpy as np
 
-from firmware_sim import verdicts
-from firmware_sim.figures import _pyplot, _save
+from firmware_sim.plotting import pyplot, save_figure
 from firmware_sim.landing import Landing
 from firmware_sim.tripod import LEGS
 
@@ -77,7 +76,7 @@ def _end_words(landing: Landing) -> str:
 
 def body(landing: Landing):
     """(a) heights, (b) tilt from the ground normal, (c) body rates (the IMU's gyro)."""
-    plt, s, m = _pyplot(), landing.series, landing.summary
+    plt, s, m = pyplot(), landing.series, landing.summary
     t = s["t_s"]
     fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(7, 9))
     ax1.plot(t, s["body_y_m"], lw=1.2, label="body CoM height")
@@ -117,7 +116,7 @@ def _landing_window(landing: Landing) -> tuple[float, float]:
 
 def feet(landing: Landing):
     """(a) each foot's normal force, its peak marked; (b) each foot's lift above its ground."""
-    plt, s, m = _pyplot(), landing.series, landing.summary
+    plt, s, m = pyplot(), landing.series, landing.summary
     t = s["t_s"]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 7.5))
     for i, style in enumerate(LEG_STYLES):
@@ -147,7 +146,7 @@ def feet(landing: Landing):
 def torques(landing: Landing):
     """The six torques: hip and knee over the run with each leg's peak (a, b), and 90 ms around the
     first touchdown (c, d); an actuator limit drawn where a torque comes within half of it."""
-    plt, s, m = _pyplot(), landing.series, landing.summary
+    plt, s, m = pyplot(), landing.series, landing.summary
     t = s["t_s"]
     limits = landing.scenario.lander.torque_limits
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
@@ -200,7 +199,7 @@ def _title(landing: Landing) -> str:
 
 def write_tripod_figures(landing: Landing, outdir: pathlib.Path) -> list[pathlib.Path]:
     """Every figure of TRIPOD_FIGURES into outdir, as KEY.png."""
-    return [_save(build(landing), caption, _title(landing), outdir / f"{key}.png")
+    return [save_figure(build(landing), caption, _title(landing), outdir / f"{key}.png")
             for key, (caption, build) in TRIPOD_FIGURES.items()]
 
 
@@ -278,7 +277,7 @@ class _Scene:
 
 def write_animation(landing: Landing, path: pathlib.Path, progress: bool = False) -> pathlib.Path:
     """The landing as a GIF (Pillow): body and legs in 3D, the time and slow-motion factor on every frame."""
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     frames = _frames(landing)
@@ -315,42 +314,11 @@ def write_animation(landing: Landing, path: pathlib.Path, progress: bool = False
 
 def write_still(landing: Landing, path: pathlib.Path, t_s: float) -> pathlib.Path:
     """One frame of the animation at t_s, as a PNG."""
-    plt = _pyplot()
+    plt = pyplot()
     t = landing.series["t_s"]
     k = int(np.clip(np.searchsorted(t, t_s), 0, len(t) - 1))
     scene = _Scene(landing, np.array([k]))
     fig = plt.figure(figsize=(6, 6))
     ax = fig.add_subplot(projection="3d")
     scene.draw(ax, 0, f"t = {t[k]:.2f} s")
-    return _save(fig, "Tripod", f"{landing.summary['scenario']}: {landing.summary['verdict']}", path)
-
-
-# ---------------------------------------------------------------------- the envelope
-VERDICT_STYLE = {name: (verdicts.BY_NAME[name].colour, verdicts.BY_NAME[name].marker) for name in verdicts.TRIPOD}
-
-
-def envelope_map(rows: list[dict], env):
-    """The tripod's Figure 3: each point's verdict over the two swept parameters; soft drawn on top."""
-    from firmware_sim.tripod_sweep import AXIS_LABELS
-
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    for verdict, (color, marker) in VERDICT_STYLE.items():
-        pts = [r for r in rows if r["verdict"] == verdict]
-        if pts:
-            ax.scatter([r["x"] for r in pts], [r["y"] for r in pts], c=color, marker=marker, s=60,
-                       zorder=4 if verdict == "soft" else 3, label=f"{verdict} ({len(pts)})")
-    ax.set_xlabel(AXIS_LABELS[env.config.x.key])
-    ax.set_ylabel(AXIS_LABELS[env.config.y.key])
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), title="verdict (points)")
-    base = env.base
-    tilted = "tilt_deg" in (env.config.x.key, env.config.y.key) or base.scenario.initial.tilt_deg > 0.0
-    ax.set_title(f"{env.path.stem}: {base.name}, gains {pathlib.Path(base.scenario.gains).name}"
-                 + (f", tilted toward {base.scenario.initial.tilt_toward}" if tilted else ", level"), fontsize=9)
-    return fig
-
-
-def write_envelope_figures(rows: list[dict], env, outdir: pathlib.Path) -> list[pathlib.Path]:
-    return [_save(envelope_map(rows, env), "Tripod landing envelope (the counterpart of Figure 3)",
-                  f"{len(rows)} landings", outdir / "envelope.png")]
+    return save_figure(fig, "Tripod", f"{landing.summary['scenario']}: {landing.summary['verdict']}", path)

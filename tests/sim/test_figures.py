@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from firmware_sim import figures, sweep as sw
+from firmware_sim import figures, sweep as sw, sweep_figures
 
 SWEEPS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "sweeps"
 
@@ -71,8 +71,8 @@ def map_sweep(tmp_path_factory):
 def test_verdicts_plot_the_deciding_value_mark_lower_bounds_and_draw_soft_on_top(map_sweep):
     sweep, rows = map_sweep
     verdicts = {r["verdict"] for r in rows}
-    assert {"soft", "bounce", "escape"} <= verdicts and any(figures.censored(r) for r in rows)
-    fig = figures.verdicts(rows, sweep)
+    assert {"soft", "bounce", "escape"} <= verdicts and any(sweep_figures.censored(r) for r in rows)
+    fig = sweep_figures.verdicts(rows, sweep)
     ax1, ax2 = fig.axes
     fig.canvas.draw()
     for ax in (ax1, ax2):  # the legend outside the data
@@ -85,7 +85,7 @@ def test_verdicts_plot_the_deciding_value_mark_lower_bounds_and_draw_soft_on_top
     plotted = np.sort(collections["escape"].get_offsets()[:, 1])
     expected = np.sort([r["max_airborne_com_velocity_mps"] / r["escape_velocity_mps"] for r in escapes])
     np.testing.assert_allclose(plotted, expected)  # not the body rise an early verdict cut short
-    lower_bounds = [r for r in rows if r["verdict"] == "bounce" and figures.censored(r)]
+    lower_bounds = [r for r in rows if r["verdict"] == "bounce" and sweep_figures.censored(r)]
     label = f"bounce (stopped early: at least): {len(lower_bounds)}"
     assert label in legend_texts(ax1)
     limit = sweep.base.lander.torque_limits.hip_nm
@@ -98,7 +98,7 @@ def test_verdicts_plot_the_deciding_value_mark_lower_bounds_and_draw_soft_on_top
 def test_sweep_figures_have_x_labels_and_legends_outside(map_sweep):
     sweep, rows = map_sweep
     for key in ("figure2", "figure3"):
-        fig = figures.SWEEP_FIGURES[key][1](rows, sweep)
+        fig = sweep_figures.SWEEP_FIGURES[key][1](rows, sweep)
         fig.canvas.draw()
         for ax in fig.axes:
             assert ax.get_xlabel()

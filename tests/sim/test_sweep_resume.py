@@ -12,7 +12,7 @@ import time
 import pytest
 import yaml
 
-from firmware_sim import engine, figures, landing_table, sweep as sw
+from firmware_sim import engine, landing_table, sweep as sw, sweep_figures
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -135,7 +135,7 @@ def test_the_summary_and_figures_are_written_while_the_folder_is_still_locked(tm
         assert (outdir / "summary.json").exists()  # the first's summary is already in place
         return []
 
-    monkeypatch.setattr(figures, "write_sweep_figures", second_sweep_meanwhile)
+    monkeypatch.setattr(sweep_figures, "write_sweep_figures", second_sweep_meanwhile)
     assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress"]) == 0
     assert seen == [cli.EXIT_CONFIG] and "in use by a run of" in capsys.readouterr().err
 
@@ -145,7 +145,7 @@ def test_a_rerun_without_figures_removes_the_figures_of_the_previous_table(tmp_p
     folder = tmp_path / "f"
     assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress"]) == 0
     pngs = sorted(p.name for p in folder.glob("*.png"))
-    assert pngs == sorted(f"{k}.png" for k in figures.SWEEP_FIGURES)
+    assert pngs == sorted(f"{k}.png" for k in sweep_figures.SWEEP_FIGURES)
     write_sweep(path, **{"gains.k_fy_npm": 12.0})  # another table
     assert cli.main(["sweep", str(path), "-o", str(folder), "--workers", "1", "--no-progress", "--no-figures"]) == 0
     assert list(folder.glob("*.png")) == [] and not list(folder.glob(".*.tmp"))

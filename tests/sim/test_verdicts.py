@@ -8,7 +8,7 @@ import types
 
 import pytest
 
-from firmware_sim import figures, landing, landing_table, robustness, tripod_figures, tripod_landing, verdicts
+from firmware_sim import envelope_figures, landing, landing_table, robustness, sweep_figures, tripod_landing, verdicts
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -52,8 +52,8 @@ def test_a_table_holds_every_verdict_and_nothing_else(tmp_path):
 
 
 def test_the_figures_draw_every_verdict_of_their_kind():
-    assert list(figures.VERDICT_COLORS) == list(verdicts.LEG)
-    assert list(tripod_figures.VERDICT_STYLE) == list(verdicts.TRIPOD)
+    assert list(sweep_figures.VERDICT_COLORS) == list(verdicts.LEG)
+    assert list(envelope_figures.VERDICT_STYLE) == list(verdicts.TRIPOD)
     assert all(verdicts.COLOURS[n] for n in verdicts.TABLE_ORDER)
 
 
