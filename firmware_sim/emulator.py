@@ -33,7 +33,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from firmware_sim.landing import N_COLUMNS, Landing, LandingMetrics, allocate_log, series_of, summarize
-from firmware_sim.plant import Plant
 from firmware_sim.scenario import LoadedScenario
 from firmware_sim.sensors import Sensors
 from firmware_sim.simulate import NAVIGATION_PERIOD_TICKS
@@ -475,7 +474,7 @@ class PlantEmulator(BusPlant):
     def __init__(self, sc: LoadedScenario, io, protocol: Protocol, settings: PlantSettings = PlantSettings()):
         super().__init__(sc.lander, io, protocol, settings, settings.budget(sc))
         self.sc = sc
-        self.plant = Plant.released(sc)
+        self.plant = sc.released_plant()
         self.sensors = Sensors(sc.scenario.sensors)
         self._codecs = [protocol[n] for n in STATE_FRAMES]
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))

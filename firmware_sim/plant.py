@@ -12,7 +12,7 @@ tests); whole scenarios run in C (``firmware_sim.simulate``). State: q = [y_b, q
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple, Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
 
@@ -20,9 +20,6 @@ from firmware_sim import _plant
 from lander_rt import config
 from lander_rt.core import leg_struct_values
 from lander_rt.loop import PERIOD_S
-
-if TYPE_CHECKING:
-    from firmware_sim.scenario import LoadedScenario
 
 ffi = _plant.ffi
 lib = _plant.lib
@@ -72,14 +69,6 @@ class Plant:
         self._truth = ffi.new("double[6]")
         self.tick_s = tick_s
         self.ticks = 0
-
-    @classmethod
-    def released(cls, sc: "LoadedScenario") -> "Plant":
-        """The scenario's true lander on its ground, at its release state."""
-        s = sc.scenario
-        plant = cls(sc.true_leg(), sc.ground, s.contact_law, s.substeps_per_tick)
-        plant.reset(s.initial.body_height_m, s.initial.descent_velocity_mps, (s.initial.hip_rad, s.initial.knee_rad))
-        return plant
 
     def reset(self, y_b: float, dy_b: float, q_joint: Sequence[float], dq_joint: Sequence[float] = (0.0, 0.0)) -> None:
         lib.lrt_plant_init(self._state, y_b, dy_b, ffi.new("double[2]", list(q_joint)))

@@ -14,7 +14,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from firmware_sim.plant import DEFAULT_SUBSTEPS
+from firmware_sim.plant import DEFAULT_SUBSTEPS, Plant
 from firmware_sim.sensors import SensorSettings
 from lander_rt import config
 from lander_rt.config import Schema, quantity
@@ -110,6 +110,13 @@ class LoadedScenario:
     def name(self) -> str:
         return self.path.stem
 
+    def released_plant(self) -> Plant:
+        """The scenario's true lander on its ground, at its release state."""
+        s = self.scenario
+        plant = Plant(self.true_leg(), self.ground, s.contact_law, s.substeps_per_tick)
+        plant.reset(s.initial.body_height_m, s.initial.descent_velocity_mps, (s.initial.hip_rad, s.initial.knee_rad))
+        return plant
+
     def true_leg(self) -> config.Leg:
         """The plant's leg: the model's, scaled by the mismatch, under the scenario's gravity."""
         leg, mis = self.lander.leg, self.scenario.plant
@@ -196,10 +203,8 @@ def load_named(path: pathlib.Path, key: str, name: str, load):
 
 def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
     """Read a scenario and the lander, gains and ground files it names (ConfigError on any problem)."""
-    from firmware_sim.tripod_scenario import is_tripod_scenario
-
     path = pathlib.Path(path)
-    if is_tripod_scenario(path):
+    if names_top_level_key(path, "tripod"):  # a tripod scenario's mark (firmware_sim/tripod_scenario.py)
         raise config.ConfigError(str(path), [
             "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
             "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])

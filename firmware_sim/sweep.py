@@ -29,7 +29,7 @@ from pydantic import AfterValidator, Field, model_validator
 
 from firmware_sim import budget, engine
 from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS
-from firmware_sim.scenario import LoadedScenario, load_named, load_scenario
+from firmware_sim.scenario import LoadedScenario, load_named, load_scenario, names_top_level_key
 from firmware_sim.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
 from lander_rt.errors import CommandError
@@ -203,10 +203,8 @@ def _from_unit(r: ParameterRange, u: float) -> float:
 def load_sweep(path: str | pathlib.Path) -> Sweep:
     """A sweep file and its base scenario, validated: every gain the sweep can reach (each
     fixed value, each range's ends) within the schema's bounds (ConfigError naming the key)."""
-    from firmware_sim.tripod_sweep import is_envelope
-
     path = pathlib.Path(path)
-    if is_envelope(path):
+    if names_top_level_key(path, "tripod_scenario"):  # an envelope's mark (firmware_sim/tripod_sweep.py)
         raise config.ConfigError(str(path), ["a tripod envelope (it names tripod_scenario:), not a gain sweep: "
                                              "`lander-rt sweep` flies it, `lander-rt check envelope` checks it"])
     cfg = config.load(SweepConfig, path)
