@@ -5,7 +5,7 @@
 
 Each landing is Case A touching down at a descent velocity between -0.4 and -1.4 m/s, integrated
 for 30 s after touchdown (the sweep file's; no early verdict: every landing costs the same), as a sweep or a
-robustness study flies it (firmware_sim/simulate.py LockstepRun, one process). Two engines, timed
+robustness study flies it (firmware_sim/leg/simulate.py LockstepRun, one process). Two engines, timed
 alternately in this run, medians over repeats:
 
 - fast (the default, LRT_ENGINE_FAST): each RK4 stage's sines and cosines from the step start's,
@@ -14,7 +14,7 @@ alternately in this run, medians over repeats:
   Cholesky solve, bit for bit the engine of the releases before the fast one.
 
 The fast engine's landings must agree with the fused one's: the same verdict, every metric within
-the tolerances of firmware_sim.landing.ENGINE_TOLERANCES (checked here). ``--previous DIR`` also
+the tolerances of firmware_sim.leg.landing.ENGINE_TOLERANCES (checked here). ``--previous DIR`` also
 times an older installation of the package (``pip install --no-deps --target DIR <commit>``) in
 subprocesses alternating with this one, and checks that its landings are the fused engine's to the
 bit and the fast engine's within the tolerances. Goal (issue 14): at least 2x the landings per
@@ -38,7 +38,7 @@ SWEEP = ROOT / "configs" / "sweeps" / "case_a_velocities.yaml"
 
 
 def scenarios(n: int):
-    from firmware_sim import sweep as sw
+    from firmware_sim.studies import sweep as sw
 
     sweep = sw.load_sweep(SWEEP)
     gains = sweep.gain_sets()[0]
@@ -48,7 +48,7 @@ def scenarios(n: int):
 def fly(scs, fused: bool | None) -> tuple[float, list[np.ndarray], list[dict]]:
     """Wall time of flying every scenario whole, the last rows (state, forces, torques) and the
     summaries. fused None: the installation's default engine (an older one has no choice)."""
-    from firmware_sim.simulate import LockstepRun
+    from firmware_sim.leg.simulate import LockstepRun
 
     kw = {} if fused is None else {"fused_engine": fused}
     t0 = time.perf_counter()
@@ -81,7 +81,7 @@ def run_child(n: int, pythonpath: str | None, fused: bool | None = None) -> dict
 
 
 def assert_agree(fast: list[dict], fused: list[dict], what: str) -> None:
-    from firmware_sim.landing import summaries_disagree
+    from firmware_sim.leg.landing import summaries_disagree
 
     for i, (a, b) in enumerate(zip(fast, fused)):
         diff = summaries_disagree(a, b)

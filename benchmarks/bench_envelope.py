@@ -19,8 +19,8 @@ import time
 
 import yaml
 
-from firmware_sim import sweep as sw
-from firmware_sim import tripod_sweep as ts
+from firmware_sim.studies import sweep as sw
+from firmware_sim.studies import envelope as ts
 from lander_rt.loop import PERIOD_S
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
-from firmware_sim.emulator import PlantEmulator, PlantSettings
-from firmware_sim.scenario import load_scenario
+from firmware_sim.emulator.bus_plant import PlantEmulator, PlantSettings
+from firmware_sim.leg.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.loop import PERIOD_S, PeriodicLoop

@@ -18,10 +18,10 @@ import time
 
 import numpy as np
 
-from firmware_sim import report
-from firmware_sim.landing import N_COLUMNS
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import LockstepRun, simulate
+from firmware_sim.cli import report
+from firmware_sim.leg.landing import N_COLUMNS
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import LockstepRun, simulate
 from lander_rt.loop import PERIOD_S
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -19,7 +19,7 @@ import time
 
 import yaml
 
-from firmware_sim import sweep as sw
+from firmware_sim.studies import sweep as sw
 from lander_rt.loop import PERIOD_S
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent

@@ -5,7 +5,7 @@
 
 Flies each landing twice, with the fast engine (LRT_ENGINE_FAST, the default) and the fused one
 (LRT_ENGINE_FUSED: bit for bit the engine before it), each as its study flies it (early verdicts
-on), and compares their summaries with firmware_sim.landing.summaries_disagree: the verdict and
+on), and compares their summaries with firmware_sim.leg.landing.summaries_disagree: the verdict and
 every count equal, lengths within 1 µm, torques within 0.01 N·m, forces within 0.01 N, speeds
 within 1 µm/s, times within 1 µs. Two samples:
 
@@ -40,7 +40,7 @@ EXTRA = {"optimised": ROOT / "configs" / "gains" / "optimised_case_a.yaml",
 def both(sc, early) -> tuple[dict, dict, dict]:
     """The landing's summaries: fast engine, fused engine, and fused engine released one ulp higher
     (math.nextafter of the body's height: how far the fused engine disagrees with itself)."""
-    from firmware_sim.simulate import LockstepRun
+    from firmware_sim.leg.simulate import LockstepRun
 
     nudged = sc.with_overrides(initial={"body_height_m": math.nextafter(sc.scenario.initial.body_height_m, 1.0)})
     out = []
@@ -52,8 +52,8 @@ def both(sc, early) -> tuple[dict, dict, dict]:
 
 
 def map_landing(i: int):
-    from firmware_sim import sweep as sw
-    from firmware_sim.simulate import EarlyVerdict
+    from firmware_sim.studies import sweep as sw
+    from firmware_sim.leg.simulate import EarlyVerdict
 
     sweep = sw.load_sweep(MAP)
     c = sweep.config
@@ -68,7 +68,7 @@ _STUDY = None
 def study(samples: int):
     global _STUDY
     if _STUDY is None:
-        from firmware_sim import robustness as rb
+        from firmware_sim.studies import robustness as rb
 
         s = rb.load_study(STUDY).with_draws(samples=samples)
         _STUDY = s.with_candidates({name: rb.load_candidate(path) for name, path in EXTRA.items()})
@@ -76,8 +76,8 @@ def study(samples: int):
 
 
 def study_landing(args):
-    from firmware_sim import robustness as rb
-    from firmware_sim.simulate import EarlyVerdict
+    from firmware_sim.studies import robustness as rb
+    from firmware_sim.leg.simulate import EarlyVerdict
 
     samples, draw, candidate = args
     s = study(samples)
@@ -96,8 +96,8 @@ def main() -> int:
     args = ap.parse_args()
     from scipy.stats import binomtest
 
-    from firmware_sim import sweep as sw
-    from firmware_sim.landing import summaries_disagree
+    from firmware_sim.studies import sweep as sw
+    from firmware_sim.leg.landing import summaries_disagree
 
     n_map = len(sw.load_sweep(MAP).points())
     names = ["case_a", "case_b", *EXTRA]

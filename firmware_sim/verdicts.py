@@ -8,7 +8,7 @@ failed landings in a study's worst-first list (0 is the worst: a landing that is
 **Table order** (``TABLE_ORDER``) is the order studies count and draw verdicts in: soft first.
 
 Adding a verdict: one ``Verdict`` here, in its place of precedence, named by the kinds that give
-it, and its rule in that kind's ``verdict()`` (firmware_sim/landing.py, firmware_sim/tripod_landing.py);
+it, and its rule in that kind's ``verdict()`` (firmware_sim/leg/landing.py, firmware_sim/tripod/landing.py);
 tests/unit/test_verdicts.py checks that every consumer knows every verdict.
 """
 from __future__ import annotations

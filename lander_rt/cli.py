@@ -10,7 +10,7 @@ The flight side's subcommands are here:
   check         validate configuration files against the schema
   schema        list every configuration key with its unit, range and meaning
 
-The ground side's (simulate, sweep, sweep-query, plant, demo: ``firmware_sim/cli.py``)
+The ground side's (simulate, sweep, sweep-query, plant, demo: ``firmware_sim/cli/commands.py``)
 join them through the ``lander_rt.commands`` entry-point group, so this module never
 imports ``firmware_sim``: an installation without the ground side offers the flight
 subcommands alone, and names what is missing when a ground subcommand is asked for.

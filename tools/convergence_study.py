@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import simulate
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import simulate
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 

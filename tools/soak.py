@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The fault soak (firmware_sim/soak.py): node, plant and ground with random faults on every ID,
+"""The fault soak (firmware_sim/emulator/soak.py): node, plant and ground with random faults on every ID,
 both ways, every frame audited by what its receiver did with it.
 
     .venv/bin/python tools/soak.py --ticks 1000000 [--seed 1] [--rate 0.01] [--json out/soak.json]
@@ -16,7 +16,7 @@ import json
 import pathlib
 import sys
 
-from firmware_sim.soak import soak, soak_realtime
+from firmware_sim.emulator.soak import soak, soak_realtime
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 

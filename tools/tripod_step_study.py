@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT / "tests" / "sim"))
 
 from mujoco_tripod import MujocoTripod  # noqa: E402
 
-from firmware_sim.tripod import TripodModel, TripodPlant, load_tripod, quaternion_about  # noqa: E402
+from firmware_sim.plant.tripod import TripodModel, TripodPlant, load_tripod, quaternion_about  # noqa: E402
 from lander_rt import config  # noqa: E402
 from lander_rt.core import Controller  # noqa: E402
 

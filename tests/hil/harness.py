@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 
-from firmware_sim.emulator import PlantEmulator, PlantSettings
-from firmware_sim.tripod_emulator import TripodPlantEmulator
-from firmware_sim.tripod_scenario import LoadedTripodScenario
+from firmware_sim.emulator.bus_plant import PlantEmulator, PlantSettings
+from firmware_sim.emulator.tripod import TripodPlantEmulator
+from firmware_sim.tripod.scenario import LoadedTripodScenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.loop import PERIOD_S

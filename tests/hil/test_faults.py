@@ -20,9 +20,9 @@ import time
 import numpy as np
 import pytest
 
-from firmware_sim.emulator import PlantEmulator, PlantSettings
-from firmware_sim.fault_injection import FaultClass, FaultInjectingBus, FaultPlan
-from firmware_sim.scenario import load_scenario
+from firmware_sim.emulator.bus_plant import PlantEmulator, PlantSettings
+from firmware_sim.emulator.fault_injection import FaultClass, FaultInjectingBus, FaultPlan
+from firmware_sim.leg.scenario import load_scenario
 from harness import PEER_LIMIT_S, WAIT_S, run_realtime_pair
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
@@ -259,9 +259,9 @@ def test_smoke_on_vcan_with_the_node_as_a_process(tmp_path):
     """On vcan0: the plant in this process behind the injector, the node as its own process."""
     import json
 
-    from firmware_sim.simulate import simulate
+    from firmware_sim.leg.simulate import simulate
     from dbc_reference import dbc_quantized
-    from firmware_sim.landing import COLUMNS
+    from firmware_sim.leg.landing import COLUMNS
     from harness import VcanTransport
 
     t = VcanTransport()

@@ -7,9 +7,9 @@ import time
 import numpy as np
 import pytest
 
-from firmware_sim.landing import COLUMNS
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import simulate
+from firmware_sim.leg.landing import COLUMNS
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import simulate
 from harness import IN_VM, WAIT_S
 from dbc_reference import dbc_quantized
 from lander_rt import bus as canbus

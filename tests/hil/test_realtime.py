@@ -16,9 +16,9 @@ import sys
 
 import pytest
 
-from firmware_sim.scenario import load_scenario
-from firmware_sim.tripod_landing import simulate_tripod
-from firmware_sim.tripod_scenario import load_tripod_scenario
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.tripod.landing import simulate_tripod
+from firmware_sim.tripod.scenario import load_tripod_scenario
 from harness import run_realtime_pair
 from dbc_reference import dbc_quantized
 from lander_rt.node import NodeSettings

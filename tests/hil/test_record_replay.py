@@ -7,8 +7,8 @@ import threading
 import can
 import pytest
 
-from firmware_sim.emulator import PlantEmulator
-from firmware_sim.scenario import load_scenario
+from firmware_sim.emulator.bus_plant import PlantEmulator
+from firmware_sim.leg.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import ControllerNode, NodeSettings, replay_io, run_lockstep

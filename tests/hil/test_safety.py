@@ -15,9 +15,9 @@ import time
 import numpy as np
 import pytest
 
-from firmware_sim.landing import COLUMNS
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import simulate
+from firmware_sim.leg.landing import COLUMNS
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import simulate
 from dbc_reference import dbc_quantized
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -112,7 +112,7 @@ def test_lockstep_delays_change_nothing_that_is_computed(tmp_path):
 def test_the_plant_holds_a_rejected_command_for_at_most_the_stale_budget(ticks_bad):
     """After valid commands, a run of rejected ones: the last valid torque is held for the stale
     budget (3 ticks), then zero torque; a valid command brings the torque back."""
-    from firmware_sim.emulator import PlantEmulator
+    from firmware_sim.emulator.bus_plant import PlantEmulator
     from lander_rt.protocol.codec import default_protocol
 
     class Scripted:

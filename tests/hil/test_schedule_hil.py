@@ -13,9 +13,9 @@ import numpy as np
 import yaml
 
 from dbc_reference import dbc_quantized
-from firmware_sim.landing import COLUMNS, allocate_log, series_of
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import LockstepRun
+from firmware_sim.leg.landing import COLUMNS, allocate_log, series_of
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import LockstepRun
 from harness import IN_VM
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -62,10 +62,10 @@ def test_a_scheduled_landing_over_can_follows_the_in_process_run_and_latches_the
 def test_a_scheduled_tripod_over_three_buses_follows_the_in_process_run_and_latches_one_lander_wide_band(
         transport, tmp_path):
     """NavEstimate on every leg's bus; the node's one selection for the three laws, as lrt_tripod_sim.c's."""
-    from firmware_sim.tripod_landing import COLUMNS as TRIPOD_COLUMNS
-    from firmware_sim.tripod_landing import TripodRun, series_of as tripod_series
+    from firmware_sim.tripod.landing import COLUMNS as TRIPOD_COLUMNS
+    from firmware_sim.tripod.landing import TripodRun, series_of as tripod_series
 
-    from firmware_sim.tripod_scenario import load_tripod_scenario
+    from firmware_sim.tripod.scenario import load_tripod_scenario
 
     sc = scheduled_drop(tmp_path, -0.2, "tripod_tilt10.yaml", load_tripod_scenario)   # the slow band, 2
     log, node = transport.run_lockstep_landing(sc, tmp_path)

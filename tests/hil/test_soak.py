@@ -6,7 +6,7 @@ import pathlib
 
 import pytest
 
-from firmware_sim.soak import SOAK_FAULTS, soak, soak_realtime
+from firmware_sim.emulator.soak import SOAK_FAULTS, soak, soak_realtime
 
 SCENARIO = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "short_drop_case_a.yaml"
 

@@ -8,8 +8,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from firmware_sim.tripod_landing import COLUMNS, simulate_tripod
-from firmware_sim.tripod_scenario import load_tripod_scenario
+from firmware_sim.tripod.landing import COLUMNS, simulate_tripod
+from firmware_sim.tripod.scenario import load_tripod_scenario
 from harness import IN_VM
 from dbc_reference import dbc_quantized
 
@@ -27,7 +27,7 @@ def tilted():
 
 def bus_1_corrupt():
     """Tilted, and leg 1's three sensors silent from BAD_FROM_S on: in lockstep the plant sends their
-    frames with Valid = 0 (no reading), so the node's ticks still close (firmware_sim/emulator.py)."""
+    frames with Valid = 0 (no reading), so the node's ticks still close (firmware_sim/emulator/bus_plant.py)."""
     silent = {name: {"silent_from_s": BAD_FROM_S} for name in ("hip", "knee", "foot_force")}
     return tilted().with_duration(BAD_RUN_S).with_overrides(legs=[{}, {"sensors": silent}, {}])
 
@@ -117,8 +117,8 @@ class Scripted:
 def test_commands_silent_on_a_bus_past_the_budget_zero_that_legs_torque(silent_buses):
     """What the motor drivers do when the node dies (every bus) or one bus does, tick by tick: each
     leg holds its last valid command for the stale budget, then zero torque, counted per leg."""
-    from firmware_sim.emulator import PlantSettings
-    from firmware_sim.tripod_emulator import TripodPlantEmulator
+    from firmware_sim.emulator.bus_plant import PlantSettings
+    from firmware_sim.emulator.tripod import TripodPlantEmulator
     from lander_rt.bus import Frame
     from lander_rt.protocol.codec import default_protocol
 
@@ -182,7 +182,7 @@ def test_a_storm_on_bus_1_changes_nothing_that_is_computed(tmp_path):
     """Lockstep over three buses, every class of fault on every frame of bus 1, both ways, at 20 %
     (babble not redrawn, replays, reorders, drops): the tilted landing bit for bit as without them,
     one plant tick per node tick (the tick key, per bus)."""
-    from firmware_sim.fault_injection import FaultInjectingBus, FaultPlan
+    from firmware_sim.emulator.fault_injection import FaultInjectingBus, FaultPlan
     from harness import VirtualTransport
     from lander_rt.node import NodeSettings
     from lander_rt.protocol.codec import default_protocol

@@ -10,7 +10,7 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios
 
 @pytest.fixture(scope="session")
 def scenario():
-    from firmware_sim.scenario import load_scenario
+    from firmware_sim.leg.scenario import load_scenario
 
     return lambda name: load_scenario(SCENARIOS / f"{name}.yaml")
 
@@ -18,7 +18,7 @@ def scenario():
 @pytest.fixture(scope="session")
 def landing(scenario):
     """landing(name) -> the simulated Landing of configs/scenarios/NAME.yaml (cached)."""
-    from firmware_sim.simulate import simulate
+    from firmware_sim.leg.simulate import simulate
 
     cache = {}
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from firmware_sim.tripod import AZIMUTHS_DEG, TripodModel
+from firmware_sim.plant.tripod import AZIMUTHS_DEG, TripodModel
 
 EVENT_TOLERANCE_M = 1e-12
 EVENT_ITERATIONS = 20

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from firmware_sim import report
+from firmware_sim.cli import report
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
 EXE = str(pathlib.Path(sys.executable).parent / "lander-rt")
@@ -51,8 +51,8 @@ def test_two_demos_at_once_each_land_between_two_processes_and_write_what_they_s
 
 
 def test_a_tripod_demo_flies_node_and_plant_on_three_buses_and_equals_simulate(tmp_path):
-    from firmware_sim.tripod_landing import COLUMNS, simulate_tripod
-    from firmware_sim.tripod_scenario import load_tripod_scenario
+    from firmware_sim.tripod.landing import COLUMNS, simulate_tripod
+    from firmware_sim.tripod.scenario import load_tripod_scenario
     from dbc_reference import dbc_quantized
 
     scenario = SCENARIOS / "tripod_tilt10.yaml"  # 60 s, flown for 1 s (--duration-s, passed to the plant)
@@ -115,7 +115,7 @@ def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float = 60.0) -
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 @pytest.mark.parametrize("side", ["node", "plant"])
 def test_a_node_or_plant_stopped_by_a_signal_writes_its_outputs_and_says_so(tmp_path, side, signum, code):
-    from firmware_sim.cli import DEMO_GROUP, _free_udp_port
+    from firmware_sim.cli.commands import DEMO_GROUP, _free_udp_port
 
     bus = ["--interface", "udp_multicast", "--channel", DEMO_GROUP, "--bus-option", f"port={_free_udp_port()}",
            "--lockstep"]

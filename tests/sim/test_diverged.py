@@ -7,9 +7,9 @@ import pathlib
 
 import yaml
 
-from firmware_sim import landing_table
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import simulate
+from firmware_sim.studies import landing_table
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import simulate
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"

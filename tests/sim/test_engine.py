@@ -1,6 +1,6 @@
 """The fast engine (lrt_plant.h LRT_ENGINE_FAST, the default) against the fused one (LRT_ENGINE_FUSED,
 bit for bit the engine before it): the same verdict and every metric within the tolerances of
-firmware_sim.landing.ENGINE_TOLERANCES (1 µm, 0.01 N·m, 0.01 N, 1 µm/s, 1 µs; counts equal), landing by
+firmware_sim.leg.landing.ENGINE_TOLERANCES (1 µm, 0.01 N·m, 0.01 N, 1 µm/s, 1 µs; counts equal), landing by
 landing, over the Section 4 velocity sweep and a robustness sample with noisy, biased, delayed sensors;
 and the tolerance check itself. benchmarks/engine_agreement.py runs the same comparison over the whole
 Section 4 map and the robustness study (docs/benchmarks.md)."""
@@ -12,10 +12,10 @@ import pathlib
 import numpy as np
 import pytest
 
-from firmware_sim import robustness as rb
-from firmware_sim import sweep as sw
-from firmware_sim.landing import allocate_log, summaries_disagree
-from firmware_sim.simulate import EarlyVerdict, LockstepRun
+from firmware_sim.studies import robustness as rb
+from firmware_sim.studies import sweep as sw
+from firmware_sim.leg.landing import allocate_log, summaries_disagree
+from firmware_sim.leg.simulate import EarlyVerdict, LockstepRun
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
 

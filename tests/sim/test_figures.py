@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 import yaml
 
-from firmware_sim import figures, sweep as sw, sweep_figures
+from firmware_sim.leg import figures
+
+from firmware_sim.studies import sweep as sw
+
+from firmware_sim.studies import sweep_figures
 
 SWEEPS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "sweeps"
 

@@ -221,7 +221,7 @@ def test_a_boolean_key_says_true_or_false(tmp_path, capsys):
 def test_a_full_disk_names_the_table_what_is_kept_and_how_to_go_on(tmp_path, monkeypatch):
     import errno
 
-    from firmware_sim import landing_table
+    from firmware_sim.studies import landing_table
 
     real = os.fsync
 
@@ -422,7 +422,9 @@ def test_repeated_error_fractions_and_a_pose_beyond_the_joint_limits_are_refused
 def test_two_runs_into_one_folder_one_is_refused_and_the_summary_says_the_ticks_flown(tmp_path, capsys):
     import json
 
-    from firmware_sim import report, run_folder
+    from firmware_sim.cli import report
+
+    from firmware_sim import run_folder
 
     out = tmp_path / "sim"
     run_folder.prepare(out, report.SIMULATION_FILES)  # this process holds the folder, as a run does until it ends

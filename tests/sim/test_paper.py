@@ -67,7 +67,7 @@ def test_short_drop_foot_in_the_air_from_half_a_second_to_17_7_s(landing):
 
 
 def test_short_drop_case_b_escapes(scenario):
-    from firmware_sim.simulate import simulate
+    from firmware_sim.leg.simulate import simulate
     from lander_rt import config
 
     sc = scenario("short_drop_case_a")
@@ -78,7 +78,7 @@ def test_short_drop_case_b_escapes(scenario):
 
 def test_paper_literal_sign_does_not_land_case_a(scenario):
     """docs/model.md §5: with the printed -f_ex,y the Case A leg extends under load."""
-    from firmware_sim.simulate import simulate
+    from firmware_sim.leg.simulate import simulate
     from lander_rt import config
 
     sc = scenario("short_drop_case_a")

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from firmware_sim.plant import Plant
-from firmware_sim.simulate import simulate
+from firmware_sim.leg.simulate import simulate
 from lander_rt import config
 from lander_rt.core import Controller, Supervisor
 

@@ -24,7 +24,7 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_sim import robustness as rb
+from firmware_sim.studies import robustness as rb
 from lander_rt import cli, config
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -143,7 +143,7 @@ def test_a_robustness_landing_is_the_one_simulate_flies_without_early_verdicts(t
     """The same verdict as the whole run, but for one known difference (docs/robustness.md): a
     landing settled for settle_hold_s ends soft, where noisy force sensing may later make the
     foot chatter by microns and leave it off the ground at the window's last tick (bounce)."""
-    from firmware_sim.simulate import simulate
+    from firmware_sim.leg.simulate import simulate
 
     study = small_study(tmp_path, samples=12)
     same = 0
@@ -187,7 +187,7 @@ def test_the_command_writes_its_table_figure_and_summary_and_a_rerun_reuses_ever
 
 
 def test_the_figure_shows_each_candidate_with_its_interval_and_the_deciding_quantity(tmp_path):
-    from firmware_sim.robustness_figures import robustness_figure
+    from firmware_sim.studies.robustness_figures import robustness_figure
 
     study = small_study(tmp_path, samples=30)
     rows = rb.run_study(study, tmp_path / "out", workers=2, progress=False)
@@ -278,7 +278,7 @@ def test_one_process_two_processes_and_a_dask_cluster_give_the_same_table(tmp_pa
 def test_an_optimisers_own_distributions_are_the_ones_its_workers_fly(tmp_path):
     """uncertainty: in an optimisation file replaces the study's, in this process and in every worker
     (which loads the study's file again): the landings recorded lie in the band it names."""
-    from firmware_sim import landing_table
+    from firmware_sim.studies import landing_table
 
     study = write_study(tmp_path, samples=10)
     opt, _ = write_optimization(tmp_path, study, "optimize_band_fast.yaml", samples=10,

@@ -7,8 +7,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from firmware_sim import report
-from firmware_sim.scenario import Scenario, load_scenario
+from firmware_sim.cli import report
+from firmware_sim.leg.scenario import Scenario, load_scenario
 from lander_rt import cli, config
 from lander_rt.outputs import current_umask
 
@@ -16,7 +16,7 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios
 
 
 def test_every_shipped_scenario_loads():
-    from firmware_sim.tripod_scenario import is_tripod_scenario, load_tripod_scenario
+    from firmware_sim.tripod.scenario import is_tripod_scenario, load_tripod_scenario
 
     names = {p.stem for p in SCENARIOS.glob("*.yaml")}
     assert {"case_a", "case_b", "short_drop_case_a"} <= names
@@ -185,12 +185,12 @@ def test_a_run_folder_holds_one_runs_files(tmp_path, capsys):
     (lambda d: None, "cannot write in /proc/none"),
 ])
 def test_an_unusable_output_folder_is_refused_before_the_run(tmp_path, monkeypatch, capsys, make, message):
-    import firmware_sim.simulate
+    import firmware_sim.leg.simulate
 
     p = _scenario_copy(tmp_path)
     make(tmp_path)
     target = "/proc/none/o" if "proc" in message else str(tmp_path / "o")
-    monkeypatch.setattr(firmware_sim.simulate, "simulate", lambda *a, **k: pytest.fail("ran before refusing"))
+    monkeypatch.setattr(firmware_sim.leg.simulate, "simulate", lambda *a, **k: pytest.fail("ran before refusing"))
     assert cli.main(["simulate", str(p), "-o", target, "--no-progress"]) == cli.EXIT_CONFIG
     assert message in capsys.readouterr().err
     if "thesis" in message:

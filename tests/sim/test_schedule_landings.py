@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 import yaml
 
-from firmware_sim.landing import allocate_log
-from firmware_sim.scenario import load_scenario
-from firmware_sim.simulate import LockstepRun, simulate
+from firmware_sim.leg.landing import allocate_log
+from firmware_sim.leg.scenario import load_scenario
+from firmware_sim.leg.simulate import LockstepRun, simulate
 from lander_rt import cli, config
 from lander_rt.core import Controller, Lifecycle
 
@@ -137,7 +137,7 @@ def csv_rows(path):
 
 
 def test_robustness_takes_a_schedule_as_a_candidate(tmp_path):
-    from firmware_sim import robustness as rb
+    from firmware_sim.studies import robustness as rb
 
     study = yaml.safe_load((CONFIGS / "robustness" / "case_a.yaml").read_text())
     study["scenario"] = str(CONFIGS / "scenarios" / "short_drop_case_a.yaml")
@@ -157,7 +157,7 @@ def test_robustness_takes_a_schedule_as_a_candidate(tmp_path):
 
 
 def test_the_in_process_estimate_has_the_nav_frames_resolution():
-    from firmware_sim.simulate import NAVIGATION_PERIOD_TICKS, NAVIGATION_RESOLUTION_MPS
+    from firmware_sim.leg.simulate import NAVIGATION_PERIOD_TICKS, NAVIGATION_RESOLUTION_MPS
     from lander_rt.protocol.codec import default_protocol
 
     nav = default_protocol()["NavEstimate"]
@@ -166,8 +166,8 @@ def test_the_in_process_estimate_has_the_nav_frames_resolution():
 
 
 def test_a_scheduled_landings_summary_says_its_band_and_that_the_gains_file_does_not_fly(tmp_path):
-    from firmware_sim.landing import Landing
-    from firmware_sim.report import summary_text
+    from firmware_sim.leg.landing import Landing
+    from firmware_sim.cli.report import summary_text
 
     sc = scheduled(tmp_path, error=-0.2, duration_s=1.0)
     landing = simulate(sc)
@@ -217,13 +217,13 @@ def test_a_scenario_written_from_its_own_dump_loads_again(tmp_path):
 
 # ---------------------------------------------------------------------- the tripod (lrt_tripod_sim.c)
 def scheduled_tripod(tmp: pathlib.Path, error: float = 0.0, bands=("optimised", "case_a", "case_b")):
-    from firmware_sim.tripod_scenario import load_tripod_scenario
+    from firmware_sim.tripod.scenario import load_tripod_scenario
 
     return scheduled(tmp, error, bands, 3.0, "tripod_short_drop_case_a.yaml", load_tripod_scenario)
 
 
 def test_a_tripods_torque_on_every_leg_is_the_lander_wide_bands_law_latched_at_the_first_contact(tmp_path):
-    from firmware_sim.tripod_landing import COLUMNS, N_COLUMNS, TripodRun
+    from firmware_sim.tripod.landing import COLUMNS, N_COLUMNS, TripodRun
 
     sc = scheduled_tripod(tmp_path, error=-0.2)   # -0.42 m/s read as -0.34: the slow band, 2 (the default: 1)
     run = TripodRun(sc)
@@ -253,7 +253,7 @@ def test_a_tripods_torque_on_every_leg_is_the_lander_wide_bands_law_latched_at_t
 
 
 def test_a_tripod_schedule_of_case_a_everywhere_flies_as_the_fixed_case_a_set(tmp_path):
-    from firmware_sim.tripod_landing import simulate_tripod
+    from firmware_sim.tripod.landing import simulate_tripod
 
     sc = scheduled_tripod(tmp_path, bands=("case_a", "case_a", "case_a"))
     fixed = dataclasses.replace(sc, scenario=sc.scenario.model_copy(update={"schedule": None}), schedule=None)

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from firmware_sim.sensors import Sensors, SensorSettings
-from firmware_sim.simulate import simulate
+from firmware_sim.plant.sensors import Sensors, SensorSettings
+from firmware_sim.leg.simulate import simulate
 
 
 def sensors(**settings) -> Sensors:

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from firmware_sim import landing_table, sweep as sw
-from firmware_sim.simulate import simulate
+from firmware_sim.studies import landing_table
+
+from firmware_sim.studies import sweep as sw
+from firmware_sim.leg.simulate import simulate
 from lander_rt import cli, config
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -142,7 +144,7 @@ def test_two_processes_and_a_dask_cluster_give_the_same_table(tmp_path):
 def test_an_interrupted_dask_sweep_leaves_no_task_on_the_cluster_and_keeps_what_finished(tmp_path, monkeypatch):
     from distributed import LocalCluster
 
-    from firmware_sim import landing_table
+    from firmware_sim.studies import landing_table
 
     sweep = sw.load_sweep(tiny_sweep(tmp_path, samples=4, after_touchdown_s=20.0))
     real_append = landing_table.LandingRecord.append

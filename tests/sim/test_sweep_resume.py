@@ -12,7 +12,13 @@ import time
 import pytest
 import yaml
 
-from firmware_sim import engine, landing_table, sweep as sw, sweep_figures
+from firmware_sim.studies import engine
+
+from firmware_sim.studies import landing_table
+
+from firmware_sim.studies import sweep as sw
+
+from firmware_sim.studies import sweep_figures
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"

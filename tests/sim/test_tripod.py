@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from firmware_sim.plant import Plant
-from firmware_sim.tripod import TripodModel, TripodPlant, load_tripod, quaternion_about
+from firmware_sim.plant.tripod import TripodModel, TripodPlant, load_tripod, quaternion_about
 from lander_rt import config
 from lander_rt.core import Controller
 

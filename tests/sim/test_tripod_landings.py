@@ -1,4 +1,4 @@
-"""Tripod landings (firmware_sim/csrc/lrt_tripod_sim.c, firmware_sim/tripod_landing.py): every
+"""Tripod landings (firmware_sim/csrc/lrt_tripod_sim.c, firmware_sim/tripod/landing.py): every
 scenario's verdict, the mirror symmetry, both fault policies, the single leg recovered, and what
 `lander-rt simulate` writes for a tripod."""
 from __future__ import annotations
@@ -9,9 +9,9 @@ import pathlib
 import numpy as np
 import pytest
 
-from firmware_sim.landing_table import read_table
-from firmware_sim.tripod_landing import LEG_COLUMNS, TripodRun, simulate_tripod
-from firmware_sim.tripod_scenario import load_tripod_scenario
+from firmware_sim.studies.landing_table import read_table
+from firmware_sim.tripod.landing import LEG_COLUMNS, TripodRun, simulate_tripod
+from firmware_sim.tripod.scenario import load_tripod_scenario
 from lander_rt.loop import PERIOD_S
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -138,7 +138,7 @@ def test_all_is_the_default_because_isolate_turns_the_lander_over():
 
 
 def test_an_envelope_run_stops_early_with_the_full_runs_verdict():
-    from firmware_sim.tripod_landing import TripodEarlyVerdict
+    from firmware_sim.tripod.landing import TripodEarlyVerdict
 
     for name in ("tripod_tilt10", "tripod_tip_over"):
         sc = load_tripod_scenario(SCENARIOS / f"{name}.yaml")
@@ -190,7 +190,7 @@ def test_a_bad_tripod_scenario_key_is_named(tmp_path, capsys):
 
 
 def test_an_animation_has_at_most_300_frames_evenly_spaced_from_before_touchdown():
-    from firmware_sim.tripod_figures import MAX_FRAMES, _frames, slow_motion_factor
+    from firmware_sim.tripod.figures import MAX_FRAMES, _frames, slow_motion_factor
 
     lnd = tripod("tripod_tilt10")
     frames = _frames(lnd)
@@ -211,7 +211,7 @@ def _small_envelope(tmp_path, x="tilt_deg", xs=(0.0, 35.0), ys=(-0.3, -0.7)):
 
 
 def test_an_envelope_maps_each_points_verdict_as_its_own_landing_and_resumes(tmp_path, capsys):
-    from firmware_sim import tripod_sweep as ts
+    from firmware_sim.studies import envelope as ts
 
     path = _small_envelope(tmp_path)
     code, _, stderr = _cli(capsys, "sweep", path, "-o", tmp_path / "out", "--no-progress", "--workers", "2")
@@ -236,7 +236,7 @@ def test_an_envelope_maps_each_points_verdict_as_its_own_landing_and_resumes(tmp
 def test_an_envelope_on_a_dask_cluster_gives_the_same_table(tmp_path):
     from distributed import LocalCluster
 
-    from firmware_sim import tripod_sweep as ts
+    from firmware_sim.studies import envelope as ts
 
     env = ts.load_envelope(_small_envelope(tmp_path, "sideways_velocity_mps", (0.0, 0.1), (-0.4,)))
     ts.run_envelope(env, tmp_path / "local", workers=1, progress=False)
@@ -261,7 +261,7 @@ def test_a_tripod_scenario_given_to_a_single_legs_command_is_one_line(capsys):
 
 
 def test_a_release_tilted_beyond_the_tip_angle_is_judged_from_touchdown_alike_early_or_not(tmp_path):
-    from firmware_sim.tripod_landing import TripodEarlyVerdict
+    from firmware_sim.tripod.landing import TripodEarlyVerdict
 
     text = (SCENARIOS / "tripod_tip_over.yaml").read_text().replace("tilt_deg: 50", "tilt_deg: 65")
     path = tmp_path / "tilt65.yaml"
@@ -287,7 +287,7 @@ def test_envelope_files_that_cannot_be_flown_are_refused_in_one_line(tmp_path, c
 
 
 def test_a_log_too_small_for_the_ticks_asked_is_refused_before_c_writes_it():
-    from firmware_sim.tripod_landing import N_COLUMNS
+    from firmware_sim.tripod.landing import N_COLUMNS
 
     run = TripodRun(load_tripod_scenario(SCENARIOS / "tripod_tilt10.yaml"))
     with pytest.raises(ValueError, match=f"at least 10 x {N_COLUMNS}"):

@@ -1,4 +1,4 @@
-"""``lander-rt robustness`` of a tripod study (firmware_sim/tripod_robustness.py, configs/robustness/tripod_case_a.yaml):
+"""``lander-rt robustness`` of a tripod study (firmware_sim/studies/tripod_robustness.py, configs/robustness/tripod_case_a.yaml):
 
 - a study landing is the tripod scenario the draw says (the release, the ground under the feet, every
   leg's sensors and limits), and its verdict the one TripodRun gives that scenario without early
@@ -20,7 +20,7 @@ import pathlib
 import pytest
 import yaml
 
-from firmware_sim import tripod_robustness as trb
+from firmware_sim.studies import tripod_robustness as trb
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -39,7 +39,7 @@ def write_study(tmp: pathlib.Path, **changes) -> pathlib.Path:
 
 
 def test_a_draws_landing_is_the_scenario_it_says_and_flies_to_the_same_verdict(tmp_path):
-    from firmware_sim.tripod_landing import TripodRun
+    from firmware_sim.tripod.landing import TripodRun
 
     study = trb.load_study(write_study(tmp_path, samples=8))
     same = 0
@@ -67,7 +67,7 @@ def test_a_draws_landing_is_the_scenario_it_says_and_flies_to_the_same_verdict(t
 
 
 def test_common_random_numbers_the_same_gains_give_the_same_verdict_on_every_draw(tmp_path):
-    from firmware_sim import robustness as rb
+    from firmware_sim.studies import robustness as rb
 
     path = write_study(tmp_path, samples=6, candidates={"a": str(CONFIGS / "gains" / "case_a.yaml"),
                                                         "twin": str(CONFIGS / "gains" / "case_a.yaml")})

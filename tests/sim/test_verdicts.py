@@ -8,7 +8,19 @@ import types
 
 import pytest
 
-from firmware_sim import envelope_figures, landing, landing_table, robustness, sweep_figures, tripod_landing, verdicts
+from firmware_sim.studies import envelope_figures
+
+from firmware_sim.leg import landing
+
+from firmware_sim.studies import landing_table
+
+from firmware_sim.studies import robustness
+
+from firmware_sim.studies import sweep_figures
+
+from firmware_sim.tripod import landing as tripod_landing
+
+from firmware_sim import verdicts
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 

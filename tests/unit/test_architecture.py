@@ -3,8 +3,11 @@
 - The flight side (lander_rt and its subpackages) never imports the ground side, at any
   depth; its unit tests neither.
 - One door per compiled module: only lander_rt/core.py imports lander_rt._core, only
-  firmware_sim/plant.py imports firmware_sim._plant; on the ground side only the wrappers of
-  C structs (plant, sensors, landing, simulate) touch ffi/lib.
+  firmware_sim/plant/__init__.py imports firmware_sim._plant; on the ground side only the
+  wrappers of C structs (the plants, sensors, each kind's landing and loop) touch ffi/lib.
+- The ground side's subpackages in their order (GROUND_LAYERS): a module imports only from its
+  own layer or those before it, and no module, counting every import statement (in functions and
+  under TYPE_CHECKING too), is part of an import circle.
 - The flight side runs with the ground side absent, and the ground side without its
   [sim] extra says in one line what to install.
 """
@@ -22,7 +25,19 @@ FLIGHT = pathlib.Path(lander_rt.__file__).parent
 GROUND = pathlib.Path(firmware_sim.__file__).parent
 TESTS = pathlib.Path(__file__).resolve().parents[1]
 ROOT = TESTS.parent
-C_STRUCT_WRAPPERS = {"plant.py", "sensors.py", "landing.py", "simulate.py", "tripod.py", "tripod_landing.py"}
+C_STRUCT_WRAPPERS = {"plant/__init__.py", "plant/sensors.py", "plant/tripod.py", "leg/landing.py", "leg/simulate.py",
+                     "tripod/landing.py"}
+# The ground side, lowest first: the base every room shares (the verdicts, figures' plotting, a run's
+# folder), the compiled plants, the single leg's landings, the tripod's (on the leg's), the studies and
+# the bus emulator (neither imports the other), the command line.
+GROUND_LAYERS = (
+    {"verdicts", "plotting", "run_folder"},
+    {"plant"},
+    {"leg"},
+    {"tripod"},
+    {"studies", "emulator"},
+    {"cli"},
+)
 
 
 def imported_modules(path: pathlib.Path) -> set[str]:
@@ -53,16 +68,72 @@ def test_flight_side_tests_import_no_ground_module():
 
 
 def test_each_compiled_module_has_one_import_site():
-    for package, compiled, door in ((FLIGHT, "lander_rt._core", "core.py"), (GROUND, "firmware_sim._plant", "plant.py")):
-        importers = {p.name for p in package.rglob("*.py") if compiled in imported_modules(p)}
+    for package, compiled, door in ((FLIGHT, "lander_rt._core", "core.py"),
+                                    (GROUND, "firmware_sim._plant", "plant/__init__.py")):
+        importers = {p.relative_to(package).as_posix() for p in package.rglob("*.py") if compiled in imported_modules(p)}
         assert importers == {door}, (compiled, importers)
 
 
+def _ground_modules() -> dict[str, pathlib.Path]:
+    """firmware_sim's modules by dotted name (a package by its own name), its build scripts aside."""
+    out = {}
+    for path in sorted(GROUND.rglob("*.py")):
+        if path.name.startswith("_build") or "csrc" in path.parts:
+            continue
+        parts = path.relative_to(GROUND.parent).with_suffix("").parts
+        out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return out
+
+
 def test_only_the_ground_sides_c_struct_wrappers_touch_ffi():
-    for path in sorted(GROUND.glob("*.py")):
+    wrappers = 0
+    for name, path in _ground_modules().items():
         touches = {"firmware_sim.plant.ffi", "firmware_sim.plant.lib"} & imported_modules(path)
-        if path.name not in C_STRUCT_WRAPPERS:
-            assert not touches and "ffi." not in path.read_text(), path.name
+        if path.relative_to(GROUND).as_posix() in C_STRUCT_WRAPPERS:
+            wrappers += 1
+        else:
+            assert not touches and "ffi." not in path.read_text(), name
+    assert wrappers == len(C_STRUCT_WRAPPERS)
+
+
+def _ground_imports() -> dict[str, set[str]]:
+    """Each ground module -> the ground modules its import statements name (anywhere in the file)."""
+    modules = _ground_modules()
+    graph = {}
+    for name, path in modules.items():
+        named = set()
+        for n in imported_modules(path):
+            while n and n not in modules:  # firmware_sim.leg.landing.Landing -> firmware_sim.leg.landing
+                n = n.rpartition(".")[0]
+            if n and n != name and n != "firmware_sim":
+                named.add(n)
+        graph[name] = named
+    return graph
+
+
+def _layer(module: str) -> int:
+    room = module.split(".")[1]
+    found = [i for i, rooms in enumerate(GROUND_LAYERS) if room in rooms]
+    assert found, f"{module}: in no layer of GROUND_LAYERS (a new room: place it there)"
+    return found[0]
+
+
+def test_the_ground_sides_rooms_import_only_their_own_layer_and_those_below():
+    graph = _ground_imports()
+    assert {"firmware_sim.leg.landing", "firmware_sim.tripod.landing", "firmware_sim.studies.engine"} <= set(graph)
+    rooms = {a: _layer(a) for a in graph if a != "firmware_sim"}
+    upward = {(a, b) for a in rooms for b in graph[a] if rooms[b] > rooms[a]}
+    assert upward == set()
+    sideways = {(a, b) for a in rooms for b in graph[a] if {a.split(".")[1], b.split(".")[1]} == {"studies", "emulator"}}
+    assert sideways == set()
+
+
+def test_no_ground_module_is_part_of_an_import_circle():
+    import graphlib
+
+    graph = _ground_imports()
+    assert sum(len(deps) for deps in graph.values()) > 50  # (the graph is read: the ground imports itself a lot)
+    graphlib.TopologicalSorter(graph).prepare()  # CycleError names the circle
 
 
 def _run(code: str, cwd: pathlib.Path) -> subprocess.CompletedProcess:

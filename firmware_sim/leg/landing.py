@@ -27,7 +27,7 @@ import numpy as np
 
 from firmware_sim.plant import ffi, lib
 from firmware_sim import verdicts
-from firmware_sim.scenario import LoadedScenario
+from firmware_sim.leg.scenario import LoadedScenario
 from lander_rt import config
 from lander_rt.core import Fault
 from lander_rt.loop import PERIOD_S

@@ -7,7 +7,7 @@ sources); the ground side's other wrappers of C structs (``sensors``, ``landing`
 ``ffi`` and ``lib`` from here, and everything else uses those wrappers.
 
 :class:`Plant` is for callers that step the plant themselves (the plant-emulator process,
-tests); whole scenarios run in C (``firmware_sim.simulate``). State: q = [y_b, q1, q2]
+tests); whole scenarios run in C (``firmware_sim.leg.simulate``). State: q = [y_b, q1, q2]
 (m, rad, rad), dq; x_b = 0; ground at y = 0.
 """
 from __future__ import annotations
@@ -123,7 +123,7 @@ class Plant:
         return t
 
     def log_row(self, tau_hip: float, tau_knee: float, row: np.ndarray) -> None:
-        """Write this tick's log row (firmware_sim.landing.COLUMNS) with the torques held over it;
+        """Write this tick's log row (firmware_sim.leg.landing.COLUMNS) with the torques held over it;
         the plant does not see the controller's status and lifecycle (0, -1, -1)."""
         self._tau[0] = tau_hip
         self._tau[1] = tau_knee

@@ -1,5 +1,5 @@
 """Landing reports: the time series as CSV, the summary as JSON and text, and the figures
-(firmware_sim/figures.py) beside them."""
+(firmware_sim/leg/figures.py) beside them."""
 from __future__ import annotations
 
 import json
@@ -8,8 +8,8 @@ import pathlib
 
 import numpy as np
 
-from firmware_sim.figures import FIGURES, write_landing_figures
-from firmware_sim.landing import INTEGER_COLUMNS, Landing
+from firmware_sim.leg.figures import FIGURES, write_landing_figures
+from firmware_sim.leg.landing import INTEGER_COLUMNS, Landing
 
 
 
@@ -186,8 +186,8 @@ def tripod_summary_text(landing: Landing) -> str:
 def write_tripod_all(landing: Landing, outdir: pathlib.Path, figures: bool = True,
                      animate: bool = False, progress: bool = False) -> dict[str, pathlib.Path]:
     """series.csv, summary.json, summary.txt, the figures and (animate) tripod.gif with a still."""
-    from firmware_sim.tripod_figures import write_animation, write_still, write_tripod_figures
-    from firmware_sim.tripod_landing import INTEGER_COLUMNS as TRIPOD_INTEGER_COLUMNS
+    from firmware_sim.tripod.figures import write_animation, write_still, write_tripod_figures
+    from firmware_sim.tripod.landing import INTEGER_COLUMNS as TRIPOD_INTEGER_COLUMNS
 
     outdir.mkdir(parents=True, exist_ok=True)
     out = {"series": outdir / "series.csv", "summary": outdir / "summary.json", "text": outdir / "summary.txt"}

@@ -24,8 +24,8 @@ import pathlib
 import numpy as np
 
 from firmware_sim.plotting import pyplot, save_figure
-from firmware_sim.landing import Landing
-from firmware_sim.tripod import LEGS
+from firmware_sim.leg.landing import Landing
+from firmware_sim.plant.tripod import LEGS
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green")
 TORQUE_ZOOM_S = (-0.01, 0.08)   # around the first touchdown, s (90 ms)
@@ -231,7 +231,7 @@ class _Scene:
     """Body and legs drawn in 3D over the ground, in fixed axes that hold every frame."""
 
     def __init__(self, landing: Landing, ticks: np.ndarray):
-        from firmware_sim.tripod import TripodPlant
+        from firmware_sim.plant.tripod import TripodPlant
 
         s = landing.series
         plant = TripodPlant(landing.scenario.model())

@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from firmware_sim.landing import Landing
+from firmware_sim.leg.landing import Landing
 from firmware_sim.plotting import pyplot, save_figure
 
 TORQUE_ZOOM_S = (-0.01, 0.05)  # the torques' zoom around touchdown, s

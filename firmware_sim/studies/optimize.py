@@ -32,9 +32,11 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from firmware_sim import budget, engine
-from firmware_sim import robustness as rb
-from firmware_sim.scenario import load_named
+from firmware_sim.studies import budget
+
+from firmware_sim.studies import engine
+from firmware_sim.studies import robustness as rb
+from firmware_sim.leg.scenario import load_named
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 

@@ -2,7 +2,7 @@
 
 ``landings.partial.csv`` is the sweep folder's record of every landing flown there, one row
 each, appended and synced as landings finish. Each row carries its ``landing_key``: a content
-hash of everything that decides the landing's result (firmware_sim/sweep.py ``landing_key``),
+hash of everything that decides the landing's result (firmware_sim/studies/sweep.py ``landing_key``),
 so a rerun reuses a row only where that landing would be flown exactly the same. A row cut short
 by a crash or a full disk (the last line, without its newline) is dropped, and said so; the
 record is locked while a sweep writes it, so two sweeps into one folder cannot interleave.

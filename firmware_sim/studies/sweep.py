@@ -27,10 +27,12 @@ from typing import Annotated, Callable, Literal
 import numpy as np
 from pydantic import AfterValidator, Field, model_validator
 
-from firmware_sim import budget, engine
-from firmware_sim.landing_table import GAIN_KEYS, RESULT_COLUMNS
-from firmware_sim.scenario import LoadedScenario, load_named, load_scenario, names_top_level_key
-from firmware_sim.simulate import EarlyVerdict, LockstepRun
+from firmware_sim.studies import budget
+
+from firmware_sim.studies import engine
+from firmware_sim.studies.landing_table import GAIN_KEYS, RESULT_COLUMNS
+from firmware_sim.leg.scenario import LoadedScenario, load_named, load_scenario, names_top_level_key
+from firmware_sim.leg.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
 from lander_rt.errors import CommandError
 from lander_rt.config import Schema, quantity
@@ -204,7 +206,7 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
     """A sweep file and its base scenario, validated: every gain the sweep can reach (each
     fixed value, each range's ends) within the schema's bounds (ConfigError naming the key)."""
     path = pathlib.Path(path)
-    if names_top_level_key(path, "tripod_scenario"):  # an envelope's mark (firmware_sim/tripod_sweep.py)
+    if names_top_level_key(path, "tripod_scenario"):  # an envelope's mark (firmware_sim/studies/envelope.py)
         raise config.ConfigError(str(path), ["a tripod envelope (it names tripod_scenario:), not a gain sweep: "
                                              "`lander-rt sweep` flies it, `lander-rt check envelope` checks it"])
     cfg = config.load(SweepConfig, path)

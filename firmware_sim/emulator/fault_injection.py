@@ -93,7 +93,7 @@ class Injected:
 
 # What a receiver counts in real time for an isolated fault of each class where that is certain
 # (tests/hil/test_faults.py); babble and replays may pass the CRC, a lockstep receiver's count
-# depends on the tick, so the soak audits every frame instead (firmware_sim/soak.py).
+# depends on the tick, so the soak audits every frame instead (firmware_sim/emulator/soak.py).
 COUNTED_AS = {
     FaultClass.FLIP1: Rejection.CRC, FaultClass.FLIP2: Rejection.CRC, FaultClass.WRONG_LENGTH: Rejection.LENGTH,
     FaultClass.DUPLICATE: Rejection.REPEATED, FaultClass.STUCK_COUNTER: Rejection.REPEATED,

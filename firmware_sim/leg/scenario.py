@@ -15,7 +15,7 @@ from typing import Literal
 from pydantic import Field
 
 from firmware_sim.plant import DEFAULT_SUBSTEPS, Plant
-from firmware_sim.sensors import SensorSettings
+from firmware_sim.plant.sensors import SensorSettings
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.schedule import LoadedSchedule, load_schedule
@@ -46,7 +46,7 @@ class PlantMismatch(Schema):
 
 
 class VerdictSettings(Schema):
-    """Thresholds of the verdicts soft / bounce / escape (firmware_sim/landing.py, docs/model.md §11)."""
+    """Thresholds of the verdicts soft / bounce / escape (firmware_sim/leg/landing.py, docs/model.md §11)."""
 
     max_foot_lift_m: float = quantity("m", "soft: the foot never lifts higher after touchdown", default=0.05, gt=0.0, le=100.0)
     max_body_rise_m: float = quantity("m", "soft: the body never rises more above its touchdown height",
@@ -204,7 +204,7 @@ def load_named(path: pathlib.Path, key: str, name: str, load):
 def load_scenario(path: str | pathlib.Path) -> LoadedScenario:
     """Read a scenario and the lander, gains and ground files it names (ConfigError on any problem)."""
     path = pathlib.Path(path)
-    if names_top_level_key(path, "tripod"):  # a tripod scenario's mark (firmware_sim/tripod_scenario.py)
+    if names_top_level_key(path, "tripod"):  # a tripod scenario's mark (firmware_sim/tripod/scenario.py)
         raise config.ConfigError(str(path), [
             "a tripod scenario (it names tripod:), not a single leg's: `lander-rt simulate` and envelope sweeps fly "
             "it, `lander-rt check tripod-scenario` checks it; this command takes a single leg's"])

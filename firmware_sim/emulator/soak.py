@@ -1,7 +1,7 @@
 """The fault soak: the node, the plant and a ground station on one bus for a long run, each behind a
 seeded fault injector that hits every ID it sends, and every frame audited by what its receiver did.
 
-Injected (firmware_sim/fault_injection.py), drawn frame by frame so that faults overlap: every class
+Injected (firmware_sim/emulator/fault_injection.py), drawn frame by frame so that faults overlap: every class
 but the frozen peer (drop, delay, duplicate, reorder, 1- and 2-bit flips, wrong length, stuck
 counter, babble not redrawn, replay of an earlier frame, silence), on every ID each party sends,
 both directions, the ground's NodeCommand frames included; and at the plant, sensor dropouts (an
@@ -45,11 +45,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from firmware_sim.emulator import BusPlant, PlantEmulator, PlantSettings
-from firmware_sim.fault_injection import (CLASS_OF_CODE, CORRUPTING, FaultClass, FaultInjectingBus, FaultPlan,
+from firmware_sim.emulator.bus_plant import BusPlant, PlantEmulator, PlantSettings
+from firmware_sim.emulator.fault_injection import (CLASS_OF_CODE, CORRUPTING, FaultClass, FaultInjectingBus, FaultPlan,
                                           WireLog)
-from firmware_sim.landing import COLUMNS
-from firmware_sim.scenario import load_scenario
+from firmware_sim.leg.landing import COLUMNS
+from firmware_sim.leg.scenario import load_scenario
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import ControllerNode, NodeSettings, run_lockstep, run_realtime
@@ -566,7 +566,7 @@ def soak_realtime(scenario: pathlib.Path, ticks: int, seed: int = 1, rate: float
               *(["--mutant", mutant] if mutant else [])]
     p = default_protocol()
     t0 = time.perf_counter()
-    node = subprocess.Popen([sys.executable, "-P", "-m", "firmware_sim.soak", "--role", "node", *common],
+    node = subprocess.Popen([sys.executable, "-P", "-m", "firmware_sim.emulator.soak", "--role", "node", *common],
                             stdout=subprocess.PIPE, text=True)
     try:
         if "ready" not in (node.stdout.readline() or ""):
@@ -577,7 +577,7 @@ def soak_realtime(scenario: pathlib.Path, ticks: int, seed: int = 1, rate: float
         done = threading.Event()
         th = threading.Thread(target=ground.run, args=(done,), daemon=True)
         th.start()
-        plant = subprocess.run([sys.executable, "-P", "-m", "firmware_sim.soak", "--role", "plant", *common],
+        plant = subprocess.run([sys.executable, "-P", "-m", "firmware_sim.emulator.soak", "--role", "plant", *common],
                                timeout=None)
         if plant.returncode != 0:
             raise RuntimeError(f"the soak's plant failed (exit {plant.returncode})")
@@ -674,7 +674,7 @@ def _load(stem: pathlib.Path) -> dict:
 def main(argv=None) -> int:
     import argparse
 
-    ap = argparse.ArgumentParser(description="one party of the real-time soak (firmware_sim.soak.soak_realtime)")
+    ap = argparse.ArgumentParser(description="one party of the real-time soak (firmware_sim.emulator.soak.soak_realtime)")
     ap.add_argument("--role", choices=("node", "plant"), required=True)
     ap.add_argument("--scenario", type=pathlib.Path, required=True)
     ap.add_argument("--ticks", type=int, required=True)

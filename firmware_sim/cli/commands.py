@@ -51,7 +51,7 @@ def _figure_and_progress_modules(args: argparse.Namespace) -> list[str]:
 # ---------------------------------------------------------------------- check, schema: the ground's kinds of file
 def scenario_kind():
     """``lander-rt check scenario`` / ``schema scenario``: a scenario and the files it names."""
-    from firmware_sim.scenario import Scenario, load_scenario, release_foot_height_m
+    from firmware_sim.leg.scenario import Scenario, load_scenario, release_foot_height_m
     from lander_rt.config import ConfigKind
 
     return ConfigKind(Scenario, load_scenario, lambda sc: f"lander {sc.scenario.lander}, gains {sc.scenario.gains}, "
@@ -60,7 +60,7 @@ def scenario_kind():
 
 def tripod_kind():
     """``lander-rt check tripod`` / ``schema tripod``: the tripod's body, hips and segment inertias."""
-    from firmware_sim.tripod import TripodConfig, load_tripod
+    from firmware_sim.plant.tripod import TripodConfig, load_tripod
     from lander_rt.config import ConfigKind
 
     return ConfigKind(TripodConfig, load_tripod, lambda t: f"body {t.body.mass_kg:g} kg, inertia "
@@ -70,7 +70,7 @@ def tripod_kind():
 
 def tripod_scenario_kind():
     """``lander-rt check tripod-scenario`` / ``schema tripod-scenario``: a tripod scenario and its files."""
-    from firmware_sim.tripod_scenario import TripodScenario, load_tripod_scenario
+    from firmware_sim.tripod.scenario import TripodScenario, load_tripod_scenario
     from lander_rt.config import ConfigKind
 
     def said(sc) -> str:
@@ -87,7 +87,7 @@ def tripod_scenario_kind():
 
 def envelope_kind():
     """``lander-rt check envelope`` / ``schema envelope``: a tripod envelope and every point's scenario."""
-    from firmware_sim.tripod_sweep import EnvelopeConfig, load_envelope
+    from firmware_sim.studies.envelope import EnvelopeConfig, load_envelope
     from lander_rt.config import ConfigKind
 
     return ConfigKind(EnvelopeConfig, load_envelope, lambda env: f"{len(env.config.x.grid())} {env.config.x.key} x "
@@ -96,7 +96,7 @@ def envelope_kind():
 
 def sweep_kind():
     """``lander-rt check sweep`` / ``schema sweep``: a sweep, its base scenario and every gain set it makes."""
-    from firmware_sim.sweep import SweepConfig, load_sweep
+    from firmware_sim.studies.sweep import SweepConfig, load_sweep
     from lander_rt.config import ConfigKind
 
     return ConfigKind(SweepConfig, load_sweep, lambda sw: f"{len(sw.gain_sets())} gain sets x "
@@ -125,7 +125,7 @@ def add_duration_argument(p) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from firmware_sim.tripod_scenario import is_tripod_scenario
+    from firmware_sim.tripod.scenario import is_tripod_scenario
 
     if is_tripod_scenario(args.scenario):
         return simulate_tripod_command(args)
@@ -134,9 +134,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             raise CommandError(f"{option} needs a tripod scenario (one with a tripod: key, "
                                f"configs/scenarios/tripod_*.yaml); {args.scenario} is a single leg's")
     require_extra(*_figure_and_progress_modules(args))
-    from firmware_sim import report
-    from firmware_sim.scenario import load_scenario
-    from firmware_sim.simulate import simulate
+    from firmware_sim.cli import report
+    from firmware_sim.leg.scenario import load_scenario
+    from firmware_sim.leg.simulate import simulate
     from lander_rt.loop import PERIOD_S
 
     sc = load_scenario(args.scenario)
@@ -162,9 +162,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def simulate_tripod_command(args: argparse.Namespace) -> int:
     """``simulate`` of a tripod scenario: the lockstep tripod, its figures and (--animate) its GIF."""
     require_extra(*_figure_and_progress_modules(args), *(["matplotlib", "PIL"] if args.animate else []))
-    from firmware_sim import report
-    from firmware_sim.tripod_landing import simulate_tripod
-    from firmware_sim.tripod_scenario import load_tripod_scenario
+    from firmware_sim.cli import report
+    from firmware_sim.tripod.landing import simulate_tripod
+    from firmware_sim.tripod.scenario import load_tripod_scenario
     from lander_rt.loop import PERIOD_S
 
     sc = load_tripod_scenario(args.scenario)
@@ -222,13 +222,13 @@ def register_sweep(sub) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from firmware_sim.tripod_sweep import is_envelope
+    from firmware_sim.studies.envelope import is_envelope
 
     require_extra(*_figure_and_progress_modules(args))
     if is_envelope(args.sweep):
         return envelope_command(args)
-    from firmware_sim import sweep as sw
-    from firmware_sim.sweep_figures import SWEEP_FIGURES, write_sweep_figures
+    from firmware_sim.studies import sweep as sw
+    from firmware_sim.studies.sweep_figures import SWEEP_FIGURES, write_sweep_figures
 
     sweep = sw.load_sweep(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / sweep.path.stem
@@ -277,7 +277,7 @@ def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, fi
     files and the figures (``figures(rows, summary)``; with --no-figures a previous run's, which would
     show another table, are removed). Returns (rows, {"summary", "figures"}), or (exit code, {}) as
     fly_resumably."""
-    from firmware_sim import engine
+    from firmware_sim.studies import engine
     from lander_rt.outputs import write_atomically
 
     check_study_output(args, outdir, (*STUDY_FILES, *figure_names, *text_names))
@@ -330,8 +330,8 @@ def fly_resumably(args: argparse.Namespace, outdir: pathlib.Path, done, fly, com
 
 def envelope_command(args: argparse.Namespace) -> int:
     """``sweep`` of a tripod envelope file: verdicts over two release parameters, and their map."""
-    from firmware_sim import tripod_sweep as ts
-    from firmware_sim.envelope_figures import write_envelope_figures
+    from firmware_sim.studies import envelope as ts
+    from firmware_sim.studies.envelope_figures import write_envelope_figures
 
     env = ts.load_envelope(args.sweep)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "sweeps" / env.path.stem
@@ -365,8 +365,8 @@ def register_sweep_query(sub) -> None:
 
 
 def cmd_sweep_query(args: argparse.Namespace) -> int:
-    from firmware_sim import sweep as sw
-    from firmware_sim.landing_table import LandingRecord, read_gain_sweep_table
+    from firmware_sim.studies import sweep as sw
+    from firmware_sim.studies.landing_table import LandingRecord, read_gain_sweep_table
 
     if args.table.name == LandingRecord.NAME:
         raise CommandError(f"{args.table}: a sweep's journal (its landings as they finish, possibly from an edited or "
@@ -389,7 +389,7 @@ def cmd_sweep_query(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- plant, demo
 def register_plant(sub) -> None:
-    from firmware_sim.emulator import PlantSettings
+    from firmware_sim.emulator.bus_plant import PlantSettings
 
     p = sub.add_parser("plant", help="the plant emulator on a CAN bus, a tripod's on three (ground side)")
     p.add_argument("scenario", type=pathlib.Path, help="a scenario YAML file (configs/scenarios/*.yaml); a tripod "
@@ -405,10 +405,10 @@ def register_plant(sub) -> None:
 
 
 def cmd_plant(args: argparse.Namespace) -> int:
-    from firmware_sim import report
-    from firmware_sim.emulator import PlantEmulator, PlantSettings
-    from firmware_sim.scenario import load_scenario
-    from firmware_sim.tripod_scenario import is_tripod_scenario, load_tripod_scenario
+    from firmware_sim.cli import report
+    from firmware_sim.emulator.bus_plant import PlantEmulator, PlantSettings
+    from firmware_sim.leg.scenario import load_scenario
+    from firmware_sim.tripod.scenario import is_tripod_scenario, load_tripod_scenario
     from lander_rt.protocol.codec import default_protocol
 
     tripod = is_tripod_scenario(args.scenario)
@@ -422,8 +422,8 @@ def cmd_plant(args: argparse.Namespace) -> int:
         raise CommandError(f"--channels serves a tripod's three legs; {args.scenario} is a single leg's scenario "
                            f"(give its bus with --channel)")
     if tripod:
-        from firmware_sim.tripod_emulator import TripodPlantEmulator
-        from firmware_sim.tripod_landing import INTEGER_COLUMNS
+        from firmware_sim.emulator.tripod import TripodPlantEmulator
+        from firmware_sim.tripod.landing import INTEGER_COLUMNS
 
         sc, emulator_class, files = load_tripod_scenario(args.scenario), TripodPlantEmulator, {
             "integer_columns": INTEGER_COLUMNS}
@@ -538,10 +538,10 @@ def _free_udp_port(n: int = 1) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     require_extra(*([] if args.no_figures else ["matplotlib"]))
-    from firmware_sim import report
-    from firmware_sim.landing import Landing
-    from firmware_sim.tripod_scenario import is_tripod_scenario, load_tripod_scenario
-    from firmware_sim.scenario import load_scenario
+    from firmware_sim.cli import report
+    from firmware_sim.leg.landing import Landing
+    from firmware_sim.tripod.scenario import is_tripod_scenario, load_tripod_scenario
+    from firmware_sim.leg.scenario import load_scenario
 
     tripod = is_tripod_scenario(args.scenario)
     for option, given in (("--channels", args.channels), ("--leg-fault-policy", args.leg_fault_policy)):
@@ -613,7 +613,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             text = report.tripod_summary_text(landing) if tripod else report.summary_text(landing)
             (staging / "summary.txt").write_text(text + "\n")
             if not args.no_figures and tripod:
-                from firmware_sim.tripod_figures import write_tripod_figures
+                from firmware_sim.tripod.figures import write_tripod_figures
 
                 write_tripod_figures(landing, staging)
             elif not args.no_figures:

@@ -21,9 +21,9 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from firmware_sim.plant import DEFAULT_SUBSTEPS
-from firmware_sim.scenario import NavigationSettings, load_named, names_top_level_key, scenario_schedule
-from firmware_sim.sensors import SensorSettings
-from firmware_sim.tripod import LEGS, FootGround, TripodConfig, TripodModel, load_tripod, quaternion_about
+from firmware_sim.leg.scenario import NavigationSettings, load_named, names_top_level_key, scenario_schedule
+from firmware_sim.plant.sensors import SensorSettings
+from firmware_sim.plant.tripod import LEGS, FootGround, TripodConfig, TripodModel, load_tripod, quaternion_about
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.schedule import LoadedSchedule
@@ -79,7 +79,7 @@ class TripodLegSettings(Schema):
 
 
 class TripodVerdictSettings(Schema):
-    """Thresholds of the verdicts (firmware_sim/tripod_landing.py): diverged, escape, tip-over, bounce, soft."""
+    """Thresholds of the verdicts (firmware_sim/tripod/landing.py): diverged, escape, tip-over, bounce, soft."""
 
     max_com_rise_m: float = quantity("m", "soft: the whole CoM never rises more above its height at the first "
                                      "touchdown", default=0.05, gt=0.0, le=100.0)
@@ -216,7 +216,7 @@ class LoadedTripodScenario:
     def release(self, model: TripodModel | None = None) -> dict:
         """The plant's initial state: position, attitude, world velocity, rate, joints (lrt_tripod_init);
         model: this scenario's, if already built."""
-        from firmware_sim.tripod import TripodPlant
+        from firmware_sim.plant.tripod import TripodPlant
 
         i, model = self.scenario.initial, model or self.model()
         q = self.joints() * LEGS
@@ -250,7 +250,7 @@ def load_tripod_scenario(path: str | pathlib.Path) -> LoadedTripodScenario:
 
 def checked(sc: LoadedTripodScenario) -> LoadedTripodScenario:
     """The scenario, if what no single file can say holds: every foot starts above its ground."""
-    from firmware_sim.tripod import TripodPlant
+    from firmware_sim.plant.tripod import TripodPlant
 
     model = sc.model()
     r = sc.release(model)

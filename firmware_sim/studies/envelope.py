@@ -4,7 +4,7 @@ An envelope file names a base tripod scenario and two axes, each one of the rele
 (tilt_deg, descent_velocity_mps at touchdown, sideways_velocity_mps) or the ground's slope_deg, as
 a list or a range. Every point is the base scenario with those two values, flown in the tripod's
 C loop without a log and with early verdicts (lrt_tripod_sim.h), on all cores or a Dask cluster,
-resumable and interruptible exactly as the gain sweeps are (firmware_sim/sweep.py ``fly``). The
+resumable and interruptible exactly as the gain sweeps are (firmware_sim/studies/sweep.py ``fly``). The
 table (landings.csv) holds each point's verdict and metrics; the map (envelope.png) is the
 tripod's counterpart of the paper's Figure 3.
 """
@@ -20,11 +20,13 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from firmware_sim import budget, engine
-from firmware_sim import sweep as gain_sweep
-from firmware_sim.scenario import load_named, names_top_level_key
-from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
-from firmware_sim.tripod_scenario import LoadedTripodScenario, load_tripod_scenario
+from firmware_sim.studies import budget
+
+from firmware_sim.studies import engine
+from firmware_sim.studies import sweep as gain_sweep
+from firmware_sim.leg.scenario import load_named, names_top_level_key
+from firmware_sim.tripod.landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
+from firmware_sim.tripod.scenario import LoadedTripodScenario, load_tripod_scenario
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
@@ -152,7 +154,7 @@ def point_scenario(env: Envelope, x: float, y: float) -> LoadedTripodScenario:
     fall = s.initial.first_foot_clearance_m / max(abs(data["initial"]["descent_velocity_mps"]), 1e-6)
     data["duration_s"] = math.ceil((fall + env.config.after_touchdown_s) / PERIOD_S) * PERIOD_S
     scenario = config.parse(type(s), data, f"{env.path} (x {x:g}, y {y:g})")
-    from firmware_sim.tripod_scenario import checked
+    from firmware_sim.tripod.scenario import checked
 
     return checked(LoadedTripodScenario(base.path, scenario, base.lander, base.gains, base.ground, base.tripod,
                                         base.foot_grounds, base.schedule))
@@ -205,7 +207,7 @@ def run_chunk(path: str, points: list[tuple[int, float, float]]) -> list[dict]:
 def run_envelope(env: Envelope, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
                  progress: bool = True, report: engine.StudyProgress | None = None, finish=None) -> list[dict]:
     """Fly every point not yet in outdir's record, then write landings.csv (and ``finish(rows)``) under
-    the folder's lock: resumable and interruptible as firmware_sim/sweep.py ``fly`` says."""
+    the folder's lock: resumable and interruptible as firmware_sim/studies/sweep.py ``fly`` says."""
     points = env.points()
     keys = [landing_key(env, x, y) for _, x, y in points]
 

@@ -7,7 +7,7 @@ torque: the single leg's rule, leg by leg) -> the tripod plant advances -> each 
 IMU_EVERY_TICKS ticks the body's ImuAttitude and ImuRate on the buses lander.dbc puts them on
 (bus 0); PlantStatus every 100 ms on every bus; with a gain schedule, NavEstimate (the whole CoM's
 vertical velocity) at 10 Hz on every bus, as the in-process loop samples it. The drivers are the single leg's
-(firmware_sim/emulator.py, ``BusPlant``):
+(firmware_sim/emulator/bus_plant.py, ``BusPlant``):
 
 - lockstep: the plant publishes its first tick once the node says it is here (ControllerStatus
   on any bus), then advances a tick once that tick's TorqueCommand has arrived on every bus,
@@ -25,12 +25,12 @@ leg_fault_policy is null (the node's, which the plant does not know).
 """
 from __future__ import annotations
 
-from firmware_sim.emulator import BusPlant, PlantSettings, send_state_frames
-from firmware_sim.landing import Landing, allocate_series
-from firmware_sim.sensors import INPUTS
-from firmware_sim.tripod import LEGS
-from firmware_sim.tripod_landing import N_COLUMNS, TripodRun, series_of
-from firmware_sim.tripod_scenario import LoadedTripodScenario
+from firmware_sim.emulator.bus_plant import BusPlant, PlantSettings, send_state_frames
+from firmware_sim.leg.landing import Landing, allocate_series
+from firmware_sim.plant.sensors import INPUTS
+from firmware_sim.plant.tripod import LEGS
+from firmware_sim.tripod.landing import N_COLUMNS, TripodRun, series_of
+from firmware_sim.tripod.scenario import LoadedTripodScenario
 from lander_rt.core import Fault, Lifecycle
 from lander_rt.loop import PERIOD_S
 from lander_rt.node import COMMAND_STATUS_BITS

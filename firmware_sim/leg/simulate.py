@@ -2,7 +2,7 @@
 
 The whole tick loop (plant substeps, sensors, the core's law, logging, metrics) runs in C
 (firmware_sim/csrc/lrt_sim.c); :class:`LockstepRun` hands it preallocated arrays, a chunk of
-ticks at a time, and ``simulate`` turns a whole run into a :class:`~firmware_sim.landing.Landing`.
+ticks at a time, and ``simulate`` turns a whole run into a :class:`~firmware_sim.leg.landing.Landing`.
 The sweep runs the same loop without a log and with early verdicts (:class:`EarlyVerdict`).
 """
 from __future__ import annotations
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_sim.landing import Landing, allocate_log, metrics_dict, series_of, summarize
+from firmware_sim.leg.landing import Landing, allocate_log, metrics_dict, series_of, summarize
 from firmware_sim.plant import ffi, lib, plant_struct_values
-from firmware_sim.scenario import LoadedScenario
-from firmware_sim.sensors import sensor_struct_values
+from firmware_sim.leg.scenario import LoadedScenario
+from firmware_sim.plant.sensors import sensor_struct_values
 from lander_rt import termination
 from lander_rt.core import Controller, GainScheduler, supervisor_struct_values
 from lander_rt.loop import PERIOD_S

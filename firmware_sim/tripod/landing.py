@@ -3,7 +3,7 @@
 The whole tick loop (the tripod plant, each leg's sensors and law, the lander's lifecycle,
 logging, metrics) runs in C (firmware_sim/csrc/lrt_tripod_sim.c); :class:`TripodRun` hands it
 preallocated arrays a chunk of ticks at a time, ``simulate_tripod`` makes a whole run a
-:class:`~firmware_sim.landing.Landing`, and an envelope sweep runs the same loop without a log and
+:class:`~firmware_sim.leg.landing.Landing`, and an envelope sweep runs the same loop without a log and
 with early verdicts.
 
 Verdicts, in order of precedence (docs/tripod.md, "Verdicts"): *diverged* (the integration left
@@ -24,12 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from firmware_sim import verdicts
-from firmware_sim.landing import Landing, allocate_series
+from firmware_sim.leg.landing import Landing, allocate_series
 from firmware_sim.plant import ffi, lib
-from firmware_sim.sensors import sensor_struct_values
-from firmware_sim.simulate import navigation_summary, set_navigation
-from firmware_sim.tripod import LEGS, TripodPlant
-from firmware_sim.tripod_scenario import LoadedTripodScenario
+from firmware_sim.plant.sensors import sensor_struct_values
+from firmware_sim.leg.simulate import navigation_summary, set_navigation
+from firmware_sim.plant.tripod import LEGS, TripodPlant
+from firmware_sim.tripod.scenario import LoadedTripodScenario
 from lander_rt import config
 from lander_rt.core import LEG_FAULT_POLICIES, Controller, Fault, Lifecycle, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
@@ -397,7 +397,7 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
 def simulate_tripod(sc: LoadedTripodScenario, *, policy: str | None = None, progress: bool = False,
                     chunk_ticks: int = 1000) -> Landing:
     """Run a tripod scenario in lockstep, far faster than real time."""
-    from firmware_sim.simulate import fly_logged
+    from firmware_sim.leg.simulate import fly_logged
 
     log = allocate_series(sc.path, sc.scenario.duration_s, N_COLUMNS)
     run = TripodRun(sc, policy=policy)

@@ -32,10 +32,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from firmware_sim.landing import N_COLUMNS, Landing, LandingMetrics, allocate_log, series_of, summarize
-from firmware_sim.scenario import LoadedScenario
-from firmware_sim.sensors import Sensors
-from firmware_sim.simulate import NAVIGATION_PERIOD_TICKS
+from firmware_sim.leg.landing import N_COLUMNS, Landing, LandingMetrics, allocate_log, series_of, summarize
+from firmware_sim.leg.scenario import LoadedScenario
+from firmware_sim.plant.sensors import Sensors
+from firmware_sim.leg.simulate import NAVIGATION_PERIOD_TICKS
 from lander_rt import config
 from lander_rt.config import setting
 from lander_rt.loop import PERIOD_S, STATUS_EVERY_TICKS, monotonic_ns, no_gc_pauses, sleep_until_ns
@@ -469,7 +469,7 @@ class BusPlant:
 
 
 class PlantEmulator(BusPlant):
-    """The single leg's plant (firmware_sim/plant.py) behind one bus."""
+    """The single leg's plant (firmware_sim/plant/__init__.py) behind one bus."""
 
     def __init__(self, sc: LoadedScenario, io, protocol: Protocol, settings: PlantSettings = PlantSettings()):
         super().__init__(sc.lander, io, protocol, settings, settings.budget(sc))

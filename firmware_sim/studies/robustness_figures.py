@@ -1,5 +1,5 @@
-"""The figures of a robustness study (firmware_sim/robustness.py): robustness.png, and of an
-optimisation (firmware_sim/optimize.py): optimize.png.
+"""The figures of a robustness study (firmware_sim/studies/robustness.py): robustness.png, and of an
+optimisation (firmware_sim/studies/optimize.py): optimize.png.
 
 Four panels, every candidate in each: P(soft) with its 95 % Wilson interval; the verdicts' shares;
 P(soft) against the drawn descent velocity and against the drawn quantity that most decides the
@@ -13,7 +13,7 @@ import pathlib
 import numpy as np
 
 from firmware_sim import verdicts
-from firmware_sim.robustness import by_candidate, wilson_interval
+from firmware_sim.studies.robustness import by_candidate, wilson_interval
 
 BINS = 10
 

@@ -1,6 +1,6 @@
 """The ground side's studies of gains under uncertainty: ``lander-rt robustness`` and ``lander-rt optimize``.
 
-Registered like firmware_sim/cli.py's subcommands (the ``lander_rt.commands`` entry-point group);
+Registered like firmware_sim/cli/commands.py's subcommands (the ``lander_rt.commands`` entry-point group);
 the modules they run load when a subcommand runs.
 """
 from __future__ import annotations
@@ -11,15 +11,15 @@ import pathlib
 import shlex
 import time
 
-from firmware_sim import engine
-from firmware_sim.cli import (STUDY_FILES, STUDY_MARKERS, _figure_and_progress_modules, check_study_output,
+from firmware_sim.studies import engine
+from firmware_sim.cli.commands import (STUDY_FILES, STUDY_MARKERS, _figure_and_progress_modules, check_study_output,
                               fly_resumably, fly_table, require_extra, scheduler_address)
 from lander_rt.cli import CommandError, output_path, positive_int, say
 
 
 def robustness_kind():
     """``lander-rt check robustness`` / ``schema robustness``: a study and the files it names."""
-    from firmware_sim.robustness import RobustnessConfig, load_study
+    from firmware_sim.studies.robustness import RobustnessConfig, load_study
     from lander_rt.config import ConfigKind
 
     return ConfigKind(RobustnessConfig, load_study, lambda st: f"{len(st.candidates)} gain sets x "
@@ -28,7 +28,7 @@ def robustness_kind():
 
 def tripod_robustness_kind():
     """``lander-rt check tripod-robustness`` / ``schema tripod-robustness``: a tripod's study and its files."""
-    from firmware_sim.tripod_robustness import TRIPOD_MAX_LANDINGS, TripodRobustnessConfig, load_study
+    from firmware_sim.studies.tripod_robustness import TRIPOD_MAX_LANDINGS, TripodRobustnessConfig, load_study
     from lander_rt.config import ConfigKind
 
     return ConfigKind(TripodRobustnessConfig, load_study, lambda st: f"{len(st.candidates)} gain sets x "
@@ -38,7 +38,7 @@ def tripod_robustness_kind():
 
 
 def _gains_option(text: str) -> tuple[str, pathlib.Path]:
-    from firmware_sim.robustness import NAME
+    from firmware_sim.studies.robustness import NAME
 
     name, sep, path = text.partition("=")
     if not sep or not NAME.match(name) or not path:
@@ -73,8 +73,8 @@ def register_robustness(sub) -> None:
 
 def load_study_with(args: argparse.Namespace):
     """The study of args.study with --samples, --seed and --gains applied (CommandError on a clash)."""
-    from firmware_sim import robustness as rb
-    from firmware_sim import tripod_robustness as trb
+    from firmware_sim.studies import robustness as rb
+    from firmware_sim.studies import tripod_robustness as trb
 
     kind = trb if trb.is_tripod_study(args.study) else rb
     study = kind.load_study(args.study)
@@ -106,9 +106,9 @@ def resume_command(args: argparse.Namespace, outdir: pathlib.Path, command: str,
 
 def cmd_robustness(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
-    from firmware_sim import robustness as rb
-    from firmware_sim import tripod_robustness as trb
-    from firmware_sim.robustness_figures import write_robustness_figures
+    from firmware_sim.studies import robustness as rb
+    from firmware_sim.studies import tripod_robustness as trb
+    from firmware_sim.studies.robustness_figures import write_robustness_figures
 
     study = load_study_with(args)
     kind = trb if study.kind == "tripod" else rb
@@ -134,7 +134,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- optimize
 def optimize_kind():
     """``lander-rt check optimize`` / ``schema optimize``: an optimisation and the study it names."""
-    from firmware_sim.optimize import OptimizeConfig, load_optimization
+    from firmware_sim.studies.optimize import OptimizeConfig, load_optimization
     from lander_rt.config import ConfigKind
 
     return ConfigKind(OptimizeConfig, load_optimization, lambda o: f"{', '.join(o.names)} over {o.study.path.name}, "
@@ -159,7 +159,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
     import dataclasses
 
-    from firmware_sim import optimize as om
+    from firmware_sim.studies import optimize as om
     from lander_rt import c_headers, config
     from lander_rt.outputs import write_atomically
 
@@ -197,7 +197,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     if args.no_figures:
         (outdir / "optimize.png").unlink(missing_ok=True)
     else:
-        from firmware_sim.robustness_figures import optimization_figure, write_figure
+        from firmware_sim.studies.robustness_figures import optimization_figure, write_figure
 
         figures.append(write_figure(optimization_figure(summary), outdir / "optimize.png"))
     start = history[0]
@@ -215,7 +215,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------- compare-schedule
 def comparison_kind():
     """``lander-rt check compare-schedule``: a schedule-against-fixed-gains comparison."""
-    from firmware_sim.schedule_study import CompareConfig, load_comparison
+    from firmware_sim.studies.schedule_study import CompareConfig, load_comparison
     from lander_rt.config import ConfigKind
 
     return ConfigKind(CompareConfig, load_comparison, lambda c: f"{len(c.variants())} variants x "
@@ -234,8 +234,8 @@ def register_compare_schedule(sub) -> None:
 
 def cmd_compare_schedule(args: argparse.Namespace) -> int:
     require_extra(*_figure_and_progress_modules(args))
-    from firmware_sim import schedule_study as ss
-    from firmware_sim.robustness_figures import write_figure
+    from firmware_sim.studies import schedule_study as ss
+    from firmware_sim.studies.robustness_figures import write_figure
 
     comp = ss.load_comparison(args.comparison)
     outdir = args.output if args.output is not None else pathlib.Path("out") / "schedules" / comp.path.stem

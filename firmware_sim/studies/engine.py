@@ -17,7 +17,7 @@ import signal
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-from firmware_sim.landing_table import LandingRecord, check_table_kind, write_table
+from firmware_sim.studies.landing_table import LandingRecord, check_table_kind, write_table
 from firmware_sim.run_folder import signals_held
 from lander_rt.errors import CommandError
 

@@ -3,7 +3,7 @@ estimate exact and off by given fractions (``lander-rt compare-schedule``, docs/
 
 A comparison file (configs/schedules/compare_*.yaml) names a base scenario, the fixed gain sets,
 the schedule, the descent velocities and the estimate's errors. Each landing is the robustness
-study's (firmware_sim/robustness.py, ``landing_scenario``) with every other quantity at the base
+study's (firmware_sim/studies/robustness.py, ``landing_scenario``) with every other quantity at the base
 scenario's value: released ``release_gap_m`` above contact so as to touch down at the velocity,
 run for the settle window, judged by the scenario's verdicts. A fixed set ignores the estimate, so
 it flies each velocity once; the schedule flies each velocity with each error. Landings run on the
@@ -20,12 +20,16 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from firmware_sim import budget, engine, verdicts
-from firmware_sim import robustness as rb
-from firmware_sim import sweep as gain_sweep
-from firmware_sim.scenario import load_named, load_scenario
-from firmware_sim.simulate import EarlyVerdict, LockstepRun
-from firmware_sim.sweep import DescentVelocities, range_values
+from firmware_sim.studies import budget
+
+from firmware_sim.studies import engine
+
+from firmware_sim import verdicts
+from firmware_sim.studies import robustness as rb
+from firmware_sim.studies import sweep as gain_sweep
+from firmware_sim.leg.scenario import load_named, load_scenario
+from firmware_sim.leg.simulate import EarlyVerdict, LockstepRun
+from firmware_sim.studies.sweep import DescentVelocities, range_values
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S

@@ -13,7 +13,7 @@ VERDICT_STYLE = {name: (verdicts.BY_NAME[name].colour, verdicts.BY_NAME[name].ma
 
 def envelope_map(rows: list[dict], env):
     """The tripod's Figure 3: each point's verdict over the two swept parameters; soft drawn on top."""
-    from firmware_sim.tripod_sweep import AXIS_LABELS
+    from firmware_sim.studies.envelope import AXIS_LABELS
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 5.5))

@@ -1,6 +1,6 @@
 """The tripod's robustness: P(soft) of gain sets over three legs, under what the mission does not know.
 
-A tripod robustness file (configs/robustness/tripod_*.yaml) is a single leg's (firmware_sim/robustness.py)
+A tripod robustness file (configs/robustness/tripod_*.yaml) is a single leg's (firmware_sim/studies/robustness.py)
 with a base ``tripod_scenario:`` instead of ``scenario:``: the same distributions, draws, common random
 numbers, Wilson intervals, McNemar's tests, worst cases, table, figure and resumable engine, over the
 tripod's own unknowns. What each draw sets:
@@ -13,7 +13,7 @@ tripod's own unknowns. What each draw sets:
   actuators' torque limits (every leg's: the lander file's, drawn) and, for a gain schedule, the
   navigation estimate's error (one lander-wide selection, docs/schedule.md, "Three legs").
 
-The verdicts are the tripod's (firmware_sim/tripod_landing.py): soft, bounce, escape, tip-over,
+The verdicts are the tripod's (firmware_sim/tripod/landing.py): soft, bounce, escape, tip-over,
 diverged; escape at sqrt(2 g H) with ``fall_height_m``; soft within the settle window, which scales
 with gravity as a single leg's does. A tripod landing costs about four single-leg landings, so a
 study is capped: at most TRIPOD_MAX_LANDINGS landings (draws x gain sets, ``--gains`` included) and a
@@ -31,13 +31,13 @@ from dataclasses import dataclass
 
 from pydantic import Field, create_model
 
-from firmware_sim import engine
-from firmware_sim import robustness as rb
+from firmware_sim.studies import engine
+from firmware_sim.studies import robustness as rb
 from firmware_sim import verdicts as verdict_registry
-from firmware_sim.landing_table import GAIN_KEYS
-from firmware_sim.scenario import load_named, names_top_level_key
-from firmware_sim.tripod_landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
-from firmware_sim.tripod_scenario import LoadedTripodScenario, checked, is_tripod_scenario, load_tripod_scenario
+from firmware_sim.studies.landing_table import GAIN_KEYS
+from firmware_sim.leg.scenario import load_named, names_top_level_key
+from firmware_sim.tripod.landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
+from firmware_sim.tripod.scenario import LoadedTripodScenario, checked, is_tripod_scenario, load_tripod_scenario
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
@@ -242,6 +242,6 @@ def run_chunk(path: str, points: list[tuple]) -> list[dict]:
 def run_study(study: TripodStudy, outdir: pathlib.Path, workers: int | None = None, scheduler: str | None = None,
               progress: bool = True, report: engine.StudyProgress | None = None, finish=None) -> list[dict]:
     """Fly every landing not yet in outdir's record, then write landings.csv (and ``finish(rows)``):
-    resumable and interruptible as firmware_sim/sweep.py ``fly`` says (robustness.run_study)."""
+    resumable and interruptible as firmware_sim/studies/sweep.py ``fly`` says (robustness.run_study)."""
     return rb.run_study(study, outdir, workers, scheduler, progress, report, finish, key=landing_key,
                         columns=RESULT_COLUMNS, run=run_chunk, chunk_size=2)

@@ -8,7 +8,7 @@ navigation estimate's error. ``samples`` draws of them are made once, from ``see
 candidate flies the same draws (common random numbers): a difference between two candidates is
 then one of gains, not of luck, and McNemar's test on the paired verdicts says whether it is real.
 
-Each landing is the sweep's (firmware_sim/sweep.py): released ``release_gap_m`` above contact so as
+Each landing is the sweep's (firmware_sim/studies/sweep.py): released ``release_gap_m`` above contact so as
 to touch down at the drawn velocity, in the same C loop with the same early verdicts, judged by the
 scenario's verdicts. The settle window, the time after touchdown a landing has to come to rest,
 scales with gravity (``SettleWindow``): a weaker gravity settles more slowly. Escape is sqrt(2 g H)
@@ -31,12 +31,14 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from firmware_sim import budget, engine
+from firmware_sim.studies import budget
+
+from firmware_sim.studies import engine
 from firmware_sim import verdicts as verdict_registry
-from firmware_sim import sweep as gain_sweep
-from firmware_sim.landing_table import GAIN_KEYS
-from firmware_sim.scenario import LoadedScenario, checked, load_named, load_scenario, names_top_level_key
-from firmware_sim.simulate import EarlyVerdict, LockstepRun
+from firmware_sim.studies import sweep as gain_sweep
+from firmware_sim.studies.landing_table import GAIN_KEYS
+from firmware_sim.leg.scenario import LoadedScenario, checked, load_named, load_scenario, names_top_level_key
+from firmware_sim.leg.simulate import EarlyVerdict, LockstepRun
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
@@ -208,7 +210,7 @@ def candidate_names(v: dict[str, str]) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class Study:
-    """A single leg's study (a tripod's: firmware_sim/tripod_robustness.py, the same draws and statistics)."""
+    """A single leg's study (a tripod's: firmware_sim/studies/tripod_robustness.py, the same draws and statistics)."""
 
     path: pathlib.Path
     config: RobustnessConfig
@@ -235,7 +237,7 @@ class Study:
         return self.config.release_gap_m
 
     def check_size(self) -> None:
-        """ConfigError if the study is larger than the budget (firmware_sim/budget.py) or its kind allows."""
+        """ConfigError if the study is larger than the budget (firmware_sim/studies/budget.py) or its kind allows."""
         budget.check_landings(self.path, f"{self.config.samples:,} draws x {len(self.candidates)} candidates",
                               self.config.samples * len(self.candidates), "samples (or --samples)")
 
@@ -513,7 +515,7 @@ def run_study(study: Study, outdir: pathlib.Path, workers: int | None = None, sc
               key=None, columns: tuple[str, ...] = RESULT_COLUMNS, run=None, chunk_size: int = 8) -> list[dict]:
     """Fly every landing not yet in outdir's record under the same key, then write landings.csv (and
     ``finish(rows)``) under the folder's lock: resumable and interruptible as ``engine.fly`` says.
-    key, columns, run, chunk_size: the kind's (a tripod's: firmware_sim/tripod_robustness.py)."""
+    key, columns, run, chunk_size: the kind's (a tripod's: firmware_sim/studies/tripod_robustness.py)."""
     study.check_size()
     key = key or landing_key
     extra = as_run(study)
