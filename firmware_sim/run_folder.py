@@ -29,7 +29,7 @@ import threading
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
-from lander_rt.outputs import TEMP_PREFIX, current_folder_gone, current_umask, refuse_links_and_devices
+from lander_rt.outputs import TEMP_PREFIX, current_folder_gone, current_umask, refuse_links_and_devices, run_mark
 from lander_rt.errors import CommandError
 
 
@@ -194,25 +194,9 @@ def check_study_folder(path: pathlib.Path, names: Iterable[str], markers: Iterab
                                     f"writes {'a file' if p.is_dir() else 'a folder'}; choose a new or empty folder")
 
 
-RUN_MARKS = {"summary.json": "verdict", "plant.json": "ended_by"}  # a run's own file, and a key it always has
-
-
 def _a_runs_folder(path: pathlib.Path) -> bool:
-    """Whether a folder holds a file a run wrote, by its content: a summary.json with a verdict, a
-    plant.json with ended_by (a JSON object of at most 16 MiB)."""
-    import json
-
-    for name, key in RUN_MARKS.items():
-        f = path / name
-        try:
-            if f.is_symlink() or not f.is_file() or f.stat().st_size > 1 << 24:
-                continue
-            data = json.loads(f.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        if isinstance(data, dict) and key in data:
-            return True
-    return False
+    """Whether a folder holds a run's summary.json or plant.json, by its content (lander_rt.outputs.run_mark)."""
+    return run_mark(path) in ("summary.json", "plant.json")
 
 
 def _check_the_folder_itself(path: pathlib.Path) -> None:

@@ -95,6 +95,11 @@ def positive_float(text: str) -> float:
     return _number(text, lambda v: v > 0.0, "a finite number above 0")
 
 
+def wait_seconds(text: str) -> float:
+    """argparse type: a wait, s: above 0 and at most an hour (the node's own longest, node.MAX_WAIT_S)."""
+    return _number(text, lambda v: 0.0 < v <= 3600.0, "a number of seconds above 0 and at most 3600")
+
+
 def finite_float(text: str) -> float:
     """argparse type: a finite number."""
     return _number(text, lambda v: True, "a finite number")
@@ -468,8 +473,8 @@ def register_command(sub) -> None:
     p.add_argument("requests", nargs="+", choices=sorted(REQUESTS), metavar="REQUEST",
                    help=f"one or more of {', '.join(sorted(REQUESTS))}, sent in order (e.g. reset arm)")
     add_bus_arguments(p, lockstep=False, record=False)
-    p.add_argument("--timeout", type=positive_float, default=2.0, help="s to wait for the node's challenge, and "
-                   "for its answer to each request (default 2)")
+    p.add_argument("--timeout", type=wait_seconds, default=2.0, help="s to wait for the node's challenge, and "
+                   "for its answer to each request (default 2; at most 3600)")
     p.set_defaults(func=cmd_command)
 
 

@@ -744,7 +744,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
         peer_alive = True
         waited_from = monotonic_ns()
         backoff_ns = retransmit_ns  # doubled after each ask of this tick, up to poll_s: a slow plant is not flooded
-        while arrived != closing:
+        while arrived != closing and not node.peer_ended:  # (an EndOfRun may have come after the last tick)
             if stop():
                 node.report.ended_by = "stop"
                 break

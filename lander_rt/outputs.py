@@ -54,6 +54,36 @@ def refuse_links_and_devices(path: pathlib.Path, option: str, what: str = "file"
                            f"(a device or a FIFO would be replaced, or written through: refused)")
 
 
+def run_mark(folder: pathlib.Path) -> str | None:
+    """The file that marks ``folder`` as one a run or a study wrote, by its content, or None: a
+    summary.json with a verdict (simulate, demo), a plant.json whose plant report has ended_by (the
+    plant emulator), a landings.csv whose first line names index and verdict (a study). Such a folder
+    is written whole by its run; an output given into it must not replace a file of it."""
+    import json
+
+    for name in ("summary.json", "plant.json", "landings.csv"):
+        f = folder / name
+        try:
+            if f.is_symlink() or not f.is_file() or f.stat().st_size > 1 << 24:
+                continue
+            if name == "landings.csv":
+                with f.open(encoding="utf-8", errors="replace") as table:
+                    header = table.readline(1 << 16).rstrip("\r\n").split(",")
+                if "index" in header and "verdict" in header:
+                    return name
+                continue
+            data = json.loads(f.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if not isinstance(data, dict):
+            continue
+        if name == "summary.json" and "verdict" in data:
+            return name
+        if name == "plant.json" and isinstance(data.get("plant"), dict) and "ended_by" in data["plant"]:
+            return name
+    return None
+
+
 def same_path(a: pathlib.Path, b: pathlib.Path) -> bool:
     """Whether two paths name one file: the same inode where both exist, else the same resolved path."""
     try:
@@ -65,7 +95,8 @@ def same_path(a: pathlib.Path, b: pathlib.Path) -> bool:
 def check_output_file(path: pathlib.Path, option: str, inputs: dict[str, pathlib.Path | None] | None = None
                       ) -> pathlib.Path:
     """An output file's path checked before the run: a regular file or none yet, not one of ``inputs``
-    (option -> path), in a folder that exists and takes files, its name short enough."""
+    (option -> path), not a file of another run's folder (run_mark), in a folder that exists and takes
+    files, its name short enough."""
     path = pathlib.Path(path)
     if len(os.fsencode(path.name)) > NAME_MAX:
         raise CommandError(f"{option} {path}: the file name is {len(os.fsencode(path.name))} bytes long; a name "
@@ -81,6 +112,9 @@ def check_output_file(path: pathlib.Path, option: str, inputs: dict[str, pathlib
         raise CommandError(f"{option} {path}: {parent} is a file, not a folder")
     if not parent.is_dir():
         raise CommandError(f"{option} {path}: folder {parent} does not exist")
+    if path.exists() and (mark := run_mark(parent)) is not None:
+        raise CommandError(f"{option} {path}: would replace a file of the run in {parent} (it holds that run's "
+                           f"{mark}); give a file outside it")
     try:  # proven by doing it: root passes every access check, a read-only mount does not
         fd, probe = tempfile.mkstemp(dir=parent, prefix=TEMP_PREFIX, suffix=".probe")
         os.close(fd)

@@ -476,6 +476,10 @@ def cmd_plant(args: argparse.Namespace) -> int:
                                                             **files))
     say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
         f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
+    conflicting = {k: n for k, n in rep.rejected.by_frame().items() if k.endswith(":conflicting")}
+    if conflicting:
+        say(f"plant: frames of ticks already taken came again with other contents ({conflicting}): a second "
+            f"controller on the bus, or forged frames; the first of each tick was flown, whichever sent it")
     if rep.ended_by == "diverged":
         say(f"plant: {diverged_message(sc, landing.summary['diverged_at_s'])}" if not tripod else
             f"plant: the integration diverged at {landing.summary['diverged_at_s']:.3f} s: not a landing")

@@ -299,7 +299,7 @@ class BusPlant:
         if frame.frame_id != self._command.frame_id:
             if frame.frame_id == self._tick_request_id:
                 self._tick_request(frame.data, bus)
-            elif self.take_other(frame, bus) and self._holds[bus].commands == 0:
+            elif self.take_other(frame, bus, alive=self._holds[bus].commands == 0) and self._holds[bus].commands == 0:
                 self._hellos[bus] += 1
                 if self._hellos[bus] > 1:  # the node says it is here again: it has not got the first tick
                     self.publish_status(True, buses=(bus,))
@@ -316,11 +316,11 @@ class BusPlant:
         values = self._requests[bus].accept(data)
         if values is None:
             return
-        self.last_heard_ns = monotonic_ns()
         asked = (int(values[0]) - self.report.ticks) % PLANT_TICK_MODULO
-        if asked > 1:  # an old request (a duplicate, a replay): this tick's frames are not what it asks for
+        if asked > 1:  # an old request (a duplicate, a replay, another node's): not this run's node asking
             self._requests[bus].rejected.count("TickRequest", Rejection.NOT_FRESH)
             return
+        self.last_heard_ns = monotonic_ns()
         if asked == 0:  # the node lacks this tick's frames here: its tick (PlantStatus) and the frames again
             self.publish_status(True, buses=(bus,))
             self.republish(bus)
@@ -328,15 +328,18 @@ class BusPlant:
             self.publish_status(True, buses=(bus,))
             self._holds[bus].acceptance.expect_copy(self.report.ticks)  # the node sends it again
 
-    def take_other(self, frame, bus: int) -> bool:
+    def take_other(self, frame, bus: int, alive: bool = True) -> bool:
         """Another of the node's frames; True if it is a valid ControllerStatus (a tripod logs it:
-        ``heard``)."""
+        ``heard``). ``alive``: whether it shows the node alive (lockstep, once commands flow, only the
+        tick's command or an ask for it does: a status from a node that lost its place, or a second
+        node's, would keep a plant waiting for ever)."""
         if frame.frame_id != self._node_status_id:
             return False
         values = self._node_status[bus].accept(frame.data)
         if values is None:
             return False
-        self.last_heard_ns = monotonic_ns()
+        if alive:
+            self.last_heard_ns = monotonic_ns()
         self.heard(values, bus)
         return True
 

@@ -521,3 +521,68 @@ def test_a_schedules_band_paths_are_escaped_in_its_header(tmp_path):
     (tmp_path / "t.c").write_text('#include "s.h"\nint main(void) { return 0; }\n')
     subprocess.run(["gcc", "-Wall", "-Werror", "-fsyntax-only", f"-I{ROOT / 'csrc'}", f"-I{tmp_path}",
                     str(tmp_path / "t.c")], check=True)
+
+
+def test_a_plant_may_write_again_into_the_folder_of_its_own_earlier_run(tmp_path):
+    """Issue 21's third hostile round (#24): a plant given its own earlier run's folder was refused, "no
+    run's summary.json or plant.json", because plant.json keeps ended_by under "plant"."""
+    import numpy as np
+
+    from firmware_sim import run_folder
+    from firmware_sim.cli import report
+    from firmware_sim.emulator.bus_plant import PlantReport
+    from firmware_sim.leg.landing import N_COLUMNS
+
+    earlier = tmp_path / "p"
+    report.write_plant_run(None, np.zeros((0, N_COLUMNS)), PlantReport(ended_by="peer_limit").as_dict(), earlier)
+    folder = run_folder.prepare(earlier, report.PLANT_FILES)
+    run_folder.release(folder.path)
+    (earlier / "plant.json").write_text('{"ended_by": "end"}')  # only looks like one: still refused
+    with pytest.raises(run_folder.OutputFolderError, match="no run's summary.json or plant.json"):
+        run_folder.prepare(earlier, report.PLANT_FILES)
+
+
+def test_a_lockstep_plant_is_not_kept_waiting_by_a_node_that_only_says_it_is_here(lander, case_a):
+    """Issue 21's third hostile round (#19, #20): after its node died, a new node's ControllerStatus (or a
+    forged one every 0.5 s) kept a lockstep plant's peer clock fresh, and both waited until killed. Once
+    commands flow only the tick's command, or an ask for it, shows the node alive."""
+    import time
+
+    from firmware_sim.emulator.bus_plant import PlantEmulator, PlantSettings
+    from firmware_sim.leg.scenario import load_scenario
+    from lander_rt.bus import Frame
+    from lander_rt.core import Controller
+    from lander_rt.node import ControllerNode
+    from lander_rt.protocol.codec import default_protocol
+
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p)
+    node.lockstep = True
+    sent = []
+
+    class Capture:
+        def send_on(self, bus, frame_id, data):
+            sent.append((frame_id, data))
+
+    node.send_status(Capture())
+    node.send_tick(Capture(), 0, node.update(0), False)  # the first node's tick-0 command: then it dies
+    script = [f for f in sent if f[0] in (p["ControllerStatus"].frame_id, p["TorqueCommand"].frame_id)]
+
+    class DeadNodesBus:
+        def send_on(self, bus, frame_id, data):
+            pass
+
+        def recv_any(self, timeout):
+            if script:
+                return 0, Frame(*script.pop(0), 0.0)
+            if not timeout:  # nothing already here
+                return None
+            time.sleep(0.05)  # then a node that only says it is here, every 50 ms
+            return 0, Frame(p["ControllerStatus"].frame_id, node.status_frame(0, 0), 0.0)
+
+    scenarios = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
+    plant = PlantEmulator(load_scenario(scenarios / "short_drop_case_a.yaml"), DeadNodesBus(), p,
+                          PlantSettings(peer_limit_s=0.5))
+    started = time.monotonic()
+    rep = plant.run_lockstep(stop=lambda: time.monotonic() - started > 8.0)
+    assert rep.ended_by == "peer_limit" and rep.commands == 1 and time.monotonic() - started < 3.0

@@ -268,3 +268,42 @@ def test_a_lockstep_node_whose_plant_steps_with_another_node_ends_at_its_peer_li
     report = run_lockstep(node, OtherNodesPlant(), 1000, stop=lambda: time.monotonic() - started > 5.0)
     assert report.ended_by == "peer_limit"
     assert node.links[0].refused_since_valid > 0 and report.rejected.total == node.links[0].refused_since_valid
+
+
+def test_a_lockstep_node_ends_at_once_on_an_end_of_run_that_came_after_its_tick(lander, case_a):
+    """Issue 21's third round (#16): a plant stopped by SIGINT sends EndOfRun twice; taken with the frames
+    already here after the tick closed, it ended the node only at its peer limit (12 s with --peer-limit
+    12). Now at the next tick's start."""
+    import time
+
+    from lander_rt.bus import Frame
+    from lander_rt.node import NodeSettings, run_lockstep
+    from lander_rt.protocol import e2e
+
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p, NodeSettings(peer_limit_s=5.0, watchdog_s=0.1), armed=True)
+    status = p["PlantStatus"]
+
+    def plant_status(counter):
+        named = {"Mode": 1.0, "EndOfRun": 1.0}
+        return status.encode([named.get(s.name, 0.0) for s in status.signals], counter)
+
+    states = [p[n].encode((0.1, 0.0, 1.0), 0, e2e.tick_epoch(0)) for n in ("HipState", "KneeState")]
+    states.append(p["FootForce"].encode((0.0, 0.0, 1.0), 0, e2e.tick_epoch(0)))
+    script = [(p[n].frame_id, d) for n, d in zip(("HipState", "KneeState", "FootForce"), states)]
+    script += [(status.frame_id, plant_status(0)), (status.frame_id, plant_status(1))]
+
+    class StoppedPlant:
+        def send_on(self, bus, frame_id, data):
+            pass
+
+        def recv_any(self, timeout):
+            if script:
+                frame_id, data = script.pop(0)
+                return 0, Frame(frame_id, data, 0.0)
+            time.sleep(timeout or 0.0)
+            return None
+
+    started = time.monotonic()
+    report = run_lockstep(node, StoppedPlant(), 1000, stop=lambda: time.monotonic() - started > 8.0)
+    assert report.ended_by == "end_of_run" and report.ticks == 1 and time.monotonic() - started < 2.0

@@ -186,3 +186,39 @@ def test_a_key_with_a_look_alike_character_is_shown_escaped_and_an_empty_file_sa
     assert "k_f\\u0445_npm (escaped: not plain ASCII)" in one_line(capsys, ["check", "gains", str(path)])
     path.write_text("# only a comment\n")
     assert "the file is empty" in one_line(capsys, ["check", "gains", str(path)])
+
+
+@pytest.mark.parametrize("mark, text", [
+    ("plant.json", '{"plant": {"ended_by": "end"}, "summary": null}'),
+    ("summary.json", '{"verdict": "soft"}'),
+    ("landings.csv", "index,verdict\n0,soft\n"),
+])
+@pytest.mark.parametrize("option", ["--stats", "--record"])
+def test_a_node_output_never_replaces_a_file_of_another_runs_folder(tmp_path, capsys, mark, text, option):
+    """Issue 21's third hostile round (#21-#23): `node --stats RUN/plant.json` and `--record RUN/series.csv`
+    replaced a plant run's files. A file of a folder a run or a study wrote is refused; a new file
+    beside them, and a folder whose file only looks like a run's, are written as before."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / mark).write_text(text)
+    (run / "series.csv").write_text("t_s\n0.0\n")
+    victim = run / ("series.csv" if option == "--record" else mark)
+    before = victim.read_bytes()
+    name = victim.name if option == "--stats" else "series.log"
+    argv = ["node", "--interface", "virtual", "--ticks", "1", option, str(victim if option == "--stats" else run / name)]
+    if option == "--record":
+        (run / name).write_text("a recording\n")
+        victim, before = run / name, (run / name).read_bytes()
+    assert cli.main(argv) == cli.EXIT_CONFIG
+    assert "would replace a file of the run" in capsys.readouterr().err and victim.read_bytes() == before
+
+
+def test_a_folder_is_a_runs_only_by_its_content(tmp_path):
+    from lander_rt.outputs import run_mark
+
+    (tmp_path / "plant.json").write_text('{"ended_by": "end"}')      # not the plant's layout
+    (tmp_path / "summary.json").write_text('["verdict"]')            # not an object
+    (tmp_path / "landings.csv").write_text("a,b\n1,2\n")            # not a table of landings
+    assert run_mark(tmp_path) is None
+    (tmp_path / "plant.json").write_text('{"plant": {"ended_by": "peer_limit"}, "summary": null}')
+    assert run_mark(tmp_path) == "plant.json"
