@@ -21,13 +21,13 @@ STRICT := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wstrict-prototypes 
 
 HOST_CC ?= gcc
 HOST_AR ?= ar
-HOST_CFLAGS := $(STRICT) -O2
+HOST_CFLAGS := $(STRICT) -O2 -fno-math-errno
 
 CROSS_CC ?= arm-none-eabi-gcc
 CROSS_AR ?= arm-none-eabi-ar
 # Cortex-M7 with the double-precision FPU (FPv5-D16), hard-float ABI.
 CROSS_ARCH := -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb
-CROSS_CFLAGS := $(STRICT) $(CROSS_ARCH) -O2 -ffunction-sections -fdata-sections \
+CROSS_CFLAGS := $(STRICT) $(CROSS_ARCH) -O2 -fno-math-errno -ffunction-sections -fdata-sections \
                 -fstack-usage -fcallgraph-info=su
 
 SAN_FLAGS := -std=c99 -Wall -Wextra -Werror -pedantic -O1 -g \

@@ -34,8 +34,7 @@ ffibuilder.set_source(
        "firmware_sim/csrc/lrt_tripod_sim.c"],
     depends=sorted(str(p.relative_to(ROOT)) for d in ("csrc", "firmware_sim/csrc") for p in (ROOT / d).glob("*.h")),
     include_dirs=["csrc", "firmware_sim/csrc"],
-    # -fno-math-errno: sqrt as one instruction, without the errno branch (the same IEEE result).
-    extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"],
+    extra_compile_args=list(_core_builder.COMPILE_ARGS),  # the core's, for the core's sources and the plant's
     libraries=["m"],
 )
 

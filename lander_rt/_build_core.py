@@ -16,6 +16,11 @@ from cffi import FFI
 CSRC = pathlib.Path(__file__).resolve().parent.parent / "csrc"
 HEADERS = ("lrt_model.h", "lrt_impedance.h", "lrt_supervisor.h", "lrt_tripod_lifecycle.h", "lrt_gain_schedule.h")
 SOURCES = ("lrt_model.c", "lrt_impedance.c", "lrt_supervisor.c", "lrt_tripod_lifecycle.c", "lrt_gain_schedule.c")
+# The core's flags in every build of it: this module, the ground module that runs the same law in its
+# lockstep loop (firmware_sim/_build_plant.py), and the flight builds (csrc/Makefile), so that the node
+# and the simulations compute the same doubles. -fno-math-errno: sqrt as one instruction, without the
+# errno branch (the same IEEE result; the core never reads errno).
+COMPILE_ARGS = ("-O2", "-std=c99", "-fno-math-errno")
 
 
 def cdef_from_headers(paths) -> str:
@@ -34,7 +39,7 @@ ffibuilder.set_source(
     # Every header, so that a changed header (lrt_bounds.h, regenerated) recompiles the sources.
     depends=sorted(f"csrc/{p.name}" for p in CSRC.glob("*.h")),
     include_dirs=["csrc"],
-    extra_compile_args=["-O2", "-std=c99"],
+    extra_compile_args=list(COMPILE_ARGS),
     libraries=["m"],
 )
 

@@ -157,8 +157,27 @@ class TorqueResult(NamedTuple):
     status: int
 
 
+class LegSample(NamedTuple):
+    """One leg's inputs to the law at a tick, wherever they are handed over (the node's frames, a
+    simulation's sensors): joint angles q1 (hip), q2 (knee) in rad, their rates dq1, dq2 in rad/s,
+    the foot's normal force f_imp along +y and friction f_f along +x in N (docs/model.md §5).
+    ``Controller.torque(*sample)`` takes them in this one order."""
+
+    q1: float
+    q2: float
+    dq1: float
+    dq2: float
+    f_imp: float
+    f_f: float
+
+
 _impedance_torque = lib.lrt_impedance_torque
 _new_tuple = tuple.__new__
+
+
+def leg_sample(q1: float, q2: float, dq1: float, dq2: float, f_imp: float, f_f: float) -> LegSample:
+    """A LegSample without NamedTuple's Python-level __new__ (about 0.7 us): the node makes one per leg a tick."""
+    return _new_tuple(LegSample, (q1, q2, dq1, dq2, f_imp, f_f))
 
 
 def leg_struct_values(leg: Leg) -> dict[str, float]:
@@ -282,7 +301,8 @@ class Controller:
         return (self._c.q_ref[0], self._c.q_ref[1])
 
     def torque(self, q1: float, q2: float, dq1: float, dq2: float, f_imp: float, f_f: float) -> TorqueResult:
-        """Eq. (14) torques (N m) from joint angles (rad), rates (rad/s) and the foot force (N).
+        """Eq. (14) torques (N m) from joint angles (rad), rates (rad/s) and the foot force (N), in a
+        LegSample's order (``torque(*sample)``): positional, the 1 kHz path.
 
         ``f_imp`` is the normal ground reaction on the foot along +y, ``f_f`` the friction along +x.
         """

@@ -44,8 +44,8 @@ import numpy as np
 
 from lander_rt import config
 from lander_rt.config import setting
-from lander_rt.core import (Controller, Fault, GainScheduler, Lifecycle, Request, Status, Supervisor, TorqueResult,
-                            TripodLifecycle)
+from lander_rt.core import (Controller, Fault, GainScheduler, LegSample, Lifecycle, Request, Status, Supervisor,
+                            TorqueResult, TripodLifecycle, leg_sample)
 from lander_rt.loop import PERIOD_S, STATS_CAPACITY, STATUS_EVERY_TICKS, PeriodicLoop, TimingStats, monotonic_ns
 from lander_rt.protocol import e2e
 from lander_rt.protocol.acceptance import Acceptance, total_lost
@@ -189,12 +189,13 @@ class BusLink:
         """Each state input's age in ticks since its last valid frame (-1: none yet)."""
         return [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in self._kinds]
 
-    def law_inputs(self) -> tuple[float, ...] | None:
-        """(q1, dq1, q2, dq2, f_imp, f_f) of the newest valid frames; None until each kind has one."""
+    def law_inputs(self) -> LegSample | None:
+        """The leg's inputs from the newest valid frames of each kind; None until each kind has one."""
         hip, knee, force = self._kinds
         if not (hip.seen and knee.seen and force.seen):
             return None
-        return hip.values + knee.values + force.values
+        (q1, dq1), (q2, dq2), (f_imp, f_f) = hip.values, knee.values, force.values  # each frame's two signals
+        return leg_sample(q1, q2, dq1, dq2, f_imp, f_f)
 
     def restart(self) -> None:
         """After a reset of its leg's latched fault: every input starts afresh (any alive counter is
@@ -505,10 +506,9 @@ class ControllerNode:
                 qs.append((0.0, 0.0))
                 link.law_status = 0
                 continue
-            q1, dq1, q2, dq2, f_imp, f_f = inputs
-            law = torque(q1, q2, dq1, dq2, f_imp, f_f)
+            law = torque(*inputs)
             laws.append(law)
-            qs.append((q1, q2))
+            qs.append(inputs[:2])  # (q1, q2)
             link.law_status = law.status
             link.status_union |= law.status
         if self.report.inputs_tick is None and all(law is not None for law in laws):

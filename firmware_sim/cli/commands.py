@@ -70,7 +70,7 @@ def tripod_kind():
 
 def tripod_scenario_kind():
     """``lander-rt check tripod-scenario`` / ``schema tripod-scenario``: a tripod scenario and its files."""
-    from firmware_sim.tripod.scenario import TripodScenario, load_tripod_scenario
+    from firmware_sim.tripod.scenario import TripodScenario, direction_text, load_tripod_scenario
     from lander_rt.config import ConfigKind
 
     def said(sc) -> str:
@@ -78,7 +78,7 @@ def tripod_scenario_kind():
         m_b, share = sc.lander.leg.body_mass_kg, sc.tripod.body.mass_kg / 3.0
         return (f"lander {sc.scenario.lander}, gains {sc.scenario.gains}, ground {sc.scenario.ground}, tripod "
                 f"{sc.scenario.tripod}; body CoM released at {r['position'][1]:.4g} m, tilted "
-                f"{sc.scenario.initial.tilt_deg:g} deg toward {sc.scenario.initial.tilt_toward}; each leg's model "
+                f"{sc.scenario.initial.tilt_deg:g} deg toward {direction_text(sc.scenario.initial.tilt_toward)}; each leg's model "
                 f"carries m_b = {m_b:g} kg" + ("" if abs(m_b - share) <= 1e-9 * share else
                                                f", NOT the true body's third {share:g} kg (a model mismatch)"))
 

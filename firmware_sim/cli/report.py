@@ -10,6 +10,7 @@ import numpy as np
 
 from firmware_sim.leg.figures import FIGURES, write_landing_figures
 from firmware_sim.leg.landing import INTEGER_COLUMNS, Landing
+from firmware_sim.tripod.scenario import direction_text
 
 
 
@@ -153,7 +154,9 @@ def tripod_summary_text(landing: Landing) -> str:
         + (f" ({s['tip_over_rule']} at {f('tip_over_time_s', 's', '.2f')})" if s["verdict"] == "tip_over" else ""),
         f"release             body at {f('release_body_height_m', 'm')} (whole CoM {f('release_com_height_m', 'm')}), "
         f"velocity {s['release_velocity_mps']} m/s, "
-        f"tilt {s['release_tilt_deg']:g} deg toward {s['release_tilt_toward']}, slope {s['slope_deg']:g} deg",
+        f"tilt {s['release_tilt_deg']:g} deg toward {direction_text(s['release_tilt_toward'])}, slope "
+        f"{s['slope_deg']:g} deg" + (f" down toward azimuth {s['slope_azimuth_deg']:g} deg"
+                                     if s.get("slope_azimuth_deg") else ""),
         f"first touchdown     leg {s['first_leg_down']} at {f('touchdown_time_s', 's', '.3f')}, CoM at "
         f"{f('descent_velocity_mps', 'm/s')}; feet at {_legs(s['foot_touchdown_time_s'], '.3f', 's')}",
         f"max CoM rise        {s['max_com_rise_m'] * 1e3:.1f} mm above its first-touchdown height",

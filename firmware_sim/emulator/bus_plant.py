@@ -104,8 +104,8 @@ NO_READING = (0.0, 0.0, 0.0)  # a state frame's values with Valid = 0
 
 
 def send_state_frames(io, bus: int, codecs, m, tick: int, silent, lockstep: bool) -> list[tuple[int, bytes]]:
-    """One leg's sensor frames of a tick on its bus from a sample m = [q1, q2, dq1, dq2, f_imp, f_f],
-    one alive counter for the three (the tick's; in lockstep the CRC covers the tick's epoch: the
+    """One leg's sensor frames of a tick on its bus from a sample m in a LegSample's order (q1, q2, dq1,
+    dq2, f_imp, f_f: lander_rt.core.LegSample), one alive counter for the three (the tick's; in lockstep the CRC covers the tick's epoch: the
     tick key); a silent input's frame is left out (real time) or sent with Valid = 0 (lockstep: no
     reading, and the node's tick still closes). Returns the frames sent."""
     values = ((m[0], m[2], 1.0), (m[1], m[3], 1.0), (m[4], m[5], 1.0))  # (q1, dq1), (q2, dq2), (f_imp, f_f)

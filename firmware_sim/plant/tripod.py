@@ -115,10 +115,30 @@ def _foot_ground_values(f: FootGround) -> dict:
             "friction_damping": f.friction_damping_nspm}
 
 
-def slope_normal(slope_deg: float) -> tuple[float, float, float]:
-    """The unit normal of ground descending along +x at slope_deg (0: level)."""
+HALF_SQRT3 = 0.86602540378443864676  # sin 60 degrees, as lrt_tripod.c's hips use it
+# cos and sin of the multiples of 30 degrees from the quarter-turn values, as the C hips are: a landing
+# turned by 120 degrees meets the legs where they are, not a rounding away.
+_EXACT = {0: (1.0, 0.0), 30: (HALF_SQRT3, 0.5), 60: (0.5, HALF_SQRT3), 90: (0.0, 1.0)}
+
+
+def horizontal(azimuth_deg: float) -> tuple[float, float, float]:
+    """The horizontal unit vector toward an azimuth as the hips' (AZIMUTHS_DEG: (cos, 0, -sin); 0 is +x,
+    leg 0's side); a multiple of 30 degrees exactly as the hips are."""
+    a = azimuth_deg % 360.0
+    if a % 30.0 == 0.0:
+        quadrant, rest = divmod(int(a), 90)
+        c, s = _EXACT[rest]
+        c, s = ((c, s), (-s, c), (-c, -s), (s, -c))[quadrant]  # turned by quadrant quarter turns
+        return (c + 0.0, 0.0, -s + 0.0)  # (+ 0.0: no negative zero)
+    r = math.radians(a)
+    return (math.cos(r), 0.0, -math.sin(r))
+
+
+def slope_normal(slope_deg: float, azimuth_deg: float = 0.0) -> tuple[float, float, float]:
+    """The unit normal of ground descending toward azimuth_deg (0: along +x) at slope_deg (0: level)."""
     a = math.radians(slope_deg)
-    return (math.sin(a), math.cos(a), 0.0)
+    d = horizontal(azimuth_deg)
+    return (math.sin(a) * d[0], math.cos(a), math.sin(a) * d[2])
 
 
 def _triangle(principal: Sequence[float], what: str) -> None:
@@ -152,9 +172,10 @@ class TripodModel:
     def build(cls, leg: config.Leg, tripod: TripodConfig, ground: config.GroundConfig,
               contact_law: str = "kelvin_voigt", slope_deg: float = 0.0,
               feet: Sequence[dict] = ({}, {}, {}), source: str = "tripod",
-              joint_limits: config.JointLimits | None = None) -> "TripodModel":
+              joint_limits: config.JointLimits | None = None, slope_azimuth_deg: float = 0.0) -> "TripodModel":
         """The model of a tripod config on a ground: the ground file's contact under every foot
-        with each foot's own changes (FootGround fields), the plane sloped by slope_deg; with
+        with each foot's own changes (FootGround fields), the plane sloped by slope_deg, downhill toward
+        slope_azimuth_deg; with
         joint_limits (the lander file's), the legs have mechanical stops there (none: no stops)."""
         seg = (leg.hip_segment, leg.knee_segment)
         third = tuple(tripod.segments.third_inertia_kgm2 if tripod.segments.third_inertia_kgm2 is not None
@@ -171,7 +192,7 @@ class TripodModel:
             "stop_stiffness_nmprad": tripod.joint_stops.stiffness_nmprad,
             "stop_damping_nmsprad": tripod.joint_stops.damping_nmsprad}
         return cls(leg, tripod.body.mass_kg, body, tripod.hip_radius_m, (tripod.segments.axial_inertia_kgm2,) * 2,
-                   third, slope_normal(slope_deg), tuple(FootGround.from_ground(ground, **f) for f in feet),
+                   third, slope_normal(slope_deg, slope_azimuth_deg), tuple(FootGround.from_ground(ground, **f) for f in feet),
                    contact_law, **stops, body_radius_m=tripod.body.radius_m, body_height_m=tripod.body.height_m,
                    body_ground=FootGround.from_ground(ground))
 

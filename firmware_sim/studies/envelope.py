@@ -1,10 +1,11 @@
 """The tripod's landing envelope: verdicts over two release parameters (configs/sweeps/tripod_*.yaml).
 
 An envelope file names a base tripod scenario and two axes, each one of the release's parameters
-(tilt_deg, descent_velocity_mps at touchdown, sideways_velocity_mps) or the ground's slope_deg, as
-a list or a range. Every point is the base scenario with those two values, flown in the tripod's
-C loop without a log and with early verdicts (lrt_tripod_sim.h), on all cores or a Dask cluster,
-resumable and interruptible exactly as the gain sweeps are (firmware_sim/studies/sweep.py ``fly``). The
+(tilt_deg, descent_velocity_mps at touchdown, sideways_velocity_mps), the ground's slope_deg, or a
+direction (tilt_azimuth_deg, sideways_azimuth_deg, slope_azimuth_deg), as a list or a range. Every
+point is the base scenario with those two values, flown in the tripod's C loop without a log and
+with early verdicts (lrt_tripod_sim.h), on all cores or a Dask cluster, resumable and
+interruptible exactly as every study is (firmware_sim/studies/engine.py ``fly``). The
 table (landings.csv) holds each point's verdict and metrics; the map (envelope.png) is the
 tripod's counterpart of the paper's Figure 3.
 """
@@ -31,11 +32,17 @@ from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
 
-AXIS_KEYS = ("tilt_deg", "descent_velocity_mps", "sideways_velocity_mps", "slope_deg")
+AxisKey = Literal["tilt_deg", "descent_velocity_mps", "sideways_velocity_mps", "slope_deg", "tilt_azimuth_deg",
+                  "sideways_azimuth_deg", "slope_azimuth_deg"]
+AXIS_KEYS = AxisKey.__args__
 AXIS_BOUNDS = {"tilt_deg": (0.0, 90.0), "descent_velocity_mps": (-20.0, -1e-3),
-               "sideways_velocity_mps": (-100.0, 100.0), "slope_deg": (0.0, 60.0)}
+               "sideways_velocity_mps": (-100.0, 100.0), "slope_deg": (0.0, 60.0), "tilt_azimuth_deg": (0.0, 360.0),
+               "sideways_azimuth_deg": (0.0, 360.0), "slope_azimuth_deg": (0.0, 360.0)}
 AXIS_LABELS = {"tilt_deg": "release tilt [deg]", "descent_velocity_mps": "descent velocity at touchdown [m/s]",
-               "sideways_velocity_mps": "sideways velocity along +X [m/s]", "slope_deg": "ground slope [deg]"}
+               "sideways_velocity_mps": "sideways velocity [m/s]", "slope_deg": "ground slope [deg]",
+               "tilt_azimuth_deg": "tilt toward azimuth [deg] (leg i at 120 i)",
+               "sideways_azimuth_deg": "sideways velocity's azimuth [deg] (leg i at 120 i)",
+               "slope_azimuth_deg": "downhill azimuth [deg] (leg i at 120 i)"}
 COLUMNS = (
     "index", "x", "y", "verdict", "stop", "touchdown_time_s", "max_com_rise_m", "max_foot_lift_m", "max_tilt_deg",
     "final_tilt_deg", "max_outside_triangle_s", "peak_tau_hip_nm", "peak_tau_knee_nm", "settle_time_s",
@@ -46,8 +53,9 @@ COLUMNS = (
 class Axis(Schema):
     """One axis of the envelope: a release parameter and its values (a list, or start/stop/step)."""
 
-    key: Literal["tilt_deg", "descent_velocity_mps", "sideways_velocity_mps", "slope_deg"] = Field(
-        ..., description="tilt_deg, descent_velocity_mps (at touchdown), sideways_velocity_mps or slope_deg")
+    key: AxisKey = Field(..., description="tilt_deg, descent_velocity_mps (at touchdown), sideways_velocity_mps, "
+                                          "slope_deg, or a direction: tilt_azimuth_deg (the tilt toward it), "
+                                          "sideways_azimuth_deg, slope_azimuth_deg (azimuths as the hips')")
     values: list[float] | None = Field(None, min_length=1, max_length=10_000, description="the values (or a range)")
     start: float | None = quantity("(key's)", "first value of a range", default=None, ge=-1e5, le=1e5)
     stop: float | None = quantity("(key's)", "last value, inclusive", default=None, ge=-1e5, le=1e5)
@@ -141,8 +149,10 @@ def point_scenario(env: Envelope, x: float, y: float) -> LoadedTripodScenario:
     data = s.model_dump()
     values = {env.config.x.key: x, env.config.y.key: y}
     for key, v in values.items():
-        if key == "slope_deg":
-            data["slope_deg"] = v
+        if key in ("slope_deg", "slope_azimuth_deg"):
+            data[key] = v
+        elif key == "tilt_azimuth_deg":
+            data["initial"]["tilt_toward"] = v
         elif key == "descent_velocity_mps":
             v2 = v * v - 2.0 * s.gravity_mps2 * s.initial.first_foot_clearance_m
             if v2 <= 0.0:

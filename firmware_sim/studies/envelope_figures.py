@@ -6,6 +6,7 @@ import pathlib
 
 from firmware_sim import verdicts
 from firmware_sim.plotting import pyplot, save_figure
+from firmware_sim.tripod.scenario import direction_text
 
 
 VERDICT_STYLE = {name: (verdicts.BY_NAME[name].colour, verdicts.BY_NAME[name].marker) for name in verdicts.TRIPOD}
@@ -29,7 +30,7 @@ def envelope_map(rows: list[dict], env):
     base = env.base
     tilted = "tilt_deg" in (env.config.x.key, env.config.y.key) or base.scenario.initial.tilt_deg > 0.0
     ax.set_title(f"{env.path.stem}: {base.name}, gains {pathlib.Path(base.scenario.gains).name}"
-                 + (f", tilted toward {base.scenario.initial.tilt_toward}" if tilted else ", level"), fontsize=9)
+                 + (f", tilted toward {direction_text(base.scenario.initial.tilt_toward)}" if tilted else ", level"), fontsize=9)
     return fig
 
 

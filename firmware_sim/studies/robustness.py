@@ -26,7 +26,7 @@ import math
 import pathlib
 import re
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -217,6 +217,9 @@ class Study:
     base: LoadedScenario
     candidates: dict[str, config.GainsConfig | LoadedSchedule]   # a gain set, or a schedule
     kind = "single_leg"
+    # Quantities added after a kind's draws were fixed: drawn from a stream of their own, so that
+    # adding them left every earlier study's draws as they were.
+    late_parameters: ClassVar[tuple[str, ...]] = ()
     verdicts = verdict_registry.table_order("leg")   # the table's, in its order
     rise_key = "max_body_rebound_m"   # a row's rise after touchdown (m): how the worst cases are ordered
 
@@ -245,12 +248,16 @@ class Study:
     def draws(self) -> dict[str, np.ndarray]:
         """Every drawn quantity: name -> samples values (the base's value where not drawn)."""
         c = self.config
-        u = np.random.default_rng(c.seed).random((c.samples, len(self.parameters)))
+        early = [k for k in self.parameters if k not in self.late_parameters]
+        late = [k for k in self.parameters if k in self.late_parameters]
+        u = np.random.default_rng(c.seed).random((c.samples, len(early)))
+        u_late = np.random.default_rng([c.seed, 2]).random((c.samples, len(late)))  # (its own stream)
+        columns = {**{k: u[:, j] for j, k in enumerate(early)}, **{k: u_late[:, j] for j, k in enumerate(late)}}
         nominal = self.nominal()
         out = {}
-        for j, name in enumerate(self.parameters):
+        for name in self.parameters:
             dist = getattr(c.uncertainty, name)
-            out[name] = dist.draw(u[:, j]) if dist is not None else np.full(c.samples, nominal[name])
+            out[name] = dist.draw(columns[name]) if dist is not None else np.full(c.samples, nominal[name])
         return out
 
     @functools.cached_property

@@ -37,7 +37,8 @@ from firmware_sim import verdicts as verdict_registry
 from firmware_sim.studies.landing_table import GAIN_KEYS
 from firmware_sim.leg.scenario import load_named, names_top_level_key
 from firmware_sim.tripod.landing import ENGINE_VERSION, TripodEarlyVerdict, TripodRun
-from firmware_sim.tripod.scenario import LoadedTripodScenario, checked, is_tripod_scenario, load_tripod_scenario
+from firmware_sim.tripod.scenario import (LoadedTripodScenario, azimuth_of, checked, is_tripod_scenario,
+                                          load_tripod_scenario)
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
@@ -54,13 +55,21 @@ TripodUncertainty = create_model(
     **{k: (rb.Uncertainty.model_fields[k].annotation, rb.Uncertainty.model_fields[k]) for k in SHARED},
     tilt_deg=(rb.Distribution | None, rb._uncertain("deg", "the body axis's tilt from the vertical at release "
                                                     "(toward the base scenario's tilt_toward)")),
-    sideways_velocity_mps=(rb.Distribution | None, rb._uncertain("m/s", "horizontal velocity along +X at release")),
-    slope_deg=(rb.Distribution | None, rb._uncertain("deg", "the ground's slope, descending along +X")),
+    sideways_velocity_mps=(rb.Distribution | None, rb._uncertain("m/s", "horizontal velocity at release, toward "
+                                                                 "sideways_azimuth_deg")),
+    slope_deg=(rb.Distribution | None, rb._uncertain("deg", "the ground's slope, descending toward its azimuth")),
+    tilt_azimuth_deg=(rb.Distribution | None, rb._uncertain("deg", "the tilt's direction, an azimuth as the hips' "
+                                                            "(absent: the base scenario's tilt_toward)")),
+    sideways_azimuth_deg=(rb.Distribution | None, rb._uncertain("deg", "the horizontal velocity's direction, an "
+                                                                "azimuth as the hips'")),
+    slope_azimuth_deg=(rb.Distribution | None, rb._uncertain("deg", "the direction the ground descends toward, an "
+                                                             "azimuth as the hips'")),
 )
 TripodUncertainty.__doc__ = ("What the mission does not know of a tripod's landing: each quantity a Distribution, "
                              "or absent (the base scenario's value).")
 PARAMETERS = tuple(TripodUncertainty.model_fields)
-RELEASE_KEYS = ("tilt_deg", "sideways_velocity_mps")
+RELEASE_KEYS = ("tilt_deg", "sideways_velocity_mps", "sideways_azimuth_deg")
+DIRECTION_KEYS = ("tilt_azimuth_deg", "sideways_azimuth_deg", "slope_azimuth_deg")  # drawn from their own stream
 
 
 class TripodSettleWindow(rb.SettleWindow):
@@ -92,6 +101,7 @@ class TripodStudy(rb.Study):
 
     base: LoadedTripodScenario
     kind = "tripod"
+    late_parameters = DIRECTION_KEYS
     verdicts = verdict_registry.table_order("tripod")
     rise_key = "max_com_rise_m"
 
@@ -122,6 +132,8 @@ def nominal_values(base: LoadedTripodScenario) -> dict[str, float]:
         **{k: getattr(s.sensors, k) for k in rb.SENSOR_KEYS}, "delay_ticks": float(s.sensors.delay_ticks),
         "hip_torque_limit_nm": lim.hip_nm, "knee_torque_limit_nm": lim.knee_nm, "navigation_error_fraction": 0.0,
         "tilt_deg": i.tilt_deg, "sideways_velocity_mps": i.sideways_velocity_mps, "slope_deg": s.slope_deg,
+        "tilt_azimuth_deg": azimuth_of(i.tilt_toward), "sideways_azimuth_deg": i.sideways_azimuth_deg,
+        "slope_azimuth_deg": s.slope_azimuth_deg,
     }
 
 
@@ -140,9 +152,11 @@ def landing_scenario(study: TripodStudy, p: dict[str, float], gains: config.Gain
     feet = tuple(ground if f.ground is None else own for f, own in zip(s.feet, base.foot_grounds))
     v_release, t_gap = rb.release_velocity(p["descent_velocity_mps"], g, s.initial.first_foot_clearance_m, source)
     data = s.model_dump()
-    data.update(gravity_mps2=g, slope_deg=p["slope_deg"],
+    data.update(gravity_mps2=g, slope_deg=p["slope_deg"], slope_azimuth_deg=p["slope_azimuth_deg"],
                 duration_s=math.ceil((t_gap + c.settle_window.seconds(g)) / PERIOD_S) * PERIOD_S)
     data["initial"] = {**data["initial"], "descent_velocity_mps": v_release, **{k: p[k] for k in RELEASE_KEYS}}
+    if c.uncertainty.tilt_azimuth_deg is not None:  # drawn: the tilt toward the drawn azimuth (else the base's)
+        data["initial"]["tilt_toward"] = p["tilt_azimuth_deg"]
     rb.drawn_settings(data, c, p, sensor_seed, schedule)
     scenario = config.parse(type(s), data, source)
     sc = LoadedTripodScenario(base.path, scenario, lander, gains, ground, base.tripod, feet, schedule)

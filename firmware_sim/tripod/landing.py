@@ -339,10 +339,11 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "true_body_mass_per_leg_kg": sc.tripod.body.mass_kg / 3.0,   # m_l / 3: equal unless a mismatch is meant
         "release_body_height_m": release_body_height,
         "release_com_height_m": h0,
-        "release_velocity_mps": [i.sideways_velocity_mps, i.descent_velocity_mps, 0.0],
+        "release_velocity_mps": list(sc.release_velocity()),
         "release_tilt_deg": i.tilt_deg,
         "release_tilt_toward": i.tilt_toward,
         "slope_deg": s.slope_deg,
+        "slope_azimuth_deg": s.slope_azimuth_deg,
         "touchdown_time_s": m["touchdown_time"],
         "first_leg_down": m["first_leg"],
         "foot_touchdown_time_s": m["foot_touchdown_time"],

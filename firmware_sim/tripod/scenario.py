@@ -15,7 +15,7 @@ import dataclasses
 import math
 import pathlib
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -23,14 +23,40 @@ from pydantic import Field, model_validator
 from firmware_sim.plant import DEFAULT_SUBSTEPS
 from firmware_sim.leg.scenario import NavigationSettings, load_named, names_top_level_key, scenario_schedule
 from firmware_sim.plant.sensors import SensorSettings
-from firmware_sim.plant.tripod import LEGS, FootGround, TripodConfig, TripodModel, load_tripod, quaternion_about
+from firmware_sim.plant.tripod import (LEGS, FootGround, TripodConfig, TripodModel, horizontal, load_tripod,
+                                      quaternion_about)
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 from lander_rt.schedule import LoadedSchedule
 
-# Tilt toward leg 0 (its foot lowest) or toward the gap between legs 1 and 2 (theirs lowest):
-# a rotation about the world's z axis, through the CoM (leg 0's hip lies on the body's +x).
-TILT_SIGNS = {"leg0": -1.0, "gap12": 1.0}
+# The named directions of a tilt, as azimuths (leg i's hip at 120 i degrees, counter-clockwise seen
+# from above, leg 0 on the body's +x): toward a leg its foot is lowest, toward a gap the two beside it.
+DIRECTIONS_DEG = {"leg0": 0.0, "gap01": 60.0, "leg1": 120.0, "gap12": 180.0, "leg2": 240.0, "gap20": 300.0}
+Direction = Literal["leg0", "gap01", "leg1", "gap12", "leg2", "gap20"]
+# A named direction, or an azimuth in degrees: a bad value is judged against the form it has.
+TiltDirection = config.either(lambda v: "name" if isinstance(v, str) else "azimuth", name=Direction,
+                              azimuth=Annotated[float, Field(ge=0.0, le=360.0, allow_inf_nan=False)])
+
+
+def azimuth_of(direction: str | float) -> float:
+    """A tilt's direction as an azimuth in degrees (a name of DIRECTIONS_DEG, or the azimuth itself)."""
+    return DIRECTIONS_DEG[direction] if isinstance(direction, str) else float(direction)
+
+
+def direction_text(direction: str | float) -> str:
+    """A direction as a summary says it: its name, or "azimuth A deg"."""
+    return direction if isinstance(direction, str) else f"azimuth {direction:g} deg"
+
+
+def tilt_attitude(tilt_deg: float, direction: str | float) -> tuple[float, float, float, float]:
+    """The body's attitude tilted tilt_deg from the vertical toward ``direction``, about a horizontal
+    axis through the CoM: the side at that azimuth goes down. (Toward leg 0 and gap 1-2: a rotation
+    about the world's z axis, as before the directions were general, bit for bit.)"""
+    azimuth = azimuth_of(direction) % 360.0
+    if azimuth in (0.0, 180.0):  # about z, the sign choosing the side (no signed zero to tell them apart)
+        return quaternion_about((0.0, 0.0, 1.0), (-1.0 if azimuth == 0.0 else 1.0) * math.radians(tilt_deg))
+    d = horizontal(azimuth)
+    return quaternion_about((-d[2], 0.0, d[0]), -math.radians(tilt_deg))  # about d x y: the side toward d goes down
 
 
 class TripodRelease(Schema):
@@ -43,12 +69,17 @@ class TripodRelease(Schema):
         "m", "the body CoM's height instead (above the ground's plane through the origin; none: from "
         "first_foot_clearance_m)", default=None, gt=0.0, le=1e5)
     descent_velocity_mps: float = quantity("m/s", "vertical velocity at release (negative: down)", ge=-100.0, le=100.0)
-    sideways_velocity_mps: float = quantity("m/s", "horizontal velocity along +X at release", default=0.0,
-                                            ge=-100.0, le=100.0)
+    sideways_velocity_mps: float = quantity("m/s", "horizontal velocity at release, toward sideways_azimuth_deg",
+                                            default=0.0, ge=-100.0, le=100.0)
+    sideways_azimuth_deg: float = quantity("deg", "the horizontal velocity's direction, an azimuth as the hips' "
+                                           "(0: +X, leg 0's side; 120: leg 1's; 240: leg 2's)", default=0.0,
+                                           ge=0.0, le=360.0)
     tilt_deg: float = quantity("deg", "the body axis tilted this far from the vertical, about a horizontal axis "
                                "through the CoM", default=0.0, ge=0.0, le=90.0)
-    tilt_toward: Literal["leg0", "gap12"] = Field(
-        "leg0", description="leg0: leg 0's foot lowest; gap12: toward the gap between legs 1 and 2 (theirs lowest)")
+    tilt_toward: TiltDirection = Field(
+        "leg0", description="leg0, leg1, leg2: that leg's foot lowest; gap01, gap12, gap20: toward the gap between "
+                            "those two legs (their feet lowest); or an azimuth in degrees, [0, 360], as the hips' (0: leg 0, "
+                            "120: leg 1)")
     @model_validator(mode="after")
     def _one_height(self) -> "TripodRelease":
         if self.body_height_m is not None and "first_foot_clearance_m" in self.model_fields_set:
@@ -125,8 +156,10 @@ class TripodScenario(Schema):
     duration_s: float = quantity("s", "simulated time: at least one control tick", ge=1e-3, le=1e5)
     contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
         ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
-    slope_deg: float = quantity("deg", "the ground descends along +X at this angle (the lander is not told)",
-                                default=0.0, ge=0.0, le=60.0)
+    slope_deg: float = quantity("deg", "the ground descends toward slope_azimuth_deg at this angle (the lander "
+                                "is not told)", default=0.0, ge=0.0, le=60.0)
+    slope_azimuth_deg: float = quantity("deg", "the direction the ground descends toward, an azimuth as the hips' "
+                                        "(0: +X, leg 0's side)", default=0.0, ge=0.0, le=360.0)
     feet: list[FootGroundSettings] = Field(default_factory=lambda: [FootGroundSettings() for _ in range(LEGS)],
                                            min_length=LEGS, max_length=LEGS,
                                            description="a list of 3: what lies under leg 0's, 1's and 2's foot")
@@ -190,7 +223,8 @@ class LoadedTripodScenario:
         feet = [dataclasses.asdict(FootGround.from_ground(g, height_offset_m=f.height_offset_m))
                 for f, g in zip(s.feet, self.foot_grounds)]
         return TripodModel.build(self.true_leg(), self.tripod, self.ground, s.contact_law, s.slope_deg, feet,
-                                 source=str(self.path), joint_limits=self.lander.joint_limits)
+                                 source=str(self.path), joint_limits=self.lander.joint_limits,
+                                 slope_azimuth_deg=s.slope_azimuth_deg)
 
     def with_duration(self, duration_s: float) -> "LoadedTripodScenario":
         """A copy simulated for duration_s instead (validated again)."""
@@ -211,7 +245,7 @@ class LoadedTripodScenario:
 
     def attitude(self) -> tuple[float, float, float, float]:
         i = self.scenario.initial
-        return quaternion_about((0.0, 0.0, 1.0), TILT_SIGNS[i.tilt_toward] * math.radians(i.tilt_deg))
+        return tilt_attitude(i.tilt_deg, i.tilt_toward)
 
     def release(self, model: TripodModel | None = None) -> dict:
         """The plant's initial state: position, attitude, world velocity, rate, joints (lrt_tripod_init);
@@ -230,8 +264,15 @@ class LoadedTripodScenario:
             n = n / np.linalg.norm(n)
             drops = [(float(n @ f.position_m) - g.height_offset_m) / n[1] for f, g in zip(plant.feet(), model.feet)]
             height = i.first_foot_clearance_m - min(drops)
-        return {"position": (0.0, height, 0.0), "attitude": attitude,
-                "velocity": (i.sideways_velocity_mps, i.descent_velocity_mps, 0.0), "rate": (0.0, 0.0, 0.0), "q": q}
+        return {"position": (0.0, height, 0.0), "attitude": attitude, "velocity": self.release_velocity(),
+                "rate": (0.0, 0.0, 0.0), "q": q}
+
+    def release_velocity(self) -> tuple[float, float, float]:
+        """The CoM's world velocity at release, m/s: the sideways speed toward its azimuth, the descent."""
+        i = self.scenario.initial
+        d = horizontal(i.sideways_azimuth_deg)
+        v = i.sideways_velocity_mps
+        return (v * d[0] if d[0] else 0.0, i.descent_velocity_mps, v * d[2] if d[2] else 0.0)  # (no -0.0 from v < 0)
 
 
 def load_tripod_scenario(path: str | pathlib.Path) -> LoadedTripodScenario:

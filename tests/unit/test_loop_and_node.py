@@ -302,3 +302,22 @@ def test_a_plant_in_the_other_mode_is_taken_from_two_plant_status_in_a_row(lande
     for k, frame in enumerate(lockstep_status):
         node.ingest(p["PlantStatus"].frame_id, frame, k)
         assert node.wrong_mode == (k == 3)
+
+
+def test_a_leg_sample_is_the_one_order_the_frames_are_handed_to_the_law_in(lander, case_a):
+    """Issue 22: the law's six inputs cross each boundary as one named type, in Controller.torque's order."""
+    import inspect
+
+    from lander_rt.core import Controller, LegSample
+    from lander_rt.node import ControllerNode
+    from lander_rt.protocol.codec import default_protocol
+
+    assert list(inspect.signature(Controller.torque).parameters)[1:] == list(LegSample._fields)
+    p = default_protocol()
+    node = ControllerNode(Controller(lander, case_a), p)
+    for name, values in (("HipState", (0.5, 1.5, 1.0)), ("KneeState", (-0.25, -2.5, 1.0)),
+                         ("FootForce", (400.0, 20.0, 1.0))):
+        node.ingest(p[name].frame_id, p[name].encode(values, 0), 0)
+    sample = node.links[0].law_inputs()
+    assert isinstance(sample, LegSample)
+    assert sample == pytest.approx(LegSample(q1=0.5, q2=-0.25, dq1=1.5, dq2=-2.5, f_imp=400.0, f_f=20.0), abs=1e-5)

@@ -55,7 +55,7 @@ def test_a_valid_estimate_selects_its_band_and_the_command_is_that_bands_law(lan
     for tick in range(12):
         tau = tick_with(node, tick, nav=(1.0, -1.2) if tick == 0 else None)
     assert node.scheduler.band == 0 and band_in_status(node) == 0
-    q1, dq1, q2, dq2, f_imp, f_f = node.links[0].law_inputs()  # as decoded
+    q1, q2, dq1, dq2, f_imp, f_f = node.links[0].law_inputs()  # as decoded (a LegSample)
     law = Controller(lander, schedule.gains[0]).torque(q1, q2, dq1, dq2, f_imp, f_f)
     assert tau == (law.tau_hip, law.tau_knee)
     other = Controller(lander, schedule.gains[1]).torque(q1, q2, dq1, dq2, f_imp, f_f)
