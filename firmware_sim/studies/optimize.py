@@ -40,7 +40,7 @@ from firmware_sim.leg.scenario import load_named
 from lander_rt import config
 from lander_rt.config import Schema, quantity
 
-SEARCHABLE = ("m_fx_kg", "m_fy_kg", "b_fx_nspm", "b_fy_nspm", "k_fx_npm", "k_fy_npm")
+SEARCHABLE = tuple(k for k, f in config.GainsConfig.model_fields.items() if f.annotation is float)  # every gain of the schema
 
 
 class Bound(Schema):

@@ -288,3 +288,11 @@ def test_an_optimisers_own_distributions_are_the_ones_its_workers_fly(tmp_path):
     rows = landing_table.read_table(out / "evaluations" / "landings.csv")
     v = [r["descent_velocity_mps"] for r in rows]
     assert len(rows) == 80 and all(-1.5 <= x <= -0.8 for x in v), (min(v), max(v))
+
+
+def test_the_optimiser_searches_every_gain_of_the_schema():
+    """Issue 22: a gain added to the schema is searchable without touching the optimiser."""
+    from firmware_sim.studies import optimize
+    from lander_rt.config import GainsConfig
+
+    assert optimize.SEARCHABLE == tuple(GainsConfig.model_fields) and len(optimize.SEARCHABLE) == 6

@@ -60,6 +60,20 @@ def test_torque_equals_numpy_reference(lander, leg, g, ref, q1, q2, dq, f, conve
     np.testing.assert_allclose(out["qdd_desired"], qdd, rtol=1e-9, atol=1e-9 * (1 + np.abs(qdd).max()))
 
 
+def filter_balance(g, axis: str, state: dict[str, float]) -> float:
+    """Eq. (9)'s left side on one axis, m x~'' + b x~' + k x~, gain by gain as the schema names them
+    (m_fx_kg: the mass on x, ...): a gain of a kind Eq. (9) has no term for fails here by name."""
+    import re
+
+    total = 0.0
+    for name in type(g).model_fields:
+        m = re.fullmatch(r"([mbk])_f([xy])_[a-z]+", name)
+        assert m, f"gain {name}: not a term of Eq. (9) this test knows (m, b or k on x or y): spell out its term"
+        if m.group(2) == axis:
+            total += getattr(g, name) * state[m.group(1)]
+    return total
+
+
 @given(g=gains(), ref=st.tuples(angles, angles), q1=angles, q2=knee_regular, dq=st.tuples(rates, rates),
        yb=positive(-5, 20), dyb=positive(-2, 2), f=st.tuples(forces, forces),
        convention=st.sampled_from(["compress_under_load", "paper_literal"]))
@@ -76,8 +90,9 @@ def test_closed_loop_foot_follows_impedance_filter(lander, g, ref, q1, q2, dq, y
     fk = model.foot_kinematics(ref, (q1, q2), dq)
     xdd, ydd = fk.a @ qdd[1:] + fk.n  # Eq. (12)
     s = SIGN[convention]
-    res_x = g.m_fx_kg * xdd + g.b_fx_nspm * fk.dx_rel + g.k_fx_npm * fk.x_rel
-    res_y = g.m_fy_kg * ydd + g.b_fy_nspm * fk.dy_rel + g.k_fy_npm * fk.y_rel - s * f[0]
+    state = {"x": {"m": xdd, "b": fk.dx_rel, "k": fk.x_rel}, "y": {"m": ydd, "b": fk.dy_rel, "k": fk.y_rel}}
+    res_x = filter_balance(g, "x", state["x"])
+    res_y = filter_balance(g, "y", state["y"]) - s * f[0]
     # Rounding: relative to the largest term that enters the balance.
     terms = [abs(r.tau_hip), abs(r.tau_knee), *np.abs(JT @ np.array(f)), *np.abs(C)]
     tol = 1e-9 * (1.0 + max(terms)) * max(g.m_fx_kg, g.m_fy_kg)
