@@ -79,6 +79,12 @@ def test_a_level_vertical_landing_equals_the_single_leg_with_a_third_of_the_body
     # ~3e-12 N of rounding along legs 1 and 2 (sin 120 deg is no binary fraction); the anchor is
     # kept relative to the body and the leg's plane instead (docs/tripod.md, "The exact reduction").
     assert out_of_plane <= 1e-12
+    # docs/tripod.md's table of this run is this run's, as printed (two significant digits).
+    docs = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "tripod.md").read_text()
+    table = docs[docs.index("| y_b | q1 | q2 |"):].splitlines()[2]
+    assert table == "| " + " | ".join(f"{relative[k]:.1e}" for k in relative) + " |", (
+        f"docs/tripod.md's reduction row is stale; this run's: {table} -> "
+        + " | ".join(f"{relative[k]:.1e}" for k in relative))
 
 
 # ---------------------------------------------------------------------- energy

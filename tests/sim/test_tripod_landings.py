@@ -320,3 +320,46 @@ def test_a_release_given_two_ways_and_a_gain_sweep_checked_as_an_envelope_are_on
     assert code == 2 and "not both" in stderr and len(stderr.strip().splitlines()) == 1
     code, _, stderr = _cli(capsys, "check", "envelope", SCENARIOS.parent / "sweeps" / "figure2_map.yaml")
     assert code == 2 and "a gain sweep" in stderr and len(stderr.strip().splitlines()) == 1
+
+
+def _table_rows():
+    """docs/tripod.md "Every scenario's verdict": (scenario, policy, cells) per row."""
+    import re
+
+    text = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "tripod.md").read_text()
+    section = text[text.index("### Every scenario's verdict"):]
+    rows = []
+    for line in section.splitlines():
+        m = re.match(r"\| `(tripod_\w+)`([^|]*)\|(.*)\|\s*$", line)
+        if m:
+            policy = re.search(r"`(all|isolate)`", m.group(2))
+            rows.append((m.group(1), policy.group(1) if policy else None, [c.strip() for c in m.group(3).split("|")]))
+        elif rows and not line.startswith("|"):
+            break
+    return rows
+
+
+def _shown(cell: str, value: float) -> bool:
+    """Whether a printed number is the value at its printed precision ("-": not a number)."""
+    if cell == "-":
+        return value != value
+    decimals = len(cell.split(".")[1]) if "." in cell else 0
+    return abs(float(cell) - value) <= 0.5 * 10.0 ** -decimals + 1e-12
+
+
+def test_the_docs_table_of_every_scenario_is_what_the_scenarios_fly():
+    """Issue 22: the table in docs/tripod.md is checked against the landings this module flies, at the
+    precision it prints, so it cannot go stale silently."""
+    rows = _table_rows()
+    assert {name for name, _, _ in rows} == set(VERDICTS) - {"tripod_short_drop_case_a"}
+    for name, policy, cells in rows:
+        s = tripod(name, policy).summary
+        verdict, rise, lift, tilt, slip, torques, settled = cells[:7]
+        assert verdict.strip("*") == s["verdict"], name
+        assert _shown(rise, 1e3 * s["max_com_rise_m"]) and _shown(lift, 1e3 * max(s["max_foot_lift_m"])), name
+        tilt_max, tilt_end = tilt.split(" / ")
+        assert _shown(tilt_max, s["max_tilt_deg"]) and _shown(tilt_end, s["final_tilt_deg"]), name
+        assert _shown(slip, max(s["max_slip_m"])), name
+        hip, knee = torques.split(" / ")
+        assert _shown(hip, max(s["peak_tau_hip_nm"])) and _shown(knee, max(s["peak_tau_knee_nm"])), name
+        assert _shown(settled, s["settle_time_s"]), name
