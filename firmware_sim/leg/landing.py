@@ -28,6 +28,7 @@ import numpy as np
 from firmware_sim.plant import ffi, lib
 from firmware_sim import verdicts
 from firmware_sim.leg.scenario import LoadedScenario
+from firmware_sim.runs import LoadedLandingScenario
 from lander_rt import config
 from lander_rt.core import Fault
 from lander_rt.loop import PERIOD_S
@@ -96,7 +97,7 @@ def allocate_log(sc: LoadedScenario) -> np.ndarray:
 class Landing:
     """One landing: the scenario, its time series (SI columns) and summary."""
 
-    scenario: LoadedScenario
+    scenario: LoadedLandingScenario  # a single leg's or a tripod's (firmware_sim.runs)
     series: dict[str, np.ndarray]
     summary: dict = field(default_factory=dict)
 

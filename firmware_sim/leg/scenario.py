@@ -67,32 +67,41 @@ class NavigationSettings(Schema):
     delay_ticks: int = quantity("tick", "from the estimate's sample to its acceptance", default=0, ge=0, le=99)
 
 
-class Scenario(Schema):
-    """configs/scenarios/*.yaml. Paths are relative to the scenario file."""
+class LandingScenario(Schema):
+    """The keys every kind of landing scenario has (a single leg's, a tripod's), declared once; each
+    kind adds its release (``initial``), its verdict thresholds and what is its own."""
 
     description: str = Field("", description="what the scenario is for")
-    lander: str = Field(..., description="the controller's lander file (model, controller, limits)")
-    gains: str = Field(..., description="the impedance gains file (with a schedule: the controller's gains before "
-                       "its first tick only; the bands' gains fly)")
-    ground: str = Field(..., description="the ground file")
+    lander: str = Field(..., description="the controller's lander file (model, controller, limits, lifecycle; a "
+                        "tripod's every leg)")
+    gains: str = Field(..., description="the impedance gains file (a tripod's every leg; with a schedule: the gains "
+                       "before its first tick only, then the bands')")
+    ground: str = Field(..., description="the ground file (a tripod's under every foot unless feet: says otherwise)")
     gravity_mps2: float = quantity("m/s^2", "true gravity along -y", ge=0.0, le=100.0)
-    initial: InitialState
     duration_s: float = quantity("s", "simulated time: at least one control tick", ge=1e-3, le=1e5)
     contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
         ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
-    arm_delay_ticks: int = quantity("tick", "the ground's arm request arrives at this tick; the controller is "
-                                    "ACTIVE once every input has been fresh for supervisor.arm_fresh_ticks", default=0,
-                                    ge=0, le=10**7)
+    arm_delay_ticks: int = quantity("tick", "the ground's arm request arrives at this tick; the controller (a "
+                                    "tripod's legs together) is ACTIVE once every input has been fresh for "
+                                    "supervisor.arm_fresh_ticks", default=0, ge=0, le=10**7)
     torque_resolution_nm: float = quantity("N m", "command resolution (0: exact)", default=0.0, ge=0.0, le=100.0)
     substeps_per_tick: int = quantity("1", "RK4 steps of the plant per 1 ms tick", default=DEFAULT_SUBSTEPS, ge=1, le=1000)
-    plant: PlantMismatch = Field(default_factory=PlantMismatch, description="true lander against the model")
-    sensors: SensorSettings = Field(default_factory=SensorSettings, description="sensor models")
-    verdict: VerdictSettings = Field(default_factory=VerdictSettings, description="verdict thresholds")
-    schedule: str | None = Field(None, description="a gain schedule file (configs/schedules/): the controller picks "
-                                 "its gains from the navigation estimate (docs/schedule.md); default: none, the gains "
-                                 "file's set throughout")
+    sensors: SensorSettings = Field(default_factory=SensorSettings, description="the sensor models (a tripod's "
+                                    "every leg's; legs: changes one's)")
+    schedule: str | None = Field(None, description="a gain schedule file (configs/schedules/): the gains picked from "
+                                 "the navigation estimate (docs/schedule.md; a tripod: one lander-wide selection, "
+                                 "latched at the first foot's contact); default: none, the gains file's throughout")
     navigation: NavigationSettings = Field(default_factory=NavigationSettings,
-                                           description="the navigation estimate (read by a schedule only)")
+                                           description="the navigation estimate of the (whole CoM's) vertical "
+                                           "velocity, read by a schedule only")
+
+
+class Scenario(LandingScenario):
+    """configs/scenarios/*.yaml. Paths are relative to the scenario file."""
+
+    initial: InitialState
+    plant: PlantMismatch = Field(default_factory=PlantMismatch, description="true lander against the model")
+    verdict: VerdictSettings = Field(default_factory=VerdictSettings, description="verdict thresholds")
 
 
 @dataclass(frozen=True)

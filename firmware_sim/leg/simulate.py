@@ -16,6 +16,7 @@ from firmware_sim.leg.landing import Landing, allocate_log, metrics_dict, series
 from firmware_sim.plant import ffi, lib, plant_struct_values
 from firmware_sim.leg.scenario import LoadedScenario
 from firmware_sim.plant.sensors import sensor_struct_values
+from firmware_sim.runs import LandingRun
 from lander_rt import termination
 from lander_rt.core import Controller, GainScheduler, supervisor_struct_values
 from lander_rt.loop import PERIOD_S
@@ -156,9 +157,9 @@ class LockstepRun:
         return out
 
 
-def fly_logged(run, log: np.ndarray, name: str, progress: bool = False, chunk_ticks: int = 1000) -> int:
-    """Run a lockstep run (LockstepRun, TripodRun: ``ticks``, ``n_ticks``, ``run(n, log)``, ``stop``)
-    to its end or its divergence, a chunk at a time, into log; a tqdm bar of simulated seconds when
+def fly_logged(run: LandingRun, log: np.ndarray, name: str, progress: bool = False, chunk_ticks: int = 1000) -> int:
+    """Fly any kind's lockstep run (firmware_sim.runs.LandingRun: LockstepRun, TripodRun) to its end
+    or its divergence, a chunk at a time, into log; a tqdm bar of simulated seconds when
     progress. Returns the ticks run."""
     bar = None
     if progress:

@@ -20,8 +20,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from firmware_sim.plant import DEFAULT_SUBSTEPS
-from firmware_sim.leg.scenario import NavigationSettings, load_named, names_top_level_key, scenario_schedule
+from firmware_sim.leg.scenario import LandingScenario, load_named, names_top_level_key, scenario_schedule
 from firmware_sim.plant.sensors import SensorSettings
 from firmware_sim.plant.tripod import (LEGS, FootGround, TripodConfig, TripodModel, horizontal, load_tripod,
                                       quaternion_about)
@@ -143,19 +142,12 @@ def _merged(base: dict, change: dict) -> dict:
     return out
 
 
-class TripodScenario(Schema):
-    """configs/scenarios/tripod_*.yaml. Paths are relative to the scenario file."""
+class TripodScenario(LandingScenario):
+    """configs/scenarios/tripod_*.yaml. Paths are relative to the scenario file. The keys every
+    landing scenario has are the single leg's (LandingScenario); these are the tripod's own."""
 
-    description: str = Field("", description="what the scenario is for")
-    lander: str = Field(..., description="the controller's lander file (each leg's model, limits, lifecycle)")
-    gains: str = Field(..., description="the impedance gains file (every leg's)")
-    ground: str = Field(..., description="the ground file (under every foot unless feet: says otherwise)")
     tripod: str = Field(..., description="the tripod file (the body, the hips, the segments' inertias)")
-    gravity_mps2: float = quantity("m/s^2", "true gravity along -y", ge=0.0, le=100.0)
     initial: TripodRelease
-    duration_s: float = quantity("s", "simulated time: at least one control tick", ge=1e-3, le=1e5)
-    contact_law: Literal["kelvin_voigt", "kelvin_voigt_clipped"] = Field(
-        ..., description="normal contact: Eq. (7) as written (may pull) or clipped at zero (docs/model.md §7)")
     slope_deg: float = quantity("deg", "the ground descends toward slope_azimuth_deg at this angle (the lander "
                                 "is not told)", default=0.0, ge=0.0, le=60.0)
     slope_azimuth_deg: float = quantity("deg", "the direction the ground descends toward, an azimuth as the hips' "
@@ -163,23 +155,10 @@ class TripodScenario(Schema):
     feet: list[FootGroundSettings] = Field(default_factory=lambda: [FootGroundSettings() for _ in range(LEGS)],
                                            min_length=LEGS, max_length=LEGS,
                                            description="a list of 3: what lies under leg 0's, 1's and 2's foot")
-    arm_delay_ticks: int = quantity("tick", "the arm request arrives at this tick; the legs arm together once every "
-                                    "input of each has been fresh for supervisor.arm_fresh_ticks", default=0, ge=0,
-                                    le=10**7)
-    torque_resolution_nm: float = quantity("N m", "command resolution (0: exact)", default=0.0, ge=0.0, le=100.0)
-    substeps_per_tick: int = quantity("1", "RK4 steps of the plant per 1 ms tick", default=DEFAULT_SUBSTEPS, ge=1,
-                                      le=1000)
-    sensors: SensorSettings = Field(default_factory=SensorSettings, description="every leg's sensor model")
     legs: list[TripodLegSettings] = Field(default_factory=lambda: [TripodLegSettings() for _ in range(LEGS)],
                                           min_length=LEGS, max_length=LEGS,
                                           description="a list of 3: leg 0's, 1's and 2's own settings")
     verdict: TripodVerdictSettings = Field(default_factory=TripodVerdictSettings, description="verdict thresholds")
-    schedule: str | None = Field(None, description="a gain schedule file (configs/schedules/): one lander-wide "
-                                 "selection from the navigation estimate, latched at the first foot's contact "
-                                 "(docs/schedule.md); default: none, the gains file's on every leg")
-    navigation: NavigationSettings = Field(default_factory=NavigationSettings,
-                                           description="the navigation estimate of the whole CoM's vertical velocity "
-                                           "(read by a schedule only)")
 
     @model_validator(mode="after")
     def _legs_sensors_valid(self) -> "TripodScenario":

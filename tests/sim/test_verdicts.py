@@ -86,3 +86,22 @@ def test_a_studys_summary_counts_every_verdict_and_lists_the_worst_first(kind, s
 
 def test_every_verdict_has_a_meaning_and_a_kind():
     assert all(v.meaning and set(v.kinds) <= {"leg", "tripod"} and v.kinds for v in verdicts.REGISTRY)
+
+
+def test_every_kinds_run_and_scenario_offer_the_one_interface():
+    """Issue 22: fly_logged, Landing and the studies are typed against firmware_sim.runs, which each
+    kind's run and loaded scenario offer; the keys both scenario kinds share are declared once."""
+    from firmware_sim.leg.scenario import LandingScenario, Scenario, load_scenario
+    from firmware_sim.leg.simulate import LockstepRun
+    from firmware_sim.runs import LandingRun, LoadedLandingScenario
+    from firmware_sim.tripod.landing import TripodRun
+    from firmware_sim.tripod.scenario import TripodScenario, load_tripod_scenario
+
+    scenarios = ROOT / "configs" / "scenarios"
+    leg, tripod = load_scenario(scenarios / "case_a.yaml"), load_tripod_scenario(scenarios / "tripod_case_a.yaml")
+    for sc, run in ((leg, LockstepRun(leg)), (tripod, TripodRun(tripod))):
+        assert isinstance(run, LandingRun) and isinstance(sc, LoadedLandingScenario)
+    shared = set(Scenario.model_fields) & set(TripodScenario.model_fields)
+    assert shared - set(LandingScenario.model_fields) == {"initial", "verdict"}  # each kind's own form of them
+    for kind in (Scenario, TripodScenario):  # declared in the base only, not again in a kind
+        assert not set(LandingScenario.model_fields) & set(vars(kind).get("__annotations__", {})), kind

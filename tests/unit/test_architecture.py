@@ -28,10 +28,10 @@ ROOT = TESTS.parent
 C_STRUCT_WRAPPERS = {"plant/__init__.py", "plant/sensors.py", "plant/tripod.py", "leg/landing.py", "leg/simulate.py",
                      "tripod/landing.py"}
 # The ground side, lowest first: the base every room shares (the verdicts, figures' plotting, a run's
-# folder), the compiled plants, the single leg's landings, the tripod's (on the leg's), the studies and
+# folder, the interface every kind's run offers), the compiled plants, the single leg's landings, the tripod's (on the leg's), the studies and
 # the bus emulator (neither imports the other), the command line.
 GROUND_LAYERS = (
-    {"verdicts", "plotting", "run_folder"},
+    {"verdicts", "plotting", "run_folder", "runs"},
     {"plant"},
     {"leg"},
     {"tripod"},
