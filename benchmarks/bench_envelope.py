@@ -6,7 +6,7 @@
 Both kinds of landing are Case A with the short drop (the first foot 0.01 m above contact),
 touching down at descent velocities from -0.3 to -1.2 m/s and integrated for the full 20 s
 after touchdown (early verdicts off, so every landing costs the same), each through its own
-sweep's code path in one process: the tripod's envelope (tripod_sweep.run_envelope, tilt 10
+sweep's code path in one process: the tripod's envelope (studies.envelope.run_envelope, tilt 10
 degrees toward leg 0) and the single leg's gain sweep (sweep.run_sweep). Medians over repeats.
 """
 from __future__ import annotations
