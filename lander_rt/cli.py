@@ -340,6 +340,7 @@ def cmd_node(args: argparse.Namespace) -> int:
                                 run_lockstep, run_realtime)
     from lander_rt.protocol.busload import BusOverloaded, check_bus_load
     from lander_rt.protocol.codec import default_protocol
+    from lander_rt.protocol.rejection import Rejection
 
     protocol = default_protocol()
     try:
@@ -413,11 +414,11 @@ def cmd_node(args: argparse.Namespace) -> int:
             f"{node.supervisor.leg_fault(bus).name}, rejected {leg['rejected_by_reason'] or 'none'}")
     if node.peer_diverged:
         say("node: the plant reported that its state diverged (PlantStatus Diverged): the run is not a landing")
-    foreign = {k: n for k, n in report.rejected.by_frame().items() if k.endswith(":foreign")}
+    foreign = report.rejected.of_reason(Rejection.FOREIGN)
     if foreign:
         say(f"node: frames with this node's own IDs came from another sender ({foreign}): a second controller "
             f"on the bus, or frames replayed onto it")
-    conflicting = {k: n for k, n in report.rejected.by_frame().items() if k.endswith(":conflicting")}
+    conflicting = report.rejected.of_reason(Rejection.CONFLICTING)
     if conflicting:
         say(f"node: frames of ticks already taken came again with other contents ({conflicting}): a second plant "
             f"on the bus, a recording of several buses replayed as one, or babble that passed the CRC")

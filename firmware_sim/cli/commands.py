@@ -27,6 +27,7 @@ from lander_rt.cli import (EXIT_FAULT, EXIT_PEER_LOST, CommandError, add_bus_arg
                            add_settings_arguments, bus_where, channel_list, check_outputs, config, finite_float,
                            open_transport, output_path,
                            positive_float, positive_int, say, settings_from, signal_exit, stop_on_signals)
+from lander_rt.protocol.rejection import Rejection
 
 EXTRA = "sim"
 
@@ -476,7 +477,7 @@ def cmd_plant(args: argparse.Namespace) -> int:
                                                             **files))
     say(f"plant: {rep.ticks} ticks, {rep.commands} commands, {rep.command_timeouts} command timeouts, "
         f"caught up {rep.caught_up_ticks}, verdict {landing.summary['verdict']}")
-    conflicting = {k: n for k, n in rep.rejected.by_frame().items() if k.endswith(":conflicting")}
+    conflicting = rep.rejected.of_reason(Rejection.CONFLICTING)
     if conflicting:
         say(f"plant: frames of ticks already taken came again with other contents ({conflicting}): a second "
             f"controller on the bus, or forged frames; the first of each tick was flown, whichever sent it")

@@ -61,6 +61,10 @@ class RejectionCounts:
         """{"<Frame>:<reason>": count}."""
         return {f"{frame}:{reason.key}": n for (frame, reason), n in sorted(self._counts.items())}
 
+    def of_reason(self, reason: Rejection) -> dict[str, int]:
+        """{"<Frame>:<reason>": count} of one reason (what a run's end names: foreign, conflicting)."""
+        return {f"{frame}:{r.key}": n for (frame, r), n in sorted(self._counts.items()) if r == reason}
+
     def by_reason(self) -> dict[str, int]:
         """{"<reason>": count}, over all frames."""
         out: Counter[str] = Counter()

@@ -331,3 +331,12 @@ def test_caller_errors_raise_instead_of_sending_something(name):
             codec.encode(values, 0)
         with pytest.raises(ValueError, match=f"{n} signals"):
             codec.saturate(values)
+
+
+def test_rejections_of_one_reason_name_each_frame():
+    counts = RejectionCounts()
+    for frame, reason in (("HipState", Rejection.CONFLICTING), ("FootForce", Rejection.CONFLICTING),
+                          ("HipState", Rejection.CRC), ("TorqueCommand", Rejection.FOREIGN)):
+        counts.count(frame, reason)
+    assert counts.of_reason(Rejection.CONFLICTING) == {"FootForce:conflicting": 1, "HipState:conflicting": 1}
+    assert counts.of_reason(Rejection.FOREIGN) == {"TorqueCommand:foreign": 1} and counts.of_reason(Rejection.LATE) == {}
