@@ -49,7 +49,8 @@ def check_landing(summary: dict, node: dict) -> None:
 def test_realtime_short_drop_lands_softly_on_virtual_bus(tmp_path):
     sys.setswitchinterval(1e-4)  # two 1 kHz loops in one interpreter
     sc = load_scenario(SCENARIOS / "short_drop_case_a.yaml").with_overrides(duration_s=25.0)
-    node, plant, _ = run_realtime_pair(sc, SETTINGS)
+    node, plant, _ = undisturbed(lambda attempt: run_realtime_pair(sc, SETTINGS),
+                                 lambda r: (r[0].report.timing["misses"], r[0].report.timing["ticks"]))
     assert node.report.ended_by == "end_of_run"  # the plant's EndOfRun stopped the node
     report = {**node.report.as_dict(), "final_state": node.state.name, "final_fault": node.fault.name}
     (tmp_path / "node.json").write_text(json.dumps(report, indent=2))
@@ -155,13 +156,36 @@ def fly_tripod_in_real_time(tmp_path, bus_args: list[str], sc=None, arm_fresh: i
     return json.loads((tmp_path / "plant" / "plant.json").read_text())["summary"], json.loads(stats.read_text())
 
 
+# A real-time run whose node missed more deadlines than this share of its ticks was disturbed by the
+# machine (2 shared cores: a CI run once missed 688 of 3195 with SCHED_FIFO granted), not flown in
+# real time: it is flown again, at most three runs in all, and the last is judged whatever it is.
+DISTURBED_MISS_SHARE = 0.05
+
+
+def undisturbed(fly, misses_of, attempts: int = 3):
+    """fly() again while its run missed more than DISTURBED_MISS_SHARE of its deadlines, at most
+    ``attempts`` runs in all; the last run's result. Each disturbed run is printed, not hidden."""
+    for attempt in range(1, attempts + 1):
+        result = fly(attempt)
+        misses, ticks = misses_of(result)
+        if misses <= DISTURBED_MISS_SHARE * ticks or attempt == attempts:
+            return result
+        print(f"run {attempt} disturbed by the machine: {misses} of {ticks} deadlines missed; flown again")
+
+
 @pytest.mark.realtime
 def test_realtime_tilted_tripod_lands_over_udp_multicast_as_two_processes(tmp_path):
     from lander_rt.bus import free_udp_base_port
 
     groups = "239.74.163.22,239.74.163.23,239.74.163.24"
-    summary, node = fly_tripod_in_real_time(tmp_path, ["--interface", "udp_multicast", "--channels", groups,
-                                                       "--bus-option", f"port={free_udp_base_port(3)}"])
+
+    def fly(attempt):
+        (tmp_path / f"run{attempt}").mkdir()
+        return fly_tripod_in_real_time(tmp_path / f"run{attempt}",
+                                       ["--interface", "udp_multicast", "--channels", groups,
+                                        "--bus-option", f"port={free_udp_base_port(3)}"])
+
+    summary, node = undisturbed(fly, lambda r: (r[1]["timing"]["misses"], r[1]["timing"]["ticks"]))
     check_tripod_landing(summary, node, tripod_reference()[1])
 
 
