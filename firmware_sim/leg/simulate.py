@@ -98,8 +98,27 @@ def sim_config(sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engi
     return cfg
 
 
-class LockstepRun:
+class CLoopRun:
+    """What a kind's run in its C loop says of its end, from the loop's state: why it stopped (its
+    kind's ``STOPS``) and when it diverged. LockstepRun and TripodRun are ones."""
+
+    STOPS: dict[int, str]
+
+    @property
+    def stop(self) -> str:
+        """Why the run stopped: end, diverged, settled, or the kind's early verdicts."""
+        return self.STOPS[self._state.stop_reason]
+
+    @property
+    def diverged_at_s(self) -> float | None:
+        """The time of the last tick integrated before the state diverged, or None."""
+        return self.ticks * PERIOD_S if self._state.stop_reason == lib.LRT_STOP_DIVERGED else None
+
+
+class LockstepRun(CLoopRun):
     """A scenario's run in the C loop, advanced a chunk of ticks at a time."""
+
+    STOPS = STOPS
 
     def __init__(self, sc: LoadedScenario, early: EarlyVerdict | None = None, fused_engine: bool = False):
         s = sc.scenario
@@ -118,16 +137,6 @@ class LockstepRun:
         ran = lib.lrt_sim_run(self._cfg, self._state, n_ticks, out)
         self.ticks += ran
         return ran
-
-    @property
-    def stop(self) -> str:
-        """Why the run stopped: end, escape, bounce, settled or diverged."""
-        return STOPS[self._state.stop_reason]
-
-    @property
-    def diverged_at_s(self) -> float | None:
-        """The time of the last tick integrated before the state diverged, or None."""
-        return self.ticks * PERIOD_S if self._state.stop_reason == lib.LRT_STOP_DIVERGED else None
 
     @property
     def predicted_rise_m(self) -> float:

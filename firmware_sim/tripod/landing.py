@@ -27,7 +27,7 @@ from firmware_sim import verdicts
 from firmware_sim.leg.landing import Landing, allocate_series
 from firmware_sim.plant import ffi, lib
 from firmware_sim.plant.sensors import sensor_struct_values
-from firmware_sim.leg.simulate import navigation_summary, set_navigation
+from firmware_sim.leg.simulate import CLoopRun, navigation_summary, set_navigation
 from firmware_sim.plant.tripod import LEGS, TripodPlant
 from firmware_sim.tripod.scenario import LoadedTripodScenario
 from lander_rt import config
@@ -134,8 +134,10 @@ def sim_config(sc: LoadedTripodScenario, model, release_com_height: float, early
     return cfg
 
 
-class TripodRun:
+class TripodRun(CLoopRun):
     """A tripod scenario's run in the C loop, advanced a chunk of ticks at a time."""
+
+    STOPS = STOPS
 
     def __init__(self, sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None, policy: str | None = None):
         self.scenario = sc
@@ -187,15 +189,6 @@ class TripodRun:
                                       ffi.cast("double *", ffi.from_buffer(row)))
         self.ticks += 1
         return bool(ok)
-
-    @property
-    def stop(self) -> str:
-        """Why the run stopped: end, escape, tip_over, settled or diverged."""
-        return STOPS[self._state.stop_reason]
-
-    @property
-    def diverged_at_s(self) -> float | None:
-        return self.ticks * PERIOD_S if self._state.stop_reason == lib.LRT_STOP_DIVERGED else None
 
     def last_row(self) -> np.ndarray:
         return np.frombuffer(ffi.buffer(self._state.last_row), dtype=np.float64).copy()

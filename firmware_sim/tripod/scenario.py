@@ -31,7 +31,7 @@ from lander_rt.schedule import LoadedSchedule
 # The named directions of a tilt, as azimuths (leg i's hip at 120 i degrees, counter-clockwise seen
 # from above, leg 0 on the body's +x): toward a leg its foot is lowest, toward a gap the two beside it.
 DIRECTIONS_DEG = {"leg0": 0.0, "gap01": 60.0, "leg1": 120.0, "gap12": 180.0, "leg2": 240.0, "gap20": 300.0}
-Direction = Literal["leg0", "gap01", "leg1", "gap12", "leg2", "gap20"]
+Direction = Literal[tuple(DIRECTIONS_DEG)]  # type: ignore[valid-type]  # (its names, from the table)
 # A named direction, or an azimuth in degrees: a bad value is judged against the form it has.
 TiltDirection = config.either(lambda v: "name" if isinstance(v, str) else "azimuth", name=Direction,
                               azimuth=Annotated[float, Field(ge=0.0, le=360.0, allow_inf_nan=False)])
