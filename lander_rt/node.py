@@ -64,6 +64,7 @@ AGES_CAPACITY = 1 << 16  # state-frame ages kept per bus for the timing report (
 NAV_STALE_TICKS = 200    # a navigation estimate older than 200 ms is no longer valid (docs/schedule.md)
 PLANT_TICK_MODULO = 1 << 24  # PlantStatus.Tick's range
 PLANT_STATUS_CONFIRM = 2  # PlantStatus in a row that must say EndOfRun (or Diverged) before the node takes it
+ENDED_FRAMES = 2  # lockstep: TickRequest Ended frames on each bus once the EndOfRun is taken (one may be lost)
 # Lockstep: ticks in a row on which a bus brought a conflicting state frame (a valid frame of a tick taken, with
 # other contents) before the node ends the run as not one plant's. A babbled frame conflicts by chance with odds
 # of about 1 in 4096 (its counter 1 in 16, the CRC 1 in 256): three ticks in a row are not babble.
@@ -329,6 +330,7 @@ class ControllerNode:
         self._nav_fresh = False
         self._pending = Request.NONE
         self.peer_ended = False       # the plant's PlantStatus said EndOfRun
+        self.end_tick: int | None = None  # ... the Tick it said then (mod 2^24)
         self.peer_diverged = False    # ... and Diverged
         self.lockstep = False         # run_lockstep sets it: state frames are taken by the tick key
         self.out_of_step = False      # lockstep: the plant said it is a tick ahead (it took a forged command)
@@ -465,7 +467,8 @@ class ControllerNode:
         # frame that passes E2E (one in 256 of the CRC, inside the counter's window) is one, not two.
         link.end_votes = link.end_votes + 1 if status["EndOfRun"] else 0
         link.diverged_votes = link.diverged_votes + 1 if status["Diverged"] else 0
-        self.peer_ended = self.peer_ended or link.end_votes >= PLANT_STATUS_CONFIRM
+        if not self.peer_ended and link.end_votes >= PLANT_STATUS_CONFIRM:
+            self.peer_ended, self.end_tick = True, plant_tick
         self.peer_diverged = self.peer_diverged or link.diverged_votes >= PLANT_STATUS_CONFIRM
         self.report.plant["held_ticks"] += int(status["HeldTicks"])
         timed_out = bool(status["CommandTimeout"])
@@ -609,11 +612,22 @@ class ControllerNode:
         """Lockstep: ask the plant on ``bus`` for tick ``tick``'s frames again (TickRequest); it answers
         with PlantStatus and its frames of its tick."""
         link = self.links[bus]
-        io.send_on(bus, self._tick_request.frame_id,
-                   self._tick_request.encode((tick % PLANT_TICK_MODULO,), link.request_counter))
-        link.request_counter = (link.request_counter + 1) % e2e.COUNTER_MODULO
+        self._send_tick_request(io, bus, tick, ended=False)
         link.expect_copies(tick)
         self.report.asked += 1
+
+    def say_ended(self, io) -> None:
+        """Lockstep, once the plant's EndOfRun is taken: TickRequest Ended (with the EndOfRun's tick) on
+        every bus, ENDED_FRAMES times: the plant, answering a node that might still ask, may stop."""
+        for _ in range(ENDED_FRAMES):
+            for bus in range(self.legs):
+                self._send_tick_request(io, bus, self.end_tick, ended=True)
+
+    def _send_tick_request(self, io, bus: int, tick: int, ended: bool) -> None:
+        link = self.links[bus]
+        io.send_on(bus, self._tick_request.frame_id,
+                   self._tick_request.encode((tick % PLANT_TICK_MODULO, int(ended)), link.request_counter))
+        link.request_counter = (link.request_counter + 1) % e2e.COUNTER_MODULO
 
     def say_here_again(self, io, tick: int) -> None:
         """Lockstep, before the plant is heard: ControllerStatus again; a plant that had published its
@@ -805,6 +819,7 @@ def run_lockstep(node: ControllerNode, io, n_ticks: int, stop=lambda: False, pol
             break
         if node.peer_ended and arrived != closing:
             node.report.ended_by = "end_of_run"
+            node.say_ended(io)
             break
         t1 = monotonic_ns()
         while peer_alive and (got := io.recv_any(0.0)) is not None:  # already here: not an answer to this tick

@@ -47,7 +47,8 @@ from lander_rt.protocol.rejection import Rejection, RejectionCounts
 
 COMMAND = "TorqueCommand"
 END_OF_RUN_FRAMES = 2  # PlantStatus EndOfRun frames at a run's end: the node ends on two in a row
-LINGER_S = 0.1  # lockstep: after EndOfRun, how long a quiet bus means the node has it (it asks within 50 ms)
+LINGER_S = 1.0  # lockstep: after EndOfRun, how long a quiet bus means the node has it or has gone (without
+                # its TickRequest Ended): five of the node's longest waits between asks (0.2 s)
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,7 @@ class PlantReport:
     saturated_commands: int = 0      # ticks whose command was beyond the lander's torque limits (applied at them)
     copies: int = 0                  # lockstep: commands received twice because the plant said it lacked one
     zero_torque_at_end: bool = False
+    node_said_ended: bool = False    # lockstep: the node said on every bus that it took the EndOfRun
     caught_up_ticks: int = 0         # real time: ticks stepped to catch up after a late wake
     mode: str = "lockstep"
     ended_by: str = "running"        # end, stop, peer_limit, diverged
@@ -317,7 +319,8 @@ class BusPlant:
         if values is None:
             return
         asked = (int(values[0]) - self.report.ticks) % PLANT_TICK_MODULO
-        if asked > 1:  # an old request (a duplicate, a replay, another node's): not this run's node asking
+        if asked > 1 or values[1]:  # an old request (a duplicate, a replay, another node's; an Ended before
+            # the run's end): not this run's node asking
             self._requests[bus].rejected.count("TickRequest", Rejection.NOT_FRESH)
             return
         self.last_heard_ns = monotonic_ns()
@@ -399,13 +402,25 @@ class BusPlant:
         return self.report
 
     def _linger(self, quiet_s: float = LINGER_S) -> None:
-        """Lockstep, once the run has ended: a node still asking for a tick (its EndOfRun lost on the way)
-        is answered with EndOfRun again, until it has been quiet for ``quiet_s``."""
+        """Lockstep, once the run has ended: until the node says on every bus that it has taken the
+        EndOfRun (TickRequest Ended, with the EndOfRun's tick), a node still asking for a tick (the
+        EndOfRun lost on the way) is answered with END_OF_RUN_FRAMES EndOfRun again; ``quiet_s``
+        without a frame (the node's Ended lost, or a node that ended on its own) ends it too."""
         request = self.protocol["TickRequest"].frame_id
-        while (got := self.io.recv_any(quiet_s)) is not None:
+        final = self.report.ticks % PLANT_TICK_MODULO
+        waiting = set(range(self.legs))
+        while waiting and (got := self.io.recv_any(quiet_s)) is not None:
             bus, frame = got
-            if frame.frame_id == request and self._requests[bus].accept(frame.data) is not None:
+            values = self._requests[bus].accept(frame.data) if frame.frame_id == request else None
+            if values is None:
+                continue
+            if values[1]:
+                if int(values[0]) == final:
+                    waiting.discard(bus)
+                continue
+            for _ in range(END_OF_RUN_FRAMES):
                 self.publish_status(True, end_of_run=True, buses=(bus,))
+        self.report.node_said_ended = not waiting
 
     # ------------------------------------------------------------------ drivers
     def run_lockstep(self, stop=lambda: False, poll_s: float = 0.2) -> PlantReport:

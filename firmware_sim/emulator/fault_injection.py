@@ -66,7 +66,9 @@ class FaultPlan:
     """Which frames get which fault: ``schedule`` (the index of a frame among those of the target
     IDs -> its fault) and, for every frame not scheduled, a random draw with probability ``rate``
     among ``classes``. ``targets``: the frame names the faults hit (None: every ID the owner sends).
-    A fault that cannot apply (a stuck counter on a first frame) is not injected."""
+    A fault that cannot apply is not injected: a stuck counter on a first frame, or on a frame that
+    already carries its previous frame's counter (a lockstep re-send of a tick asked for again: the
+    "stuck" frame would be the genuine one, bit for bit)."""
 
     targets: tuple[str, ...] | None = None
     schedule: dict[int, FaultClass] = field(default_factory=dict)
@@ -184,7 +186,7 @@ class FaultInjectingBus(can.BusABC):
         fault = self.plan.schedule.get(index)
         if fault is None and self.plan.rate and self.rng.random() < self.plan.rate:
             fault = self.rng.choice(self.plan.classes)
-        if (fault is None or (fault == FaultClass.STUCK_COUNTER and previous is None)
+        if (fault is None or (fault == FaultClass.STUCK_COUNTER and previous in (None, counter))
                 or (fault == FaultClass.REPLAY and earlier is None)):
             self._put(msg)
         else:

@@ -43,8 +43,9 @@ def scenario(duration_s: float = 0.3):
 
 
 def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | None = None, interface="virtual",
-             channel=None, settings: NodeSettings = FAST, plant_class=PlantEmulator):
-    """A lockstep run, node and plant as threads; the injectors wrap the plant's or the node's bus."""
+             channel=None, settings: NodeSettings = FAST, plant_class=PlantEmulator, plant_io=None, node_io=None):
+    """A lockstep run, node and plant as threads; the injectors wrap the plant's or the node's bus,
+    ``plant_io`` and ``node_io`` (FrameIO -> FrameIO) their FrameIO."""
     channel = channel or f"faults-{next(_channels)}"
     p = default_protocol()
     plant_bus, node_bus = canbus.open_bus(interface, channel), canbus.open_bus(interface, channel)
@@ -55,8 +56,10 @@ def lockstep(sc, plant_plan: FaultPlan | None = None, node_plan: FaultPlan | Non
         node_bus = injectors["node"] = FaultInjectingBus(node_bus, p, node_plan, seed=2)
     try:
         node = ControllerNode(Controller(sc.lander, sc.gains), p, settings, armed=True)
-        plant = plant_class(sc, canbus.frame_io(plant_bus), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
-        th = threading.Thread(target=run_lockstep, args=(node, canbus.frame_io(node_bus), plant.n_ticks + 1), daemon=True)
+        wrap_plant, wrap_node = plant_io or (lambda io: io), node_io or (lambda io: io)
+        plant = plant_class(sc, wrap_plant(canbus.frame_io(plant_bus)), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
+        th = threading.Thread(target=run_lockstep, args=(node, wrap_node(canbus.frame_io(node_bus)), plant.n_ticks + 1),
+                              daemon=True)
         th.start()
         plant.run_lockstep()
         th.join(WAIT_S)
@@ -81,6 +84,7 @@ def clean():
     # (On a loaded machine a tick can take longer than retransmit_s even here: the node then asks,
     # and the copies it gets are its answer, ``copies``, not rejections.)
     assert node.report.transitions[-1][1] == "ACTIVE" and node.report.ended_by == "end_of_run"
+    assert plant.report.node_said_ended  # its TickRequest Ended: the plant stopped answering at once
     assert node.report.rejected.by_reason() == {} and plant.report.rejected.by_reason() == {}
     return node, plant
 
@@ -173,23 +177,58 @@ def test_a_bad_crc_set_ahead_of_each_burst_is_counted_and_answered_once(clean):
             return self.io.recv_any(timeout)
 
     ids = {default_protocol()[n].frame_id for n in STATE_FRAMES}
-    sc = scenario()
-    channel = f"faults-{next(_channels)}"
-    p = default_protocol()
-    plant_bus, node_bus = canbus.open_bus("virtual", channel), canbus.open_bus("virtual", channel)
-    try:
-        node = ControllerNode(Controller(sc.lander, sc.gains), p, FAST, armed=True)
-        plant = PlantEmulator(sc, BadAhead(canbus.frame_io(plant_bus)), p, PlantSettings(peer_limit_s=PEER_LIMIT_S))
-        th = threading.Thread(target=run_lockstep, args=(node, canbus.frame_io(node_bus), plant.n_ticks + 1), daemon=True)
-        th.start()
-        plant.run_lockstep()
-        th.join(WAIT_S)
-    finally:
-        plant_bus.shutdown()
-        node_bus.shutdown()
+    node, plant, _ = lockstep(scenario(), plant_io=BadAhead)
     same_run(clean, node, plant)
     assert node.report.rejected.by_reason()["crc"] >= 3 * plant.report.ticks
     assert node.report.commands_sent == node.report.ticks  # one command per tick, not two
+
+
+class LosesFrames:
+    """A FrameIO that loses the first ``n`` frames it is given to send that ``lost(frame_id, data)`` picks."""
+
+    def __init__(self, io, n: int, lost):
+        self.io, self.n, self.lost, self.dropped = io, n, lost, 0
+
+    def send_on(self, bus, frame_id, data):
+        if self.dropped < self.n and self.lost(frame_id, data):
+            self.dropped += 1
+            return
+        self.io.send_on(bus, frame_id, data)
+
+    def recv_any(self, timeout):
+        return self.io.recv_any(timeout)
+
+
+def _says(name: str, signal: str):
+    codec = default_protocol()[name]
+    index = [s.name for s in codec.signals].index(signal)
+    return lambda frame_id, data: frame_id == codec.frame_id and bool(codec.decode(data)[1][index])
+
+
+@pytest.mark.parametrize("side, n, said_ended", [
+    ("plant", 4, True),   # both EndOfRun frames and the two that answer the node's first ask
+    ("node", 2, False),   # the node's two TickRequest Ended: the plant stops after LINGER_S of quiet
+], ids=["EndOfRun lost twice", "the node's Ended lost"])
+def test_the_end_of_a_run_survives_its_frames_lost(clean, side, n, said_ended):
+    """The run's end is a handshake: the plant's EndOfRun (two in a row end the node), the node's
+    TickRequest Ended (the plant may stop answering). A lost EndOfRun is asked for; a lost Ended costs
+    the plant its quiet time, nothing else. (A 20 % storm ended in PEER_TIMEOUT when the plant stopped
+    answering 0.1 s after its EndOfRun: the node's asks were then 0.2 s apart; here they are 50, 100,
+    200 ms apart, the node's default.)"""
+    losing = {}
+
+    def loses(name, signal):
+        return lambda io: losing.setdefault("io", LosesFrames(io, n, _says(name, signal)))
+
+    wrap = loses("PlantStatus", "EndOfRun") if side == "plant" else loses("TickRequest", "Ended")
+    node, plant, _ = lockstep(scenario(), settings=NodeSettings(peer_limit_s=PEER_LIMIT_S),
+                              **{f"{side}_io": wrap})
+    lost = losing["io"]
+    assert lost.dropped == n
+    same_run(clean, node, plant)
+    assert plant.report.node_said_ended is said_ended
+    if side == "plant":
+        assert node.report.asked >= 2  # asked, the answer lost, asked again
 
 
 def test_a_slow_first_command_changes_nothing(clean):
