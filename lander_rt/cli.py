@@ -332,7 +332,6 @@ def _node_transitions_printer(node):
 
 
 def cmd_node(args: argparse.Namespace) -> int:
-    from lander_rt import bus as canbus
     from lander_rt.core import Controller
     from lander_rt.loop import request_realtime
     from lander_rt.core import Lifecycle

@@ -186,6 +186,18 @@ class BusLink:
     def _acceptance(self, protocol: Protocol, name: str, max_delta: int) -> Acceptance:
         return Acceptance(protocol[name], self.rejected, self.lost, max_delta)
 
+    def ready(self, kind: _Kind, tick: int) -> bool:
+        """Lockstep: whether the kinds the plant sends before ``kind`` each tick (hip, knee, foot force)
+        have been taken for ``tick``: the tick's frames are taken in the order they are sent, so a
+        babbled frame that trails the tick before and passes E2E by chance with this tick's key
+        (1 in 256 x 15) is refused as ``order``, not taken ahead of the genuine one."""
+        for k in self._kinds:
+            if k is kind:
+                return True
+            if not k.acceptance.took(tick):
+                return False
+        return True
+
     def input_ages(self, tick: int) -> list[int]:
         """Each state input's age in ticks since its last valid frame (-1: none yet)."""
         return [min(tick - k.fresh_tick, MAX_AGE_TICKS) if k.seen else -1 for k in self._kinds]
@@ -405,7 +417,7 @@ class ControllerNode:
         kind = link.kinds[name]
         if self.lockstep:
             age_s = None
-            values = kind.acceptance.accept_tick(data, tick)
+            values = kind.acceptance.accept_tick(data, tick, ready=link.ready(kind, tick))
             if kind.acceptance.last_reason == Rejection.CONFLICTING and link.conflict_tick != tick:
                 link.conflict_ticks = link.conflict_ticks + 1 if link.conflict_tick == tick - 1 else 1
                 link.conflict_tick = tick
@@ -432,9 +444,11 @@ class ControllerNode:
 
     def maybe_corrupted(self, bus: int, frame) -> bool:
         """Lockstep: whether a state frame just rejected may be the tick's own, corrupted (any reason but
-        ``repeated`` and ``conflicting``: another frame of a tick already taken says nothing of the one awaited)."""
+        ``repeated``, ``conflicting`` and ``order``: another frame of a tick already taken, or one that came
+        ahead of the kinds before it, says nothing of the one awaited)."""
         kind = self.links[bus].kinds.get(self._state_ids.get(frame.frame_id))
-        return kind is not None and kind.acceptance.last_reason not in (Rejection.REPEATED, Rejection.CONFLICTING)
+        return kind is not None and kind.acceptance.last_reason not in (Rejection.REPEATED, Rejection.CONFLICTING,
+                                                                          Rejection.ORDER)
 
     def _node_command(self, link: BusLink, request: int, challenge: int) -> None:
         """A NodeCommand that passed E2E: acted on only with the current challenge (fresh), which is then

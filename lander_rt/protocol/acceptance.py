@@ -12,7 +12,9 @@ counter it expects" means depends on the mode:
   rest of the tick (its epoch, tick div 15, sent by neither side: ``e2e.tick_epoch``), and no frame
   of this kind has been taken for that tick yet: the tick key. Exactly one frame of each kind
   closes a tick; a duplicate, a babbled frame, a frame replayed from another tick closes nothing.
-  A valid frame of the tick taken with other contents is ``conflicting``: a second sender.
+  A valid frame of the tick taken with other contents is ``conflicting``: a second sender. Kinds
+  its sender sends in a fixed order each tick are taken in that order (``ready``): a valid frame
+  ahead of one sent before it is ``order``.
 
 Every receiver uses it: the node for the plant's state frames and the ground's NodeCommand, the
 plant emulator for the node's TorqueCommand.
@@ -82,13 +84,14 @@ class Acceptance:
             self.rejected.count(self.codec.name, err.reason)
             return None
 
-    def accept_tick(self, data: bytes, tick: int) -> tuple[float, ...] | None:
+    def accept_tick(self, data: bytes, tick: int, ready: bool = True) -> tuple[float, ...] | None:
         """Lockstep: the values of tick ``tick``'s frame of this kind (its counter and epoch, none
         taken for it yet), else None and the rejection counted: ``crc`` for a frame of another epoch
         (another tick's with the same counter), ``repeated`` for the counter of the frame last taken
         (a duplicate, or the frames sent again), ``conflicting`` for that counter with other bytes than
         the frame taken (a second sender of this kind: one sender never sends two contents for a tick),
-        ``sequence`` for any other."""
+        ``sequence`` for any other. ``ready``: whether the kinds its sender sends before this one each
+        tick have been taken for ``tick``; a frame that would be taken before them is ``order``."""
         name = self.codec.name
         counter = tick % e2e.COUNTER_MODULO
         try:
@@ -100,6 +103,10 @@ class Acceptance:
             self.last_reason = reason
             if not self._copy_asked_for(reason, data):
                 self.rejected.count(name, reason)
+            return None
+        if got == counter and self._taken != counter and not ready:
+            self.last_reason = Rejection.ORDER
+            self.rejected.count(name, Rejection.ORDER)
             return None
         if got == counter and self._taken != counter:
             self._taken = counter
@@ -113,6 +120,11 @@ class Acceptance:
         if not self._copy_asked_for(self.last_reason, data):
             self.rejected.count(name, self.last_reason)
         return None
+
+    def took(self, tick: int) -> bool:
+        """Lockstep: whether this kind's frame of tick ``tick`` has been taken (the receiver is at that
+        tick or the one after it: the counter tells them apart)."""
+        return self._taken == tick % e2e.COUNTER_MODULO
 
     def expect_copy(self, tick: int) -> None:
         """Lockstep: the receiver has asked the sender for tick ``tick``'s frame again (a TickRequest, or a

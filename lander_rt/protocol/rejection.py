@@ -29,6 +29,8 @@ class Rejection(enum.IntEnum):
     FOREIGN = 11     # a frame with an ID only the receiver itself sends: another sender of it (a second node)
     CONFLICTING = 12  # lockstep: a valid frame of a tick already taken, with other contents: a second sender of
                       # its kind (a second plant or node, several buses' recording replayed as one)
+    ORDER = 13       # lockstep: a valid frame of the tick ahead of a kind its sender sends before it (a babbled
+                     # frame trailing the tick before, which passed E2E by chance; a reordered one: asked again)
 
     @property
     def key(self) -> str:

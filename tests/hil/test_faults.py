@@ -27,7 +27,8 @@ from harness import PEER_LIMIT_S, WAIT_S, run_realtime_pair
 from lander_rt import bus as canbus
 from lander_rt.core import Controller
 from lander_rt.node import ControllerNode, NodeSettings, run_lockstep
-from lander_rt.protocol.codec import STATE_FRAMES, default_protocol
+from lander_rt.protocol import e2e
+from lander_rt.protocol.codec import STATE_FRAMES, FrameError, default_protocol
 from lander_rt.protocol.rejection import Rejection
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[2] / "configs" / "scenarios"
@@ -147,19 +148,7 @@ def test_any_fault_on_a_command_changes_nothing_that_is_computed(clean, fault):
 ])
 def test_a_storm_on_the_bus_changes_nothing_that_is_computed(clean, name, plant_plan, node_plan):
     node, plant, _ = lockstep(scenario(), plant_plan, node_plan)
-    try:
-        same_run(clean, node, plant)
-    except AssertionError:
-        # The one way the tick key lets a storm in (docs/supervisor.md, "What the tick key cannot
-        # reject"): a babbled frame that trails a tick's last frame, reaches the node after its answer,
-        # and carries the next tick's key and a valid CRC by chance (1 in 4096) is taken; the genuine
-        # frame then comes second and is counted `conflicting`. Seen once in 7 CI runs of this case.
-        # Any other difference fails.
-        conflicting = node.report.rejected.of_reason(Rejection.CONFLICTING)
-        if name != "babble after every state frame" or not conflicting:
-            raise
-        print(f"{name}: a babbled frame with the next tick's key was taken first ({conflicting}): the "
-              f"documented limit of the tick key, not a rule broken")
+    same_run(clean, node, plant)  # (a babbled frame with a taken tick's key is `conflicting`, refused)
 
 
 def test_a_bad_crc_set_ahead_of_each_burst_is_counted_and_answered_once(clean):
@@ -229,6 +218,42 @@ def test_the_end_of_a_run_survives_its_frames_lost(clean, side, n, said_ended):
     assert plant.report.node_said_ended is said_ended
     if side == "plant":
         assert node.report.asked >= 2  # asked, the answer lost, asked again
+
+
+def test_a_babbled_frame_with_the_next_ticks_key_after_the_answer_is_refused_as_order(clean):
+    """The one way babble got past the tick key (seen once in 7 CI runs of the babble storm): a babbled
+    FootForce trailing tick k's, reaching the node after its answer, that carries tick k + 1's key and
+    a valid CRC by chance (1 in 256 x 15). Forged here on every tick, ahead of the tick's HipState: the
+    node takes a tick's kinds in the order the plant sends them, so it is refused as ``order``."""
+    p = default_protocol()
+    hip, force = p["HipState"], p["FootForce"]
+
+    class ForcesAhead:
+        def __init__(self, io):
+            self.io, self.tick, self.forged = io, 0, 0
+
+        def send_on(self, bus, frame_id, data):
+            if frame_id == hip.frame_id:
+                self.tick = next(t for t in (self.tick, self.tick + 1) if self.of_tick(data, t))  # or again
+                forged = force.encode((1234.0, -56.0, 1), self.tick, e2e.tick_epoch(self.tick))
+                self.io.send_on(bus, force.frame_id, forged)
+                self.forged += 1
+            self.io.send_on(bus, frame_id, data)
+
+        def recv_any(self, timeout):
+            return self.io.recv_any(timeout)
+
+        @staticmethod
+        def of_tick(data, tick):
+            try:
+                return hip.decode(data, e2e.tick_epoch(tick))[0] == tick % e2e.COUNTER_MODULO
+            except FrameError:
+                return False
+
+    made = {}
+    node, plant, _ = lockstep(scenario(), plant_io=lambda io: made.setdefault("io", ForcesAhead(io)))
+    same_run(clean, node, plant)
+    assert node.report.rejected.of_reason(Rejection.ORDER) == {"FootForce:order": made["io"].forged}
 
 
 def test_a_slow_first_command_changes_nothing(clean):

@@ -21,7 +21,9 @@ def test_short_lockstep_soak_keeps_every_invariant():
     # (a duplicate that comes after the node asked for the tick again is one of the copies asked for:
     # the same bits; then the plant's copy is the one refused as repeated)
     assert "repeated" in node["duplicate"] and set(node["duplicate"]) <= {"repeated", "copy_asked_for"}
-    assert "taken" not in node["babble"] and "taken" not in node["replay"] and "taken" not in node["stuck_counter"]
+    assert "taken" not in node["babble"] and "taken" not in node["replay"]
+    # (a stuck counter on a PlantStatus whose previous frame was lost is that frame's counter with the
+    # sender's values: taken, a copy of what was sent; forged_taken below counts every other frame taken)
     plant = figures["detected_by_receivers"]["node->plant"]
     assert "repeated" in plant["duplicate"] and set(plant["duplicate"]) <= {"repeated", "copy_asked_for"}
     assert figures["asked"] > 0 and figures["forged_taken"] == 0

@@ -20,7 +20,7 @@ import yaml
 from firmware_sim.leg.landing import allocate_log
 from firmware_sim.leg.scenario import load_scenario
 from firmware_sim.leg.simulate import LockstepRun, simulate
-from lander_rt import cli, config
+from lander_rt import cli
 from lander_rt.core import Controller, Lifecycle
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]

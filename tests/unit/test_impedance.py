@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 import reference
 from lander_rt import config
 from lander_rt.cfields import GAIN_FIELDS
-from lander_rt.core import ConfigRejected, Controller, LegModel, Status
+from lander_rt.core import Controller, LegModel, Status
 from strategies import angles, forces, gains, knee_regular, legs, positive, rates
 
 BIG = 1e6  # N m: torque limits that do not bind
