@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from firmware_sim.plant import ffi, lib
-from firmware_sim import verdicts
+from firmware_sim import runs, verdicts
 from firmware_sim.leg.scenario import LoadedScenario
 from firmware_sim.runs import LoadedLandingScenario
 from lander_rt import config
@@ -104,21 +104,22 @@ class Landing:
 
 def series_of(log: np.ndarray) -> dict[str, np.ndarray]:
     """The time series by public column name, from log rows of N_COLUMNS."""
-    series = {name: log[:, col].copy() for name, col in COLUMNS}
-    for name, dtype in INTEGER_COLUMNS.items():
-        series[name] = series[name].astype(dtype)
-    return series
+    return runs.series_of(log, COLUMNS, INTEGER_COLUMNS)
+
+
+METRIC_FIELDS = ffi.typeof("lrt_sim_metrics").fields  # (name, cffi field), in the struct's order
+# The fields of lrt_sim_metrics that are no metric: state the update keeps between ticks (each with
+# why; tests/sim/test_landing_metrics.py checks every other field reaches the summary).
+INTERNAL_METRICS = {
+    "previous": "the log row before, for the crossings",
+    "airborne": "whether the foot is off the ground now, for the liftoffs",
+    "touchdown_foot_x": "the foot's x at touchdown, for max_slip",
+}
 
 
 def metrics_dict(m) -> dict:
     """An lrt_sim_metrics struct as a dict of its fields (pairs as lists)."""
-    out = {}
-    for name, _ in ffi.typeof("lrt_sim_metrics").fields:
-        if name == "previous":
-            continue
-        v = getattr(m, name)
-        out[name] = [v[0], v[1]] if name in ("peak_torque", "peak_torque_time") else v
-    return out
+    return runs.metrics_of(m, METRIC_FIELDS, INTERNAL_METRICS)
 
 
 class LandingMetrics:
@@ -140,13 +141,9 @@ class LandingMetrics:
 def escape_velocity(sc: LoadedScenario, metrics: dict) -> tuple[float, float]:
     """(H, escape velocity), m and m/s: sqrt(2 g H) with H the release height above touchdown,
     unless the scenario's verdict settings name H or the escape velocity itself."""
-    s, v = sc.scenario, sc.scenario.verdict
-    touched = bool(metrics["touched"])
-    fall_height = v.fall_height_m if v.fall_height_m is not None else (
-        s.initial.body_height_m - metrics["touchdown_body_height"] if touched else math.nan)
-    if v.escape_velocity_mps is not None:
-        return fall_height, v.escape_velocity_mps
-    return fall_height, math.sqrt(2.0 * s.gravity_mps2 * fall_height) if touched else math.nan
+    s = sc.scenario
+    return runs.escape_velocity(s.verdict, s.gravity_mps2, s.initial.body_height_m - metrics["touchdown_body_height"],
+                                bool(metrics["touched"]))
 
 
 def verdict(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged: bool = False) -> str:

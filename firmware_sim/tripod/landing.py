@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_sim import verdicts
+from firmware_sim import runs, verdicts
 from firmware_sim.leg.landing import Landing, allocate_series
 from firmware_sim.plant import ffi, lib
 from firmware_sim.plant.sensors import sensor_struct_values
@@ -217,35 +217,34 @@ class TripodRun(CLoopRun):
         return out
 
 
+METRIC_FIELDS = ffi.typeof("lrt_tripod_metrics").fields  # (name, cffi field), in the struct's order
+# The fields of lrt_tripod_metrics that are no metric: state the update keeps between ticks (each with
+# why; tests/sim/test_landing_metrics.py checks every other field reaches the summary).
+INTERNAL_METRICS = {
+    "foot_touched": "whether each foot has touched down yet, for foot_touchdown_time",
+    "feet_down": "the feet on the ground now, for the flights",
+    "airborne_after_touchdown": "every foot off the ground after a touchdown now, for the flights",
+    "outside_time": "how long the CoM has been outside the feet's triangle now, for the tip-over rule",
+    "touchdown_foot": "each foot's position at its touchdown, for max_slip",
+}
+
+
 def metrics_dict(m) -> dict:
     """An lrt_tripod_metrics struct as a dict (arrays as lists)."""
-    out = {}
-    for name, field in ffi.typeof("lrt_tripod_metrics").fields:
-        v = getattr(m, name)
-        if field.type.kind == "array":
-            v = [list(x) if ffi.typeof(x).kind == "array" else x for x in v] if field.type.item.kind == "array" \
-                else list(v)
-        out[name] = v
-    return out
+    return runs.metrics_of(m, METRIC_FIELDS, INTERNAL_METRICS)
 
 
 def series_of(log: np.ndarray) -> dict[str, np.ndarray]:
-    series = {name: log[:, col].copy() for name, col in COLUMNS}
-    for name, dtype in INTEGER_COLUMNS.items():
-        series[name] = series[name].astype(dtype)
-    return series
+    """The time series by public column name, from log rows of N_COLUMNS."""
+    return runs.series_of(log, COLUMNS, INTEGER_COLUMNS)
 
 
 def escape_velocity(sc: LoadedTripodScenario, m: dict, release_com_height: float) -> tuple[float, float]:
     """(H, escape velocity): sqrt(2 g H), H the CoM's release height above its first-touchdown height,
     unless the verdict settings name H or the escape velocity."""
-    s, v = sc.scenario, sc.scenario.verdict
-    touched = bool(m["touched"])
-    h = v.fall_height_m if v.fall_height_m is not None else (
-        release_com_height - m["touchdown_com_height"] if touched else math.nan)
-    if v.escape_velocity_mps is not None:
-        return h, v.escape_velocity_mps
-    return h, math.sqrt(2.0 * s.gravity_mps2 * max(h, 0.0)) if touched else math.nan
+    s = sc.scenario
+    return runs.escape_velocity(s.verdict, s.gravity_mps2, release_com_height - m["touchdown_com_height"],
+                                bool(m["touched"]))
 
 
 def _final(row: np.ndarray) -> dict:
@@ -347,6 +346,7 @@ def summarize(sc: LoadedTripodScenario, m: dict, final_row: np.ndarray, policy: 
         "liftoffs": m["liftoffs"],
         "flights": m["flights"],
         "max_airborne_com_velocity_mps": m["max_airborne_com_velocity"] if m["flights"] else math.nan,
+        "max_airborne_com_velocity_time_s": m["max_airborne_com_velocity_time"],
         "fall_height_m": fall_height,
         "escape_velocity_mps": v_escape,
         "max_tilt_deg": math.degrees(m["max_tilt"]),
