@@ -126,6 +126,13 @@ class LoadedScenario:
         plant.reset(s.initial.body_height_m, s.initial.descent_velocity_mps, (s.initial.hip_rad, s.initial.knee_rad))
         return plant
 
+    def hang_m(self) -> float:
+        """How far the foot hangs below the hip at the initial pose (m): the body's height above the
+        ground at contact. A study releases the base scenario this far plus its gap above it."""
+        i, leg = self.scenario.initial, self.lander.leg  # (segment lengths: the true leg's are the model's)
+        return (leg.hip_segment.length_m * math.cos(i.hip_rad)
+                + leg.knee_segment.length_m * math.cos(i.hip_rad + i.knee_rad))
+
     def true_leg(self) -> config.Leg:
         """The plant's leg: the model's, scaled by the mismatch, under the scenario's gravity."""
         leg, mis = self.lander.leg, self.scenario.plant

@@ -311,13 +311,11 @@ def landing_scenario(study: Study, p: dict[str, float], gains: config.GainsConfi
     source = source or f"{study.path} (a draw)"
     g = p["gravity_mps2"]
     ground, lander = drawn_ground(p, source), drawn_lander(base.lander, p, source)
-    leg = base.true_leg()
-    reach = (leg.hip_segment.length_m * math.cos(s.initial.hip_rad)
-             + leg.knee_segment.length_m * math.cos(s.initial.hip_rad + s.initial.knee_rad))
-    v_release, t_gap = release_velocity(p["descent_velocity_mps"], g, c.release_gap_m, source)
+    v_release, t_gap = gain_sweep.release_velocity(p["descent_velocity_mps"], g, c.release_gap_m, source)
     data = s.model_dump()
     data.update(gravity_mps2=g, duration_s=math.ceil((t_gap + c.settle_window.seconds(g)) / PERIOD_S) * PERIOD_S)
-    data["initial"] = {**data["initial"], "body_height_m": reach + c.release_gap_m, "descent_velocity_mps": v_release}
+    data["initial"] = {**data["initial"], "body_height_m": base.hang_m() + c.release_gap_m,
+                       "descent_velocity_mps": v_release}
     data["plant"] = {"body_mass_scale": p["body_mass_scale"], "segment_mass_scale": p["segment_mass_scale"],
                      "inertia_scale": p["inertia_scale"]}
     drawn_settings(data, c, p, sensor_seed, schedule)
@@ -342,17 +340,6 @@ def drawn_lander(lander: config.LanderConfig, p: dict[str, float], source: str) 
     data = lander.model_dump()
     data["torque_limits"] = {"hip_nm": p["hip_torque_limit_nm"], "knee_nm": p["knee_torque_limit_nm"]}
     return config.parse(config.LanderConfig, data, source)
-
-
-def release_velocity(v_td: float, g: float, gap: float, source: str) -> tuple[float, float]:
-    """The release velocity (m/s) that reaches v_td after falling gap metres under g, and the fall's
-    time (s); ConfigError if no release reaches it."""
-    v2 = v_td * v_td - 2.0 * g * gap
-    if v2 <= 0.0:
-        raise config.ConfigError(source, [f"descent_velocity_mps {v_td:g} m/s cannot be reached from "
-                                          f"{gap:g} m above contact under gravity {g:g} m/s^2"])
-    v_release = -math.sqrt(v2)
-    return v_release, (abs(v_td) - abs(v_release)) / g if g > 0 else gap / abs(v_td)
 
 
 def drawn_settings(data: dict, c, p: dict[str, float], sensor_seed: int, schedule: LoadedSchedule | None) -> None:

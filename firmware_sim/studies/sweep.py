@@ -230,24 +230,26 @@ def load_sweep(path: str | pathlib.Path) -> Sweep:
 
 
 # ---------------------------------------------------------------------- one landing
+def release_velocity(v_td: float, g: float, gap: float, source: str) -> tuple[float, float]:
+    """The release velocity (m/s) that reaches v_td after falling gap metres under g, and the fall's
+    time (s); ConfigError if no release reaches it. Every study releases its landings so."""
+    v2 = v_td * v_td - 2.0 * g * gap
+    if v2 <= 0.0:
+        raise config.ConfigError(source, [f"descent_velocity_mps {v_td:g} m/s cannot be reached from "
+                                          f"{gap:g} m above contact under gravity {g:g} m/s^2"])
+    v_release = -math.sqrt(v2)
+    return v_release, (abs(v_td) - abs(v_release)) / g if g > 0 else gap / abs(v_td)
+
+
 def landing_scenario(sweep: Sweep, v_td: float, gains: dict[str, float]) -> LoadedScenario:
     """The base scenario released release_gap_m above contact so as to touch down at v_td, with the
     sweep's criteria as its verdict thresholds."""
     c, base = sweep.config, sweep.base
-    s = base.scenario
-    leg = base.true_leg()
-    g = s.gravity_mps2
-    q10, q20 = s.initial.hip_rad, s.initial.knee_rad
-    reach = leg.hip_segment.length_m * math.cos(q10) + leg.knee_segment.length_m * math.cos(q10 + q20)
-    v2 = v_td * v_td - 2.0 * g * c.release_gap_m
-    if v2 <= 0.0:
-        raise ValueError(f"descent velocity {v_td} m/s cannot be reached from {c.release_gap_m} m above contact")
-    v_release = -math.sqrt(v2)
-    t_gap = (abs(v_td) - abs(v_release)) / g if g > 0 else c.release_gap_m / abs(v_td)
+    v_release, t_gap = release_velocity(v_td, base.scenario.gravity_mps2, c.release_gap_m, str(sweep.path))
     duration = math.ceil((t_gap + c.after_touchdown_s) / PERIOD_S) * PERIOD_S
     return base.with_overrides(
         gains=config.GainsConfig(**gains),
-        initial={"body_height_m": reach + c.release_gap_m, "descent_velocity_mps": v_release},
+        initial={"body_height_m": base.hang_m() + c.release_gap_m, "descent_velocity_mps": v_release},
         duration_s=duration,
         verdict={"fall_height_m": c.fall_height_m, "max_foot_lift_m": c.criteria.max_foot_lift_m,
                  "max_body_rise_m": c.criteria.max_body_rise_m},

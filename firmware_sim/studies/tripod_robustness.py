@@ -33,6 +33,7 @@ from pydantic import Field, create_model
 
 from firmware_sim.studies import engine
 from firmware_sim.studies import robustness as rb
+from firmware_sim.studies import sweep as gain_sweep
 from firmware_sim import verdicts as verdict_registry
 from firmware_sim.studies.landing_table import GAIN_KEYS
 from firmware_sim.leg.scenario import load_named, names_top_level_key
@@ -150,7 +151,7 @@ def landing_scenario(study: TripodStudy, p: dict[str, float], gains: config.Gain
     g = p["gravity_mps2"]
     ground, lander = rb.drawn_ground(p, source), rb.drawn_lander(base.lander, p, source)
     feet = tuple(ground if f.ground is None else own for f, own in zip(s.feet, base.foot_grounds))
-    v_release, t_gap = rb.release_velocity(p["descent_velocity_mps"], g, s.initial.first_foot_clearance_m, source)
+    v_release, t_gap = gain_sweep.release_velocity(p["descent_velocity_mps"], g, s.initial.first_foot_clearance_m, source)
     data = s.model_dump()
     data.update(gravity_mps2=g, slope_deg=p["slope_deg"], slope_azimuth_deg=p["slope_azimuth_deg"],
                 duration_s=math.ceil((t_gap + c.settle_window.seconds(g)) / PERIOD_S) * PERIOD_S)

@@ -32,6 +32,7 @@ def test_each_kind_judges_in_the_registrys_order_of_precedence():
         assert kind[-1] == verdicts.SOFT
     assert sorted(verdicts.TABLE_ORDER) == sorted(verdicts.NAMES) and verdicts.TABLE_ORDER[0] == verdicts.SOFT
     assert len({v.colour for v in verdicts.REGISTRY}) == len(verdicts.REGISTRY)  # no two drawn alike
+    assert len({v.table for v in verdicts.REGISTRY}) == len(verdicts.REGISTRY)   # nor two in one table place
 
 
 def _verdict_lists(path: pathlib.Path):
