@@ -112,6 +112,11 @@ def test_energy_is_conserved_without_dampers_friction_or_control():
     print({"max_abs_drift_j": worst, "max_kinetic_j": kinetic_max, "ratio": worst / kinetic_max})
     assert contact_ticks > 1000  # it did land, repeatedly
     assert worst <= 1e-6 * kinetic_max
+    # docs/tripod.md, "Energy", says this run's figures (two significant digits; the energy to the joule).
+    said = (f"at most {worst:.1e} J against\na largest kinetic energy of {kinetic_max:.0f} J: "
+            f"{worst / kinetic_max:.1e} of it")
+    docs = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "tripod.md").read_text()
+    assert said.replace("e-0", "e-") in docs, f"docs/tripod.md's energy figures are stale; this run's: {said}"
     assert abs(np.linalg.norm(tripod.attitude) - 1.0) < 1e-15
 
 
@@ -165,10 +170,21 @@ def _fly_both(m: TripodModel, attitude, sideways, ticks: int, substeps: int = 2,
 ASYMMETRIC = {"attitude": quaternion_about((0.0, 0.0, 1.0), -math.radians(10.0)), "sideways": (0.0, 0.05)}
 
 
+def _docs_agree(row_start: str, worst: dict) -> None:
+    """docs/tripod.md's "largest difference at h = 0.5 ms" row is this run's, to two significant digits."""
+    docs = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "tripod.md").read_text()
+    row = next(line for line in docs.splitlines() if line.startswith(row_start))
+    written = [float(cell.split()[0]) for cell in row.strip("|").split("|")[1:]]
+    measured = [float(f"{worst[k]:.1e}") for k in ("position_m", "attitude_rad", "joints_rad", "foot_force_n")]
+    assert written == measured, f"docs/tripod.md's row '{row_start}...' is stale; this run's: {measured}"
+
+
 def test_mujoco_flies_the_same_asymmetric_landing():
     """10 degrees of tilt, 0.05 m/s sideways, foot 0 first; 2 s at h = 0.5 ms."""
     worst, first_touch = _fly_both(model(), ASYMMETRIC["attitude"], ASYMMETRIC["sideways"], 2000)
     print({**worst, "first_touch_ticks": first_touch})
+    _docs_agree(f"| asymmetric landing, 2 s: 10° tilt toward leg 0, 0.05 m/s sideways along +z; feet touch at "
+                f"{first_touch[0]}, {first_touch[1]} and {first_touch[2]} ms |", worst)
     assert None not in first_touch and first_touch[0] < min(first_touch[1:])
     assert first_touch[1] != first_touch[2]  # not a mirror image
     assert worst["position_m"] <= 1e-7
@@ -208,6 +224,7 @@ def test_a_sideways_landing_on_a_20_degree_slope_slips_inside_the_friction_cone(
 
     worst, first_touch = _fly_both(m, (1.0, 0.0, 0.0, 0.0), (0.0, 0.1), 3000, check=check)
     print({**worst, **seen, "first_touch_ticks": first_touch})
+    _docs_agree("| 0.1 m/s sideways across a 20° slope (descending along +x), 3 s, slipping |", worst)
     assert seen["slip_ticks"] > 100 and seen["legs_1_2_apart_rad"] > 1e-3  # slipping, and not a mirror image
     assert seen["cone_excess_n"] <= 1e-9
     assert seen["worst_cos"] <= -0.999  # anti-parallel within 2.6 degrees
