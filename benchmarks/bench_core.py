@@ -23,13 +23,14 @@ sys.path.insert(0, str(ROOT / "tests"))  # the numpy reference lives with the te
 import reference  # noqa: E402
 
 from lander_rt import config  # noqa: E402
+from lander_rt._build_core import COMPILE_ARGS  # noqa: E402
 from lander_rt.core import Controller  # noqa: E402
 
 
 def c_loop_ns(repeats: int) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         exe = pathlib.Path(tmp) / "bench_core"
-        subprocess.run(["gcc", "-O2", "-std=c99", "-I", str(ROOT / "csrc"), str(ROOT / "benchmarks" / "bench_core.c"),
+        subprocess.run(["gcc", *COMPILE_ARGS, "-I", str(ROOT / "csrc"), str(ROOT / "benchmarks" / "bench_core.c"),
                         str(ROOT / "csrc" / "lrt_model.c"), str(ROOT / "csrc" / "lrt_impedance.c"), "-lm",
                         "-o", str(exe)], check=True)
         out = subprocess.run([str(exe), "2000000", str(repeats)], check=True, capture_output=True, text=True)
@@ -60,7 +61,7 @@ def main() -> None:
     numpy_ns = per_call_ns(lambda: reference.impedance_torque(leg, g, ref, (0.70, 0.71), (0.01, -0.02),
                                                               (424.3, 1.0)), 2_000, args.repeats)
     print(f"impedance torque, one evaluation (median of {args.repeats} repeats, this run)")
-    print(f"  C loop (gcc -O2)               {c_ns:10.1f} ns   goal < 1000 ns")
+    print(f"  C loop (COMPILE_ARGS)          {c_ns:10.1f} ns   goal < 1000 ns")
     print(f"  Python -> cffi (Controller)    {cffi_ns:10.1f} ns   goal < 3000 ns"
           f"   (of which an empty Python call: {empty_ns:.1f} ns)")
     print(f"  numpy reference                {numpy_ns:10.1f} ns")

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The tripod's lockstep tick in C (plant and three laws) against the single leg's (plant and one
 law), side by side in one process: benchmarks/bench_tripod.c, built here with the flags of the
-installed modules (gcc -O2 -std=c99).
+installed modules (gcc and lander_rt/_build_core.py's COMPILE_ARGS).
 
     .venv/bin/python benchmarks/bench_tripod.py [--repeats 15]
 
@@ -17,6 +17,8 @@ import pathlib
 import subprocess
 import tempfile
 
+from lander_rt._build_core import COMPILE_ARGS
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SOURCES = ["benchmarks/bench_tripod.c", "csrc/lrt_model.c", "csrc/lrt_impedance.c",
            "firmware_sim/csrc/lrt_plant.c", "firmware_sim/csrc/lrt_tripod.c"]
@@ -29,7 +31,7 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         exe = pathlib.Path(tmp) / "bench_tripod"
-        subprocess.run(["gcc", "-O2", "-std=c99", "-I", str(ROOT / "csrc"), "-I", str(ROOT / "firmware_sim" / "csrc"),
+        subprocess.run(["gcc", *COMPILE_ARGS, "-I", str(ROOT / "csrc"), "-I", str(ROOT / "firmware_sim" / "csrc"),
                         *(str(ROOT / s) for s in SOURCES), "-lm", "-o", str(exe)], check=True)
         print(f"lockstep tick in C, ns (median of {args.repeats} repeats, both timed alternately in this run)")
         print(f"  {'phase':24s} {'single leg':>11s} {'tripod':>9s} {'ratio':>7s} {'tripod x real time':>19s}")

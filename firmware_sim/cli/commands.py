@@ -283,7 +283,7 @@ def fly_table(args: argparse.Namespace, outdir: pathlib.Path, fly, summarize, fi
 
     check_study_output(args, outdir, (*STUDY_FILES, *figure_names, *text_names))
     t0 = time.perf_counter()
-    done = engine.StudyProgress()
+    done = engine.StudyProgress(on_estimate=say)
     written: dict = {}
 
     def finish(rows: list[dict]) -> None:

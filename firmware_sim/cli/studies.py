@@ -28,13 +28,12 @@ def robustness_kind():
 
 def tripod_robustness_kind():
     """``lander-rt check tripod-robustness`` / ``schema tripod-robustness``: a tripod's study and its files."""
-    from firmware_sim.studies.tripod_robustness import TRIPOD_MAX_LANDINGS, TripodRobustnessConfig, load_study
+    from firmware_sim.studies.tripod_robustness import TripodRobustnessConfig, load_study
     from lander_rt.config import ConfigKind
 
     return ConfigKind(TripodRobustnessConfig, load_study, lambda st: f"{len(st.candidates)} gain sets x "
                       f"{st.config.samples} draws of {len(st.drawn())} uncertain quantities = "
-                      f"{st.config.samples * len(st.candidates)} tripod landings (a tripod study: at most "
-                      f"{TRIPOD_MAX_LANDINGS})")
+                      f"{st.config.samples * len(st.candidates):,} tripod landings")
 
 
 def _gains_option(text: str) -> tuple[str, pathlib.Path]:

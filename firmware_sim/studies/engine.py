@@ -14,6 +14,7 @@ import functools
 import os
 import pathlib
 import signal
+import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator
 
@@ -35,12 +36,40 @@ def package_version() -> str:
 
 @dataclass
 class StudyProgress:
-    """What a study's flying did: landings reused from the folder's record, flown now, a torn row dropped."""
+    """What a study's flying did: landings reused from the folder's record, flown now, a torn row
+    dropped; and, once the first landing to fly has flown (in this process, timed), what the rest
+    will cost: ``on_estimate(text)`` is called with it before they fly."""
 
     total: int = 0
     reused: int = 0
     flown: int = 0
     torn_row: str | None = None
+    first_landing_s: float | None = None
+    estimate_s: float | None = None   # the rest, at the first landing's pace on the workers (None: a cluster)
+    on_estimate: Callable[[str], None] | None = None
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90.0:
+        return f"{seconds:.0f} s"
+    if seconds < 5400.0:
+        return f"{seconds / 60.0:.0f} min"
+    return f"{seconds / 3600.0:.1f} h"
+
+
+def estimate(report: StudyProgress, first_s: float, left: int, workers: int | None, scheduler: str | None) -> str:
+    """What ``left`` more landings will cost at the first one's pace (``first_s``), on the local workers
+    (or per landing, on a cluster whose size this process does not know); recorded in ``report``."""
+    report.first_landing_s = first_s
+    if scheduler:
+        report.estimate_s = None
+        return (f"the first landing took {first_s:.2f} s here; {left:,} more, about {_duration(first_s * left)} "
+                f"of one core, spread over the cluster {scheduler}")
+    n = max(1, min(workers or os.cpu_count() or 1, left))
+    report.estimate_s = first_s * left / n
+    return (f"the first landing took {first_s:.2f} s; {left:,} more on {n} worker{'s' if n > 1 else ''}: about "
+            f"{_duration(report.estimate_s)} (landings differ: the progress bar says the time left; Ctrl-C stops, "
+            f"and the same command resumes)")
 
 
 def fly(outdir: pathlib.Path, path: str, points: list[tuple], keys: list[str], columns: tuple[str, ...],
@@ -68,17 +97,31 @@ def fly(outdir: pathlib.Path, path: str, points: list[tuple], keys: list[str], c
             from lander_rt.outputs import ProgressStream
             bar = tqdm(total=len(points), initial=report.reused, unit="landing", desc=pathlib.Path(path).stem,
                        file=ProgressStream())
+        def take(rows: list[dict]) -> None:
+            rows = [{**r, "landing_key": key_of[r["index"]]} for r in rows]
+            with signals_held():  # recorded and counted together: the count said on Ctrl-C is the record's
+                record.append(rows)
+                known.update((r["landing_key"], r) for r in rows)
+                report.flown += len(rows)
+            if bar is not None:
+                bar.update(len(rows))
+
         try:
-            size = chunk_size or (4 if scheduler else 1)
-            for rows in _execute(str(pathlib.Path(path).resolve()), list(_chunks([p for p, _ in todo], size)),
-                                 workers, scheduler, run):
-                rows = [{**r, "landing_key": key_of[r["index"]]} for r in rows]
-                with signals_held():  # recorded and counted together: the count said on Ctrl-C is the record's
-                    record.append(rows)
-                    known.update((r["landing_key"], r) for r in rows)
-                    report.flown += len(rows)
+            resolved = str(pathlib.Path(path).resolve())
+            pending = [p for p, _ in todo]
+            if report.on_estimate is not None and len(pending) > 1:  # the first here, timed: what the rest cost
+                started = time.perf_counter()
+                take(run(resolved, pending[:1]))
+                text = estimate(report, time.perf_counter() - started, len(pending) - 1, workers, scheduler)
                 if bar is not None:
-                    bar.update(len(rows))
+                    bar.clear()
+                report.on_estimate(text)
+                if bar is not None:
+                    bar.refresh()
+                pending = pending[1:]
+            size = chunk_size or (4 if scheduler else 1)
+            for rows in _execute(resolved, list(_chunks(pending, size)), workers, scheduler, run):
+                take(rows)
         finally:
             if bar is not None:
                 bar.close()

@@ -15,9 +15,10 @@ tripod's own unknowns. What each draw sets:
 
 The verdicts are the tripod's (firmware_sim/tripod/landing.py): soft, bounce, escape, tip-over,
 diverged; escape at sqrt(2 g H) with ``fall_height_m``; soft within the settle window, which scales
-with gravity as a single leg's does. A tripod landing costs about four single-leg landings, so a
-study is capped: at most TRIPOD_MAX_LANDINGS landings (draws x gain sets, ``--gains`` included) and a
-settle window of at most TRIPOD_MAX_WINDOW_S (docs/robustness.md, "Three legs", gives the time).
+with gravity as a single leg's does. A study flies as many landings as it asks for, within the one
+size budget every study has (firmware_sim/studies/budget.py); before the rest fly it says what they
+will cost, from its first landing's time (firmware_sim/studies/engine.py). A settle window is at
+most TRIPOD_MAX_WINDOW_S (docs/robustness.md, "Three legs").
 A candidate is a gains file (every leg's) or a gain schedule.
 """
 from __future__ import annotations
@@ -45,7 +46,6 @@ from lander_rt.config import Schema, quantity
 from lander_rt.loop import PERIOD_S
 from lander_rt.schedule import LoadedSchedule
 
-TRIPOD_MAX_LANDINGS = 2000   # draws x gain sets of one tripod study
 TRIPOD_MAX_WINDOW_S = 60.0   # the settle window's longest (s)
 
 # The single leg's quantities that a tripod draws the same way (not the mass and inertia mismatch: the
@@ -88,8 +88,7 @@ class TripodRobustnessConfig(rb.StudySettings):
     candidates: dict[str, str] = Field(..., min_length=1, max_length=64,
                                        description="gain sets to compare: name -> gains file (every leg's), or a "
                                        "gain schedule file (configs/schedules/: one lander-wide selection)")
-    samples: int = quantity("1", "Monte Carlo draws; every candidate flies the same ones (draws x candidates at "
-                            f"most {TRIPOD_MAX_LANDINGS})", default=200, ge=1, le=TRIPOD_MAX_LANDINGS)
+    samples: int = quantity("1", "Monte Carlo draws; every candidate flies the same ones", default=200, ge=1, le=10**6)
     uncertainty: TripodUncertainty = Field(default_factory=TripodUncertainty, description="the distributions")
     settle_window: TripodSettleWindow = Field(default_factory=lambda: TripodSettleWindow(),
                                               description="time to come to rest after touchdown (at most "
@@ -111,14 +110,6 @@ class TripodStudy(rb.Study):
 
     def release_gap(self) -> float:
         return self.base.scenario.initial.first_foot_clearance_m
-
-    def check_size(self) -> None:
-        super().check_size()
-        n = self.config.samples * len(self.candidates)
-        if n > TRIPOD_MAX_LANDINGS:
-            raise config.ConfigError(str(self.path), [
-                f"{self.config.samples} draws x {len(self.candidates)} gain sets = {n} tripod landings: a tripod study "
-                f"is capped at {TRIPOD_MAX_LANDINGS}; lower samples (or --samples) or the gain sets"])
 
 
 def nominal_values(base: LoadedTripodScenario) -> dict[str, float]:

@@ -238,3 +238,18 @@ def test_signals_held_hold_a_signal_whichever_thread_receives_it():
             done.append("the whole block")
     assert done == ["the whole block"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+@pytest.mark.parametrize("first_s, left, workers, scheduler, said, estimate_s", [
+    (0.5, 99, 2, None, "99 more on 2 workers: about 25 s", 24.75),
+    (0.5, 1, 8, None, "1 more on 1 worker: about 0 s", 0.5),        # no more workers than landings
+    (2.0, 3600, 2, None, "about 60 min", 3600.0),
+    (2.0, 36000, 1, None, "about 20.0 h", 72000.0),
+    (0.5, 99, None, "tcp://x:8786", "about 50 s of one core, spread over the cluster tcp://x:8786", None),
+])
+def test_a_study_says_what_its_landings_will_cost_before_they_fly(first_s, left, workers, scheduler, said, estimate_s):
+    """Issue 23: from the first landing's time, on the local workers (a cluster's size is not known here)."""
+    report = engine.StudyProgress()
+    text = engine.estimate(report, first_s, left, workers, scheduler)
+    assert said in text and f"took {first_s:.2f} s" in text
+    assert report.first_landing_s == first_s and report.estimate_s == estimate_s

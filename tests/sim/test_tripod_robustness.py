@@ -8,14 +8,16 @@
   every landing;
 - a gain schedule is a candidate: one lander-wide band, latched at the first foot's contact, its gains
   in the row;
-- the cap: more than 2000 landings (with --gains or --samples too) and a settle window over 60 s are
-  each one line, and nothing is flown; a file of the other kind is named as such.
+- no cap below the one study budget (issue 23): what a study will cost is said before it flies, from
+  its first landing's time; more than the budget (with --gains or --samples too) and a settle window
+  over 60 s are each one line, and nothing is flown; a file of the other kind is named as such.
 """
 from __future__ import annotations
 
 import json
 import math
 import pathlib
+import re
 
 import pytest
 import yaml
@@ -89,6 +91,8 @@ def test_the_command_writes_its_table_figure_and_summary_and_a_rerun_reuses_ever
     assert cli.main(["robustness", str(path), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
     said = capsys.readouterr().out
     assert "16 tripod landings" in said and "| tip over |" in said and "| optimised |" in said
+    # issue 23: what the rest cost, said before they fly, from the first landing's time
+    assert re.search(r"the first landing took \d+\.\d\d s; 15 more on 2 workers: about \d+ s", said), said
     assert {p.name for p in out.iterdir()} >= {"landings.csv", "summary.json", "robustness.md", "robustness.png"}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["kind"] == "tripod" and "tilt_deg" in summary["uncertain"]
@@ -104,15 +108,15 @@ def test_the_command_writes_its_table_figure_and_summary_and_a_rerun_reuses_ever
 
 
 @pytest.mark.parametrize("changes, args, words", [
-    ({"samples": 800}, [], ["3200 tripod landings", "capped at 2000"]),
-    ({"samples": 450}, ["--gains", "x=" + str(CONFIGS / "gains" / "case_a.yaml")], ["450 draws x 5 gain sets", "capped at 2000"]),
-    ({}, ["--samples", "1000"], ["4000", "capped at 2000"]),
+    ({"samples": 2000}, ["--samples", "1"], []),   # issue 23: no tripod cap below the one study budget
+    ({"samples": 300_000}, [], ["1,200,000 landings", "at most 1,000,000"]),
+    ({}, ["--samples", "300000"], ["1,200,000 landings"]),
     ({"settle_window": {"max_s": 90.0}}, [], ["settle_window.max_s", "90", "(0, 60]"]),
     ({"settle_window": {"reference_s": 20.0}}, ["--samples", "1"], []),   # a partial window keeps the cap's 60 s
     ({"tripod_scenario": str(CONFIGS / "scenarios" / "short_drop_case_a.yaml")}, [],
      ["tripod_scenario", "a single leg's scenario"]),
 ])
-def test_the_cap_is_one_line_and_flies_nothing(tmp_path, capsys, changes, args, words):
+def test_the_budget_and_the_window_are_one_line_and_fly_nothing(tmp_path, capsys, changes, args, words):
     path = write_study(tmp_path, **changes)
     out = tmp_path / "out"
     if not words:  # accepted: within the cap
