@@ -36,6 +36,7 @@ from firmware_sim.studies import budget
 
 from firmware_sim.studies import engine
 from firmware_sim.studies import robustness as rb
+from firmware_sim.studies import tripod_robustness as trb
 from firmware_sim.leg.scenario import load_named
 from lander_rt import config
 from lander_rt.config import Schema, quantity
@@ -85,11 +86,25 @@ class Optimizer(Schema):
                          ge=0, le=2**32 - 1)
 
 
+KNOWN_UNCERTAIN = tuple(dict.fromkeys((*rb.PARAMETERS, *trb.PARAMETERS)))  # either kind's uncertain quantities
+
+
+def study_kind(study: rb.Study):
+    """The module that flies a study of this kind: robustness (a single leg's) or tripod_robustness."""
+    return trb if study.kind == "tripod" else rb
+
+
+def load_study(path: pathlib.Path) -> rb.Study:
+    """A robustness file of either kind (a tripod's names tripod_scenario:)."""
+    return trb.load_study(path) if trb.is_tripod_study(path) else rb.load_study(path)
+
+
 class OptimizeConfig(Schema):
     """configs/robustness/optimize_*.yaml. Paths are relative to this file."""
 
     description: str = Field("", description="what the optimisation is for")
-    study: str = Field(..., description="the robustness study whose scenario and distributions are optimised over")
+    study: str = Field(..., description="the robustness study whose scenario and distributions are optimised over "
+                       "(a single leg's or a tripod's: then the gains of every leg)")
     start: str = Field(..., description="the gains file the search starts from; parameters not searched keep its values")
     samples: int = quantity("1", "draws each evaluation flies (the same for every evaluation)", default=200,
                             ge=1, le=10**6)
@@ -105,7 +120,7 @@ class OptimizeConfig(Schema):
     @model_validator(mode="after")
     def _known(self) -> "OptimizeConfig":
         config.require_known_keys(self.parameters, SEARCHABLE, "parameters")
-        config.require_known_keys(self.uncertainty, rb.PARAMETERS, "uncertainty")
+        config.require_known_keys(self.uncertainty, KNOWN_UNCERTAIN, "uncertainty")  # the study's kind: at load
         return self
 
 
@@ -143,7 +158,8 @@ def load_optimization(path: str | pathlib.Path) -> Optimization:
     cfg = config.load(OptimizeConfig, path)
     budget.check_landings(path, f"{cfg.optimizer.evaluations:,} evaluations x {cfg.samples:,} draws",
                           cfg.optimizer.evaluations * cfg.samples, "optimizer.evaluations or samples")
-    study = load_named(path, "study", cfg.study, rb.load_study)
+    study = load_named(path, "study", cfg.study, load_study)
+    kind = study_kind(study)
     start = load_named(path, "start", cfg.start, config.load_gains)
     if cfg.seed == study.config.seed:
         raise config.ConfigError(str(path), [
@@ -159,10 +175,15 @@ def load_optimization(path: str | pathlib.Path) -> Optimization:
                 f"[{b.min:g}, {b.max:g}]; the search starts from the start and reports its P(soft): widen the range "
                 f"to include it, or give a start inside it"])
     if cfg.uncertainty:
+        unknown = [k for k in cfg.uncertainty if k not in kind.PARAMETERS]
+        if unknown:
+            raise config.ConfigError(str(path), [
+                f"uncertainty: {', '.join(map(repr, unknown))} is not uncertain in a {study.kind} study "
+                f"({study.path.name}); allowed: {', '.join(kind.PARAMETERS)}"])
         data = study.config.model_dump()
         data["uncertainty"].update({k: d.model_dump() for k, d in cfg.uncertainty.items()})
-        study = dataclasses.replace(study, config=config.parse(rb.RobustnessConfig, data, f"{path} (uncertainty)"))
-        rb.check_supports(study)
+        study = dataclasses.replace(study, config=config.parse(type(study.config), data, f"{path} (uncertainty)"))
+        rb.check_supports(study, kind.landing_scenario)
     study = dataclasses.replace(study, candidates={}).with_draws(cfg.samples, cfg.seed)
     return Optimization(path, cfg, study, start)
 
@@ -213,8 +234,8 @@ class Evaluator:
         study = self.opt.study.with_candidates(sets)
         part = engine.StudyProgress()
         try:
-            rows = rb.run_study(study, self.outdir, workers=self.workers, scheduler=self.scheduler, progress=False,
-                                report=part)
+            rows = study_kind(study).run_study(study, self.outdir, workers=self.workers, scheduler=self.scheduler,
+                                               progress=False, report=part)
         finally:  # an interruption's count too: what the record holds
             self.report.total += part.total
             self.report.reused += part.reused

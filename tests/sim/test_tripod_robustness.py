@@ -22,7 +22,9 @@ import re
 import pytest
 import yaml
 
+from firmware_sim.studies import robustness as rb
 from firmware_sim.studies import tripod_robustness as trb
+from lander_rt import config
 from lander_rt import cli
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[2] / "configs"
@@ -152,3 +154,44 @@ def test_a_gain_schedule_is_a_candidate_and_its_row_has_the_latched_bands_gains(
         assert sc.schedule is not None and sc.scenario.navigation.error_fraction == study.sample(draw)[
             "navigation_error_fraction"]
         assert math.isnan(trb.run_draw(study, 0, draw, "case_a")["gain_band"])
+
+
+def write_tripod_optimization(tmp: pathlib.Path, study: pathlib.Path, **changes) -> pathlib.Path:
+    """A small optimisation of the tripod's k_fy and b_fy (every leg's) over this tripod study."""
+    data = {"study": str(study), "start": str(CONFIGS / "gains" / "case_a.yaml"), "samples": 4, "seed": 1,
+            "parameters": {"k_fy_npm": {"min": 1.0, "max": 3000.0}, "b_fy_nspm": {"min": 1.0, "max": 3000.0}},
+            "objective": {"maximize": "p_soft"}, "optimizer": {"evaluations": 8, "population": 4, "seed": 0},
+            **changes}
+    path = tmp / "optimize_tripod.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_optimize_takes_a_tripod_study_and_its_result_is_what_a_study_of_it_says(tmp_path, capsys):
+    """Issue 23: `lander-rt optimize` of a tripod robustness file: the gains of every leg, on draws apart
+    from the study's, resumable; judged again by a tripod study on the optimiser's own draws."""
+    study = write_study(tmp_path)
+    opt = write_tripod_optimization(tmp_path, study)
+    out = tmp_path / "opt"
+    assert cli.main(["optimize", str(opt), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
+    said = capsys.readouterr().out
+    summary = json.loads((out / "optimize.json").read_text())
+    assert "tripod_study.yaml's uncertainty" in said and summary["evaluations"] == len(summary["history"]) <= 8
+    assert summary["best"]["p_soft"] >= summary["start"]["p_soft"]
+    gains = config.load_gains(out / "gains.yaml")
+    judged = trb.load_study(study).with_draws(samples=4, seed=1).with_candidates({"optimised": gains})
+    rows = trb.run_study(judged, tmp_path / "judge", workers=2, progress=False)
+    p = {k: sum(r["soft"] for r in rs) / 4 for k, rs in rb.by_candidate(rows).items()}
+    assert p["optimised"] == summary["best"]["p_soft"]
+    assert cli.main(["optimize", str(opt), "-o", str(out), "--no-progress", "--workers", "2"]) == 0
+    assert "0 landings flown" in capsys.readouterr().out  # resumed: every landing from the record
+
+
+def test_an_optimisation_names_only_its_study_kinds_uncertain_quantities(tmp_path, capsys):
+    tilt = {"tilt_deg": {"family": "uniform", "low": 0.0, "high": 5.0}}
+    assert cli.main(["check", "optimize", str(write_tripod_optimization(tmp_path, write_study(tmp_path),
+                                                                        uncertainty=tilt))]) == 0
+    single = write_tripod_optimization(tmp_path, CONFIGS / "robustness" / "case_a.yaml", uncertainty=tilt)
+    assert cli.main(["check", "optimize", str(single)]) == cli.EXIT_CONFIG
+    err = capsys.readouterr().err
+    assert "'tilt_deg' is not uncertain in a single_leg study" in err and len(err.strip().splitlines()) == 1
