@@ -36,8 +36,12 @@ SAN_FLAGS := -std=c99 -Wall -Wextra -Werror -pedantic -O1 -g \
 HOST_OBJ := $(SOURCES:%.c=$(BUILD)/host/%.o)
 CROSS_OBJ := $(SOURCES:%.c=$(BUILD)/cortex-m7/%.o)
 
-.PHONY: all host cross test clean
+.PHONY: all host cross test clean print-cross-flags
 all: host cross
+
+# The flight build's flags, for the firmware images (firmware/Makefile) to compile with.
+print-cross-flags:
+	@echo $(CROSS_CFLAGS)
 
 host: $(BUILD)/host/liblrt.a
 cross: $(BUILD)/cortex-m7/liblrt.a

@@ -122,6 +122,17 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
                               const lrt_foot_force *force,
                               lrt_impedance_output *out)
 {
+    const double q[3] = {0.0, state->q[0], state->q[1]};
+    lrt_leg_trig t;
+    lrt_leg_trig_eval(q, &t);
+    return lrt_impedance_torque_at(ctl, &t, state, force, out);
+}
+
+uint32_t lrt_impedance_torque_at(const lrt_controller *ctl, const lrt_leg_trig *trig,
+                                 const lrt_joint_state *state,
+                                 const lrt_foot_force *force,
+                                 lrt_impedance_output *out)
+{
     lrt_foot_kinematics fk;
     lrt_generalized_dynamics gd;
     double sin_q2;
@@ -139,7 +150,7 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
         }
     }
 
-    lrt_law_terms_eval(&ctl->leg, ctl->q_ref, state, &fk, &gd, &sin_q2);  /* Eqs. (10)-(12), Eq. (6) */
+    lrt_law_terms_at(&ctl->leg, ctl->q_ref, trig, state, &fk, &gd, &sin_q2);  /* Eqs. (10)-(12), Eq. (6) */
     status |= desired_joint_acceleration(ctl, &fk, force->f_imp, sin_q2, out->qdd_desired);
     joint_torque_demand(&gd, force, out->qdd_desired, out->tau_demand);
     if (!(isfinite(out->tau_demand[0]) && isfinite(out->tau_demand[1])

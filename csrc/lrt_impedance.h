@@ -96,6 +96,13 @@ uint32_t lrt_impedance_torque(const lrt_controller *ctl,
                               const lrt_foot_force *force,
                               lrt_impedance_output *out);
 
+/* The same with the state's sines and cosines given (lrt_leg_trig_eval's of [0, q1, q2]: what
+ * lrt_impedance_torque computes first); tools/target_check.py feeds the target's to the host. */
+uint32_t lrt_impedance_torque_at(const lrt_controller *ctl, const lrt_leg_trig *trig,
+                                 const lrt_joint_state *state,
+                                 const lrt_foot_force *force,
+                                 lrt_impedance_output *out);
+
 /* CRC-32 (IEEE 802.3, reflected, poly 0xEDB88320, as zlib's crc32) of len
  * bytes, continuing from crc (0 to start). */
 uint32_t lrt_crc32(uint32_t crc, const uint8_t *data, size_t len);

@@ -208,7 +208,14 @@ void lrt_law_terms_eval(const lrt_leg_params *p, const double q_ref[2], const lr
                         lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd, double *sin_q2)
 {
     const lrt_leg_trig t = trig_of(s->q[0], s->q[1]);
-    foot_kinematics(p, q_ref, &t, s, fk);
-    generalized_dynamics(p, &t, s, gd);
-    *sin_q2 = t.s2;
+    lrt_law_terms_at(p, q_ref, &t, s, fk, gd, sin_q2);
+}
+
+void lrt_law_terms_at(const lrt_leg_params *p, const double q_ref[2], const lrt_leg_trig *t,
+                      const lrt_joint_state *s, lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd,
+                      double *sin_q2)
+{
+    foot_kinematics(p, q_ref, t, s, fk);
+    generalized_dynamics(p, t, s, gd);
+    *sin_q2 = t->s2;
 }

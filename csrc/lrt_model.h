@@ -123,4 +123,10 @@ void lrt_model_terms_at(const lrt_leg_params *p, const lrt_leg_trig *t, double y
 void lrt_law_terms_eval(const lrt_leg_params *p, const double q_ref[2], const lrt_joint_state *s,
                         lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd, double *sin_q2);
 
+/* The same from the state's sines and cosines t (lrt_leg_trig_eval's of s->q): a target's libm can
+ * be told apart from its arithmetic by feeding one machine's t to the other. */
+void lrt_law_terms_at(const lrt_leg_params *p, const double q_ref[2], const lrt_leg_trig *t,
+                      const lrt_joint_state *s, lrt_foot_kinematics *fk, lrt_generalized_dynamics *gd,
+                      double *sin_q2);
+
 #endif /* LRT_MODEL_H */

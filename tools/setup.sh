@@ -17,6 +17,8 @@ apt_packages=(gcc make)
 if (( want_test )); then
   # Cross build for the flight computer (Cortex-M7); newlib provides math.h/libm.
   apt_packages+=(gcc-arm-none-eabi libnewlib-arm-none-eabi binutils)
+  # The emulated flight computer (an MPS2 AN500 board: a Cortex-M7 with the DP FPU): tools/target_check.py.
+  apt_packages+=(qemu-system-arm)
 fi
 
 missing=()

@@ -1,0 +1,93 @@
+/* The core on the target against the host: the law of Eqs. (9)-(14) on every input of a file, as the
+ * flight computer computes it. Semihosted file I/O (newlib's rdimon): argv[1] is the input, argv[2]
+ * the output.
+ *
+ * Input: "LRTCHK1\n", uint32 sizeof(lrt_controller), that controller's bytes (as the host's
+ * lander_rt.core.Controller.struct_bytes() gives them), uint32 n, then n records of six doubles:
+ * q1, q2 (rad), dq1, dq2 (rad/s), f_imp, f_f (N). Output: "LRTOUT1\n", uint32 n, then per record
+ * tau[2], tau_demand[2], qdd_desired[2], the sines and cosines the law used (s1, c1, s2, c2, s12,
+ * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status, 0
+ * (uint32): 104 bytes, no padding left to chance. Exit status 0, or 1 with a line on stderr. */
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "lrt_impedance.h"
+
+int main(int argc, char **argv);
+
+static int fail(const char *what)
+{
+    (void)fprintf(stderr, "core_check: %s\n", what);
+    return 1;
+}
+
+static int read_exact(FILE *f, void *buf, size_t n)
+{
+    return fread(buf, 1, n, f) == n;
+}
+
+int main(int argc, char **argv)
+{
+    static const char magic_in[8] = {'L', 'R', 'T', 'C', 'H', 'K', '1', '\n'};
+    static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
+    char magic[8];
+    uint32_t size, n, i;
+    lrt_controller ctl;
+    FILE *in, *out;
+    if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
+    in = fopen(argv[1], "rb");
+    if (in == NULL) return fail("cannot open the input");
+    out = fopen(argv[2], "wb");
+    if (out == NULL) return fail("cannot open the output");
+    if (!read_exact(in, magic, sizeof magic) || memcmp(magic, magic_in, sizeof magic) != 0) {
+        return fail("not a core_check input");
+    }
+    if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
+        return fail("the controller's size differs from the target's lrt_controller");
+    }
+    if (!read_exact(in, &ctl, sizeof ctl) || !read_exact(in, &n, sizeof n)) return fail("a short input");
+    if (fwrite(magic_out, 1, sizeof magic_out, out) != sizeof magic_out || fwrite(&n, sizeof n, 1, out) != 1) {
+        return fail("cannot write the output");
+    }
+    for (i = 0; i < n; ++i) {
+        double x[6], record[12];
+        double q[3];
+        lrt_leg_trig trig;
+        uint32_t tail[2];
+        lrt_joint_state state;
+        lrt_foot_force force;
+        lrt_impedance_output result;
+        if (!read_exact(in, x, sizeof x)) return fail("a short input");
+        state.q[0] = x[0];
+        state.q[1] = x[1];
+        state.dq[0] = x[2];
+        state.dq[1] = x[3];
+        force.f_imp = x[4];
+        force.f_f = x[5];
+        tail[0] = lrt_impedance_torque(&ctl, &state, &force, &result);
+        q[0] = 0.0;
+        q[1] = x[0];
+        q[2] = x[1];
+        lrt_leg_trig_eval(q, &trig);
+        tail[1] = 0u;
+        record[0] = result.tau[0];
+        record[1] = result.tau[1];
+        record[2] = result.tau_demand[0];
+        record[3] = result.tau_demand[1];
+        record[4] = result.qdd_desired[0];
+        record[5] = result.qdd_desired[1];
+        record[6] = trig.s1;
+        record[7] = trig.c1;
+        record[8] = trig.s2;
+        record[9] = trig.c2;
+        record[10] = trig.s12;
+        record[11] = trig.c12;
+        if (fwrite(record, sizeof record, 1, out) != 1 || fwrite(tail, sizeof tail, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    if (fclose(out) != 0) return fail("cannot close the output");
+    (void)fclose(in);
+    return 0;
+}

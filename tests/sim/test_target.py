@@ -1,0 +1,62 @@
+"""The core's law executing on the emulated flight computer (issue 24, items 2 and 3 for the law):
+firmware/'s image on QEMU's MPS2 AN500 (a Cortex-M7 with the double-precision FPU, hard-float ABI,
+newlib), built from csrc/'s flight library with the flight build's flags, against the host on
+340 000 inputs (a single-leg landing, each leg of a tilted tripod landing, random states across the
+DBC's ranges and the guards). Needs Debian's qemu-system-arm and the cross toolchain (tools/setup.sh
+--test installs them): a missing tool fails here, it never skips."""
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("target")
+    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "target_check.py"), "--random", "100000",
+                           "--build", str(tmp / "build"), "--json", str(tmp / "report.json")],
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode != 2, f"the target could not run here: {proc.stderr}"
+    print(proc.stdout)
+    return proc.returncode, json.loads((tmp / "report.json").read_text()), tmp / "build"
+
+
+def test_every_difference_between_the_target_and_the_host_is_libms(report):
+    """With the target's sin and cos fed to the host's law (lrt_impedance_torque_at), every output is
+    the target's to the bit: the target's arithmetic is the host's, and what differs is newlib's
+    libm against glibc's, by at most one ulp."""
+    code, sets, _ = report
+    assert code == 0
+    assert sum(r["inputs"] for r in sets.values()) == 340_000
+    for name, r in sets.items():
+        assert r["left_with_the_targets_libm"] == 0, name
+        assert r["status_differing"] == 0, name            # no guard or saturation flipped
+        assert max(r["libm_largest_ulps"].values()) <= 1.0, name
+        assert r["differing_without_a_libm_difference"] == 0, name
+
+
+def test_the_comparison_sees_what_libm_changes_and_the_guards_are_reached(report):
+    """Not a vacuous pass: the outputs do differ where newlib's sin or cos does (the law amplifies an
+    ulp near zero torque), and the random states reach every guard and saturation bit."""
+    _, sets, _ = report
+    assert all(r["libm_differing"] > 0 and r["outputs_differing"] > 0 for r in sets.values())
+    statuses = sets["random, across the ranges and guards"]["statuses_seen"]
+    assert len(statuses) >= 8 and 0 in statuses
+    # the torques themselves agree far below the DBC's 0.002 N m resolution
+    assert all(max(r["largest_differences"][f] for f in ("tau_hip", "tau_knee")) < 1e-6 for r in sets.values())
+
+
+def test_the_flight_library_has_no_fused_multiply_add(report):
+    """What makes the target's arithmetic the host's: -std=c99 keeps -ffp-contract=off, so the
+    Cortex-M7's VFMA/VFMS/VFNMA/VFNMS are never emitted (the host's x86-64 build has none either)."""
+    _, _, build = report
+    dump = subprocess.run(["arm-none-eabi-objdump", "-d", str(build / "core" / "cortex-m7" / "liblrt.a")],
+                          capture_output=True, text=True, check=True).stdout
+    assert "vmul.f64" in dump  # double-precision code was disassembled
+    assert not [line for line in dump.splitlines() if any(op in line for op in ("vfma", "vfms", "vfnma", "vfnms"))]

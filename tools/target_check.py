@@ -1,0 +1,220 @@
+#!/usr/bin/env python3
+"""The core on the emulated flight computer against the host, bit for bit (issue 24, the law first).
+
+    .venv/bin/python tools/target_check.py [--random 100000] [--build DIR] [--json FILE]
+
+Builds firmware/'s core_check image (make -C firmware: csrc/'s flight library, the flight build's
+flags, an ARM MPS2 AN500 board: a Cortex-M7 with the double-precision FPU), writes the inputs, runs
+the image under QEMU (``qemu-system-arm -M mps2-an500``, newlib's semihosting for the files) and
+compares every output with the host's own lrt_impedance_torque (the flight module lander_rt._core):
+tau, the demand before saturation, Eq. (13)'s accelerations, the status bits. Where they differ, the
+host computes the law again on the target's sines and cosines (lrt_impedance_torque_at): that must
+give the target's outputs to the bit, so that every difference left is newlib's libm against
+glibc's, and none the arithmetic's. The inputs: states
+recorded from a single-leg landing (Case A) and from each leg of a tilted tripod landing, and
+random states across the DBC's ranges with the guards' edges (the knee near straight, in the air,
+non-finite values, forces that saturate). Prints the counts and the largest differences in ulps;
+exit status 0 when every difference is libm's, 1 otherwise, 2 when the target could not run (a
+missing tool is named).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+QEMU = "qemu-system-arm"
+QEMU_TIMEOUT_S = 600
+IN_MAGIC, OUT_MAGIC = b"LRTCHK1\n", b"LRTOUT1\n"
+OUT_FIELDS = ("tau_hip", "tau_knee", "tau_demand_hip", "tau_demand_knee", "qdd_desired_hip", "qdd_desired_knee")
+TRIG_FIELDS = ("s1", "c1", "s2", "c2", "s12", "c12")
+RECORD = np.dtype([(f, "<f8") for f in OUT_FIELDS + TRIG_FIELDS] + [("status", "<u4"), ("zero", "<u4")])
+
+
+class TargetUnavailable(RuntimeError):
+    """The image could not be built or run here (a tool missing, QEMU failing)."""
+
+
+def build(build_dir: pathlib.Path) -> pathlib.Path:
+    for tool in ("make", "arm-none-eabi-gcc", QEMU):
+        if shutil.which(tool) is None:
+            raise TargetUnavailable(f"{tool} is not installed (tools/setup.sh --test installs it)")
+    proc = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware"), f"BUILD={build_dir}"], capture_output=True,
+                          text=True)
+    if proc.returncode != 0:
+        raise TargetUnavailable(f"make -C firmware failed:\n{proc.stdout}{proc.stderr}")
+    return build_dir / "mps2_an500" / "core_check.elf"
+
+
+def run_image(elf: pathlib.Path, *args: str, timeout_s: float = QEMU_TIMEOUT_S) -> subprocess.CompletedProcess:
+    """The image on the emulated board, its argv the given args (semihosting), stdout and stderr the host's."""
+    semihosting = ",".join(["enable=on", "target=native", f"arg={elf.name}", *(f"arg={a}" for a in args)])
+    cmd = [QEMU, "-M", "mps2-an500", "-nographic", "-monitor", "none", "-serial", "none",
+           "-semihosting-config", semihosting, "-kernel", str(elf)]
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+    except subprocess.TimeoutExpired as err:
+        raise TargetUnavailable(f"QEMU did not finish within {timeout_s:.0f} s (a fault loops in lrt_target_fault)") \
+            from err
+
+
+# ---------------------------------------------------------------------- inputs
+def recorded_states() -> dict[str, np.ndarray]:
+    """(n, 6) q1, q2, dq1, dq2, f_imp, f_f of every tick of a Case A landing and of each leg of a
+    10-degree tilted tripod landing, as the laws saw them (sensor-free: the true states)."""
+    from firmware_sim.leg.scenario import load_scenario
+    from firmware_sim.leg.simulate import simulate
+    from firmware_sim.tripod.landing import simulate_tripod
+    from firmware_sim.tripod.scenario import load_tripod_scenario
+
+    scenarios = ROOT / "configs" / "scenarios"
+    leg = simulate(load_scenario(scenarios / "short_drop_case_a.yaml")).series
+    out = {"single leg, Case A short drop": np.column_stack(
+        [leg[k] for k in ("q1_rad", "q2_rad", "dq1_radps", "dq2_radps", "f_normal_n", "f_friction_n")])}
+    tripod = simulate_tripod(load_tripod_scenario(scenarios / "tripod_tilt10.yaml")).series
+    out["tripod, 10 deg tilt, three legs"] = np.vstack([np.column_stack(
+        [tripod[f"leg{i}_{k}"] for k in ("q1_rad", "q2_rad", "dq1_radps", "dq2_radps", "f_normal_n", "f_friction_n")])
+        for i in range(3)])
+    return out
+
+
+def random_states(n: int, seed: int = 20261220) -> np.ndarray:
+    """(n, 6) across the DBC's ranges (angles +-3.2 rad, rates +-80 rad/s, forces +-8000 N), a tenth
+    each near the knee's singularity guard, in the air, saturating, and non-finite."""
+    rng = np.random.default_rng(seed)
+    x = np.column_stack([rng.uniform(-3.2, 3.2, (n, 2)), rng.uniform(-80.0, 80.0, (n, 2)),
+                         rng.uniform(-8000.0, 8000.0, (n, 2))])
+    tenth = n // 10
+    x[:tenth, 1] = rng.uniform(-1e-3, 1e-3, tenth)                   # the knee near straight
+    x[tenth:2 * tenth, 4:] = 0.0                                      # in the air
+    x[2 * tenth:3 * tenth, 4] = rng.uniform(-1e6, 1e6, tenth)         # forces that saturate
+    bad = np.array([math.nan, math.inf, -math.inf])
+    rows = np.arange(3 * tenth, 3 * tenth + tenth // 10)
+    x[rows, rng.integers(0, 6, rows.size)] = bad[rng.integers(0, 3, rows.size)]  # a non-finite input
+    return x
+
+
+# ---------------------------------------------------------------------- the comparison
+def host_outputs(controller, x: np.ndarray, trig: np.ndarray | None = None) -> np.ndarray:
+    """The host's law on every input (the flight module's lrt_impedance_torque), or, given ``trig``
+    (another machine's sines and cosines of the same inputs), its lrt_impedance_torque_at on those."""
+    from lander_rt.core import ffi, lib
+
+    out = np.zeros(len(x), RECORD)
+    state, force, result = ffi.new("lrt_joint_state *"), ffi.new("lrt_foot_force *"), ffi.new("lrt_impedance_output *")
+    t, q = ffi.new("lrt_leg_trig *"), ffi.new("double[3]")
+    for k, (q1, q2, dq1, dq2, f_imp, f_f) in enumerate(x.tolist()):
+        state.q[0], state.q[1], state.dq[0], state.dq[1] = q1, q2, dq1, dq2
+        force.f_imp, force.f_f = f_imp, f_f
+        if trig is None:
+            q[1], q[2] = q1, q2
+            lib.lrt_leg_trig_eval(q, t)
+        else:
+            t.s1, t.c1, t.s2, t.c2, t.s12, t.c12 = (float(trig[f][k]) for f in TRIG_FIELDS)
+        status = lib.lrt_impedance_torque_at(controller._c, t, state, force, result)
+        out[k] = (result.tau[0], result.tau[1], result.tau_demand[0], result.tau_demand[1],
+                  result.qdd_desired[0], result.qdd_desired[1], t.s1, t.c1, t.s2, t.c2, t.s12, t.c12, status, 0)
+    return out
+
+
+def target_outputs(elf: pathlib.Path, controller, x: np.ndarray, workdir: pathlib.Path) -> np.ndarray:
+    from lander_rt.core import ffi
+
+    ctl = controller.struct_bytes()
+    inputs, outputs = workdir / "core_check.in", workdir / "core_check.out"
+    inputs.write_bytes(IN_MAGIC + struct.pack("<I", len(ctl)) + ctl + struct.pack("<I", len(x))
+                       + np.ascontiguousarray(x, "<f8").tobytes())
+    assert ffi.sizeof("lrt_controller") == len(ctl)
+    proc = run_image(elf, str(inputs), str(outputs))
+    if proc.returncode != 0:
+        raise TargetUnavailable(f"the image exited {proc.returncode}: {proc.stderr.strip() or proc.stdout.strip()}")
+    data = outputs.read_bytes()
+    if data[:8] != OUT_MAGIC or struct.unpack("<I", data[8:12])[0] != len(x):
+        raise TargetUnavailable("the image's output is not a core_check output for these inputs")
+    return np.frombuffer(data[12:], RECORD, count=len(x))
+
+
+def ulps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|a - b| in units in the last place of the doubles' ordering (0 where both are NaN)."""
+    def ordered(v):  # the doubles' bit patterns as integers in their numeric order (exact: Python ints)
+        i = np.ascontiguousarray(v, np.float64).view(np.int64).astype(object)
+        return np.where(i < 0, -(2**63) - i, i)
+    both_nan = np.isnan(a) & np.isnan(b)
+    d = np.abs(ordered(a) - ordered(b)).astype(np.float64)
+    return np.where(both_nan, 0.0, d)
+
+
+def compare(host: np.ndarray, target: np.ndarray, attributed: np.ndarray) -> dict:
+    """The host's and the target's outputs; ``attributed``: the host's law on the target's sines and
+    cosines, which must be the target's to the bit (else a difference is not libm's)."""
+    def differing(a, b, fields):
+        mask, worst = np.zeros(len(a), bool), {}
+        for f in fields:
+            u = ulps(a[f], b[f])
+            mask |= u > 0
+            worst[f] = float(u.max()) if len(u) else 0.0
+        return mask, worst
+
+    outputs, worst = differing(host, target, OUT_FIELDS)
+    largest = {f: float(np.nanmax(np.abs(host[f] - target[f]), initial=0.0)) for f in OUT_FIELDS}
+    trig, trig_worst = differing(host, target, TRIG_FIELDS)
+    left, _ = differing(attributed, target, OUT_FIELDS)
+    left |= attributed["status"] != target["status"]
+    status = host["status"] != target["status"]
+    return {"inputs": len(host), "outputs_differing": int(outputs.sum()), "status_differing": int(status.sum()),
+            "largest_ulps": worst, "largest_differences": largest, "libm_differing": int(trig.sum()), "libm_largest_ulps": trig_worst,
+            "differing_without_a_libm_difference": int((outputs & ~trig).sum()),
+            "left_with_the_targets_libm": int(left.sum()),
+            "statuses_seen": sorted({int(s) for s in host["status"]})}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--random", type=int, default=100_000, help="random states (default 100000)")
+    ap.add_argument("--build", type=pathlib.Path, default=None, help="build folder (default: a temporary one)")
+    ap.add_argument("--json", type=pathlib.Path, default=None, help="write the figures here too")
+    args = ap.parse_args(argv)
+    from lander_rt import config
+    from lander_rt.core import Controller
+
+    controller = Controller(config.load_lander(ROOT / "configs" / "lander.yaml"),
+                            config.load_gains(ROOT / "configs" / "gains" / "case_a.yaml"))
+    sets = {**recorded_states(), "random, across the ranges and guards": random_states(args.random)}
+    with tempfile.TemporaryDirectory() as tmp:
+        build_dir = args.build.resolve() if args.build else pathlib.Path(tmp) / "build"
+        try:
+            elf = build(build_dir)
+            report = {}
+            for name, x in sets.items():
+                target = target_outputs(elf, controller, x, pathlib.Path(tmp))
+                report[name] = compare(host_outputs(controller, x), target, host_outputs(controller, x, target))
+        except TargetUnavailable as err:
+            print(f"target_check: the target could not run: {err}", file=sys.stderr)
+            return 2
+    total = sum(r["inputs"] for r in report.values())
+    unexplained = sum(r["left_with_the_targets_libm"] for r in report.values())
+    for name, r in report.items():
+        print(f"{name}: {r['inputs']} inputs; {r['outputs_differing']} differ from the host "
+              f"(largest {max(r['largest_ulps'].values()):g} ulp; {max(r['largest_differences'][f] for f in OUT_FIELDS[:4]):.2g} "
+              f"N m in a torque), {r['status_differing']} in their status; "
+              f"newlib's sin/cos differ from glibc's on {r['libm_differing']} (largest "
+              f"{max(r['libm_largest_ulps'].values()):g} ulp); with the target's sin/cos the host gives the target's "
+              f"outputs on all but {r['left_with_the_targets_libm']}; statuses seen {r['statuses_seen']}")
+    print(f"the law on the Cortex-M7 (QEMU mps2-an500) against the host: {total} inputs, "
+          + ("every difference is libm's" if unexplained == 0 else f"{unexplained} differ beyond libm"))
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=2) + "\n")
+    return 0 if unexplained == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
