@@ -13,7 +13,9 @@ give the target's outputs to the bit, so that every difference left is newlib's 
 glibc's, and none the arithmetic's. The inputs: states
 recorded from a single-leg landing (Case A) and from each leg of a tilted tripod landing, and
 random states across the DBC's ranges with the guards' edges (the knee near straight, in the air,
-non-finite values, forces that saturate). Prints the counts and the largest differences in ulps;
+non-finite values, forces that saturate). Then the supervisor (lrt_supervisor_step) through 10^5
+ticks of requests, stale and dead inputs, a silent peer, status bits and joints at their limits:
+every tick's lifecycle, command and state compared byte for byte. Prints the counts and the largest differences in ulps;
 exit status 0 when every difference is libm's, 1 otherwise, 2 when the target could not run (a
 missing tool is named).
 """
@@ -143,6 +145,100 @@ def target_outputs(elf: pathlib.Path, controller, x: np.ndarray, workdir: pathli
     return np.frombuffer(data[12:], RECORD, count=len(x))
 
 
+# ---------------------------------------------------------------------- the supervisor
+SUP_MAGIC = b"LRTSUP1\n"
+RESTART, RESTART_ARMED = 8, 16   # request bits of this check's own: start the lifecycle again (armed)
+
+
+def supervisor_sequences(controller, n: int, seed: int = 20261221) -> bytes:
+    """n ticks of supervisor inputs as the core's structs' bytes (each an lrt_supervisor_input and
+    the law's two torques): runs of a few hundred ticks, each started afresh (armed or not), with
+    requests, stale and dead inputs, a silent peer, the law's status bits and joints near their limits."""
+    from lander_rt.core import ffi
+
+    rng = np.random.default_rng(seed)
+    ctl = ffi.new("lrt_controller *")
+    ffi.buffer(ctl)[:] = controller.struct_bytes()
+    lo, hi = np.array([ctl.joint_min[0], ctl.joint_min[1]]), np.array([ctl.joint_max[0], ctl.joint_max[1]])
+    record, tau = ffi.new("lrt_supervisor_input *"), ffi.new("double[2]")
+    out = bytearray()
+    ages = np.zeros(3, int)
+    beyond = 0   # ticks left of a stretch held beyond the hip's upper limit (JOINT_LIMIT's hold)
+    for k in range(n):
+        ffi.buffer(record)[:] = bytes(ffi.sizeof(record[0]))
+        start = k % 300 == 0
+        record.requests = (RESTART | (RESTART_ARMED if rng.random() < 0.5 else 0)) if start else 0
+        if rng.random() < 0.02:
+            record.requests |= int(rng.choice([1, 2, 4, 1 | 4, 2 | 1]))
+        record.law_evaluated = int(rng.random() < 0.97)
+        record.status = int(rng.choice([0, 0, 0, 0, 0, 0, 1, 2, 4, 8, 3, 16])) if rng.random() < 0.2 else 0
+        edge = rng.random() < 0.3
+        for j in range(2):
+            record.q[j] = float(rng.choice([lo[j], hi[j]]) + rng.normal(0.0, 0.05)) if edge else \
+                float(rng.uniform(lo[j], hi[j]))
+        beyond = beyond - 1 if beyond > 0 else (40 if rng.random() < 0.005 else 0)
+        if beyond:
+            record.q[0] = float(hi[0] + 0.3)
+        for j in range(3):
+            ages[j] = -1 if start and rng.random() < 0.3 else (ages[j] + 1 if rng.random() < 0.05 or ages[j] > 0
+                                                              and rng.random() < 0.8 else 0)
+            ages[j] = min(ages[j], 50)
+            record.input_age[j] = int(ages[j])
+        record.peer_alive = int(rng.random() < 0.995)
+        tau[0], tau[1] = float(rng.uniform(-900.0, 900.0)), float(rng.uniform(-900.0, 900.0))
+        out += bytes(ffi.buffer(record)) + bytes(ffi.buffer(tau))
+    return bytes(out)
+
+
+def supervisor_host(controller, cfg_bytes: bytes, sequence: bytes, n: int) -> bytes:
+    from lander_rt.core import ffi, lib
+
+    cfg, st = ffi.new("lrt_supervisor_config *"), ffi.new("lrt_supervisor_state *")
+    ffi.buffer(cfg)[:] = cfg_bytes
+    lib.lrt_supervisor_init(st, 0)
+    record, tau_law, tau_out = ffi.new("lrt_supervisor_input *"), ffi.new("double[2]"), ffi.new("double[2]")
+    size = ffi.sizeof("lrt_supervisor_input")
+    out = bytearray()
+    for k in range(n):
+        chunk = sequence[k * (size + 16):(k + 1) * (size + 16)]
+        ffi.buffer(record)[:] = chunk[:size]
+        ffi.buffer(tau_law)[:] = chunk[size:]
+        if record.requests & RESTART:
+            ffi.buffer(st)[:] = bytes(ffi.sizeof(st[0]))
+            lib.lrt_supervisor_init(st, int(bool(record.requests & RESTART_ARMED)))
+        record.requests &= 7
+        lifecycle = lib.lrt_supervisor_step(cfg, controller._c, st, record, tau_law, tau_out)
+        out += struct.pack("<ii", lifecycle, 0) + bytes(ffi.buffer(tau_out)) + bytes(ffi.buffer(st))
+    return bytes(out)
+
+
+def supervisor_check(elf: pathlib.Path, controller, settings, n: int, workdir: pathlib.Path) -> dict:
+    """The supervisor stepped through n ticks on the target and on the host: every tick's lifecycle,
+    command and state compared byte for byte."""
+    from lander_rt.core import ffi, supervisor_struct_values
+
+    cfg = ffi.new("lrt_supervisor_config *", supervisor_struct_values(settings))
+    cfg_bytes = bytes(ffi.buffer(cfg))
+    ctl = controller.struct_bytes()
+    sequence = supervisor_sequences(controller, n)
+    inputs, outputs = workdir / "supervisor.in", workdir / "supervisor.out"
+    inputs.write_bytes(SUP_MAGIC + struct.pack("<I", len(ctl)) + ctl + struct.pack("<I", n) + cfg_bytes + sequence)
+    proc = run_image(elf, str(inputs), str(outputs))
+    if proc.returncode != 0:
+        raise TargetUnavailable(f"the image exited {proc.returncode}: {proc.stderr.strip() or proc.stdout.strip()}")
+    target = outputs.read_bytes()
+    if target[:8] != OUT_MAGIC or struct.unpack("<I", target[8:12])[0] != n:
+        raise TargetUnavailable("the image's output is not a supervisor output for these inputs")
+    target = target[12:]
+    host = supervisor_host(controller, cfg_bytes, sequence, n)
+    step = len(host) // n
+    differing = [k for k in range(n) if host[k * step:(k + 1) * step] != target[k * step:(k + 1) * step]]
+    lifecycles = {struct.unpack("<i", host[k * step:k * step + 4])[0] for k in range(n)}
+    faults = {struct.unpack("<i", host[k * step + 28:k * step + 32])[0] for k in range(n)}
+    return {"ticks": n, "ticks_differing": len(differing), "first_differing": differing[:5],
+            "lifecycles_seen": sorted(lifecycles), "faults_seen": sorted(faults)}
+
+
 def ulps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """|a - b| in units in the last place of the doubles' ordering (0 where both are NaN)."""
     def ordered(v):  # the doubles' bit patterns as integers in their numeric order (exact: Python ints)
@@ -180,14 +276,15 @@ def compare(host: np.ndarray, target: np.ndarray, attributed: np.ndarray) -> dic
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--random", type=int, default=100_000, help="random states (default 100000)")
+    ap.add_argument("--supervisor-ticks", type=int, default=100_000, help="supervisor ticks (default 100000)")
     ap.add_argument("--build", type=pathlib.Path, default=None, help="build folder (default: a temporary one)")
     ap.add_argument("--json", type=pathlib.Path, default=None, help="write the figures here too")
     args = ap.parse_args(argv)
     from lander_rt import config
     from lander_rt.core import Controller
 
-    controller = Controller(config.load_lander(ROOT / "configs" / "lander.yaml"),
-                            config.load_gains(ROOT / "configs" / "gains" / "case_a.yaml"))
+    lander = config.load_lander(ROOT / "configs" / "lander.yaml")
+    controller = Controller(lander, config.load_gains(ROOT / "configs" / "gains" / "case_a.yaml"))
     sets = {**recorded_states(), "random, across the ranges and guards": random_states(args.random)}
     with tempfile.TemporaryDirectory() as tmp:
         build_dir = args.build.resolve() if args.build else pathlib.Path(tmp) / "build"
@@ -197,6 +294,7 @@ def main(argv: list[str] | None = None) -> int:
             for name, x in sets.items():
                 target = target_outputs(elf, controller, x, pathlib.Path(tmp))
                 report[name] = compare(host_outputs(controller, x), target, host_outputs(controller, x, target))
+            supervisor = supervisor_check(elf, controller, lander.supervisor, args.supervisor_ticks, pathlib.Path(tmp))
         except TargetUnavailable as err:
             print(f"target_check: the target could not run: {err}", file=sys.stderr)
             return 2
@@ -211,9 +309,12 @@ def main(argv: list[str] | None = None) -> int:
               f"outputs on all but {r['left_with_the_targets_libm']}; statuses seen {r['statuses_seen']}")
     print(f"the law on the Cortex-M7 (QEMU mps2-an500) against the host: {total} inputs, "
           + ("every difference is libm's" if unexplained == 0 else f"{unexplained} differ beyond libm"))
+    print(f"the supervisor: {supervisor['ticks']} ticks, {supervisor['ticks_differing']} differ in a byte of the "
+          f"lifecycle, the command or the state; lifecycles seen {supervisor['lifecycles_seen']}, faults "
+          f"{supervisor['faults_seen']}")
     if args.json:
-        args.json.write_text(json.dumps(report, indent=2) + "\n")
-    return 0 if unexplained == 0 else 1
+        args.json.write_text(json.dumps({"law": report, "supervisor": supervisor}, indent=2) + "\n")
+    return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 else 1
 
 
 if __name__ == "__main__":

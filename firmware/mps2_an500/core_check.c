@@ -7,12 +7,14 @@
  * q1, q2 (rad), dq1, dq2 (rad/s), f_imp, f_f (N). Output: "LRTOUT1\n", uint32 n, then per record
  * tau[2], tau_demand[2], qdd_desired[2], the sines and cosines the law used (s1, c1, s2, c2, s12,
  * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status, 0
- * (uint32): 104 bytes, no padding left to chance. Exit status 0, or 1 with a line on stderr. */
+ * (uint32): 104 bytes, no padding left to chance. "LRTSUP1\n" instead: the supervisor stepped
+ * through a sequence (check_supervisor). Exit status 0, or 1 with a line on stderr. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "lrt_impedance.h"
+#include "lrt_supervisor.h"
 
 int main(int argc, char **argv);
 
@@ -27,29 +29,10 @@ static int read_exact(FILE *f, void *buf, size_t n)
     return fread(buf, 1, n, f) == n;
 }
 
-int main(int argc, char **argv)
+/* The law on n inputs (the "LRTCHK1" file's records). */
+static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
 {
-    static const char magic_in[8] = {'L', 'R', 'T', 'C', 'H', 'K', '1', '\n'};
-    static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
-    char magic[8];
-    uint32_t size, n, i;
-    lrt_controller ctl;
-    FILE *in, *out;
-    if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
-    in = fopen(argv[1], "rb");
-    if (in == NULL) return fail("cannot open the input");
-    out = fopen(argv[2], "wb");
-    if (out == NULL) return fail("cannot open the output");
-    if (!read_exact(in, magic, sizeof magic) || memcmp(magic, magic_in, sizeof magic) != 0) {
-        return fail("not a core_check input");
-    }
-    if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
-        return fail("the controller's size differs from the target's lrt_controller");
-    }
-    if (!read_exact(in, &ctl, sizeof ctl) || !read_exact(in, &n, sizeof n)) return fail("a short input");
-    if (fwrite(magic_out, 1, sizeof magic_out, out) != sizeof magic_out || fwrite(&n, sizeof n, 1, out) != 1) {
-        return fail("cannot write the output");
-    }
+    uint32_t i;
     for (i = 0; i < n; ++i) {
         double x[6], record[12];
         double q[3];
@@ -65,12 +48,12 @@ int main(int argc, char **argv)
         state.dq[1] = x[3];
         force.f_imp = x[4];
         force.f_f = x[5];
-        tail[0] = lrt_impedance_torque(&ctl, &state, &force, &result);
+        tail[0] = lrt_impedance_torque(ctl, &state, &force, &result);
+        tail[1] = 0u;
         q[0] = 0.0;
         q[1] = x[0];
         q[2] = x[1];
         lrt_leg_trig_eval(q, &trig);
-        tail[1] = 0u;
         record[0] = result.tau[0];
         record[1] = result.tau[1];
         record[2] = result.tau_demand[0];
@@ -87,6 +70,71 @@ int main(int argc, char **argv)
             return fail("cannot write the output");
         }
     }
+    return 0;
+}
+
+/* The supervisor stepped through n ticks (the "LRTSUP1" file: after the controller, the
+ * lrt_supervisor_config's bytes, then n records of an lrt_supervisor_input and the law's two
+ * torques, zero-padded as the host wrote them). Per tick out: the lifecycle returned, 0 (int32),
+ * tau_out[2] (doubles), then the lrt_supervisor_state's bytes. A reset (requests bit 8, no request
+ * of the core's) starts the lifecycle again, armed or not (bit 16). */
+static int check_supervisor(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
+{
+    lrt_supervisor_config cfg;
+    lrt_supervisor_state st;
+    uint32_t i;
+    if (!read_exact(in, &cfg, sizeof cfg)) return fail("a short input");
+    (void)memset(&st, 0, sizeof st);
+    lrt_supervisor_init(&st, 0);
+    for (i = 0; i < n; ++i) {
+        lrt_supervisor_input sin_;
+        double tau_law[2], tau_out[2];
+        int32_t head[2];
+        if (!read_exact(in, &sin_, sizeof sin_) || !read_exact(in, tau_law, sizeof tau_law)) {
+            return fail("a short input");
+        }
+        if ((sin_.requests & 8u) != 0u) {
+            (void)memset(&st, 0, sizeof st);
+            lrt_supervisor_init(&st, (sin_.requests & 16u) != 0u ? 1 : 0);
+        }
+        sin_.requests &= 7u;
+        head[0] = lrt_supervisor_step(&cfg, ctl, &st, &sin_, tau_law, tau_out);
+        head[1] = 0;
+        if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(tau_out, sizeof tau_out, 1, out) != 1
+            || fwrite(&st, sizeof st, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static const char magic_law[8] = {'L', 'R', 'T', 'C', 'H', 'K', '1', '\n'};
+    static const char magic_supervisor[8] = {'L', 'R', 'T', 'S', 'U', 'P', '1', '\n'};
+    static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
+    char magic[8];
+    uint32_t size, n;
+    lrt_controller ctl;
+    FILE *in, *out;
+    int law, code;
+    if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
+    in = fopen(argv[1], "rb");
+    if (in == NULL) return fail("cannot open the input");
+    out = fopen(argv[2], "wb");
+    if (out == NULL) return fail("cannot open the output");
+    if (!read_exact(in, magic, sizeof magic)) return fail("a short input");
+    law = memcmp(magic, magic_law, sizeof magic) == 0;
+    if (!law && memcmp(magic, magic_supervisor, sizeof magic) != 0) return fail("not a core_check input");
+    if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
+        return fail("the controller's size differs from the target's lrt_controller");
+    }
+    if (!read_exact(in, &ctl, sizeof ctl) || !read_exact(in, &n, sizeof n)) return fail("a short input");
+    if (fwrite(magic_out, 1, sizeof magic_out, out) != sizeof magic_out || fwrite(&n, sizeof n, 1, out) != 1) {
+        return fail("cannot write the output");
+    }
+    code = law ? check_law(in, out, &ctl, n) : check_supervisor(in, out, &ctl, n);
+    if (code != 0) return code;
     if (fclose(out) != 0) return fail("cannot close the output");
     (void)fclose(in);
     return 0;

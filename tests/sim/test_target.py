@@ -24,14 +24,15 @@ def report(tmp_path_factory):
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode != 2, f"the target could not run here: {proc.stderr}"
     print(proc.stdout)
-    return proc.returncode, json.loads((tmp / "report.json").read_text()), tmp / "build"
+    figures = json.loads((tmp / "report.json").read_text())
+    return proc.returncode, figures["law"], tmp / "build", figures["supervisor"]
 
 
 def test_every_difference_between_the_target_and_the_host_is_libms(report):
     """With the target's sin and cos fed to the host's law (lrt_impedance_torque_at), every output is
     the target's to the bit: the target's arithmetic is the host's, and what differs is newlib's
     libm against glibc's, by at most one ulp."""
-    code, sets, _ = report
+    code, sets, _, _ = report
     assert code == 0
     assert sum(r["inputs"] for r in sets.values()) == 340_000
     for name, r in sets.items():
@@ -44,7 +45,7 @@ def test_every_difference_between_the_target_and_the_host_is_libms(report):
 def test_the_comparison_sees_what_libm_changes_and_the_guards_are_reached(report):
     """Not a vacuous pass: the outputs do differ where newlib's sin or cos does (the law amplifies an
     ulp near zero torque), and the random states reach every guard and saturation bit."""
-    _, sets, _ = report
+    _, sets, _, _ = report
     assert all(r["libm_differing"] > 0 and r["outputs_differing"] > 0 for r in sets.values())
     statuses = sets["random, across the ranges and guards"]["statuses_seen"]
     assert len(statuses) >= 8 and 0 in statuses
@@ -55,8 +56,19 @@ def test_the_comparison_sees_what_libm_changes_and_the_guards_are_reached(report
 def test_the_flight_library_has_no_fused_multiply_add(report):
     """What makes the target's arithmetic the host's: -std=c99 keeps -ffp-contract=off, so the
     Cortex-M7's VFMA/VFMS/VFNMA/VFNMS are never emitted (the host's x86-64 build has none either)."""
-    _, _, build = report
+    _, _, build, _ = report
     dump = subprocess.run(["arm-none-eabi-objdump", "-d", str(build / "core" / "cortex-m7" / "liblrt.a")],
                           capture_output=True, text=True, check=True).stdout
     assert "vmul.f64" in dump  # double-precision code was disassembled
     assert not [line for line in dump.splitlines() if any(op in line for op in ("vfma", "vfms", "vfnma", "vfnms"))]
+
+
+def test_the_supervisor_steps_on_the_target_as_on_the_host_byte_for_byte(report):
+    """10^5 ticks of requests, stale and dead inputs, a silent peer, the law's status bits and joints
+    at their limits: every lifecycle, command and state the same bytes; every lifecycle reached, and
+    the faults the sequences provoke."""
+    code, _, _, supervisor = report
+    assert code == 0
+    assert supervisor["ticks"] == 100_000 and supervisor["ticks_differing"] == 0
+    assert supervisor["lifecycles_seen"] == [0, 1, 2]
+    assert set(supervisor["faults_seen"]) >= {0, 1, 2, 3, 4}  # stale, silent peer, non-finite, joint limit
