@@ -39,7 +39,11 @@ QEMU_TIMEOUT_S = 600
 IN_MAGIC, OUT_MAGIC = b"LRTCHK1\n", b"LRTOUT1\n"
 OUT_FIELDS = ("tau_hip", "tau_knee", "tau_demand_hip", "tau_demand_knee", "qdd_desired_hip", "qdd_desired_knee")
 TRIG_FIELDS = ("s1", "c1", "s2", "c2", "s12", "c12")
-RECORD = np.dtype([(f, "<f8") for f in OUT_FIELDS + TRIG_FIELDS] + [("status", "<u4"), ("zero", "<u4")])
+RECORD = np.dtype([(f, "<f8") for f in OUT_FIELDS + TRIG_FIELDS] + [("status", "<u4"), ("systick", "<u4")])
+# QEMU's MPS2 clocks SysTick at 25 MHz; under -icount shift=0 an instruction takes 1 ns: 40 per count.
+INSTRUCTIONS_PER_COUNT = 40
+# What the counts would take on a flight computer: the assumption, visible (an STM32F7-class M7).
+ASSUMED_CLOCK_HZ, ASSUMED_CYCLES_PER_INSTRUCTION = 216e6, 1.0
 
 
 class TargetUnavailable(RuntimeError):
@@ -60,7 +64,7 @@ def build(build_dir: pathlib.Path) -> pathlib.Path:
 def run_image(elf: pathlib.Path, *args: str, timeout_s: float = QEMU_TIMEOUT_S) -> subprocess.CompletedProcess:
     """The image on the emulated board, its argv the given args (semihosting), stdout and stderr the host's."""
     semihosting = ",".join(["enable=on", "target=native", f"arg={elf.name}", *(f"arg={a}" for a in args)])
-    cmd = [QEMU, "-M", "mps2-an500", "-nographic", "-monitor", "none", "-serial", "none",
+    cmd = [QEMU, "-M", "mps2-an500", "-icount", "shift=0", "-nographic", "-monitor", "none", "-serial", "none",
            "-semihosting-config", semihosting, "-kernel", str(elf)]
     try:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
@@ -266,7 +270,10 @@ def compare(host: np.ndarray, target: np.ndarray, attributed: np.ndarray) -> dic
     left, _ = differing(attributed, target, OUT_FIELDS)
     left |= attributed["status"] != target["status"]
     status = host["status"] != target["status"]
-    return {"inputs": len(host), "outputs_differing": int(outputs.sum()), "status_differing": int(status.sum()),
+    instructions = target["systick"].astype(np.float64) * INSTRUCTIONS_PER_COUNT
+    return {"inputs": len(host), "instructions_per_call": {"median": float(np.median(instructions)),
+                                                           "max": float(instructions.max())},
+            "outputs_differing": int(outputs.sum()), "status_differing": int(status.sum()),
             "largest_ulps": worst, "largest_differences": largest, "libm_differing": int(trig.sum()), "libm_largest_ulps": trig_worst,
             "differing_without_a_libm_difference": int((outputs & ~trig).sum()),
             "left_with_the_targets_libm": int(left.sum()),
@@ -309,6 +316,12 @@ def main(argv: list[str] | None = None) -> int:
               f"outputs on all but {r['left_with_the_targets_libm']}; statuses seen {r['statuses_seen']}")
     print(f"the law on the Cortex-M7 (QEMU mps2-an500) against the host: {total} inputs, "
           + ("every difference is libm's" if unexplained == 0 else f"{unexplained} differ beyond libm"))
+    for name, r in report.items():
+        i = r["instructions_per_call"]
+        print(f"  {name}: {i['median']:.0f} instructions per call of the law (median; at most {i['max']:.0f}), "
+              f"{i['median'] * ASSUMED_CYCLES_PER_INSTRUCTION / ASSUMED_CLOCK_HZ * 1e6:.1f} us at "
+              f"{ASSUMED_CLOCK_HZ / 1e6:.0f} MHz and {ASSUMED_CYCLES_PER_INSTRUCTION:g} cycle per instruction "
+              f"(+-{INSTRUCTIONS_PER_COUNT} instructions: one SysTick count)")
     print(f"the supervisor: {supervisor['ticks']} ticks, {supervisor['ticks_differing']} differ in a byte of the "
           f"lifecycle, the command or the state; lifecycles seen {supervisor['lifecycles_seen']}, faults "
           f"{supervisor['faults_seen']}")

@@ -6,8 +6,8 @@
  * lander_rt.core.Controller.struct_bytes() gives them), uint32 n, then n records of six doubles:
  * q1, q2 (rad), dq1, dq2 (rad/s), f_imp, f_f (N). Output: "LRTOUT1\n", uint32 n, then per record
  * tau[2], tau_demand[2], qdd_desired[2], the sines and cosines the law used (s1, c1, s2, c2, s12,
- * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status, 0
- * (uint32): 104 bytes, no padding left to chance. "LRTSUP1\n" instead: the supervisor stepped
+ * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status and the
+ * SysTick counts the call took (uint32): 104 bytes, no padding left to chance. "LRTSUP1\n" instead: the supervisor stepped
  * through a sequence (check_supervisor). Exit status 0, or 1 with a line on stderr. */
 #include <stdint.h>
 #include <stdio.h>
@@ -29,7 +29,26 @@ static int read_exact(FILE *f, void *buf, size_t n)
     return fread(buf, 1, n, f) == n;
 }
 
-/* The law on n inputs (the "LRTCHK1" file's records). */
+/* SysTick, counting down the processor clock (25 MHz on QEMU's MPS2): under QEMU's -icount shift=0
+ * one instruction is one nanosecond of virtual time, so one count is 40 instructions. */
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+
+static void systick_start(void)
+{
+    SYST_RVR = 0x00FFFFFFu;
+    SYST_CVR = 0u;
+    SYST_CSR = 5u;   /* enabled, the processor clock, no interrupt */
+}
+
+static uint32_t systick_since(uint32_t before)
+{
+    return (before - SYST_CVR) & 0x00FFFFFFu;
+}
+
+/* The law on n inputs (the "LRTCHK1" file's records); each record's last word: the SysTick counts
+ * the call took. */
 static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
 {
     uint32_t i;
@@ -48,8 +67,11 @@ static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
         state.dq[1] = x[3];
         force.f_imp = x[4];
         force.f_f = x[5];
-        tail[0] = lrt_impedance_torque(ctl, &state, &force, &result);
-        tail[1] = 0u;
+        {
+            const uint32_t before = SYST_CVR;
+            tail[0] = lrt_impedance_torque(ctl, &state, &force, &result);
+            tail[1] = systick_since(before);
+        }
         q[0] = 0.0;
         q[1] = x[0];
         q[2] = x[1];
@@ -133,6 +155,7 @@ int main(int argc, char **argv)
     if (fwrite(magic_out, 1, sizeof magic_out, out) != sizeof magic_out || fwrite(&n, sizeof n, 1, out) != 1) {
         return fail("cannot write the output");
     }
+    systick_start();
     code = law ? check_law(in, out, &ctl, n) : check_supervisor(in, out, &ctl, n);
     if (code != 0) return code;
     if (fclose(out) != 0) return fail("cannot close the output");

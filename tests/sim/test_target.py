@@ -72,3 +72,13 @@ def test_the_supervisor_steps_on_the_target_as_on_the_host_byte_for_byte(report)
     assert supervisor["ticks"] == 100_000 and supervisor["ticks_differing"] == 0
     assert supervisor["lifecycles_seen"] == [0, 1, 2]
     assert set(supervisor["faults_seen"]) >= {0, 1, 2, 3, 4}  # stale, silent peer, non-finite, joint limit
+
+
+def test_the_law_costs_about_a_thousand_instructions_on_the_target(report):
+    """Measured, not estimated (issue 24, item 5): SysTick under QEMU's -icount shift=0 counts one per
+    40 instructions; the law with its six sines and cosines from newlib is about 10^3 of them, the
+    same for every recorded tick within a few counts."""
+    _, sets, _, _ = report
+    for name, r in sets.items():
+        i = r["instructions_per_call"]
+        assert 400 <= i["median"] <= 4000 and i["max"] <= 2 * i["median"] + 400, (name, i)
