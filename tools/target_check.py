@@ -132,21 +132,25 @@ def host_outputs(controller, x: np.ndarray, trig: np.ndarray | None = None) -> n
     return out
 
 
-def target_outputs(elf: pathlib.Path, controller, x: np.ndarray, workdir: pathlib.Path) -> np.ndarray:
-    from lander_rt.core import ffi
-
+def run_check(elf: pathlib.Path, magic: bytes, controller, n: int, payload: bytes, workdir: pathlib.Path) -> bytes:
+    """One of the image's checks: its input file (the magic, the controller's bytes, n, the payload)
+    run on the target; what it wrote after its output header."""
     ctl = controller.struct_bytes()
-    inputs, outputs = workdir / "core_check.in", workdir / "core_check.out"
-    inputs.write_bytes(IN_MAGIC + struct.pack("<I", len(ctl)) + ctl + struct.pack("<I", len(x))
-                       + np.ascontiguousarray(x, "<f8").tobytes())
-    assert ffi.sizeof("lrt_controller") == len(ctl)
+    name = magic[:7].decode().lower()
+    inputs, outputs = workdir / f"{name}.in", workdir / f"{name}.out"
+    inputs.write_bytes(magic + struct.pack("<I", len(ctl)) + ctl + struct.pack("<I", n) + payload)
     proc = run_image(elf, str(inputs), str(outputs))
     if proc.returncode != 0:
         raise TargetUnavailable(f"the image exited {proc.returncode}: {proc.stderr.strip() or proc.stdout.strip()}")
     data = outputs.read_bytes()
-    if data[:8] != OUT_MAGIC or struct.unpack("<I", data[8:12])[0] != len(x):
-        raise TargetUnavailable("the image's output is not a core_check output for these inputs")
-    return np.frombuffer(data[12:], RECORD, count=len(x))
+    if data[:8] != OUT_MAGIC or struct.unpack("<I", data[8:12])[0] != n:
+        raise TargetUnavailable(f"the image's output is not its answer to {inputs.name}")
+    return data[12:]
+
+
+def target_outputs(elf: pathlib.Path, controller, x: np.ndarray, workdir: pathlib.Path) -> np.ndarray:
+    data = run_check(elf, IN_MAGIC, controller, len(x), np.ascontiguousarray(x, "<f8").tobytes(), workdir)
+    return np.frombuffer(data, RECORD, count=len(x))
 
 
 # ---------------------------------------------------------------------- the supervisor
@@ -223,17 +227,8 @@ def supervisor_check(elf: pathlib.Path, controller, settings, n: int, workdir: p
 
     cfg = ffi.new("lrt_supervisor_config *", supervisor_struct_values(settings))
     cfg_bytes = bytes(ffi.buffer(cfg))
-    ctl = controller.struct_bytes()
     sequence = supervisor_sequences(controller, n)
-    inputs, outputs = workdir / "supervisor.in", workdir / "supervisor.out"
-    inputs.write_bytes(SUP_MAGIC + struct.pack("<I", len(ctl)) + ctl + struct.pack("<I", n) + cfg_bytes + sequence)
-    proc = run_image(elf, str(inputs), str(outputs))
-    if proc.returncode != 0:
-        raise TargetUnavailable(f"the image exited {proc.returncode}: {proc.stderr.strip() or proc.stdout.strip()}")
-    target = outputs.read_bytes()
-    if target[:8] != OUT_MAGIC or struct.unpack("<I", target[8:12])[0] != n:
-        raise TargetUnavailable("the image's output is not a supervisor output for these inputs")
-    target = target[12:]
+    target = run_check(elf, SUP_MAGIC, controller, n, cfg_bytes + sequence, workdir)
     host = supervisor_host(controller, cfg_bytes, sequence, n)
     step = len(host) // n
     differing = [k for k in range(n) if host[k * step:(k + 1) * step] != target[k * step:(k + 1) * step]]
@@ -241,6 +236,53 @@ def supervisor_check(elf: pathlib.Path, controller, settings, n: int, workdir: p
     faults = {struct.unpack("<i", host[k * step + 28:k * step + 32])[0] for k in range(n)}
     return {"ticks": n, "ticks_differing": len(differing), "first_differing": differing[:5],
             "lifecycles_seen": sorted(lifecycles), "faults_seen": sorted(faults)}
+
+
+# ---------------------------------------------------------------------- the gain schedule
+SCH_MAGIC = b"LRTSCH1\n"
+
+
+def schedule_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathlib.Path,
+                   seed: int = 20261222) -> dict:
+    """configs/schedules/case_a_bands.yaml's selector and latch through n ticks on the target and on the
+    host (flights and touchdowns, estimates fresh, stale, invalid, outside the table, non-finite), and
+    the CRC-32s a flight build checks on board: byte for byte."""
+    from lander_rt.core import GainScheduler, ffi, gains_crc32, lib
+    from lander_rt.schedule import load_schedule
+
+    scheduler = GainScheduler(lander, load_schedule(ROOT / "configs" / "schedules" / "case_a_bands.yaml"))
+    sched_bytes = scheduler.struct_bytes()
+    rng = np.random.default_rng(seed)
+    nav = ffi.new("lrt_nav_estimate *")
+    records, host = bytearray(), bytearray()
+    sched, st = ffi.new("lrt_gain_schedule *"), ffi.new("lrt_schedule_state *")
+    ffi.buffer(sched)[:] = sched_bytes
+    lib.lrt_schedule_init(sched, st)
+    contact = False
+    for k in range(n):
+        if rng.random() < 0.01:
+            contact = not contact   # touchdowns and liftoffs
+        f = float(rng.uniform(200.0, 900.0) if contact else rng.uniform(-5.0, 5.0))
+        if rng.random() < 0.002:
+            f = float(rng.choice([math.nan, math.inf, -math.inf]))
+        nav.valid, nav.fresh = int(rng.random() < 0.9), int(rng.random() < 0.1)
+        nav.descent_velocity = float(rng.uniform(-3.0, 0.5)) if rng.random() < 0.99 else math.nan
+        records += struct.pack("<d", f) + bytes(ffi.buffer(nav))
+        band = lib.lrt_schedule_step(sched, st, f, nav)
+        host += struct.pack("<ii", band, 0) + bytes(ffi.buffer(st))
+    data = run_check(elf, SCH_MAGIC, controller, n, sched_bytes + bytes(records), workdir)
+    gains_crc, schedule_crc = struct.unpack("<II", data[:8])
+    target = data[8:]
+    step = len(host) // n
+    differing = [k for k in range(n) if host[k * step:(k + 1) * step] != target[k * step:(k + 1) * step]]
+    flags = set()
+    for k in range(n):
+        flags |= {b for b in range(5) if struct.unpack("<I", host[k * step + 28:k * step + 32])[0] >> b & 1}
+    return {"ticks": n, "ticks_differing": len(differing), "first_differing": differing[:5],
+            "bands_seen": sorted({struct.unpack("<i", host[k * step:k * step + 4])[0] for k in range(n)}),
+            "flags_seen": sorted(flags),
+            "gains_crc32": {"target": gains_crc, "host": gains_crc32(controller.gains)},
+            "schedule_crc32": {"target": schedule_crc, "host": scheduler.crc32()}}
 
 
 def ulps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -302,6 +344,7 @@ def main(argv: list[str] | None = None) -> int:
                 target = target_outputs(elf, controller, x, pathlib.Path(tmp))
                 report[name] = compare(host_outputs(controller, x), target, host_outputs(controller, x, target))
             supervisor = supervisor_check(elf, controller, lander.supervisor, args.supervisor_ticks, pathlib.Path(tmp))
+            schedule = schedule_check(elf, lander, controller, args.supervisor_ticks, pathlib.Path(tmp))
         except TargetUnavailable as err:
             print(f"target_check: the target could not run: {err}", file=sys.stderr)
             return 2
@@ -325,9 +368,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"the supervisor: {supervisor['ticks']} ticks, {supervisor['ticks_differing']} differ in a byte of the "
           f"lifecycle, the command or the state; lifecycles seen {supervisor['lifecycles_seen']}, faults "
           f"{supervisor['faults_seen']}")
+    crcs_agree = all(c["target"] == c["host"] for c in (schedule["gains_crc32"], schedule["schedule_crc32"]))
+    print(f"the gain schedule: {schedule['ticks']} ticks, {schedule['ticks_differing']} differ in a byte of the band "
+          f"or the state; bands seen {schedule['bands_seen']}, flags {schedule['flags_seen']}; the gains' and the "
+          f"schedule's CRC-32 on board " + ("equal the host's" if crcs_agree else "DIFFER from the host's")
+          + f" (0x{schedule['gains_crc32']['target']:08X}, 0x{schedule['schedule_crc32']['target']:08X})")
     if args.json:
-        args.json.write_text(json.dumps({"law": report, "supervisor": supervisor}, indent=2) + "\n")
-    return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 else 1
+        args.json.write_text(json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule}, indent=2)
+                             + "\n")
+    return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 and schedule["ticks_differing"] == 0 \
+        and crcs_agree else 1
 
 
 if __name__ == "__main__":

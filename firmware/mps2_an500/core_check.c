@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "lrt_gain_schedule.h"
 #include "lrt_impedance.h"
 #include "lrt_supervisor.h"
 
@@ -130,16 +131,49 @@ static int check_supervisor(FILE *in, FILE *out, const lrt_controller *ctl, uint
     return 0;
 }
 
+/* The gain schedule stepped through n ticks (the "LRTSCH1" file: after the controller, the
+ * lrt_gain_schedule's bytes, then n records of the sensed normal force (double) and an
+ * lrt_nav_estimate). Out first: the CRC-32s a flight build checks on board (lrt_gains_crc32 of the
+ * controller's gains, lrt_schedule_crc32), then per tick the band returned, 0 (int32) and the
+ * lrt_schedule_state's bytes. */
+static int check_schedule(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
+{
+    lrt_gain_schedule sched;
+    lrt_schedule_state st;
+    uint32_t crcs[2], i;
+    if (!read_exact(in, &sched, sizeof sched)) return fail("a short input");
+    crcs[0] = lrt_gains_crc32(&ctl->gains);
+    crcs[1] = lrt_schedule_crc32(&sched);
+    if (fwrite(crcs, sizeof crcs, 1, out) != 1) return fail("cannot write the output");
+    (void)memset(&st, 0, sizeof st);
+    lrt_schedule_init(&sched, &st);
+    for (i = 0; i < n; ++i) {
+        double f_normal;
+        lrt_nav_estimate nav;
+        int32_t head[2];
+        if (!read_exact(in, &f_normal, sizeof f_normal) || !read_exact(in, &nav, sizeof nav)) {
+            return fail("a short input");
+        }
+        head[0] = lrt_schedule_step(&sched, &st, f_normal, &nav);
+        head[1] = 0;
+        if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(&st, sizeof st, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static const char magic_law[8] = {'L', 'R', 'T', 'C', 'H', 'K', '1', '\n'};
     static const char magic_supervisor[8] = {'L', 'R', 'T', 'S', 'U', 'P', '1', '\n'};
+    static const char magic_schedule[8] = {'L', 'R', 'T', 'S', 'C', 'H', '1', '\n'};
     static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
     char magic[8];
     uint32_t size, n;
     lrt_controller ctl;
     FILE *in, *out;
-    int law, code;
+    int law, schedule, code;
     if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
     in = fopen(argv[1], "rb");
     if (in == NULL) return fail("cannot open the input");
@@ -147,7 +181,10 @@ int main(int argc, char **argv)
     if (out == NULL) return fail("cannot open the output");
     if (!read_exact(in, magic, sizeof magic)) return fail("a short input");
     law = memcmp(magic, magic_law, sizeof magic) == 0;
-    if (!law && memcmp(magic, magic_supervisor, sizeof magic) != 0) return fail("not a core_check input");
+    schedule = memcmp(magic, magic_schedule, sizeof magic) == 0;
+    if (!law && !schedule && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
+        return fail("not a core_check input");
+    }
     if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
         return fail("the controller's size differs from the target's lrt_controller");
     }
@@ -156,7 +193,8 @@ int main(int argc, char **argv)
         return fail("cannot write the output");
     }
     systick_start();
-    code = law ? check_law(in, out, &ctl, n) : check_supervisor(in, out, &ctl, n);
+    code = law ? check_law(in, out, &ctl, n)
+               : (schedule ? check_schedule(in, out, &ctl, n) : check_supervisor(in, out, &ctl, n));
     if (code != 0) return code;
     if (fclose(out) != 0) return fail("cannot close the output");
     (void)fclose(in);
