@@ -238,6 +238,49 @@ def supervisor_check(elf: pathlib.Path, controller, settings, n: int, workdir: p
             "lifecycles_seen": sorted(lifecycles), "faults_seen": sorted(faults)}
 
 
+# ---------------------------------------------------------------------- the tripod's lifecycle
+TRI_MAGIC = b"LRTTRI1\n"
+
+
+def tripod_lifecycle_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathlib.Path) -> dict:
+    """The tripod's lifecycle (lrt_tripod_lifecycle_step) under both leg-fault policies, n ticks each,
+    each leg's inputs as the supervisor's check draws them: byte for byte."""
+    from lander_rt.core import ffi, lib, supervisor_struct_values
+
+    leg_cfg = ffi.new("lrt_supervisor_config *", supervisor_struct_values(lander.supervisor))
+    size = ffi.sizeof("lrt_supervisor_input")
+    record, tau_law, tau_out = ffi.new("lrt_supervisor_input[3]"), ffi.new("double[6]"), ffi.new("double[6]")
+    out = {"ticks": 0, "ticks_differing": 0, "lifecycles_seen": set(), "policies": []}
+    for policy in (lib.LRT_LEG_FAULT_ISOLATE, lib.LRT_LEG_FAULT_ALL):
+        cfg, st = ffi.new("lrt_tripod_lifecycle_config *"), ffi.new("lrt_tripod_lifecycle_state *")
+        cfg.leg_fault_policy = policy
+        sequence = supervisor_sequences(controller, 3 * n, seed=20261223 + policy)
+        host = bytearray()
+        lib.lrt_tripod_lifecycle_init(st, 0)
+        for k in range(n):
+            for i in range(3):
+                chunk = sequence[(3 * k + i) * (size + 16):(3 * k + i + 1) * (size + 16)]
+                ffi.buffer(record)[i * size:(i + 1) * size] = chunk[:size]
+                ffi.buffer(tau_law)[16 * i:16 * (i + 1)] = chunk[size:]
+            requests = record[0].requests
+            if requests & RESTART:
+                ffi.buffer(st)[:] = bytes(ffi.sizeof(st[0]))
+                lib.lrt_tripod_lifecycle_init(st, int(bool(requests & RESTART_ARMED)))
+            lifecycle = lib.lrt_tripod_lifecycle_step(cfg, leg_cfg, controller._c, st, record, requests & 7, tau_law,
+                                                      tau_out)
+            host += struct.pack("<ii", lifecycle, 0) + bytes(ffi.buffer(tau_out)) + bytes(ffi.buffer(st))
+            out["lifecycles_seen"].add(lifecycle)
+        target = run_check(elf, TRI_MAGIC, controller, n, bytes(ffi.buffer(cfg)) + bytes(ffi.buffer(leg_cfg))
+                           + sequence, workdir)
+        step = len(host) // n
+        differing = sum(host[k * step:(k + 1) * step] != target[k * step:(k + 1) * step] for k in range(n))
+        out["ticks"] += n
+        out["ticks_differing"] += differing
+        out["policies"].append({"policy": int(policy), "ticks": n, "ticks_differing": differing})
+    out["lifecycles_seen"] = sorted(out["lifecycles_seen"])
+    return out
+
+
 # ---------------------------------------------------------------------- the gain schedule
 SCH_MAGIC = b"LRTSCH1\n"
 
@@ -345,6 +388,7 @@ def main(argv: list[str] | None = None) -> int:
                 report[name] = compare(host_outputs(controller, x), target, host_outputs(controller, x, target))
             supervisor = supervisor_check(elf, controller, lander.supervisor, args.supervisor_ticks, pathlib.Path(tmp))
             schedule = schedule_check(elf, lander, controller, args.supervisor_ticks, pathlib.Path(tmp))
+            tripod = tripod_lifecycle_check(elf, lander, controller, args.supervisor_ticks // 2, pathlib.Path(tmp))
         except TargetUnavailable as err:
             print(f"target_check: the target could not run: {err}", file=sys.stderr)
             return 2
@@ -373,11 +417,14 @@ def main(argv: list[str] | None = None) -> int:
           f"or the state; bands seen {schedule['bands_seen']}, flags {schedule['flags_seen']}; the gains' and the "
           f"schedule's CRC-32 on board " + ("equal the host's" if crcs_agree else "DIFFER from the host's")
           + f" (0x{schedule['gains_crc32']['target']:08X}, 0x{schedule['schedule_crc32']['target']:08X})")
+    print(f"the tripod's lifecycle: {tripod['ticks']} ticks under both leg-fault policies, "
+          f"{tripod['ticks_differing']} differ in a byte of the lifecycle, the commands or the state; "
+          f"lifecycles seen {tripod['lifecycles_seen']}")
     if args.json:
-        args.json.write_text(json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule}, indent=2)
-                             + "\n")
+        args.json.write_text(json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule,
+                                         "tripod_lifecycle": tripod}, indent=2) + "\n")
     return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 and schedule["ticks_differing"] == 0 \
-        and crcs_agree else 1
+        and tripod["ticks_differing"] == 0 and crcs_agree else 1
 
 
 if __name__ == "__main__":

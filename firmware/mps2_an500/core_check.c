@@ -16,6 +16,7 @@
 #include "lrt_gain_schedule.h"
 #include "lrt_impedance.h"
 #include "lrt_supervisor.h"
+#include "lrt_tripod_lifecycle.h"
 
 int main(int argc, char **argv);
 
@@ -131,6 +132,46 @@ static int check_supervisor(FILE *in, FILE *out, const lrt_controller *ctl, uint
     return 0;
 }
 
+/* The tripod's lifecycle stepped through n ticks (the "LRTTRI1" file: after the controller, the
+ * lrt_tripod_lifecycle_config's and the legs' lrt_supervisor_config's bytes, then per tick each
+ * leg's lrt_supervisor_input and law torques as check_supervisor reads them; leg 0's requests are
+ * the lander's, with the restart bits of check_supervisor). Per tick out: the lander's lifecycle,
+ * 0 (int32), tau_out[6] (doubles), the lrt_tripod_lifecycle_state's bytes. */
+static int check_tripod_lifecycle(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
+{
+    lrt_tripod_lifecycle_config cfg;
+    lrt_supervisor_config leg_cfg;
+    lrt_tripod_lifecycle_state st;
+    uint32_t i;
+    if (!read_exact(in, &cfg, sizeof cfg) || !read_exact(in, &leg_cfg, sizeof leg_cfg)) return fail("a short input");
+    (void)memset(&st, 0, sizeof st);
+    lrt_tripod_lifecycle_init(&st, 0);
+    for (i = 0; i < n; ++i) {
+        lrt_supervisor_input legs[LRT_TRIPOD_LEGS];
+        double tau_law[2 * LRT_TRIPOD_LEGS], tau_out[2 * LRT_TRIPOD_LEGS];
+        int32_t head[2];
+        uint32_t requests;
+        int k;
+        for (k = 0; k < LRT_TRIPOD_LEGS; ++k) {
+            if (!read_exact(in, &legs[k], sizeof legs[k]) || !read_exact(in, &tau_law[2 * k], 2 * sizeof(double))) {
+                return fail("a short input");
+            }
+        }
+        requests = legs[0].requests;
+        if ((requests & 8u) != 0u) {
+            (void)memset(&st, 0, sizeof st);
+            lrt_tripod_lifecycle_init(&st, (requests & 16u) != 0u ? 1 : 0);
+        }
+        head[0] = lrt_tripod_lifecycle_step(&cfg, &leg_cfg, ctl, &st, legs, requests & 7u, tau_law, tau_out);
+        head[1] = 0;
+        if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(tau_out, sizeof tau_out, 1, out) != 1
+            || fwrite(&st, sizeof st, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    return 0;
+}
+
 /* The gain schedule stepped through n ticks (the "LRTSCH1" file: after the controller, the
  * lrt_gain_schedule's bytes, then n records of the sensed normal force (double) and an
  * lrt_nav_estimate). Out first: the CRC-32s a flight build checks on board (lrt_gains_crc32 of the
@@ -168,12 +209,13 @@ int main(int argc, char **argv)
     static const char magic_law[8] = {'L', 'R', 'T', 'C', 'H', 'K', '1', '\n'};
     static const char magic_supervisor[8] = {'L', 'R', 'T', 'S', 'U', 'P', '1', '\n'};
     static const char magic_schedule[8] = {'L', 'R', 'T', 'S', 'C', 'H', '1', '\n'};
+    static const char magic_tripod[8] = {'L', 'R', 'T', 'T', 'R', 'I', '1', '\n'};
     static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
     char magic[8];
     uint32_t size, n;
     lrt_controller ctl;
     FILE *in, *out;
-    int law, schedule, code;
+    int law, schedule, tripod, code;
     if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
     in = fopen(argv[1], "rb");
     if (in == NULL) return fail("cannot open the input");
@@ -182,7 +224,8 @@ int main(int argc, char **argv)
     if (!read_exact(in, magic, sizeof magic)) return fail("a short input");
     law = memcmp(magic, magic_law, sizeof magic) == 0;
     schedule = memcmp(magic, magic_schedule, sizeof magic) == 0;
-    if (!law && !schedule && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
+    tripod = memcmp(magic, magic_tripod, sizeof magic) == 0;
+    if (!law && !schedule && !tripod && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
         return fail("not a core_check input");
     }
     if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
@@ -193,8 +236,15 @@ int main(int argc, char **argv)
         return fail("cannot write the output");
     }
     systick_start();
-    code = law ? check_law(in, out, &ctl, n)
-               : (schedule ? check_schedule(in, out, &ctl, n) : check_supervisor(in, out, &ctl, n));
+    if (law) {
+        code = check_law(in, out, &ctl, n);
+    } else if (schedule) {
+        code = check_schedule(in, out, &ctl, n);
+    } else if (tripod) {
+        code = check_tripod_lifecycle(in, out, &ctl, n);
+    } else {
+        code = check_supervisor(in, out, &ctl, n);
+    }
     if (code != 0) return code;
     if (fclose(out) != 0) return fail("cannot close the output");
     (void)fclose(in);

@@ -25,15 +25,15 @@ def report(tmp_path_factory):
     assert proc.returncode != 2, f"the target could not run here: {proc.stderr}"
     print(proc.stdout)
     figures = json.loads((tmp / "report.json").read_text())
-    return proc.returncode, figures["law"], tmp / "build", figures["supervisor"], figures["schedule"]
+    return {"code": proc.returncode, "build": tmp / "build", **figures}
 
 
 def test_every_difference_between_the_target_and_the_host_is_libms(report):
     """With the target's sin and cos fed to the host's law (lrt_impedance_torque_at), every output is
     the target's to the bit: the target's arithmetic is the host's, and what differs is newlib's
     libm against glibc's, by at most one ulp."""
-    code, sets, _, _, _ = report
-    assert code == 0
+    sets = report["law"]
+    assert report["code"] == 0
     assert sum(r["inputs"] for r in sets.values()) == 340_000
     for name, r in sets.items():
         assert r["left_with_the_targets_libm"] == 0, name
@@ -45,7 +45,7 @@ def test_every_difference_between_the_target_and_the_host_is_libms(report):
 def test_the_comparison_sees_what_libm_changes_and_the_guards_are_reached(report):
     """Not a vacuous pass: the outputs do differ where newlib's sin or cos does (the law amplifies an
     ulp near zero torque), and the random states reach every guard and saturation bit."""
-    _, sets, _, _, _ = report
+    sets = report["law"]
     assert all(r["libm_differing"] > 0 and r["outputs_differing"] > 0 for r in sets.values())
     statuses = sets["random, across the ranges and guards"]["statuses_seen"]
     assert len(statuses) >= 8 and 0 in statuses
@@ -56,7 +56,7 @@ def test_the_comparison_sees_what_libm_changes_and_the_guards_are_reached(report
 def test_the_flight_library_has_no_fused_multiply_add(report):
     """What makes the target's arithmetic the host's: -std=c99 keeps -ffp-contract=off, so the
     Cortex-M7's VFMA/VFMS/VFNMA/VFNMS are never emitted (the host's x86-64 build has none either)."""
-    _, _, build, _, _ = report
+    build = report["build"]
     dump = subprocess.run(["arm-none-eabi-objdump", "-d", str(build / "core" / "cortex-m7" / "liblrt.a")],
                           capture_output=True, text=True, check=True).stdout
     assert "vmul.f64" in dump  # double-precision code was disassembled
@@ -67,8 +67,8 @@ def test_the_supervisor_steps_on_the_target_as_on_the_host_byte_for_byte(report)
     """10^5 ticks of requests, stale and dead inputs, a silent peer, the law's status bits and joints
     at their limits: every lifecycle, command and state the same bytes; every lifecycle reached, and
     the faults the sequences provoke."""
-    code, _, _, supervisor, _ = report
-    assert code == 0
+    supervisor = report["supervisor"]
+    assert report["code"] == 0
     assert supervisor["ticks"] == 100_000 and supervisor["ticks_differing"] == 0
     assert supervisor["lifecycles_seen"] == [0, 1, 2]
     assert set(supervisor["faults_seen"]) >= {0, 1, 2, 3, 4}  # stale, silent peer, non-finite, joint limit
@@ -78,7 +78,7 @@ def test_the_law_costs_about_a_thousand_instructions_on_the_target(report):
     """Measured, not estimated (issue 24, item 5): SysTick under QEMU's -icount shift=0 counts one per
     40 instructions; the law with its six sines and cosines from newlib is about 10^3 of them, the
     same for every recorded tick within a few counts."""
-    _, sets, _, _, _ = report
+    sets = report["law"]
     for name, r in sets.items():
         i = r["instructions_per_call"]
         assert 400 <= i["median"] <= 4000 and i["max"] <= 2 * i["median"] + 400, (name, i)
@@ -89,9 +89,19 @@ def test_the_gain_schedule_and_the_crcs_a_flight_build_checks_are_the_hosts_on_t
     touchdowns and estimates of every kind: the same band and state bytes; and the gains' and the
     schedule's CRC-32 computed on board equal the host's (what lander-rt export-gains and
     export-schedule write beside the tables)."""
-    code, _, _, _, schedule = report
-    assert code == 0
+    schedule = report["schedule"]
+    assert report["code"] == 0
     assert schedule["ticks"] == 100_000 and schedule["ticks_differing"] == 0
     assert schedule["bands_seen"] == [0, 1, 2] and set(schedule["flags_seen"]) >= {0, 1, 2}
     assert schedule["gains_crc32"]["target"] == schedule["gains_crc32"]["host"]
     assert schedule["schedule_crc32"]["target"] == schedule["schedule_crc32"]["host"]
+
+
+def test_the_tripods_lifecycle_is_the_hosts_on_the_target_under_both_policies(report):
+    """lrt_tripod_lifecycle_step through 50 000 ticks under isolate and 50 000 under all: every
+    lifecycle, the six commands and the state the same bytes; INACTIVE, ACTIVE, FAULT and DEGRADED reached."""
+    tripod = report["tripod_lifecycle"]
+    assert report["code"] == 0
+    assert tripod["ticks"] == 100_000 and tripod["ticks_differing"] == 0
+    assert [p["policy"] for p in tripod["policies"]] == [0, 1]
+    assert tripod["lifecycles_seen"] == [0, 1, 2, 3]
