@@ -1,8 +1,9 @@
-"""The core's law executing on the emulated flight computer (issue 24, items 2 and 3 for the law):
+"""The core executing on the emulated flight computer (issue 24, items 2, 3 and 5 in part):
 firmware/'s image on QEMU's MPS2 AN500 (a Cortex-M7 with the double-precision FPU, hard-float ABI,
-newlib), built from csrc/'s flight library with the flight build's flags, against the host on
-340 000 inputs (a single-leg landing, each leg of a tilted tripod landing, random states across the
-DBC's ranges and the guards). Needs Debian's qemu-system-arm and the cross toolchain (tools/setup.sh
+newlib), built from csrc/'s flight library with the flight build's flags, against the host: the law
+on 340 000 inputs (a single-leg landing, each leg of a tilted tripod landing, random states across
+the DBC's ranges and the guards) and its instructions per call; the supervisor, the gain schedule
+(with the CRC-32s checked on board) and the tripod's lifecycle through 10^5 ticks each. Needs Debian's qemu-system-arm and the cross toolchain (tools/setup.sh
 --test installs them): a missing tool fails here, it never skips."""
 from __future__ import annotations
 
