@@ -148,9 +148,11 @@ def run_check(elf: pathlib.Path, magic: bytes, controller, n: int, payload: byte
     return data[12:]
 
 
-def target_outputs(elf: pathlib.Path, controller, x: np.ndarray, workdir: pathlib.Path) -> np.ndarray:
+def target_outputs(elf: pathlib.Path, controller, x: np.ndarray, workdir: pathlib.Path) -> tuple[np.ndarray, int]:
+    """The target's outputs, and the deepest stack a call of the law took there (bytes, by painting)."""
     data = run_check(elf, IN_MAGIC, controller, len(x), np.ascontiguousarray(x, "<f8").tobytes(), workdir)
-    return np.frombuffer(data, RECORD, count=len(x))
+    records = np.frombuffer(data, RECORD, count=len(x))
+    return records, struct.unpack("<I", data[RECORD.itemsize * len(x):RECORD.itemsize * len(x) + 4])[0]
 
 
 # ---------------------------------------------------------------------- the supervisor
@@ -384,8 +386,9 @@ def main(argv: list[str] | None = None) -> int:
             elf = build(build_dir)
             report = {}
             for name, x in sets.items():
-                target = target_outputs(elf, controller, x, pathlib.Path(tmp))
+                target, stack_bytes = target_outputs(elf, controller, x, pathlib.Path(tmp))
                 report[name] = compare(host_outputs(controller, x), target, host_outputs(controller, x, target))
+                report[name]["stack_bytes_painted"] = stack_bytes
             supervisor = supervisor_check(elf, controller, lander.supervisor, args.supervisor_ticks, pathlib.Path(tmp))
             schedule = schedule_check(elf, lander, controller, args.supervisor_ticks, pathlib.Path(tmp))
             tripod = tripod_lifecycle_check(elf, lander, controller, args.supervisor_ticks // 2, pathlib.Path(tmp))
@@ -408,7 +411,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {name}: {i['median']:.0f} instructions per call of the law (median; at most {i['max']:.0f}), "
               f"{i['median'] * ASSUMED_CYCLES_PER_INSTRUCTION / ASSUMED_CLOCK_HZ * 1e6:.1f} us at "
               f"{ASSUMED_CLOCK_HZ / 1e6:.0f} MHz and {ASSUMED_CYCLES_PER_INSTRUCTION:g} cycle per instruction "
-              f"(+-{INSTRUCTIONS_PER_COUNT} instructions: one SysTick count)")
+              f"(+-{INSTRUCTIONS_PER_COUNT} instructions: one SysTick count); the deepest stack of a call "
+              f"{r['stack_bytes_painted']} bytes (painted, over its first 2000 calls)")
     print(f"the supervisor: {supervisor['ticks']} ticks, {supervisor['ticks_differing']} differ in a byte of the "
           f"lifecycle, the command or the state; lifecycles seen {supervisor['lifecycles_seen']}, faults "
           f"{supervisor['faults_seen']}")

@@ -49,11 +49,40 @@ static uint32_t systick_since(uint32_t before)
     return (before - SYST_CVR) & 0x00FFFFFFu;
 }
 
+/* The stack a call takes, by painting: the words below the stack pointer filled with a pattern
+ * before the call, the deepest one changed found after it (the calls of the first PAINTED_CALLS
+ * inputs; PAINT_BYTES is far beyond the compiler's worst case for the law). */
+#define PAINT_BYTES 4096u
+#define PAINTED_CALLS 2000u
+#define PAINT 0xA5C3E1F7u
+
+static uint32_t *stack_pointer(void)
+{
+    uint32_t *sp;
+    __asm volatile("mov %0, sp" : "=r"(sp));
+    return sp;
+}
+
+static uint32_t law_stack_bytes(const lrt_controller *ctl, const lrt_joint_state *state, const lrt_foot_force *force,
+                                lrt_impedance_output *result)
+{
+    volatile uint32_t *const top = stack_pointer();  /* the callee's frames go below (no interrupt is enabled) */
+    const uint32_t words = PAINT_BYTES / 4u;
+    uint32_t k;
+    for (k = 1; k <= words; ++k) top[-(int32_t)k] = PAINT;
+    (void)lrt_impedance_torque(ctl, state, force, result);
+    for (k = words; k >= 1u; --k) {
+        if (top[-(int32_t)k] != PAINT) return 4u * k;
+    }
+    return 0u;
+}
+
 /* The law on n inputs (the "LRTCHK1" file's records); each record's last word: the SysTick counts
- * the call took. */
+ * the call took. After the records: the deepest stack a call of the law took (uint32, bytes), by
+ * painting, over the first PAINTED_CALLS inputs. */
 static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
 {
-    uint32_t i;
+    uint32_t i, stack_bytes = 0u;
     for (i = 0; i < n; ++i) {
         double x[6], record[12];
         double q[3];
@@ -69,6 +98,10 @@ static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
         state.dq[1] = x[3];
         force.f_imp = x[4];
         force.f_f = x[5];
+        if (i < PAINTED_CALLS) {
+            const uint32_t used = law_stack_bytes(ctl, &state, &force, &result);
+            if (used > stack_bytes) stack_bytes = used;
+        }
         {
             const uint32_t before = SYST_CVR;
             tail[0] = lrt_impedance_torque(ctl, &state, &force, &result);
@@ -94,6 +127,7 @@ static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
             return fail("cannot write the output");
         }
     }
+    if (fwrite(&stack_bytes, sizeof stack_bytes, 1, out) != 1) return fail("cannot write the output");
     return 0;
 }
 

@@ -106,3 +106,20 @@ def test_the_tripods_lifecycle_is_the_hosts_on_the_target_under_both_policies(re
     assert tripod["ticks"] == 100_000 and tripod["ticks_differing"] == 0
     assert [p["policy"] for p in tripod["policies"]] == [0, 1]
     assert tripod["lifecycles_seen"] == [0, 1, 2, 3]
+
+
+def test_the_laws_painted_stack_is_what_the_compiler_reports(report):
+    """Issue 24, item 5: the deepest stack a call of the law took on the target, by painting 4 KiB
+    below the stack pointer (newlib's sin and cos included), against the compiler's worst case along
+    the call graph (-fstack-usage and -fcallgraph-info of the same cross build, tools/flight_report.py):
+    never deeper than the report plus what sin and cos may add, and the report not a wild overestimate."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("flight_report", ROOT / "tools" / "flight_report.py")
+    flight_report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(flight_report)
+    reported = flight_report.stack_usage(report["build"] / "core" / "cortex-m7")["lrt_impedance_torque"]
+    for name, r in report["law"].items():
+        painted = r["stack_bytes_painted"]
+        assert reported["worst_case_bytes"] - 128 <= painted <= reported["worst_case_bytes"] + 256, (name, painted,
+                                                                                                  reported)
