@@ -3,8 +3,8 @@ description: >-
   gain schedule (one lander-wide selection), under
   the single leg's study's unknowns (configs/robustness/case_a.yaml: descent, gravity, ground,
   sensors, actuators) and the tripod's own: the release tilt, a sideways drift and the ground's
-  slope. Capped as every tripod study is (at most 2000 landings, a settle window of at most 60 s):
-  800 landings here (docs/robustness.md, "Three legs").
+  slope. 800 landings here (--samples asks for more: the command says what they will cost before
+  they fly); a settle window of at most 60 s (docs/robustness.md, "Three legs").
 tripod_scenario: ../scenarios/tripod_short_drop_case_a.yaml
 candidates:
   case_a: ../gains/case_a.yaml
