@@ -219,11 +219,17 @@ class Evaluator:
     into one record (resumable), each landing keyed as a robustness landing is."""
 
     def __init__(self, opt: Optimization, outdir: pathlib.Path, workers=None, scheduler=None, say=lambda *_: None,
-                 report: engine.StudyProgress | None = None):
+                 report: engine.StudyProgress | None = None, planned_landings: int = 0):
         self.opt, self.outdir, self.workers, self.scheduler, self.say = opt, outdir, workers, scheduler, say
         self.history: list[Evaluation] = []
         self.report = report if report is not None else engine.StudyProgress()
         self.generation = 0
+        self.planned_landings = planned_landings  # the whole optimisation's, for its cost said up front
+
+    def _say_cost(self, part: engine.StudyProgress) -> None:
+        """Once the first landing has flown: what the whole optimisation will cost at its pace."""
+        left = max(self.planned_landings - part.reused - 1, 0)
+        self.say(engine.estimate(engine.StudyProgress(), part.first_landing_s, left, self.workers, self.scheduler))
 
     def __call__(self, _func, xs) -> list[float]:
         xs = [np.asarray(x) for x in xs]
@@ -233,6 +239,8 @@ class Evaluator:
         sets = {f"e{len(self.history) + i:05d}": self.opt.gains(x) for i, x in enumerate(xs[:budget])}
         study = self.opt.study.with_candidates(sets)
         part = engine.StudyProgress()
+        if self.generation == 0:
+            part.on_estimate = lambda _text: self._say_cost(part)
         try:
             rows = study_kind(study).run_study(study, self.outdir, workers=self.workers, scheduler=self.scheduler,
                                                progress=False, report=part)
@@ -264,8 +272,9 @@ def optimize(opt: Optimization, outdir: pathlib.Path, workers=None, scheduler=No
     popsize = max(1, math.ceil(c.population / dim))  # scipy's population is popsize x dimensions
     members = popsize * dim
     maxiter = max(0, c.evaluations // members - 1)
-    evaluator = Evaluator(opt, pathlib.Path(outdir) / "evaluations", workers, scheduler, say, report)
     planned = min(c.evaluations, members * (maxiter + 1))
+    evaluator = Evaluator(opt, pathlib.Path(outdir) / "evaluations", workers, scheduler, say, report,
+                          planned_landings=planned * opt.config.samples)
     say(f"differential evolution: a population of {members} ({popsize} x {dim} parameters), {maxiter + 1} "
         f"generation(s): {planned} evaluations" + (f" of the budget's {c.evaluations}" if planned < c.evaluations else "")
         + (" (the first generation cut short by the budget)" if c.evaluations < members else ""))

@@ -177,6 +177,7 @@ def test_optimize_takes_a_tripod_study_and_its_result_is_what_a_study_of_it_says
     said = capsys.readouterr().out
     summary = json.loads((out / "optimize.json").read_text())
     assert "tripod_study.yaml's uncertainty" in said and summary["evaluations"] == len(summary["history"]) <= 8
+    assert re.search(r"the first landing took \d+\.\d\d s; 31 more on 2 workers", said), said  # 8 x 4, said first
     assert summary["best"]["p_soft"] >= summary["start"]["p_soft"]
     gains = config.load_gains(out / "gains.yaml")
     judged = trb.load_study(study).with_draws(samples=4, seed=1).with_candidates({"optimised": gains})
