@@ -31,6 +31,23 @@ static int read_exact(FILE *f, void *buf, size_t n)
     return fread(buf, 1, n, f) == n;
 }
 
+/* A sequence check's request bits of its own (not the core's): start the lifecycle again, armed. */
+#define RESTART 8u
+#define RESTART_ARMED 16u
+#define CORE_REQUESTS 7u
+
+/* One tick of a lifecycle check out: what the step returned, 0 (int32), the commands, the state. */
+static int write_step(FILE *out, int32_t returned, const double *tau, size_t tau_bytes, const void *state,
+                      size_t state_bytes)
+{
+    const int32_t head[2] = {returned, 0};
+    if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(tau, tau_bytes, 1, out) != 1
+        || fwrite(state, state_bytes, 1, out) != 1) {
+        return fail("cannot write the output");
+    }
+    return 0;
+}
+
 /* SysTick, counting down the processor clock (25 MHz on QEMU's MPS2): under QEMU's -icount shift=0
  * one instruction is one nanosecond of virtual time, so one count is 40 instructions. */
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
@@ -147,21 +164,17 @@ static int check_supervisor(FILE *in, FILE *out, const lrt_controller *ctl, uint
     for (i = 0; i < n; ++i) {
         lrt_supervisor_input sin_;
         double tau_law[2], tau_out[2];
-        int32_t head[2];
+        int32_t lifecycle;
         if (!read_exact(in, &sin_, sizeof sin_) || !read_exact(in, tau_law, sizeof tau_law)) {
             return fail("a short input");
         }
-        if ((sin_.requests & 8u) != 0u) {
+        if ((sin_.requests & RESTART) != 0u) {
             (void)memset(&st, 0, sizeof st);
-            lrt_supervisor_init(&st, (sin_.requests & 16u) != 0u ? 1 : 0);
+            lrt_supervisor_init(&st, (sin_.requests & RESTART_ARMED) != 0u ? 1 : 0);
         }
-        sin_.requests &= 7u;
-        head[0] = lrt_supervisor_step(&cfg, ctl, &st, &sin_, tau_law, tau_out);
-        head[1] = 0;
-        if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(tau_out, sizeof tau_out, 1, out) != 1
-            || fwrite(&st, sizeof st, 1, out) != 1) {
-            return fail("cannot write the output");
-        }
+        sin_.requests &= CORE_REQUESTS;
+        lifecycle = lrt_supervisor_step(&cfg, ctl, &st, &sin_, tau_law, tau_out);
+        if (write_step(out, lifecycle, tau_out, sizeof tau_out, &st, sizeof st) != 0) return 1;
     }
     return 0;
 }
@@ -183,7 +196,7 @@ static int check_tripod_lifecycle(FILE *in, FILE *out, const lrt_controller *ctl
     for (i = 0; i < n; ++i) {
         lrt_supervisor_input legs[LRT_TRIPOD_LEGS];
         double tau_law[2 * LRT_TRIPOD_LEGS], tau_out[2 * LRT_TRIPOD_LEGS];
-        int32_t head[2];
+        int32_t lifecycle;
         uint32_t requests;
         int k;
         for (k = 0; k < LRT_TRIPOD_LEGS; ++k) {
@@ -192,16 +205,13 @@ static int check_tripod_lifecycle(FILE *in, FILE *out, const lrt_controller *ctl
             }
         }
         requests = legs[0].requests;
-        if ((requests & 8u) != 0u) {
+        if ((requests & RESTART) != 0u) {
             (void)memset(&st, 0, sizeof st);
-            lrt_tripod_lifecycle_init(&st, (requests & 16u) != 0u ? 1 : 0);
+            lrt_tripod_lifecycle_init(&st, (requests & RESTART_ARMED) != 0u ? 1 : 0);
         }
-        head[0] = lrt_tripod_lifecycle_step(&cfg, &leg_cfg, ctl, &st, legs, requests & 7u, tau_law, tau_out);
-        head[1] = 0;
-        if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(tau_out, sizeof tau_out, 1, out) != 1
-            || fwrite(&st, sizeof st, 1, out) != 1) {
-            return fail("cannot write the output");
-        }
+        lifecycle = lrt_tripod_lifecycle_step(&cfg, &leg_cfg, ctl, &st, legs, requests & CORE_REQUESTS, tau_law,
+                                              tau_out);
+        if (write_step(out, lifecycle, tau_out, sizeof tau_out, &st, sizeof st) != 0) return 1;
     }
     return 0;
 }
