@@ -367,15 +367,42 @@ def compare(host: np.ndarray, target: np.ndarray, attributed: np.ndarray) -> dic
             "statuses_seen": sorted({int(s) for s in host["status"]})}
 
 
+MAX_COUNT = 10**6  # the files the target reads and writes stay under 100 MB
+
+
+def _count(least: int):
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if not least <= n <= MAX_COUNT:
+            raise argparse.ArgumentTypeError(f"{n} is outside [{least}, {MAX_COUNT}]")
+        return n
+    return parse
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--random", type=int, default=100_000, help="random states (default 100000)")
-    ap.add_argument("--supervisor-ticks", type=int, default=100_000, help="supervisor ticks (default 100000)")
+    ap.add_argument("--random", type=_count(100), default=100_000, help="random states (default 100000)")
+    ap.add_argument("--supervisor-ticks", type=_count(10), default=100_000,
+                    help="ticks of the supervisor, the schedule and the tripod's lifecycle (default 100000)")
     ap.add_argument("--build", type=pathlib.Path, default=None, help="build folder (default: a temporary one)")
     ap.add_argument("--json", type=pathlib.Path, default=None, help="write the figures here too")
     args = ap.parse_args(argv)
     from lander_rt import config
     from lander_rt.core import Controller
+    from lander_rt.errors import CommandError
+    from lander_rt.outputs import check_output_file, write_atomically
+
+    try:
+        if args.json is not None:
+            check_output_file(args.json, "--json")
+        if args.build is not None and args.build.exists() and not args.build.is_dir():
+            raise CommandError(f"--build {args.build}: not a folder")
+    except CommandError as err:
+        print(f"target_check: {err}", file=sys.stderr)
+        return 2
 
     lander = config.load_lander(ROOT / "configs" / "lander.yaml")
     controller = Controller(lander, config.load_gains(ROOT / "configs" / "gains" / "case_a.yaml"))
@@ -425,11 +452,15 @@ def main(argv: list[str] | None = None) -> int:
           f"{tripod['ticks_differing']} differ in a byte of the lifecycle, the commands or the state; "
           f"lifecycles seen {tripod['lifecycles_seen']}")
     if args.json:
-        args.json.write_text(json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule,
-                                         "tripod_lifecycle": tripod}, indent=2) + "\n")
+        write_atomically(args.json, json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule,
+                                                "tripod_lifecycle": tripod}, indent=2) + "\n")
     return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 and schedule["ticks_differing"] == 0 \
         and tripod["ticks_differing"] == 0 and crcs_agree else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # Ctrl-C: QEMU is stopped with it, the temporary files go
+        print("target_check: interrupted", file=sys.stderr)
+        sys.exit(130)

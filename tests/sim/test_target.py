@@ -123,3 +123,16 @@ def test_the_laws_painted_stack_is_what_the_compiler_reports(report):
         painted = r["stack_bytes_painted"]
         assert reported["worst_case_bytes"] - 128 <= painted <= reported["worst_case_bytes"] + 256, (name, painted,
                                                                                                   reported)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--random", "0"], "outside [100, 1000000]"),
+    (["--supervisor-ticks", "x"], "not a whole number"),
+    (["--json", "/dev/null"], "character device"),
+    (["--build", "/etc/passwd"], "not a folder"),
+])
+def test_a_wrong_argument_is_one_line_and_runs_nothing(tmp_path, args, words):
+    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "target_check.py"), *args], capture_output=True,
+                          text=True, timeout=60, cwd=tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert words in proc.stderr.strip().splitlines()[-1]  # one line says it (argparse prints its usage above)
