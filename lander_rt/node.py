@@ -159,6 +159,7 @@ class BusLink:
         self.lost = lost
         self.kinds = {name: _Kind(self._acceptance(protocol, name, stale_budget_ticks + 1)) for name in STATE_FRAMES}
         self._kinds = tuple(self.kinds.values())  # hip, knee, foot force: the per-tick order
+        self._earlier = {id(k): self._kinds[:i] for i, k in enumerate(self._kinds)}  # the kinds sent before each
         self.requests = self._acceptance(protocol, "NodeCommand", e2e.COUNTER_MODULO - 1)
         self.plant_status = self._acceptance(protocol, "PlantStatus", e2e.COUNTER_MODULO - 1)
         self.plant_tick: int | None = None  # the newest PlantStatus.Tick accepted on this bus
@@ -191,12 +192,7 @@ class BusLink:
         have been taken for ``tick``: the tick's frames are taken in the order they are sent, so a
         babbled frame that trails the tick before and passes E2E by chance with this tick's key
         (1 in 256 x 15) is refused as ``order``, not taken ahead of the genuine one."""
-        for k in self._kinds:
-            if k is kind:
-                return True
-            if not k.acceptance.took(tick):
-                return False
-        return True
+        return all(k.acceptance.took(tick) for k in self._earlier[id(kind)])
 
     def input_ages(self, tick: int) -> list[int]:
         """Each state input's age in ticks since its last valid frame (-1: none yet)."""
