@@ -1,7 +1,8 @@
 /*
  * bench_tripod.c -- ns per lockstep tick in C: the tripod (plant and three laws) against the
  * single leg (plant and one law), the same Case A short drop, side by side in one process.
- * Built and run by benchmarks/bench_tripod.py; prints "single tripod" medians (ns per tick).
+ * Built and run by benchmarks/bench_tripod.py; prints "single tripod fused" medians (ns per tick):
+ * the tripod with its fast engine (the default) and with the fused one (LRT_ENGINE_FUSED).
  *   bench_tripod TICKS RUNS REPEATS
  * A tick: the contact force at the tick's state, the law on it for every leg, one plant
  * advance of 1 ms (2 RK4 substeps). A run: the first TICKS ticks of the drop from release
@@ -85,13 +86,17 @@ int main(int argc, char **argv)
                             .contact_law = LRT_CONTACT_KELVIN_VOIGT, .tick_s = 1e-3, .substeps = 2};
     double *single_ns = malloc(sizeof(double) * (size_t)repeats);
     double *tripod_ns = malloc(sizeof(double) * (size_t)repeats);
+    double *fused_ns = malloc(sizeof(double) * (size_t)repeats);
+    lrt_tripod_params fused;
     double height = 0.0;
     int r, i, n;
-    if (single_ns == NULL || tripod_ns == NULL || lrt_controller_check(&c) != LRT_CONFIG_OK) return 1;
+    if (single_ns == NULL || tripod_ns == NULL || fused_ns == NULL || lrt_controller_check(&c) != LRT_CONFIG_OK) return 1;
     for (i = 0; i < 3; ++i) {
         const lrt_tripod_foot_ground g = {0.0, 1e4, 1e3, 0.5, 1e4, 1e3};
         tp.foot[i] = g;
     }
+    fused = tp;
+    fused.engine = LRT_ENGINE_FUSED;
     for (r = 0; r < repeats; ++r) {  /* alternating, so that a noisy moment hits both */
         double t0 = now_ns();
         for (n = 0; n < runs; ++n) height += single_leg(&c, &sp, ticks);
@@ -99,11 +104,16 @@ int main(int argc, char **argv)
         t0 = now_ns();
         for (n = 0; n < runs; ++n) height += tripod(&c, &tp, ticks);
         tripod_ns[r] = (now_ns() - t0) / (double)(ticks * runs);
+        t0 = now_ns();
+        for (n = 0; n < runs; ++n) height += tripod(&c, &fused, ticks);
+        fused_ns[r] = (now_ns() - t0) / (double)(ticks * runs);
     }
     qsort(single_ns, (size_t)repeats, sizeof(double), cmp);
     qsort(tripod_ns, (size_t)repeats, sizeof(double), cmp);
-    printf("%.3f %.3f\n", single_ns[repeats / 2], tripod_ns[repeats / 2]);
+    qsort(fused_ns, (size_t)repeats, sizeof(double), cmp);
+    printf("%.3f %.3f %.3f\n", single_ns[repeats / 2], tripod_ns[repeats / 2], fused_ns[repeats / 2]);
     free(single_ns);
     free(tripod_ns);
+    free(fused_ns);
     return height == 12345.0;
 }

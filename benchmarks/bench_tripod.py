@@ -8,7 +8,8 @@ installed modules (gcc and lander_rt/_build_core.py's COMPILE_ARGS).
 Two phases of the Case A short drop, each timed alternately for both, medians over repeats:
 the first 0.5 s from release (24 ms of fall, then in contact: the compression and the rebound)
 and the first 20 s (mostly the ballistic flight between the rebound at 0.5 s and the return at
-17.7 s). Goal (issue 11): the tripod within 4x of the single leg, at least 100x real time.
+17.7 s). The tripod twice: its fast engine (the default) and its fused one (LRT_ENGINE_FUSED).
+Goal (issue 23): the tripod within 4x of the single leg's fast engine.
 """
 from __future__ import annotations
 
@@ -33,14 +34,17 @@ def main() -> None:
         exe = pathlib.Path(tmp) / "bench_tripod"
         subprocess.run(["gcc", *COMPILE_ARGS, "-I", str(ROOT / "csrc"), "-I", str(ROOT / "firmware_sim" / "csrc"),
                         *(str(ROOT / s) for s in SOURCES), "-lm", "-o", str(exe)], check=True)
-        print(f"lockstep tick in C, ns (median of {args.repeats} repeats, both timed alternately in this run)")
-        print(f"  {'phase':24s} {'single leg':>11s} {'tripod':>9s} {'ratio':>7s} {'tripod x real time':>19s}")
+        print(f"lockstep tick in C, ns (median of {args.repeats} repeats, all three timed alternately in this run; "
+              "tripod: its fast engine, the default; fused: LRT_ENGINE_FUSED, the engine before it)")
+        print(f"  {'phase':24s} {'single leg':>11s} {'tripod':>9s} {'ratio':>7s} {'fused':>9s} {'ratio':>7s} "
+              f"{'fused / tripod':>15s} {'tripod x real time':>19s}")
         for phase, (ticks, runs) in PHASES.items():
             out = subprocess.run([str(exe), str(ticks), str(runs), str(args.repeats)], check=True,
                                  capture_output=True, text=True).stdout.split()
-            single, tripod = float(out[0]), float(out[1])
-            print(f"  {phase:24s} {single:11.0f} {tripod:9.0f} {tripod / single:6.2f}x {1e6 / tripod:18.0f}x")
-        print("  goal: ratio <= 4x, tripod >= 100x real time")
+            single, tripod, fused = float(out[0]), float(out[1]), float(out[2])
+            print(f"  {phase:24s} {single:11.0f} {tripod:9.0f} {tripod / single:6.2f}x {fused:9.0f} "
+                  f"{fused / single:6.2f}x {fused / tripod:14.2f}x {1e6 / tripod:18.0f}x")
+        print("  goal (issue 23): the tripod's ratio <= 4x the single leg's")
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
  * lrt_plant.c -- Eq. (1) with ground contact, RK4 substeps inside a tick.
  */
 #include "lrt_plant.h"
+#include "lrt_turn.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -138,33 +139,16 @@ static void acceleration(const lrt_plant_params *p, const lrt_leg_trig *t, doubl
     }
 }
 
-/* sin and cos of an angle d (rad): below SMALL_ANGLE_RAD from their Taylor series to d^9 and d^10
- * (the first term left out is below 1e-18 of d there, under an ulp), else from libm. */
-#define SMALL_ANGLE_RAD 0.05
-static void sincos_of(double d, double *s, double *c)
-{
-    if (fabs(d) <= SMALL_ANGLE_RAD) {
-        const double d2 = d * d;
-        *s = d * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0)
-                                                                              * (1.0 - d2 * (1.0 / 72.0)))));
-        *c = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)
-                                                              * (1.0 - d2 * (1.0 / 56.0) * (1.0 - d2 * (1.0 / 90.0)))));
-    } else {
-        *s = sin(d);
-        *c = cos(d);
-    }
-}
-
 /* t0's angles q1, q2 turned by d1, d2 (rad): sin(a + d) = sin a cos d + cos a sin d, and q1 + q2's
  * from the sum formulas. */
 static lrt_leg_trig turned(const lrt_leg_trig *t0, double d1, double d2)
 {
     lrt_leg_trig t;
     double sd, cd;
-    sincos_of(d1, &sd, &cd);
+    lrt_small_sincos(d1, &sd, &cd);
     t.s1 = t0->s1 * cd + t0->c1 * sd;
     t.c1 = t0->c1 * cd - t0->s1 * sd;
-    sincos_of(d2, &sd, &cd);
+    lrt_small_sincos(d2, &sd, &cd);
     t.s2 = t0->s2 * cd + t0->c2 * sd;
     t.c2 = t0->c2 * cd - t0->s2 * sd;
     t.s12 = t.s1 * t.c2 + t.c1 * t.s2;

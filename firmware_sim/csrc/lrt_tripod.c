@@ -19,6 +19,7 @@
 #include <stddef.h>
 
 #include "lrt_plant.h"
+#include "lrt_turn.h"
 
 enum {
     X_POS = 0, X_QUAT = 3, X_VEL = 7, X_RATE = 10, X_Q = 13, X_DQ = 19, X_SIZE = 25
@@ -97,13 +98,12 @@ typedef struct {
     double com_bias[2][2];       /* relative accelerations with zero joint accelerations */
 } leg_plane;
 
-static void leg_geometry(const lrt_tripod_params *p, int i, const double q[2], const double dq[2],
-                         leg_plane *g)
+/* One leg's plane from the sines and cosines of its hip angle q1 and of q1 + q2. */
+static void leg_geometry_at(const lrt_tripod_params *p, int i, double s1, double c1, double s12, double c12,
+                            const double dq[2], leg_plane *g)
 {
     const lrt_leg_params *l = &p->leg;
     const double lc1 = 0.5 * l->length_1, lc2 = 0.5 * l->length_2;
-    const double s1 = sin(q[0]), c1 = cos(q[0]);
-    const double s12 = sin(q[0] + q[1]), c12 = cos(q[0] + q[1]);
     double rate1[2], rate2[2];
     int k;
     azimuth(i, &g->c, &g->s);
@@ -130,6 +130,47 @@ static void leg_geometry(const lrt_tripod_params *p, int i, const double q[2], c
         g->com_bias[0][k] = -lc1 * g->w[0] * g->w[0] * g->d[0][k];
         g->com_bias[1][k] = -l->length_1 * g->w[0] * g->w[0] * g->d[0][k]
                             - lc2 * g->w[1] * g->w[1] * g->d[1][k];
+    }
+}
+
+/* One leg's plane at joints q (rad), from libm (the fused engine's every evaluation). */
+static void leg_geometry(const lrt_tripod_params *p, int i, const double q[2], const double dq[2],
+                         leg_plane *g)
+{
+    leg_geometry_at(p, i, sin(q[0]), cos(q[0]), sin(q[0] + q[1]), cos(q[0] + q[1]), dq, g);
+}
+
+/* The sines and cosines of one leg's joints q (rad) from libm. */
+static lrt_tripod_leg_trig leg_trig(const double q[2])
+{
+    lrt_tripod_leg_trig t;
+    t.s1 = sin(q[0]);
+    t.c1 = cos(q[0]);
+    t.s12 = sin(q[0] + q[1]);
+    t.c12 = cos(q[0] + q[1]);
+    return t;
+}
+
+/* The fast engine's sines and cosines: t0's (each leg's, at the step's start) turned by the joints'
+ * increments d (rad, [hip 0, knee 0, ...]): q1 by its own, q1 + q2 by their sum. */
+static void turn_legs(const lrt_tripod_leg_trig t0[3], const double d[6], lrt_tripod_leg_trig out[3])
+{
+    int i;
+    for (i = 0; i < 3; ++i) {
+        lrt_turn_angle(t0[i].s1, t0[i].c1, d[2 * i], &out[i].s1, &out[i].c1);
+        lrt_turn_angle(t0[i].s12, t0[i].c12, d[2 * i] + d[2 * i + 1], &out[i].s12, &out[i].c12);
+    }
+}
+
+/* Leg i's plane at a state's joints: from the carried sines and cosines in the fast engine, libm's
+ * in the fused one. */
+static void state_leg_geometry(const lrt_tripod_params *p, const lrt_tripod_state *s, int i, leg_plane *g)
+{
+    if (p->engine == LRT_ENGINE_FUSED) {
+        leg_geometry(p, i, s->q + 2 * i, s->dq + 2 * i, g);
+    } else {
+        const lrt_tripod_leg_trig *t = &s->trig[i];
+        leg_geometry_at(p, i, t->s1, t->c1, t->s12, t->c12, s->dq + 2 * i, g);
     }
 }
 
@@ -233,6 +274,57 @@ static void solve_spd6(double a[36], double b[6])
         for (k = i + 1; k < 6; ++k) t -= a[6 * k + i] * b[k];
         b[i] = t;
     }
+}
+
+/* The inverse of a symmetric 3x3 (its lower triangle l00, l10, l11, l20, l21, l22) by its adjugate:
+ * one division. out: the inverse's same six. */
+static void inverse_sym3(const double l[6], double out[6])
+{
+    const double a = l[0], b = l[1], c = l[2], d = l[3], e = l[4], f = l[5];  /* [a b d; b c e; d e f] */
+    const double i00 = c * f - e * e, i10 = d * e - b * f, i20 = b * e - c * d;
+    const double inv_det = 1.0 / (a * i00 + b * i10 + d * i20);
+    out[0] = i00 * inv_det;
+    out[1] = i10 * inv_det;
+    out[2] = (a * f - d * d) * inv_det;
+    out[3] = i20 * inv_det;
+    out[4] = (b * d - a * e) * inv_det;
+    out[5] = (a * c - b * b) * inv_det;
+}
+
+/* A symmetric 3x3 (lower triangle, as inverse_sym3) times v. */
+static void sym3_times(const double s[6], const double v[3], double out[3])
+{
+    out[0] = s[0] * v[0] + s[1] * v[1] + s[3] * v[2];
+    out[1] = s[1] * v[0] + s[2] * v[1] + s[4] * v[2];
+    out[2] = s[3] * v[0] + s[4] * v[1] + s[5] * v[2];
+}
+
+/* Solve the SPD 6x6 a (row-major; its lower triangle is read) for b in place by its 3x3 blocks: the
+ * first block's inverse, the Schur complement's, each by its adjugate (two divisions instead of the
+ * factorisation's six dependent ones; the fast engine). */
+static void solve_spd6_blocks(const double a[36], double b[6])
+{
+    const double a11[6] = {a[0], a[6], a[7], a[12], a[13], a[14]};
+    const double *r3 = a + 18, *r4 = a + 24, *r5 = a + 30;          /* A21's rows: a[6 * (3 + i) + j] */
+    double i11[6], w[3][3], s[6], is[6], y[3], x2[3], t[3];
+    int i;
+    inverse_sym3(a11, i11);
+    for (i = 0; i < 3; ++i) {                                        /* W = A21 A11^-1 */
+        const double *r = a + 6 * (3 + i);
+        sym3_times(i11, r, w[i]);
+    }
+    s[0] = a[21] - (w[0][0] * r3[0] + w[0][1] * r3[1] + w[0][2] * r3[2]);
+    s[1] = a[27] - (w[1][0] * r3[0] + w[1][1] * r3[1] + w[1][2] * r3[2]);
+    s[2] = a[28] - (w[1][0] * r4[0] + w[1][1] * r4[1] + w[1][2] * r4[2]);
+    s[3] = a[33] - (w[2][0] * r3[0] + w[2][1] * r3[1] + w[2][2] * r3[2]);
+    s[4] = a[34] - (w[2][0] * r4[0] + w[2][1] * r4[1] + w[2][2] * r4[2]);
+    s[5] = a[35] - (w[2][0] * r5[0] + w[2][1] * r5[1] + w[2][2] * r5[2]);
+    inverse_sym3(s, is);
+    for (i = 0; i < 3; ++i) y[i] = b[3 + i] - (w[i][0] * b[0] + w[i][1] * b[1] + w[i][2] * b[2]);
+    sym3_times(is, y, x2);
+    for (i = 0; i < 3; ++i) t[i] = b[i] - (r3[i] * x2[0] + r4[i] * x2[1] + r5[i] * x2[2]);
+    sym3_times(i11, t, b);
+    for (i = 0; i < 3; ++i) b[3 + i] = x2[i];
 }
 
 /* The mass matrix's blocks: body 6x6 (a), each leg's joint 2x2 (dm), and each leg's body-joint
@@ -456,7 +548,7 @@ static void generalized_force(const lrt_tripod_params *p, const leg_plane legs[3
 
 /* M u' = f by the block structure: each leg's 2x2 eliminated into the body's 6x6. A leg's
  * update B D^-1 B^T lives in its frame's (v_x, v_y, omega_z) and is turned into body rows there. */
-static void solve_blocks(mass_blocks *m, const double f[12], double ud[12])
+static void solve_blocks(const lrt_tripod_params *pr, mass_blocks *m, const double f[12], double ud[12])
 {
     double rb[6];
     double dinv[3][4];
@@ -505,7 +597,11 @@ static void solve_blocks(mass_blocks *m, const double f[12], double ud[12])
         rb[3] -= t[2] * z0;
         rb[5] -= t[2] * z2;
     }
-    solve_spd6(m->a, rb);
+    if (pr->engine == LRT_ENGINE_FUSED) {
+        solve_spd6(m->a, rb);
+    } else {
+        solve_spd6_blocks(m->a, rb);
+    }
     for (n = 0; n < 6; ++n) ud[n] = rb[n];
     for (i = 0; i < 3; ++i) {
         const double (*bl)[3] = (const double (*)[3])m->bl[i];
@@ -525,12 +621,19 @@ typedef struct {
     lrt_tripod_foot feet[3];
 } evaluation;
 
-/* The rotation and each leg's plane at a state vector: all the trigonometry of an evaluation. */
-static void geometry(const lrt_tripod_params *p, const double x[X_SIZE], evaluation *e)
+/* The rotation and each leg's plane at a state vector: all the trigonometry of an evaluation
+ * (trig: the joints' sines and cosines in the fast engine; the fused engine's are libm's). */
+static void geometry(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig trig[3], evaluation *e)
 {
     int i;
     rotation(x + X_QUAT, e->r);
-    for (i = 0; i < 3; ++i) leg_geometry(p, i, x + X_Q + 2 * i, x + X_DQ + 2 * i, &e->legs[i]);
+    if (p->engine == LRT_ENGINE_FUSED) {
+        for (i = 0; i < 3; ++i) leg_geometry(p, i, x + X_Q + 2 * i, x + X_DQ + 2 * i, &e->legs[i]);
+    } else {
+        for (i = 0; i < 3; ++i) {
+            leg_geometry_at(p, i, trig[i].s1, trig[i].c1, trig[i].s12, trig[i].c12, x + X_DQ + 2 * i, &e->legs[i]);
+        }
+    }
 }
 
 /* The feet's forces in the modes given, on the geometry already in e. */
@@ -557,10 +660,10 @@ static void contact_forces(const lrt_tripod_params *p, const double x[X_SIZE], c
     }
 }
 
-static void evaluate(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                     const lrt_tripod_anchor anchor[3], evaluation *e)
+static void evaluate(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig trig[3],
+                     const int32_t mode[3], const lrt_tripod_anchor anchor[3], evaluation *e)
 {
-    geometry(p, x, e);
+    geometry(p, x, trig, e);
     contacts(p, x, mode, anchor, e);
 }
 
@@ -637,15 +740,15 @@ void lrt_tripod_body_contact(const lrt_tripod_params *p, const lrt_tripod_state 
     body_contact(p, s->position, r, s->velocity, s->rate, force, fb, mb, normal_force, lowest);
 }
 
-static void derivative(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                       const lrt_tripod_anchor anchor[3], const double tau[6], evaluation *e, int geometry_known,
-                       double dx[X_SIZE])
+static void derivative(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig trig[3],
+                       const int32_t mode[3], const lrt_tripod_anchor anchor[3], const double tau[6], evaluation *e,
+                       int geometry_known, double dx[X_SIZE])
 {
     mass_blocks m;
     double f[12], ud[12], joint_tau[6];
     const double *qt = x + X_QUAT, *w = x + X_RATE;
     int n;
-    if (!geometry_known) geometry(p, x, e);
+    if (!geometry_known) geometry(p, x, trig, e);
     contact_forces(p, x, mode, anchor, e);
     mass_matrix(p, e->legs, &m);
     for (n = 0; n < 6; ++n) joint_tau[n] = tau[n] + stop_torque(p, n, x[X_Q + n], x[X_DQ + n]);
@@ -658,7 +761,7 @@ static void derivative(const lrt_tripod_params *p, const double x[X_SIZE], const
             f[3 + n] += mb[n];
         }
     }
-    solve_blocks(&m, f, ud);
+    solve_blocks(p, &m, f, ud);
     rotate(e->r, x + X_VEL, dx + X_POS);
     dx[X_QUAT + 0] = -0.5 * (qt[1] * w[0] + qt[2] * w[1] + qt[3] * w[2]);
     dx[X_QUAT + 1] = 0.5 * (qt[0] * w[0] + qt[2] * w[2] - qt[3] * w[1]);
@@ -701,27 +804,47 @@ static void unpack(const double x[X_SIZE], lrt_tripod_state *s)
     }
 }
 
-/* One RK4 step of length h from x in the modes given (`known`: x's geometry, or NULL); the end
- * state's attitude quaternion renormalised. */
-static void rk4_step(const lrt_tripod_params *p, const double x[X_SIZE], evaluation *known,
-                     const int32_t mode[3], const lrt_tripod_anchor anchor[3], const double tau[6], double h,
-                     double out[X_SIZE])
+/* The stage's sines and cosines (fast engine): t0's turned by the joints' part of a * k. */
+static void stage_trig(const lrt_tripod_params *p, const lrt_tripod_leg_trig t0[3], double a, const double k[X_SIZE],
+                       lrt_tripod_leg_trig out[3])
 {
-    double k1[X_SIZE], k2[X_SIZE], k3[X_SIZE], k4[X_SIZE], xt[X_SIZE], norm;
+    double d[6];
+    int n;
+    if (p->engine == LRT_ENGINE_FUSED) return;
+    for (n = 0; n < 6; ++n) d[n] = a * k[X_Q + n];
+    turn_legs(t0, d, out);
+}
+
+/* One RK4 step of length h from x in the modes given (`known`: x's geometry, or NULL; t0: x's
+ * sines and cosines, and t_out the end's, in the fast engine); the end state's attitude
+ * quaternion renormalised. */
+static void rk4_step(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig t0[3], evaluation *known,
+                     const int32_t mode[3], const lrt_tripod_anchor anchor[3], const double tau[6], double h,
+                     double out[X_SIZE], lrt_tripod_leg_trig t_out[3])
+{
+    double k1[X_SIZE], k2[X_SIZE], k3[X_SIZE], k4[X_SIZE], xt[X_SIZE], step[X_SIZE], norm;
+    lrt_tripod_leg_trig tt[3];
     evaluation scratch;
     int n;
     if (known != NULL) {
-        derivative(p, x, mode, anchor, tau, known, 1, k1);
+        derivative(p, x, t0, mode, anchor, tau, known, 1, k1);
     } else {
-        derivative(p, x, mode, anchor, tau, &scratch, 0, k1);
+        derivative(p, x, t0, mode, anchor, tau, &scratch, 0, k1);
     }
     for (n = 0; n < X_SIZE; ++n) xt[n] = x[n] + 0.5 * h * k1[n];
-    derivative(p, xt, mode, anchor, tau, &scratch, 0, k2);
+    stage_trig(p, t0, 0.5 * h, k1, tt);
+    derivative(p, xt, tt, mode, anchor, tau, &scratch, 0, k2);
     for (n = 0; n < X_SIZE; ++n) xt[n] = x[n] + 0.5 * h * k2[n];
-    derivative(p, xt, mode, anchor, tau, &scratch, 0, k3);
+    stage_trig(p, t0, 0.5 * h, k2, tt);
+    derivative(p, xt, tt, mode, anchor, tau, &scratch, 0, k3);
     for (n = 0; n < X_SIZE; ++n) xt[n] = x[n] + h * k3[n];
-    derivative(p, xt, mode, anchor, tau, &scratch, 0, k4);
-    for (n = 0; n < X_SIZE; ++n) out[n] = x[n] + h / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n]);
+    stage_trig(p, t0, h, k3, tt);
+    derivative(p, xt, tt, mode, anchor, tau, &scratch, 0, k4);
+    for (n = 0; n < X_SIZE; ++n) {
+        step[n] = h / 6.0 * (k1[n] + 2.0 * k2[n] + 2.0 * k3[n] + k4[n]);
+        out[n] = x[n] + step[n];
+    }
+    if (p->engine != LRT_ENGINE_FUSED) turn_legs(t0, step + X_Q, t_out);
     norm = sqrt(out[X_QUAT] * out[X_QUAT] + out[X_QUAT + 1] * out[X_QUAT + 1] + out[X_QUAT + 2] * out[X_QUAT + 2]
                 + out[X_QUAT + 3] * out[X_QUAT + 3]);
     for (n = 0; n < 4; ++n) out[X_QUAT + n] /= norm;
@@ -741,10 +864,11 @@ static void heights_of(const lrt_tripod_params *p, const double x[X_SIZE], const
 }
 
 /* Each foot's height above its ground along the normal (m) at a state vector. */
-static void foot_heights(const lrt_tripod_params *p, const double x[X_SIZE], double height[3])
+static void foot_heights(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig trig[3],
+                         double height[3])
 {
     evaluation e;
-    geometry(p, x, &e);
+    geometry(p, x, trig, &e);
     heights_of(p, x, &e, height);
 }
 
@@ -757,12 +881,12 @@ static double beyond_mode(int32_t in_contact, double height)
 enum { MAX_EVENTS_PER_SUBSTEP = 12, EVENT_ITERATIONS = 20 };
 
 /* The largest beyond_mode over the feet in `which` at a state vector. */
-static double first_event(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                          const int which[3])
+static double first_event(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig trig[3],
+                          const int32_t mode[3], const int which[3])
 {
     double h[3], worst = -HUGE_VAL;
     int i;
-    foot_heights(p, x, h);
+    foot_heights(p, x, trig, h);
     for (i = 0; i < 3; ++i) {
         if (which[i]) {
             const double b = beyond_mode(mode[i], h[i]);
@@ -773,9 +897,9 @@ static double first_event(const lrt_tripod_params *p, const double x[X_SIZE], co
 }
 
 /* lrt_plant's locate_event on the earliest of the feet that left their mode over the step. */
-static double locate_event(const lrt_tripod_params *p, const double x[X_SIZE], const int32_t mode[3],
-                           const lrt_tripod_anchor anchor[3], const double tau[6], double h, const int which[3],
-                           double f0, double f1, double out[X_SIZE])
+static double locate_event(const lrt_tripod_params *p, const double x[X_SIZE], const lrt_tripod_leg_trig t0[3],
+                           const int32_t mode[3], const lrt_tripod_anchor anchor[3], const double tau[6], double h,
+                           const int which[3], double f0, double f1, double out[X_SIZE], lrt_tripod_leg_trig t_out[3])
 {
     double lo = 0.0, flo = f0, hi = 1.0, fhi = f1, theta = 1.0;
     int it, side = 0, n;
@@ -783,14 +907,15 @@ static double locate_event(const lrt_tripod_params *p, const double x[X_SIZE], c
         /* A foot is at or past its boundary already at the step's start (switched there within
          * the tolerance): the event is now, and nothing is integrated. */
         for (n = 0; n < X_SIZE; ++n) out[n] = x[n];
+        for (n = 0; n < 3; ++n) t_out[n] = t0[n];
         return 0.0;
     }
     for (it = 0; it < EVENT_ITERATIONS; ++it) {
         double fm;
         theta = lo + (hi - lo) * flo / (flo - fhi);
         if (!(theta > lo && theta <= hi)) theta = 0.5 * (lo + hi);  /* never outside the bracket */
-        rk4_step(p, x, NULL, mode, anchor, tau, theta * h, out);
-        fm = first_event(p, out, mode, which);
+        rk4_step(p, x, t0, NULL, mode, anchor, tau, theta * h, out, t_out);
+        fm = first_event(p, out, t_out, mode, which);
         if (fabs(fm) < LRT_EVENT_TOLERANCE_M) break;
         if (fm > 0.0) {
             hi = theta;
@@ -838,7 +963,7 @@ static void switch_mode(const lrt_tripod_params *p, lrt_tripod_state *s, int i)
         double x[X_SIZE];
         evaluation e;
         pack(s, x);
-        geometry(p, x, &e);
+        geometry(p, x, s->trig, &e);
         set_anchor(s, i, &e, none);
     }
 }
@@ -873,7 +998,7 @@ void lrt_tripod_feet(const lrt_tripod_params *p, const lrt_tripod_state *s, lrt_
     evaluation e;
     int i;
     pack(s, x);
-    evaluate(p, x, s->in_contact, s->anchor, &e);
+    evaluate(p, x, s->trig, s->in_contact, s->anchor, &e);
     for (i = 0; i < 3; ++i) feet[i] = e.feet[i];
 }
 
@@ -884,7 +1009,7 @@ void lrt_tripod_accelerations(const lrt_tripod_params *p, const lrt_tripod_state
     evaluation e;
     int n;
     pack(s, x);
-    derivative(p, x, s->in_contact, s->anchor, tau, &e, 0, dx);
+    derivative(p, x, s->trig, s->in_contact, s->anchor, tau, &e, 0, dx);
     for (n = 0; n < 3; ++n) {
         dv[n] = dx[X_VEL + n];
         domega[n] = dx[X_RATE + n];
@@ -899,11 +1024,17 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
     double heights[3], x[X_SIZE];
     evaluation buffers[2];
     evaluation *here = &buffers[0], *end = &buffers[1];   /* the state's geometry, the step end's */
+    const int fast = p->engine != LRT_ENGINE_FUSED;
+    if (fast && s->trig_age >= LRT_PLANT_TRIG_RESYNC_TICKS) {
+        int i;
+        for (i = 0; i < 3; ++i) s->trig[i] = leg_trig(s->q + 2 * i);
+        s->trig_age = 0;
+    }
     for (step = 0; step < p->substeps; ++step) {
         double remaining = h;
         int events = 0, i, touching = 0;
         pack(s, x);
-        if (step == 0) geometry(p, x, here);   /* afterwards each step leaves its end's geometry here */
+        if (step == 0) geometry(p, x, s->trig, here);   /* afterwards each step leaves its end's geometry here */
         heights_of(p, x, here, heights);
         /* A state placed beyond its mode from outside (a reset) changes mode; a foot switched at
          * an event sits within the tolerance of its boundary and keeps the mode it was given. */
@@ -912,10 +1043,11 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
         }
         while (remaining > 0.0) {
             double x1[X_SIZE], h1[3];
+            lrt_tripod_leg_trig t1[3];
             int which[3], any = 0;
             pack(s, x);
-            rk4_step(p, x, here, s->in_contact, s->anchor, tau, remaining, x1);
-            geometry(p, x1, end);
+            rk4_step(p, x, s->trig, here, s->in_contact, s->anchor, tau, remaining, x1, t1);
+            geometry(p, x1, t1, end);
             heights_of(p, x1, end, h1);
             for (i = 0; i < 3; ++i) {
                 which[i] = beyond_mode(s->in_contact[i], h1[i]) > 0.0;
@@ -923,15 +1055,16 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
             }
             if (events < MAX_EVENTS_PER_SUBSTEP && any) {
                 /* Stop at the first touchdown or liftoff, change those feet's modes, integrate the rest. */
-                const double f0 = first_event(p, x, s->in_contact, which);
-                const double f1 = first_event(p, x1, s->in_contact, which);
-                const double theta = locate_event(p, x, s->in_contact, s->anchor, tau, remaining,
-                                                  which, f0, f1, x1);
+                const double f0 = first_event(p, x, s->trig, s->in_contact, which);
+                const double f1 = first_event(p, x1, t1, s->in_contact, which);
+                const double theta = locate_event(p, x, s->trig, s->in_contact, s->anchor, tau, remaining,
+                                                  which, f0, f1, x1, t1);
                 double hm[3], vn[3];
                 int located = -1;
                 double worst = -HUGE_VAL;
                 unpack(x1, s);
-                evaluate(p, x1, s->in_contact, s->anchor, here);
+                if (fast) for (i = 0; i < 3; ++i) s->trig[i] = t1[i];
+                evaluate(p, x1, s->trig, s->in_contact, s->anchor, here);
                 heights_of(p, x1, here, hm);
                 for (i = 0; i < 3; ++i) {
                     vn[i] = dot3(p->ground_normal, here->feet[i].velocity);
@@ -953,6 +1086,7 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
             } else {
                 evaluation *t = here;
                 unpack(x1, s);
+                if (fast) for (i = 0; i < 3; ++i) s->trig[i] = t1[i];
                 here = end;
                 end = t;
                 remaining = 0.0;
@@ -964,6 +1098,7 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
             drag_anchors(p, s, x, here);
         }
     }
+    s->trig_age = fast ? s->trig_age + 1 : 0;
 }
 
 void lrt_tripod_energy(const lrt_tripod_params *p, const lrt_tripod_state *s, double *kinetic,
@@ -976,7 +1111,7 @@ void lrt_tripod_energy(const lrt_tripod_params *p, const lrt_tripod_state *s, do
     mass_blocks m;
     int i, j, k, n;
     pack(s, x);
-    evaluate(p, x, s->in_contact, s->anchor, &e);
+    evaluate(p, x, s->trig, s->in_contact, s->anchor, &e);
     mass_matrix(p, e.legs, &m);
     for (n = 0; n < 3; ++n) {
         u[n] = s->velocity[n];
@@ -1030,7 +1165,7 @@ void lrt_tripod_com(const lrt_tripod_params *p, const lrt_tripod_state *s, doubl
     for (n = 0; n < 3; ++n) vel_b[n] = total * s->velocity[n];
     for (i = 0; i < 3; ++i) {
         leg_plane g;
-        leg_geometry(p, i, s->q + 2 * i, s->dq + 2 * i, &g);
+        state_leg_geometry(p, s, i, &g);
         for (k = 0; k < 2; ++k) {
             double rho[3], rho_rate[3], w_rho[3];
             to_body(g.c, g.s, g.com[k], rho);
@@ -1058,7 +1193,7 @@ void lrt_tripod_points(const lrt_tripod_params *p, const lrt_tripod_state *s, do
     for (i = 0; i < 3; ++i) {
         leg_plane g;
         const double *plane[3];
-        leg_geometry(p, i, s->q + 2 * i, s->dq + 2 * i, &g);
+        state_leg_geometry(p, s, i, &g);
         plane[0] = g.hip;
         plane[1] = g.knee;
         plane[2] = g.foot;
@@ -1121,8 +1256,10 @@ void lrt_tripod_init(lrt_tripod_state *s, const double position[3], const double
         s->q[n] = q[n];
         s->dq[n] = 0.0;
     }
+    s->trig_age = 0;
     for (i = 0; i < 3; ++i) {
         lrt_tripod_anchor *a = &s->anchor[i];
+        s->trig[i] = leg_trig(s->q + 2 * i);
         s->in_contact[i] = 0;
         for (n = 0; n < 3; ++n) {
             a->body_position[n] = 0.0;

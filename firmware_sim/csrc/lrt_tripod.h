@@ -88,6 +88,7 @@ typedef struct {
     lrt_tripod_foot_ground body_ground; /* the ground the body meets (height_offset unused: the plane's) */
     double tick_s;                   /* control period, s (torques held over it) */
     int32_t substeps;                /* RK4 steps per tick */
+    int32_t engine;                  /* LRT_ENGINE_* of lrt_plant.h (docs/tripod.md, "Two engines") */
 } lrt_tripod_params;
 
 /* A foot's friction anchor: a world point, kept as where the body and the foot were when it was
@@ -102,6 +103,11 @@ typedef struct {
     double offset[3];                /* m, world */
 } lrt_tripod_anchor;
 
+/* The sines and cosines of one leg's hip angle q1 and of q1 + q2 (its knee segment's angle). */
+typedef struct {
+    double s1, c1, s12, c12;
+} lrt_tripod_leg_trig;
+
 typedef struct {
     double position[3];              /* body CoM, world, m */
     double attitude[4];              /* unit quaternion [w, x, y, z], body to world */
@@ -111,6 +117,11 @@ typedef struct {
     double dq[6];                    /* rad/s */
     int32_t in_contact[3];           /* each foot in the ground at the last substep boundary */
     lrt_tripod_anchor anchor[3];     /* rest of each foot's friction spring while in contact */
+    lrt_tripod_leg_trig trig[3];     /* each leg's sines and cosines, set by lrt_tripod_init and carried
+                                        by each advance of the fast engine (turned step by step, computed
+                                        anew from libm every LRT_PLANT_TRIG_RESYNC_TICKS advances); the
+                                        fused engine reads libm's at every evaluation, these unused */
+    int32_t trig_age;                /* advances since trig was computed from libm */
 } lrt_tripod_state;
 
 /* What one foot feels and where it is, at a state (its contact mode as the state holds it). */

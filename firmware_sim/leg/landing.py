@@ -220,13 +220,13 @@ def summarize(sc: LoadedScenario, metrics: dict, final_row: np.ndarray, diverged
 ENGINE_TOLERANCES = {"_m": 1e-6, "_nm": 0.01, "_n": 0.01, "_mps": 1e-6, "_s": 1e-6}
 
 
-def summaries_disagree(a: dict, b: dict) -> list[str]:
-    """The keys on which two summaries of one landing differ beyond ENGINE_TOLERANCES, each with
-    both values: empty when they agree."""
+def summaries_disagree(a: dict, b: dict, tolerances: dict[str, float] = ENGINE_TOLERANCES) -> list[str]:
+    """The keys on which two summaries of one landing differ beyond the tolerances (by the unit that
+    ends a key's name; ENGINE_TOLERANCES unless given), each with both values: empty when they agree."""
     out = []
     for key in sorted(set(a) | set(b)):
         x, y = a.get(key), b.get(key)
-        tol = next((t for unit, t in ENGINE_TOLERANCES.items() if key.endswith(unit)), None)
+        tol = next((t for unit, t in tolerances.items() if key.endswith(unit)), None)
         numeric = isinstance(x, float) and isinstance(y, float)
         if numeric and tol is not None:
             same = (math.isnan(x) and math.isnan(y)) or x == y or abs(x - y) <= tol

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from firmware_sim import runs, verdicts
-from firmware_sim.leg.landing import Landing, allocate_series
+from firmware_sim.leg.landing import ENGINE_TOLERANCES, Landing, allocate_series, summaries_disagree
 from firmware_sim.plant import ffi, lib
 from firmware_sim.plant.sensors import sensor_struct_values
 from firmware_sim.leg.simulate import CLoopRun, navigation_summary, set_navigation
@@ -79,7 +79,38 @@ if sorted(c for _, c in COLUMNS) != list(range(N_COLUMNS)):
 
 # Bump when the tripod loop (firmware_sim/csrc/lrt_tripod_sim.c, the plant, the law) or a metric
 # changes what a landing gives: an envelope's record is then not reused across the change.
-ENGINE_VERSION = 1
+ENGINE_VERSION = 2  # 2: the fast engine (lrt_tripod_params.engine LRT_ENGINE_FAST)
+
+
+# How far two engines' tripod summaries of one landing may differ: the single leg's
+# ENGINE_TOLERANCES, and for the tripod's own units 1e-4 degree (1.7 µrad), 1 µrad/s, and 1e-6 of
+# each attitude quaternion's component.
+TRIPOD_ENGINE_TOLERANCES = {**ENGINE_TOLERANCES, "_deg": 1e-4, "_radps": 1e-6, "_attitude": 1e-6}
+
+
+def tripod_summaries_disagree(a: dict, b: dict) -> list[str]:
+    """The keys on which two tripod summaries of one landing differ beyond TRIPOD_ENGINE_TOLERANCES
+    (firmware_sim.leg.landing.summaries_disagree), a per-foot or per-joint list compared element by
+    element (``key[i]``): empty when they agree."""
+    def flat(s: dict) -> dict:
+        out = {}
+        for key, v in s.items():
+            if isinstance(v, (list, tuple)):
+                out.update({f"{key}[{i}]": x for i, x in enumerate(v)})
+            else:
+                out[key] = v
+        return out
+
+    def unit_last(key: str) -> str:  # "max_foot_lift_m[2]" -> "max_foot_lift[2]_m": the tolerance's unit last
+        if key.endswith("]"):
+            name, index = key[:key.index("[")], key[key.index("["):]
+            stem, _, unit = name.rpartition("_")
+            return f"{stem}{index}_{unit}" if stem else key
+        return key
+
+    fa, fb = flat(a), flat(b)
+    return summaries_disagree({unit_last(k): v for k, v in fa.items()}, {unit_last(k): v for k, v in fb.items()},
+                              TRIPOD_ENGINE_TOLERANCES)
 
 
 @dataclass(frozen=True)
@@ -101,9 +132,10 @@ def release_com_height_m(model, release: dict) -> float:
 
 
 def sim_config(sc: LoadedTripodScenario, model, release_com_height: float, early: TripodEarlyVerdict | None = None,
-               policy: str | None = None):
+               policy: str | None = None, fused_engine: bool = False):
     """The lrt_tripod_sim_config of a scenario and its model (policy: the lander file's
-    leg_fault_policy unless given)."""
+    leg_fault_policy unless given). ``fused_engine``: the plant integrated by the engine before
+    the fast one, bit for bit (lrt_plant.h LRT_ENGINE_FUSED; tests and benchmarks compare them)."""
     s, v = sc.scenario, sc.scenario.verdict
     cfg = ffi.new("lrt_tripod_sim_config *", {
         "plant": model.struct_values(s.substeps_per_tick, PERIOD_S),
@@ -120,6 +152,7 @@ def sim_config(sc: LoadedTripodScenario, model, release_com_height: float, early
         "fall_height": math.nan if v.fall_height_m is None else v.fall_height_m,
         "escape_velocity": math.nan if v.escape_velocity_mps is None else v.escape_velocity_mps,
     })
+    cfg.plant.engine = lib.LRT_ENGINE_FUSED if fused_engine else lib.LRT_ENGINE_FAST
     if lib.lrt_tripod_lifecycle_check(ffi.addressof(cfg[0], "lifecycle")) != lib.LRT_CONFIG_OK:
         raise config.ConfigError(str(sc.path), ["tripod_lifecycle.leg_fault_policy: refused by the C core"])
     data = Controller(sc.lander, sc.gains).struct_bytes()
@@ -139,7 +172,8 @@ class TripodRun(CLoopRun):
 
     STOPS = STOPS
 
-    def __init__(self, sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None, policy: str | None = None):
+    def __init__(self, sc: LoadedTripodScenario, early: TripodEarlyVerdict | None = None, policy: str | None = None,
+                 fused_engine: bool = False):
         self.scenario = sc
         self.policy = policy_of(sc, policy)
         self.n_ticks = int(round(sc.scenario.duration_s / PERIOD_S))
@@ -147,7 +181,7 @@ class TripodRun(CLoopRun):
         model = sc.model()
         r = self.release = sc.release(model)
         self.release_com_height_m = release_com_height_m(model, r)
-        self._cfg = sim_config(sc, model, self.release_com_height_m, early, policy)
+        self._cfg = sim_config(sc, model, self.release_com_height_m, early, policy, fused_engine)
         self._state = ffi.new("lrt_tripod_sim_state *")
         lib.lrt_tripod_sim_init(self._cfg, self._state, list(r["position"]), list(r["attitude"]),
                                 list(r["velocity"]), list(r["rate"]), list(r["q"]))
