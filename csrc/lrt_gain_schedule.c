@@ -4,6 +4,7 @@
 #include "lrt_gain_schedule.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 int32_t lrt_schedule_check(const lrt_gain_schedule *s, const lrt_controller *ctl)
@@ -29,7 +30,9 @@ int32_t lrt_schedule_check(const lrt_gain_schedule *s, const lrt_controller *ctl
 
 int32_t lrt_schedule_band(const lrt_gain_schedule *s, double v, int32_t *outside)
 {
-    int32_t i, out = 0, band;
+    int32_t i;
+    int32_t out = 0;
+    int32_t band;
     if (!isfinite(v)) {
         out = 1;
         band = s->default_band;
@@ -42,10 +45,14 @@ int32_t lrt_schedule_band(const lrt_gain_schedule *s, double v, int32_t *outside
     } else {
         band = 0;
         for (i = 1; i < s->n_bands; ++i) {
-            if (v >= s->edge[i]) band = i;
+            if (v >= s->edge[i]) {
+                band = i;
+            }
         }
     }
-    if (outside != NULL) *outside = out;
+    if (outside != NULL) {
+        *outside = out;
+    }
     return band;
 }
 
@@ -65,29 +72,42 @@ void lrt_schedule_init(const lrt_gain_schedule *s, lrt_schedule_state *st)
 int32_t lrt_schedule_step(const lrt_gain_schedule *s, lrt_schedule_state *st, double f_normal,
                           const lrt_nav_estimate *nav)
 {
-    const int32_t contact = !(f_normal <= s->touchdown_force); /* NaN: contact */
-    int32_t outside = 0, want, frozen;
-    const int32_t valid = nav->valid != 0;
-    const int32_t request = valid && nav->fresh != 0;   /* a new estimate: a request if it maps elsewhere */
+    const bool contact = !(f_normal <= s->touchdown_force); /* NaN: contact */
+    int32_t outside = 0;
+    int32_t want;
+    bool frozen;
+    const bool valid = nav->valid != 0;
+    const bool request = valid && (nav->fresh != 0);   /* a new estimate: a request if it maps elsewhere */
     uint32_t flags = 0u;
 
     if (contact) {
-        if (st->contact_ticks < INT32_MAX) ++st->contact_ticks;
+        if (st->contact_ticks < INT32_MAX) {
+            ++st->contact_ticks;
+        }
         st->airborne_ticks = 0;
         st->fresh_in_flight = 0;
     } else {
         st->contact_ticks = 0;
-        if (st->airborne_ticks < INT32_MAX) ++st->airborne_ticks;
+        if (st->airborne_ticks < INT32_MAX) {
+            ++st->airborne_ticks;
+        }
     }
     want = valid ? lrt_schedule_band(s, nav->descent_velocity, &outside) : s->default_band;
-    if (request && outside) ++st->out_of_table;
-    if (!contact && request && !outside) st->fresh_in_flight = 1;
+    if (request && (outside != 0)) {
+        ++st->out_of_table;
+    }
+    if (!contact && request && (outside == 0)) {
+        st->fresh_in_flight = 1;
+    }
 
-    if (!st->latched && st->contact_ticks >= s->touchdown_ticks) st->latched = 1;
-    if (st->latched && !contact && st->airborne_ticks >= s->reselect_airborne_ticks && st->fresh_in_flight) {
+    if ((st->latched == 0) && (st->contact_ticks >= s->touchdown_ticks)) {
+        st->latched = 1;
+    }
+    if ((st->latched != 0) && !contact && (st->airborne_ticks >= s->reselect_airborne_ticks)
+        && (st->fresh_in_flight != 0)) {
         st->latched = 0;  /* a flight long enough, with a fresh estimate inside the table */
     }
-    frozen = contact || st->latched;
+    frozen = contact || (st->latched != 0);
 
     if (want != st->band) {
         if (frozen) {
@@ -100,10 +120,18 @@ int32_t lrt_schedule_step(const lrt_gain_schedule *s, lrt_schedule_state *st, do
             ++st->switches;
         }
     }
-    if (outside) flags |= LRT_SCHEDULE_OUT_OF_TABLE;
-    if (contact) flags |= LRT_SCHEDULE_FROZEN;
-    if (st->latched) flags |= LRT_SCHEDULE_LATCHED;
-    if (!valid && !frozen) flags |= LRT_SCHEDULE_NO_ESTIMATE;
+    if (outside != 0) {
+        flags |= LRT_SCHEDULE_OUT_OF_TABLE;
+    }
+    if (contact) {
+        flags |= LRT_SCHEDULE_FROZEN;
+    }
+    if (st->latched != 0) {
+        flags |= LRT_SCHEDULE_LATCHED;
+    }
+    if (!valid && !frozen) {
+        flags |= LRT_SCHEDULE_NO_ESTIMATE;
+    }
     st->flags = flags;
     return st->band;
 }
@@ -112,10 +140,14 @@ uint32_t lrt_schedule_crc32(const lrt_gain_schedule *s)
 {
     uint32_t crc = 0u;
     int32_t i;
-    const int32_t n = s->n_bands < 0 ? 0 : (s->n_bands > LRT_SCHEDULE_MAX_BANDS ? LRT_SCHEDULE_MAX_BANDS : s->n_bands);
+    const int32_t n = (s->n_bands < 0) ? 0 : ((s->n_bands > LRT_SCHEDULE_MAX_BANDS) ? LRT_SCHEDULE_MAX_BANDS : s->n_bands);
     crc = lrt_crc32_double(crc, (double)s->n_bands);
-    for (i = 0; i <= n; ++i) crc = lrt_crc32_double(crc, s->edge[i]);
-    for (i = 0; i < n; ++i) crc = lrt_crc32_gains(crc, &s->gains[i]);  /* as lrt_gains_crc32 reads them */
+    for (i = 0; i <= n; ++i) {
+        crc = lrt_crc32_double(crc, s->edge[i]);
+    }
+    for (i = 0; i < n; ++i) {
+        crc = lrt_crc32_gains(crc, &s->gains[i]);  /* as lrt_gains_crc32 reads them */
+    }
     crc = lrt_crc32_double(crc, (double)s->default_band);
     crc = lrt_crc32_double(crc, s->touchdown_force);
     crc = lrt_crc32_double(crc, (double)s->touchdown_ticks);

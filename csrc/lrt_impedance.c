@@ -9,17 +9,18 @@
 #include "lrt_bounds.h"
 
 /* lrt_gains_crc32 reads the gains as an array of doubles: no other member, no padding. */
-typedef char lrt_gains_are_doubles[sizeof(lrt_impedance_gains) % sizeof(double) == 0 ? 1 : -1];
+typedef char lrt_gains_are_doubles[((sizeof(lrt_impedance_gains) % sizeof(double)) == 0u) ? 1 : -1];
 
 double lrt_filter_drive_force(int32_t force_convention, double f_imp)
 {
-    return force_convention == LRT_FORCE_PAPER_LITERAL ? -f_imp : f_imp;
+    return (force_convention == LRT_FORCE_PAPER_LITERAL) ? -f_imp : f_imp;
 }
 
-/* v inside [lo, hi], each end open or closed; false for NaN. */
-static bool within(double v, double lo, bool lo_closed, double hi, bool hi_closed)
+int32_t lrt_within_bounds(double v, double lo, int32_t lo_closed, double hi, int32_t hi_closed)
 {
-    return (lo_closed ? v >= lo : v > lo) && (hi_closed ? v <= hi : v < hi);
+    const bool above = (lo_closed != 0) ? (v >= lo) : (v > lo);
+    const bool below = (hi_closed != 0) ? (v <= hi) : (v < hi);
+    return (above && below) ? 1 : 0;
 }
 
 int32_t lrt_controller_check(const lrt_controller *ctl)
@@ -27,10 +28,11 @@ int32_t lrt_controller_check(const lrt_controller *ctl)
     int i;
 
     /* Every field against the schema's bounds, in the order of LRT_CONTROLLER_BOUNDS. */
-#define LRT_CHECK_BOUND(field, code, lo, lo_closed, hi, hi_closed) \
-    if (!within(ctl->field, lo, lo_closed, hi, hi_closed)) return code;
-    LRT_CONTROLLER_BOUNDS(LRT_CHECK_BOUND)
-#undef LRT_CHECK_BOUND
+#define LRT_CHECK_CONTROLLER_BOUND(field, code, lo, lo_closed, hi, hi_closed) \
+    if (lrt_within_bounds(ctl->field, (lo), (lo_closed), (hi), (hi_closed)) == 0) { \
+        return (code); \
+    }
+    LRT_CONTROLLER_BOUNDS(LRT_CHECK_CONTROLLER_BOUND)
 
     /* The rules between fields (the schema's model validators). */
     for (i = 0; i < 2; ++i) {
@@ -77,7 +79,7 @@ static uint32_t desired_joint_acceleration(const lrt_controller *ctl, const lrt_
      * folded knee the determinant is held at the guard threshold, keeping the
      * sign of sin q2 (+ at exactly zero), so q''_d stays bounded. */
     if (fabs(sin_q2) < ctl->singular_sin_min) {
-        const double held = sin_q2 < 0.0 ? -ctl->singular_sin_min : ctl->singular_sin_min;
+        const double held = (sin_q2 < 0.0) ? -ctl->singular_sin_min : ctl->singular_sin_min;
         det = -g->m_fx * g->m_fy * ctl->leg.length_1 * ctl->leg.length_2 * held;
         status = LRT_STATUS_NEAR_SINGULAR;
     } else {
@@ -112,6 +114,8 @@ static uint32_t saturate(const double limit[2], const double tau_demand[2], doub
         } else if (tau[i] < -limit[i]) {
             tau[i] = -limit[i];
             status = LRT_STATUS_TORQUE_SATURATED;
+        } else {
+            /* inside its limit: the demand */
         }
     }
     return status;
@@ -165,16 +169,16 @@ uint32_t lrt_impedance_torque_at(const lrt_controller *ctl, const lrt_leg_trig *
 
 uint32_t lrt_crc32(uint32_t crc, const uint8_t *data, size_t len)
 {
+    uint32_t c = ~crc;
     size_t i;
     int bit;
-    crc = ~crc;
     for (i = 0; i < len; ++i) {
-        crc ^= data[i];
+        c ^= data[i];
         for (bit = 0; bit < 8; ++bit) {
-            crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+            c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
         }
     }
-    return ~crc;
+    return ~c;
 }
 
 uint32_t lrt_crc32_double(uint32_t crc, double d)
@@ -183,7 +187,9 @@ uint32_t lrt_crc32_double(uint32_t crc, double d)
     uint8_t le[sizeof(double)];
     size_t b;
     pun.d = d;
-    for (b = 0; b < sizeof(double); ++b) le[b] = (uint8_t)(pun.u >> (8 * b));
+    for (b = 0; b < sizeof(double); ++b) {
+        le[b] = (uint8_t)(pun.u >> (8u * b));
+    }
     return lrt_crc32(crc, le, sizeof le);
 }
 
@@ -192,13 +198,17 @@ uint32_t lrt_crc32_gains(uint32_t crc, const lrt_impedance_gains *gains)
     /* The struct's object representation, a double at a time (reading any object as
      * unsigned char is defined in C99). */
     const unsigned char *bytes = (const unsigned char *)gains;
-    size_t at, b;
+    uint32_t c = crc;
+    size_t at;
+    size_t b;
     for (at = 0; at < sizeof *gains; at += sizeof(double)) {
         union { double d; unsigned char c[sizeof(double)]; } pun;
-        for (b = 0; b < sizeof(double); ++b) pun.c[b] = bytes[at + b];
-        crc = lrt_crc32_double(crc, pun.d);
+        for (b = 0; b < sizeof(double); ++b) {
+            pun.c[b] = bytes[at + b];
+        }
+        c = lrt_crc32_double(c, pun.d);
     }
-    return crc;
+    return c;
 }
 
 uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains)

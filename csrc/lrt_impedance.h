@@ -89,6 +89,10 @@ double lrt_filter_drive_force(int32_t force_convention, double f_imp);
 /* Validate a controller once, at configure time. Returns LRT_CONFIG_*. */
 int32_t lrt_controller_check(const lrt_controller *ctl);
 
+/* 1 if v lies inside [lo, hi], each end closed (1) or open (0), else 0 (NaN: 0): the bound of one
+ * field of lrt_bounds.h, as lrt_controller_check() and lrt_supervisor_check() apply it. */
+int32_t lrt_within_bounds(double v, double lo, int32_t lo_closed, double hi, int32_t hi_closed);
+
 /* Eq. (13) then Eq. (14): joint torques from the joint state and the measured
  * foot force. Writes *out and returns out->status. */
 uint32_t lrt_impedance_torque(const lrt_controller *ctl,

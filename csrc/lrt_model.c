@@ -80,9 +80,11 @@ static void bias_vector(const lrt_leg_params *p, const lrt_leg_trig *t, const do
     const double g = p->gravity;
     const double w1 = dq[1];
     const double w12 = dq[1] + dq[2];
-    const double s1 = t->s1, c1 = t->c1;
+    const double s1 = t->s1;
+    const double c1 = t->c1;
     const double s2 = t->s2;
-    const double s12 = t->s12, c12 = t->c12;
+    const double s12 = t->s12;
+    const double c12 = t->c12;
     const double first_moment_1 = lc1 * m1 + p->length_1 * m2;
 
     /* C_11: cos q1 cos q2 - sin q1 sin q2 of the Appendix is cos(q1 + q2). */
@@ -136,9 +138,12 @@ static void generalized_dynamics(const lrt_leg_params *p, const lrt_leg_trig *t,
                                  lrt_generalized_dynamics *out)
 {
     const double dq[3] = {0.0, s->dq[0], s->dq[1]};
-    double m[9], c[3], jt[6];
+    double m[9];
+    double c[3];
+    double jt[6];
     double r[2];
-    int i, j;
+    int i;
+    int j;
 
     mass_matrix(p, t, m);
     bias_vector(p, t, dq, c);
@@ -171,8 +176,10 @@ static void foot_kinematics(const lrt_leg_params *p, const double q_ref[2], cons
     const double l2 = p->length_2;
     const double w1 = s->dq[0];
     const double w12 = s->dq[0] + s->dq[1];
-    const double s1 = t->s1, c1 = t->c1;
-    const double s12 = t->s12, c12 = t->c12;
+    const double s1 = t->s1;
+    const double c1 = t->c1;
+    const double s12 = t->s12;
+    const double c12 = t->c12;
     const double r12 = q_ref[0] + q_ref[1];
     /* Body-to-foot offsets (x_b - x_f, y_b - y_f) from Eq. (11). */
     const double dx_ref = l1 * sin(q_ref[0]) + l2 * sin(r12);

@@ -73,7 +73,12 @@ typedef struct {
 
 /* The sines and cosines of a configuration's q1, q2 and q1 + q2 (rad). */
 typedef struct {
-    double s1, c1, s2, c2, s12, c12;
+    double s1;
+    double c1;
+    double s2;
+    double c2;
+    double s12;
+    double c12;
 } lrt_leg_trig;
 
 /* The sines and cosines of q = [y_b, q1, q2], as every function here computes them. */

@@ -7,17 +7,13 @@
 
 #include "lrt_bounds.h"
 
-static bool within(double v, double lo, bool lo_closed, double hi, bool hi_closed)
-{
-    return (lo_closed ? v >= lo : v > lo) && (hi_closed ? v <= hi : v < hi);
-}
-
 int32_t lrt_supervisor_check(const lrt_supervisor_config *cfg)
 {
-#define LRT_CHECK_BOUND(field, code, lo, lo_closed, hi, hi_closed) \
-    if (!within((double)cfg->field, lo, lo_closed, hi, hi_closed)) return code;
-    LRT_SUPERVISOR_BOUNDS(LRT_CHECK_BOUND)
-#undef LRT_CHECK_BOUND
+#define LRT_CHECK_SUPERVISOR_BOUND(field, code, lo, lo_closed, hi, hi_closed) \
+    if (lrt_within_bounds((double)cfg->field, (lo), (lo_closed), (hi), (hi_closed)) == 0) { \
+        return (code); \
+    }
+    LRT_SUPERVISOR_BOUNDS(LRT_CHECK_SUPERVISOR_BOUND)
     return LRT_CONFIG_OK;
 }
 
@@ -25,7 +21,10 @@ void lrt_supervisor_init(lrt_supervisor_state *s, int32_t arm_requested)
 {
     s->lifecycle = LRT_LIFECYCLE_INACTIVE;
     s->fault = LRT_FAULT_NONE;
-    s->arm_requested = arm_requested ? 1 : 0;
+    s->arm_requested = 0;
+    if (arm_requested != 0) {
+        s->arm_requested = 1;
+    }
     s->fresh_streak = 0;
     s->beyond_limit = 0;
     s->tick = 0;
@@ -43,15 +42,19 @@ static void enter(lrt_supervisor_state *s, int32_t lifecycle, int32_t fault)
 
 static void apply_requests(lrt_supervisor_state *s, uint32_t requests)
 {
-    if ((requests & LRT_REQUEST_RESET) && s->lifecycle == LRT_LIFECYCLE_FAULT) {
+    if (((requests & (uint32_t)LRT_REQUEST_RESET) != 0u) && (s->lifecycle == LRT_LIFECYCLE_FAULT)) {
         s->arm_requested = 0;
         enter(s, LRT_LIFECYCLE_INACTIVE, LRT_FAULT_NONE);
     }
-    if (requests & LRT_REQUEST_DISARM) {
+    if ((requests & (uint32_t)LRT_REQUEST_DISARM) != 0u) {
         s->arm_requested = 0;
-        if (s->lifecycle == LRT_LIFECYCLE_ACTIVE) enter(s, LRT_LIFECYCLE_INACTIVE, LRT_FAULT_NONE);
+        if (s->lifecycle == LRT_LIFECYCLE_ACTIVE) {
+            enter(s, LRT_LIFECYCLE_INACTIVE, LRT_FAULT_NONE);
+        }
     }
-    if (requests & LRT_REQUEST_ARM) s->arm_requested = 1;
+    if ((requests & (uint32_t)LRT_REQUEST_ARM) != 0u) {
+        s->arm_requested = 1;
+    }
 }
 
 /* The fault this tick's inputs latch before the law is considered, or NONE. */
@@ -92,11 +95,15 @@ static bool beyond_joint_limit(const lrt_supervisor_config *cfg, const lrt_contr
 static int32_t law_fault(const lrt_supervisor_config *cfg, const lrt_controller *ctl, lrt_supervisor_state *s,
                          const lrt_supervisor_input *in)
 {
-    if (in->status & (LRT_STATUS_NONFINITE_INPUT | LRT_STATUS_NONFINITE_OUTPUT)) return LRT_FAULT_NONFINITE;
+    if ((in->status & ((uint32_t)LRT_STATUS_NONFINITE_INPUT | (uint32_t)LRT_STATUS_NONFINITE_OUTPUT)) != 0u) {
+        return LRT_FAULT_NONFINITE;
+    }
     if (!beyond_joint_limit(cfg, ctl, in->q)) {
         s->beyond_limit = 0;
     } else if (s->beyond_limit < cfg->joint_limit_hold) {
         ++s->beyond_limit;
+    } else {
+        /* held at the hold: no overflow on a long excursion */
     }
     if (s->beyond_limit >= cfg->joint_limit_hold) return LRT_FAULT_JOINT_LIMIT;
     if (cfg->latch_torque_saturated && (in->status & LRT_STATUS_TORQUE_SATURATED)) return LRT_FAULT_TORQUE_SATURATED;
@@ -115,13 +122,17 @@ int32_t lrt_supervisor_step(const lrt_supervisor_config *cfg, const lrt_controll
     apply_requests(s, in->requests);
     if (s->lifecycle != LRT_LIFECYCLE_FAULT) {
         fault = input_fault(cfg, in);
-        if (fault != LRT_FAULT_NONE) enter(s, LRT_LIFECYCLE_FAULT, fault);
+        if (fault != LRT_FAULT_NONE) {
+            enter(s, LRT_LIFECYCLE_FAULT, fault);
+        }
     }
     if (s->lifecycle == LRT_LIFECYCLE_FAULT) return s->lifecycle;
     if (!all_alive(cfg, in)) {
         s->fresh_streak = 0;
-    } else if (s->fresh_streak < cfg->arm_fresh) { /* saturated: no overflow on a long wait */
+    } else if (s->fresh_streak < cfg->arm_fresh) {
         ++s->fresh_streak;
+    } else {
+        /* saturated: no overflow on a long wait */
     }
     if (s->lifecycle == LRT_LIFECYCLE_INACTIVE) {
         if (!(s->arm_requested && in->law_evaluated && s->fresh_streak >= cfg->arm_fresh)) return s->lifecycle;

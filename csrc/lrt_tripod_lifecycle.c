@@ -13,11 +13,16 @@ int32_t lrt_tripod_lifecycle_check(const lrt_tripod_lifecycle_config *cfg)
 void lrt_tripod_lifecycle_init(lrt_tripod_lifecycle_state *s, int32_t arm_requested)
 {
     int i;
-    for (i = 0; i < LRT_TRIPOD_LEGS; ++i) lrt_supervisor_init(&s->leg[i], 0);
+    for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
+        lrt_supervisor_init(&s->leg[i], 0);
+    }
     s->lifecycle = LRT_LIFECYCLE_INACTIVE;
-    s->arm_requested = arm_requested ? 1 : 0;
+    s->arm_requested = 0;
+    if (arm_requested != 0) {
+        s->arm_requested = 1;
+    }
     s->all_latched = 0;
-    s->faulted_legs = 0;
+    s->faulted_legs = 0u;
     s->tick = 0;
 }
 
@@ -45,35 +50,53 @@ int32_t lrt_tripod_lifecycle_step(const lrt_tripod_lifecycle_config *cfg, const 
                                   const lrt_supervisor_input in[LRT_TRIPOD_LEGS], uint32_t requests,
                                   const double tau_law[2 * LRT_TRIPOD_LEGS], double tau_out[2 * LRT_TRIPOD_LEGS])
 {
-    uint32_t leg_requests = requests & (uint32_t)(LRT_REQUEST_RESET | LRT_REQUEST_DISARM);
-    int active = 0, inactive = 0, i;
+    uint32_t leg_requests = requests & ((uint32_t)LRT_REQUEST_RESET | (uint32_t)LRT_REQUEST_DISARM);
+    int active = 0;
+    int inactive = 0;
+    int i;
     ++s->tick;
-    if (requests & LRT_REQUEST_RESET) {
+    if ((requests & (uint32_t)LRT_REQUEST_RESET) != 0u) {
         s->arm_requested = 0;
         s->all_latched = 0;
     }
-    if (requests & LRT_REQUEST_DISARM) s->arm_requested = 0;
-    if (requests & LRT_REQUEST_ARM) s->arm_requested = 1;
-    if (s->all_latched) {
-        leg_requests |= (uint32_t)LRT_REQUEST_DISARM; /* ALL: the healthy legs wait for a reset, disarmed */
-    } else if (s->arm_requested && legs_ready(leg_cfg, ctl, s, in, tau_law, leg_requests)) {
-        leg_requests |= (uint32_t)LRT_REQUEST_ARM;
+    if ((requests & (uint32_t)LRT_REQUEST_DISARM) != 0u) {
+        s->arm_requested = 0;
     }
-    s->faulted_legs = 0;
+    if ((requests & (uint32_t)LRT_REQUEST_ARM) != 0u) {
+        s->arm_requested = 1;
+    }
+    if (s->all_latched != 0) {
+        leg_requests |= (uint32_t)LRT_REQUEST_DISARM; /* ALL: the healthy legs wait for a reset, disarmed */
+    } else if ((s->arm_requested != 0) && (legs_ready(leg_cfg, ctl, s, in, tau_law, leg_requests) != 0)) {
+        leg_requests |= (uint32_t)LRT_REQUEST_ARM;
+    } else {
+        /* not armed, or a leg not ready: the requests as they came */
+    }
+    s->faulted_legs = 0u;
     for (i = 0; i < LRT_TRIPOD_LEGS; ++i) {
         lrt_supervisor_input leg_in = in[i];
         int32_t lifecycle;
         leg_in.requests = leg_requests;
         lifecycle = lrt_supervisor_step(leg_cfg, ctl, &s->leg[i], &leg_in, &tau_law[2 * i], &tau_out[2 * i]);
-        if (lifecycle == LRT_LIFECYCLE_FAULT) s->faulted_legs |= 1 << i;
-        if (lifecycle == LRT_LIFECYCLE_ACTIVE) ++active;
-        if (lifecycle == LRT_LIFECYCLE_INACTIVE) ++inactive;
+        if (lifecycle == LRT_LIFECYCLE_FAULT) {
+            s->faulted_legs |= 1u << (uint32_t)i;
+        }
+        if (lifecycle == LRT_LIFECYCLE_ACTIVE) {
+            ++active;
+        }
+        if (lifecycle == LRT_LIFECYCLE_INACTIVE) {
+            ++inactive;
+        }
     }
-    if (cfg->leg_fault_policy == LRT_LEG_FAULT_ALL && s->faulted_legs != 0) s->all_latched = 1;
-    if (s->all_latched) {
-        for (i = 0; i < 2 * LRT_TRIPOD_LEGS; ++i) tau_out[i] = 0.0;
+    if ((cfg->leg_fault_policy == LRT_LEG_FAULT_ALL) && (s->faulted_legs != 0u)) {
+        s->all_latched = 1;
+    }
+    if (s->all_latched != 0) {
+        for (i = 0; i < 2 * LRT_TRIPOD_LEGS; ++i) {
+            tau_out[i] = 0.0;
+        }
         s->lifecycle = LRT_LIFECYCLE_FAULT;
-    } else if (s->faulted_legs == (1 << LRT_TRIPOD_LEGS) - 1) {
+    } else if (s->faulted_legs == ((1u << (uint32_t)LRT_TRIPOD_LEGS) - 1u)) {
         s->lifecycle = LRT_LIFECYCLE_FAULT;
     } else if (active == LRT_TRIPOD_LEGS) {
         s->lifecycle = LRT_LIFECYCLE_ACTIVE;

@@ -44,7 +44,7 @@ typedef struct {
     int32_t lifecycle;               /* the lander's: LRT_LIFECYCLE_* */
     int32_t arm_requested;           /* 1 once an ARM request arrived (cleared by disarm or reset) */
     int32_t all_latched;             /* ALL: a leg faulted, every leg held at zero until a reset */
-    int32_t faulted_legs;            /* bit i: leg i in FAULT after the last step */
+    uint32_t faulted_legs;           /* bit i: leg i in FAULT after the last step */
     int64_t tick;                    /* steps taken */
 } lrt_tripod_lifecycle_state;
 

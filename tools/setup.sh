@@ -19,6 +19,8 @@ if (( want_test )); then
   apt_packages+=(gcc-arm-none-eabi libnewlib-arm-none-eabi binutils)
   # The emulated flight computer (an MPS2 AN500 board: a Cortex-M7 with the DP FPU): tools/target_check.py.
   apt_packages+=(qemu-system-arm)
+  # MISRA C:2012 on the core: cppcheck and its MISRA addon (tools/misra_check.py).
+  apt_packages+=(cppcheck)
 fi
 
 missing=()

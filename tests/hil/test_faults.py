@@ -230,14 +230,16 @@ def test_a_babbled_frame_with_the_next_ticks_key_after_the_answer_is_refused_as_
 
     class ForcesAhead:
         def __init__(self, io):
-            self.io, self.tick, self.forged = io, 0, 0
+            self.io, self.tick, self.forged, self.first = io, 0, 0, 0
 
         def send_on(self, bus, frame_id, data):
             if frame_id == hip.frame_id:
-                self.tick = next(t for t in (self.tick, self.tick + 1) if self.of_tick(data, t))  # or again
+                again = self.forged > 0 and self.of_tick(data, self.tick)  # the tick sent again: asked for
+                self.tick = self.tick if again else next(t for t in (self.tick, self.tick + 1) if self.of_tick(data, t))
                 forged = force.encode((1234.0, -56.0, 1), self.tick, e2e.tick_epoch(self.tick))
                 self.io.send_on(bus, force.frame_id, forged)
                 self.forged += 1
+                self.first += not again
             self.io.send_on(bus, frame_id, data)
 
         def recv_any(self, timeout):
@@ -253,7 +255,13 @@ def test_a_babbled_frame_with_the_next_ticks_key_after_the_answer_is_refused_as_
     made = {}
     node, plant, _ = lockstep(scenario(), plant_io=lambda io: made.setdefault("io", ForcesAhead(io)))
     same_run(clean, node, plant)
-    assert node.report.rejected.of_reason(Rejection.ORDER) == {"FootForce:order": made["io"].forged}
+    # Each tick's first forged frame is refused as order; one forged again with a tick the node asked
+    # for once more (a loaded machine's timeout) may reach it after it answered that tick (refused as
+    # stale, not order).
+    order = node.report.rejected.of_reason(Rejection.ORDER).get("FootForce:order", 0)
+    assert made["io"].first <= order <= made["io"].forged
+    if made["io"].forged == made["io"].first:
+        assert node.report.rejected.of_reason(Rejection.ORDER) == {"FootForce:order": made["io"].forged}
 
 
 def test_a_slow_first_command_changes_nothing(clean):
