@@ -64,7 +64,7 @@ def build(build_dir: pathlib.Path) -> pathlib.Path:
 def run_image(elf: pathlib.Path, *args: str, timeout_s: float = QEMU_TIMEOUT_S) -> subprocess.CompletedProcess:
     """The image on the emulated board, its argv the given args (semihosting), stdout and stderr the host's."""
     semihosting = ",".join(["enable=on", "target=native", f"arg={elf.name}", *(f"arg={a}" for a in args)])
-    cmd = [QEMU, "-M", "mps2-an500", "-icount", "shift=0", "-nographic", "-monitor", "none", "-serial", "none",
+    cmd = [QEMU, "-M", "mps2-an500", "-icount", "shift=0,sleep=off", "-nographic", "-monitor", "none", "-serial", "none",
            "-semihosting-config", semihosting, "-kernel", str(elf)]
     try:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
@@ -330,6 +330,57 @@ def schedule_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathl
             "schedule_crc32": {"target": schedule_crc, "host": scheduler.crc32()}}
 
 
+# ---------------------------------------------------------------------- the flight loop and its overruns
+LOOP_MAGIC = b"LRTLOP1\n"
+LOOP_RECORD = np.dtype([("tau_hip", "<f8"), ("tau_knee", "<f8"), ("lifecycle", "<i4"), ("status", "<u4"),
+                        ("work", "<u4"), ("overrun", "<u4")])
+TICK_COUNTS = 25_000        # 1 ms of QEMU's 25 MHz SysTick: the control period, as the image counts it
+
+
+def loop_check(elf: pathlib.Path, controller, settings, x: np.ndarray, period: int, stalls: dict[int, int],
+               workdir: pathlib.Path) -> dict:
+    """The image's flight loop (core_check.c flight_loop) over the inputs x, one a tick of `period`
+    SysTick counts, with `stalls` busy-loop iterations added to chosen ticks: each tick's overrun
+    flag and work as the loop measured them, and its lifecycle and commands against the host's law
+    and supervisor stepped alike (the commands differ by libm's differences only, as the law's)."""
+    from lander_rt.core import ffi, lib, supervisor_struct_values
+
+    cfg = ffi.new("lrt_supervisor_config *", supervisor_struct_values(settings))
+    extra = np.zeros((len(x), 2), "<u4")
+    for tick, iterations in stalls.items():
+        extra[tick, 0] = iterations
+    records = np.zeros(len(x), np.dtype([("x", "<f8", 6), ("stall", "<u4", 2)]))
+    records["x"], records["stall"] = x, extra
+    data = run_check(elf, LOOP_MAGIC, controller, len(x), bytes(ffi.buffer(cfg)) + struct.pack("<I", period)
+                     + records.tobytes(), workdir)
+    ticks = np.frombuffer(data, LOOP_RECORD, count=len(x))
+    overruns, first, worst = struct.unpack("<III", data[LOOP_RECORD.itemsize * len(x):][:12])
+    st = ffi.new("lrt_supervisor_state *")
+    lib.lrt_supervisor_init(st, 1)
+    state, force, result = ffi.new("lrt_joint_state *"), ffi.new("lrt_foot_force *"), ffi.new("lrt_impedance_output *")
+    sin_, tau_out = ffi.new("lrt_supervisor_input *"), ffi.new("double[2]")
+    lifecycles_differing, largest = 0, 0.0
+    for k, (q1, q2, dq1, dq2, f_imp, f_f) in enumerate(x.tolist()):
+        state.q[0], state.q[1], state.dq[0], state.dq[1] = q1, q2, dq1, dq2
+        force.f_imp, force.f_f = f_imp, f_f
+        lib.lrt_impedance_torque(controller._c, state, force, result)
+        ffi.buffer(sin_)[:] = bytes(ffi.sizeof(sin_[0]))
+        sin_.q[0], sin_.q[1], sin_.status, sin_.law_evaluated, sin_.peer_alive = q1, q2, result.status, 1, 1
+        sin_.requests = 1 if k == 0 else 0
+        lifecycle = lib.lrt_supervisor_step(cfg, controller._c, st, sin_, result.tau, tau_out)
+        lifecycles_differing += int(lifecycle != ticks["lifecycle"][k] or result.status != ticks["status"][k])
+        largest = max(largest, abs(tau_out[0] - ticks["tau_hip"][k]), abs(tau_out[1] - ticks["tau_knee"][k]))
+    unstalled = np.ones(len(x), bool)
+    unstalled[list(stalls)] = False
+    return {"ticks": len(x), "period_counts": period, "period_instructions": period * INSTRUCTIONS_PER_COUNT,
+            "overruns": overruns, "first_overrun": first if overruns else None,
+            "overrun_ticks": [int(k) for k in np.flatnonzero(ticks["overrun"])],
+            "worst_work_counts": worst, "median_work_counts": float(np.median(ticks["work"][unstalled])),
+            "max_unstalled_work_counts": int(ticks["work"][unstalled].max()),
+            "lifecycles_seen": sorted({int(v) for v in ticks["lifecycle"]}),
+            "lifecycle_or_status_differing": lifecycles_differing, "largest_command_difference_nm": largest}
+
+
 def ulps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """|a - b| in units in the last place of the doubles' ordering (0 where both are NaN)."""
     def ordered(v):  # the doubles' bit patterns as integers in their numeric order (exact: Python ints)
@@ -370,14 +421,14 @@ def compare(host: np.ndarray, target: np.ndarray, attributed: np.ndarray) -> dic
 MAX_COUNT = 10**6  # the files the target reads and writes stay under 100 MB
 
 
-def _count(least: int):
+def _count(least: int, most: int = MAX_COUNT):
     def parse(text: str) -> int:
         try:
             n = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-        if not least <= n <= MAX_COUNT:
-            raise argparse.ArgumentTypeError(f"{n} is outside [{least}, {MAX_COUNT}]")
+        if not least <= n <= most:
+            raise argparse.ArgumentTypeError(f"{n} is outside [{least}, {most}]")
         return n
     return parse
 
@@ -387,6 +438,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--random", type=_count(100), default=100_000, help="random states (default 100000)")
     ap.add_argument("--supervisor-ticks", type=_count(10), default=100_000,
                     help="ticks of the supervisor, the schedule and the tripod's lifecycle (default 100000)")
+    ap.add_argument("--loop-ticks", type=_count(100, 60_000), default=2000,
+                    help="ticks of the flight loop, 1 ms each (default 2000; at most the Case A drop's 60000)")
     ap.add_argument("--build", type=pathlib.Path, default=None, help="build folder (default: a temporary one)")
     ap.add_argument("--json", type=pathlib.Path, default=None, help="write the figures here too")
     args = ap.parse_args(argv)
@@ -419,6 +472,15 @@ def main(argv: list[str] | None = None) -> int:
             supervisor = supervisor_check(elf, controller, lander.supervisor, args.supervisor_ticks, pathlib.Path(tmp))
             schedule = schedule_check(elf, lander, controller, args.supervisor_ticks, pathlib.Path(tmp))
             tripod = tripod_lifecycle_check(elf, lander, controller, args.supervisor_ticks // 2, pathlib.Path(tmp))
+            drop = sets["single leg, Case A short drop"][:args.loop_ticks]
+            loop = loop_check(elf, controller, lander.supervisor, drop, TICK_COUNTS, {}, pathlib.Path(tmp))
+            # 0.1 ms ticks (100 000 instructions), a stall on every 37th: 30 000 iterations of the busy loop
+            # (5 instructions each: 150 000, beyond the period and within two) or 10 000 (50 000: within it).
+            short = sets["single leg, Case A short drop"][:1000]
+            planted = {k: (30_000 if (k // 37) % 2 else 10_000) for k in range(37, len(short), 37)}
+            overrun = loop_check(elf, controller, lander.supervisor, short, TICK_COUNTS // 10, planted, pathlib.Path(tmp))
+            overrun["planted_beyond_the_period"] = sorted(k for k, v in planted.items() if v == 30_000)
+            overrun["planted_within_the_period"] = sorted(k for k, v in planted.items() if v == 10_000)
         except TargetUnavailable as err:
             print(f"target_check: the target could not run: {err}", file=sys.stderr)
             return 2
@@ -451,11 +513,26 @@ def main(argv: list[str] | None = None) -> int:
     print(f"the tripod's lifecycle: {tripod['ticks']} ticks under both leg-fault policies, "
           f"{tripod['ticks_differing']} differ in a byte of the lifecycle, the commands or the state; "
           f"lifecycles seen {tripod['lifecycles_seen']}")
+    work = loop["max_unstalled_work_counts"] * INSTRUCTIONS_PER_COUNT
+    print(f"the flight loop: {loop['ticks']} ticks of {loop['period_instructions']} instructions (1 ms of SysTick), "
+          f"the law and the supervisor each tick: {loop['overruns']} overruns; a tick's work at most "
+          f"{loop['max_unstalled_work_counts']} counts ({work} instructions, {work / loop['period_instructions']:.2%} of "
+          f"the tick); {loop['lifecycle_or_status_differing']} ticks differ from the host in lifecycle or status, "
+          f"commands within {loop['largest_command_difference_nm']:.2g} N m (libm's); lifecycles {loop['lifecycles_seen']}")
+    caught = overrun["overrun_ticks"] == overrun["planted_beyond_the_period"]
+    print(f"  overruns planted in {overrun['ticks']} ticks of {overrun['period_instructions']} instructions: "
+          f"{len(overrun['planted_beyond_the_period'])} ticks stalled beyond their period, "
+          f"{len(overrun['planted_within_the_period'])} stalled within it; the loop reported {overrun['overruns']} "
+          f"overruns, " + ("exactly the ticks stalled beyond" if caught else f"at ticks {overrun['overrun_ticks'][:10]}")
+          + f" (first {overrun['first_overrun']})")
+    loop_ok = loop["overruns"] == 0 and loop["lifecycle_or_status_differing"] == 0 and caught \
+        and overrun["lifecycle_or_status_differing"] == 0
     if args.json:
         write_atomically(args.json, json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule,
-                                                "tripod_lifecycle": tripod}, indent=2) + "\n")
+                                                "tripod_lifecycle": tripod, "flight_loop": loop,
+                                                "planted_overruns": overrun}, indent=2) + "\n")
     return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 and schedule["ticks_differing"] == 0 \
-        and tripod["ticks_differing"] == 0 and crcs_agree else 1
+        and tripod["ticks_differing"] == 0 and crcs_agree and loop_ok else 1
 
 
 if __name__ == "__main__":

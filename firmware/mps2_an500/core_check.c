@@ -8,7 +8,8 @@
  * tau[2], tau_demand[2], qdd_desired[2], the sines and cosines the law used (s1, c1, s2, c2, s12,
  * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status and the
  * SysTick counts the call took (uint32): 104 bytes, no padding left to chance. "LRTSUP1\n" instead: the supervisor stepped
- * through a sequence (check_supervisor). Exit status 0, or 1 with a line on stderr. */
+ * through a sequence (check_supervisor); "LRTSCH1\n" the gain schedule, "LRTTRI1\n" the tripod's lifecycle,
+ * "LRTLOP1\n" the flight loop with its tick overruns (flight_loop). Exit status 0, or 1 with a line on stderr. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -94,6 +95,17 @@ static uint32_t law_stack_bytes(const lrt_controller *ctl, const lrt_joint_state
     return 0u;
 }
 
+/* A record's six doubles as the law's inputs: q1, q2 (rad), dq1, dq2 (rad/s), f_imp, f_f (N). */
+static void law_inputs(const double x[6], lrt_joint_state *state, lrt_foot_force *force)
+{
+    state->q[0] = x[0];
+    state->q[1] = x[1];
+    state->dq[0] = x[2];
+    state->dq[1] = x[3];
+    force->f_imp = x[4];
+    force->f_f = x[5];
+}
+
 /* The law on n inputs (the "LRTCHK1" file's records); each record's last word: the SysTick counts
  * the call took. After the records: the deepest stack a call of the law took (uint32, bytes), by
  * painting, over the first PAINTED_CALLS inputs. */
@@ -109,12 +121,7 @@ static int check_law(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
         lrt_foot_force force;
         lrt_impedance_output result;
         if (!read_exact(in, x, sizeof x)) return fail("a short input");
-        state.q[0] = x[0];
-        state.q[1] = x[1];
-        state.dq[0] = x[2];
-        state.dq[1] = x[3];
-        force.f_imp = x[4];
-        force.f_f = x[5];
+        law_inputs(x, &state, &force);
         if (i < PAINTED_CALLS) {
             const uint32_t used = law_stack_bytes(ctl, &state, &force, &result);
             if (used > stack_bytes) stack_bytes = used;
@@ -248,18 +255,122 @@ static int check_schedule(FILE *in, FILE *out, const lrt_controller *ctl, uint32
     return 0;
 }
 
+/* The flight loop's clock: SysTick's interrupt, once a period (startup.c's vector table). */
+void lrt_target_systick(void);
+static volatile uint32_t periods_begun;
+
+void lrt_target_systick(void)
+{
+    ++periods_begun;
+}
+
+/* SysTick counts since the loop's clock started (a period's interrupt comes as the counter reaches
+ * 0; it reloads on the next count): the periods begun and the counts into the current one, read
+ * again if an interrupt came between them, or while the counter is at 0 (its interrupt may not have
+ * been taken yet): +-1 count. */
+static uint32_t loop_time(uint32_t period)
+{
+    uint32_t begun, counter;
+    do {
+        begun = periods_begun;
+        counter = SYST_CVR;
+    } while (counter == 0u || begun != periods_begun);
+    return begun * period + (period - counter);
+}
+
+/* The flight loop (the "LRTLOP1" file: after the controller, the lrt_supervisor_config's bytes, the
+ * tick's period in SysTick counts (uint32), then n records of the law's six inputs, as "LRTCHK1"'s,
+ * and two uint32: the busy-loop iterations to add to that tick's work (the host's planted overruns)
+ * and 0). SysTick interrupts every period; each tick sleeps (WFI) until its period begins, runs the
+ * law and the supervisor's step (armed from the first tick, every input fresh, the peer alive), then
+ * asks whether the next period began during that work: an overrun, counted and reported, and the
+ * next tick then starts at once, late, instead of a period later. The inputs are read and the
+ * outputs written in a tick's slack, outside its timed work. Per tick out: tau_out[2] (doubles), the
+ * lifecycle (int32), the law's status, the work's SysTick counts (loop_time's, +-1), 1 if it overran (uint32 each);
+ * after the ticks: the overruns, the first overrun's tick (n if none) and the most counts a tick's
+ * work took (uint32 each). */
+static int flight_loop(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
+{
+    lrt_supervisor_config cfg;
+    lrt_supervisor_state st;
+    uint32_t period, i, overruns = 0u, first = n, worst = 0u, late = 0u, begun = 0u;
+    if (!read_exact(in, &cfg, sizeof cfg) || !read_exact(in, &period, sizeof period)) return fail("a short input");
+    if (period < 2u || period > 0x01000000u) return fail("the period is not 2 to 2^24 SysTick counts");
+    (void)memset(&st, 0, sizeof st);
+    lrt_supervisor_init(&st, 1);
+    SYST_CSR = 0u;
+    SYST_RVR = period - 1u;
+    SYST_CVR = 0u;
+    periods_begun = 0u;
+    SYST_CSR = 7u;    /* enabled, its interrupt, the processor clock */
+    for (i = 0; i < n; ++i) {
+        double rec[6], tau_out[2];
+        uint32_t stall[2], start, end, work, k, words[4], now;
+        lrt_joint_state state;
+        lrt_foot_force force;
+        lrt_impedance_output result;
+        lrt_supervisor_input sin_;
+        int32_t lifecycle;
+        if (!read_exact(in, rec, sizeof rec) || !read_exact(in, stall, sizeof stall)) return fail("a short input");
+        if (late == 0u) {
+            while (periods_begun == begun) {
+                __asm volatile("wfi");   /* the slack: asleep until the next period begins */
+            }
+        }
+        start = loop_time(period);
+        begun = periods_begun;
+        law_inputs(rec, &state, &force);
+        (void)lrt_impedance_torque(ctl, &state, &force, &result);
+        (void)memset(&sin_, 0, sizeof sin_);
+        sin_.q[0] = rec[0];
+        sin_.q[1] = rec[1];
+        sin_.status = result.status;
+        sin_.law_evaluated = 1;
+        sin_.peer_alive = 1;
+        sin_.requests = (i == 0u) ? (uint32_t)LRT_REQUEST_ARM : 0u;
+        lifecycle = lrt_supervisor_step(&cfg, ctl, &st, &sin_, result.tau, tau_out);
+        for (k = 0u; k < stall[0]; ++k) {
+            __asm volatile("nop");
+        }
+        end = loop_time(period);
+        now = periods_begun;
+        late = (now != begun) ? 1u : 0u;  /* the next period began during the work */
+        work = end - start;
+        if (late != 0u) {
+            ++overruns;
+            if (first == n) first = i;
+            begun = now;                  /* the next tick's period has begun: it starts at once */
+        }
+        if (work > worst) worst = work;
+        words[0] = (uint32_t)lifecycle;
+        words[1] = result.status;
+        words[2] = work;
+        words[3] = late;
+        if (fwrite(tau_out, sizeof tau_out, 1, out) != 1 || fwrite(words, sizeof words, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    SYST_CSR = 0u;
+    {
+        const uint32_t summary[3] = {overruns, first, worst};
+        if (fwrite(summary, sizeof summary, 1, out) != 1) return fail("cannot write the output");
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static const char magic_law[8] = {'L', 'R', 'T', 'C', 'H', 'K', '1', '\n'};
     static const char magic_supervisor[8] = {'L', 'R', 'T', 'S', 'U', 'P', '1', '\n'};
     static const char magic_schedule[8] = {'L', 'R', 'T', 'S', 'C', 'H', '1', '\n'};
     static const char magic_tripod[8] = {'L', 'R', 'T', 'T', 'R', 'I', '1', '\n'};
+    static const char magic_loop[8] = {'L', 'R', 'T', 'L', 'O', 'P', '1', '\n'};
     static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
     char magic[8];
     uint32_t size, n;
     lrt_controller ctl;
     FILE *in, *out;
-    int law, schedule, tripod, code;
+    int law, schedule, tripod, loop, code;
     if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
     in = fopen(argv[1], "rb");
     if (in == NULL) return fail("cannot open the input");
@@ -269,7 +380,8 @@ int main(int argc, char **argv)
     law = memcmp(magic, magic_law, sizeof magic) == 0;
     schedule = memcmp(magic, magic_schedule, sizeof magic) == 0;
     tripod = memcmp(magic, magic_tripod, sizeof magic) == 0;
-    if (!law && !schedule && !tripod && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
+    loop = memcmp(magic, magic_loop, sizeof magic) == 0;
+    if (!law && !schedule && !tripod && !loop && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
         return fail("not a core_check input");
     }
     if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
@@ -286,6 +398,8 @@ int main(int argc, char **argv)
         code = check_schedule(in, out, &ctl, n);
     } else if (tripod) {
         code = check_tripod_lifecycle(in, out, &ctl, n);
+    } else if (loop) {
+        code = flight_loop(in, out, &ctl, n);
     } else {
         code = check_supervisor(in, out, &ctl, n);
     }

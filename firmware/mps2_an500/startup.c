@@ -6,6 +6,7 @@
 
 void lrt_target_reset(void);
 void lrt_target_fault(void);
+void lrt_target_systick(void);
 extern void _start(void);
 extern uint32_t __stack_top;
 
@@ -27,6 +28,12 @@ void lrt_target_fault(void)
     }
 }
 
+/* SysTick's interrupt: nothing unless the image defines its own (core_check.c's flight loop counts
+ * its ticks there). */
+__attribute__((weak)) void lrt_target_systick(void)
+{
+}
+
 __attribute__((section(".vectors"), used)) static const uintptr_t vectors[16] = {
     (uintptr_t)&__stack_top,
     (uintptr_t)lrt_target_reset,
@@ -40,5 +47,5 @@ __attribute__((section(".vectors"), used)) static const uintptr_t vectors[16] = 
     (uintptr_t)lrt_target_fault,   /* DebugMonitor */
     0u,
     (uintptr_t)lrt_target_fault,   /* PendSV */
-    (uintptr_t)lrt_target_fault,   /* SysTick */
+    (uintptr_t)lrt_target_systick, /* SysTick */
 };

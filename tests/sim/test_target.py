@@ -125,11 +125,39 @@ def test_the_laws_painted_stack_is_what_the_compiler_reports(report):
                                                                                                   reported)
 
 
+def test_the_flight_loop_runs_its_ticks_in_time_on_the_target(report):
+    """Issue 24, item 5: the image's flight loop (SysTick's interrupt every 1 ms, WFI in the slack)
+    runs the law and the supervisor each tick for 2000 ticks of the Case A drop: no overrun, the work
+    about 1250 instructions (about 0.1 % of the tick), the lifecycle and the law's status the host's
+    on every tick, ACTIVE from the first ticks, the commands within libm's differences."""
+    loop = report["flight_loop"]
+    assert loop["ticks"] == 2000 and loop["period_instructions"] == 1_000_000
+    assert loop["overruns"] == 0 and loop["first_overrun"] is None and loop["overrun_ticks"] == []
+    assert 25 <= loop["median_work_counts"] <= 40 and loop["max_unstalled_work_counts"] <= 45   # counts of 40
+    assert loop["lifecycle_or_status_differing"] == 0 and loop["lifecycles_seen"] == [0, 1]
+    assert loop["largest_command_difference_nm"] < 1e-9
+
+
+def test_the_flight_loop_reports_exactly_the_ticks_that_overran(report):
+    """Overruns planted in 1000 ticks of 0.1 ms: every 37th tick stalled, alternately beyond its
+    period (150 000 instructions of busy loop in a 100 000-instruction tick) and within it (50 000).
+    The loop reports an overrun on each tick stalled beyond and on no other (the late tick after one
+    starts at once and keeps its deadline), and the work it measured there spans the stall."""
+    planted = report["planted_overruns"]
+    assert planted["ticks"] == 1000 and planted["period_instructions"] == 100_000
+    assert len(planted["planted_beyond_the_period"]) == 14 and len(planted["planted_within_the_period"]) == 13
+    assert planted["overrun_ticks"] == planted["planted_beyond_the_period"]
+    assert planted["overruns"] == 14 and planted["first_overrun"] == planted["planted_beyond_the_period"][0]
+    assert 150_000 // 40 <= planted["worst_work_counts"] <= 160_000 // 40
+    assert planted["lifecycle_or_status_differing"] == 0
+
+
 @pytest.mark.parametrize("args, words", [
     (["--random", "0"], "outside [100, 1000000]"),
     (["--supervisor-ticks", "x"], "not a whole number"),
     (["--json", "/dev/null"], "character device"),
     (["--build", "/etc/passwd"], "not a folder"),
+    (["--loop-ticks", "60001"], "outside [100, 60000]"),
 ])
 def test_a_wrong_argument_is_one_line_and_runs_nothing(tmp_path, args, words):
     proc = subprocess.run([sys.executable, str(ROOT / "tools" / "target_check.py"), *args], capture_output=True,
