@@ -196,3 +196,17 @@ def test_an_optimisation_names_only_its_study_kinds_uncertain_quantities(tmp_pat
     assert cli.main(["check", "optimize", str(single)]) == cli.EXIT_CONFIG
     err = capsys.readouterr().err
     assert "'tilt_deg' is not uncertain in a single_leg study" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_shipped_tripod_optimisation_is_the_single_legs_size_on_draws_apart():
+    """configs/robustness/optimize_tripod_case_a.yaml: optimize_case_a.yaml's parameters, start,
+    objective and size over the tripod's study, its draws (seed 1) apart from the study's."""
+    from firmware_sim.studies import optimize as opt
+
+    tripod = opt.load_optimization(CONFIGS / "robustness" / "optimize_tripod_case_a.yaml")
+    single = opt.load_optimization(CONFIGS / "robustness" / "optimize_case_a.yaml")
+    assert opt.study_kind(tripod.study) is trb and tripod.study.path == STUDY
+    assert tripod.names == single.names and tripod.bounds() == single.bounds() and tripod.start == single.start
+    assert tripod.config.optimizer == single.config.optimizer and tripod.config.samples == single.config.samples == 200
+    assert tripod.config.objective == single.config.objective
+    assert tripod.config.seed != trb.load_study(STUDY).config.seed
