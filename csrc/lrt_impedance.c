@@ -215,3 +215,20 @@ uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains)
 {
     return lrt_crc32_gains(0u, gains);
 }
+
+uint32_t lrt_controller_crc32(const lrt_controller *ctl)
+{
+    const lrt_leg_params *l = &ctl->leg;
+    const double fields[18] = {
+        l->body_mass, l->mass_1, l->length_1, l->inertia_1, l->mass_2, l->length_2, l->inertia_2, l->gravity,
+        ctl->q_ref[0], ctl->q_ref[1], ctl->torque_limit[0], ctl->torque_limit[1],
+        ctl->joint_min[0], ctl->joint_min[1], ctl->joint_max[0], ctl->joint_max[1],
+        ctl->singular_sin_min, (double)ctl->force_convention
+    };
+    uint32_t crc = 0u;
+    size_t i;
+    for (i = 0; i < (sizeof(fields) / sizeof(fields[0])); ++i) {
+        crc = lrt_crc32_double(crc, fields[i]);
+    }
+    return crc;
+}

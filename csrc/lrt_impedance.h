@@ -122,4 +122,10 @@ uint32_t lrt_crc32_gains(uint32_t crc, const lrt_impedance_gains *gains);
 /* CRC-32 of the gain table: lrt_crc32_gains from 0. Matches `lander-rt export-gains`. */
 uint32_t lrt_gains_crc32(const lrt_impedance_gains *gains);
 
+/* CRC-32 of a controller's every field but its gains (lrt_gains_crc32's), in struct order, each as
+ * lrt_crc32_double feeds it (force_convention as a double): the leg's model, the reference pose,
+ * the torque and joint limits, the singularity guard. Matches `lander-rt export-lander`'s
+ * LRT_CONTROLLER_CRC32. */
+uint32_t lrt_controller_crc32(const lrt_controller *ctl);
+
 #endif /* LRT_IMPEDANCE_H */

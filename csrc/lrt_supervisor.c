@@ -17,6 +17,19 @@ int32_t lrt_supervisor_check(const lrt_supervisor_config *cfg)
     return LRT_CONFIG_OK;
 }
 
+uint32_t lrt_supervisor_config_crc32(const lrt_supervisor_config *cfg)
+{
+    const double fields[6] = {(double)cfg->stale_budget, (double)cfg->arm_fresh, cfg->joint_limit_margin,
+                              (double)cfg->joint_limit_hold, (double)cfg->latch_torque_saturated,
+                              (double)cfg->latch_near_singular};
+    uint32_t crc = 0u;
+    size_t i;
+    for (i = 0; i < (sizeof(fields) / sizeof(fields[0])); ++i) {
+        crc = lrt_crc32_double(crc, fields[i]);
+    }
+    return crc;
+}
+
 void lrt_supervisor_init(lrt_supervisor_state *s, int32_t arm_requested)
 {
     s->lifecycle = LRT_LIFECYCLE_INACTIVE;

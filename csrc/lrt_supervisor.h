@@ -80,6 +80,10 @@ typedef struct {
 /* Validate a configuration once, at configure time: LRT_CONFIG_OK or LRT_CONFIG_BAD_SUPERVISOR. */
 int32_t lrt_supervisor_check(const lrt_supervisor_config *cfg);
 
+/* CRC-32 (as lrt_gains_crc32) of every field of the configuration in struct order, each as a
+ * little-endian binary64 (the integers exactly): `lander-rt export-lander`'s LRT_SUPERVISOR_CRC32. */
+uint32_t lrt_supervisor_config_crc32(const lrt_supervisor_config *cfg);
+
 /* Start a lifecycle: INACTIVE, no fault, arming requested or not. */
 void lrt_supervisor_init(lrt_supervisor_state *s, int32_t arm_requested);
 

@@ -10,6 +10,11 @@ int32_t lrt_tripod_lifecycle_check(const lrt_tripod_lifecycle_config *cfg)
                : LRT_CONFIG_BAD_SUPERVISOR;
 }
 
+uint32_t lrt_tripod_lifecycle_config_crc32(const lrt_tripod_lifecycle_config *cfg)
+{
+    return lrt_crc32_double(0u, (double)cfg->leg_fault_policy);
+}
+
 void lrt_tripod_lifecycle_init(lrt_tripod_lifecycle_state *s, int32_t arm_requested)
 {
     int i;

@@ -51,6 +51,10 @@ typedef struct {
 /* Validate once, at configure time: LRT_CONFIG_OK or LRT_CONFIG_BAD_SUPERVISOR. */
 int32_t lrt_tripod_lifecycle_check(const lrt_tripod_lifecycle_config *cfg);
 
+/* CRC-32 (as lrt_gains_crc32) of the configuration's fields as little-endian binary64 (the policy
+ * exactly): `lander-rt export-lander`'s LRT_TRIPOD_LIFECYCLE_CRC32. */
+uint32_t lrt_tripod_lifecycle_config_crc32(const lrt_tripod_lifecycle_config *cfg);
+
 /* Start: every leg INACTIVE, no fault, arming requested or not. */
 void lrt_tripod_lifecycle_init(lrt_tripod_lifecycle_state *s, int32_t arm_requested);
 

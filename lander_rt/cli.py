@@ -7,6 +7,7 @@ The flight side's subcommands are here:
   bus-load      worst-case bus load of the DBC's cyclic frames
   torque        evaluate the impedance law at one joint state and foot force
   export-gains  write a gains YAML file as a C header for a flight build
+  export-lander write a lander file's controller, supervisor and lifecycle as a C header
   check         validate configuration files against the schema
   schema        list every configuration key with its unit, range and meaning
 
@@ -551,6 +552,26 @@ def write_header(output: pathlib.Path | None, header, crc: int, inputs: dict) ->
     return 0
 
 
+def register_export_lander(sub) -> None:
+    p = sub.add_parser("export-lander", help="write a lander file's controller, supervisor and lifecycle as a C header")
+    p.add_argument("lander", type=pathlib.Path, help="a lander YAML file (configs/lander.yaml)")
+    p.add_argument("-o", "--output", type=output_file, default=None, help="header path (default: stdout)")
+    p.set_defaults(func=cmd_export_lander)
+
+
+def cmd_export_lander(args: argparse.Namespace) -> int:
+    from lander_rt import c_headers
+    from lander_rt.core import Controller, TripodLifecycle
+
+    lander = config.load_lander(args.lander)
+    # The core's own checks: the controller (with the shipped gains: the header holds none), the
+    # supervisor and the tripod's lifecycle.
+    TripodLifecycle(lander.supervisor, lander.tripod_lifecycle,
+                    Controller(lander, config.load_gains(shipped_config(DEFAULT_GAINS))))
+    return write_header(args.output, lambda: c_headers.lander_header(lander, printable(args.lander)),
+                        c_headers.controller_crc32(lander), {"the lander file": args.lander})
+
+
 def register_export_schedule(sub) -> None:
     p = sub.add_parser("export-schedule", help="write a gain schedule file as a C header")
     p.add_argument("schedule", type=pathlib.Path, help="a schedule YAML file (configs/schedules/*.yaml)")
@@ -632,7 +653,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------- the parser
 FLIGHT_COMMANDS = (register_node, register_command, register_bus_load, register_torque, register_export_gains,
-                   register_export_schedule,
+                   register_export_lander, register_export_schedule,
                    register_check,
                    register_schema)
 

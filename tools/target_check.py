@@ -292,7 +292,9 @@ def schedule_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathl
     """configs/schedules/case_a_bands.yaml's selector and latch through n ticks on the target and on the
     host (flights and touchdowns, estimates fresh, stale, invalid, outside the table, non-finite), and
     the CRC-32s a flight build checks on board: byte for byte."""
-    from lander_rt.core import GainScheduler, ffi, gains_crc32, lib
+    from lander_rt import c_headers
+    from lander_rt.core import (GainScheduler, ffi, gains_crc32, lib, supervisor_struct_values,
+                                tripod_lifecycle_struct_values)
     from lander_rt.schedule import load_schedule
 
     scheduler = GainScheduler(lander, load_schedule(ROOT / "configs" / "schedules" / "case_a_bands.yaml"))
@@ -315,9 +317,12 @@ def schedule_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathl
         records += struct.pack("<d", f) + bytes(ffi.buffer(nav))
         band = lib.lrt_schedule_step(sched, st, f, nav)
         host += struct.pack("<ii", band, 0) + bytes(ffi.buffer(st))
-    data = run_check(elf, SCH_MAGIC, controller, n, sched_bytes + bytes(records), workdir)
-    gains_crc, schedule_crc = struct.unpack("<II", data[:8])
-    target = data[8:]
+    sup = ffi.new("lrt_supervisor_config *", supervisor_struct_values(lander.supervisor))
+    life = ffi.new("lrt_tripod_lifecycle_config *", tripod_lifecycle_struct_values(lander.tripod_lifecycle))
+    data = run_check(elf, SCH_MAGIC, controller, n, sched_bytes + bytes(ffi.buffer(sup)) + bytes(ffi.buffer(life))
+                     + bytes(records), workdir)
+    gains_crc, schedule_crc, controller_crc, supervisor_crc, lifecycle_crc = struct.unpack("<5I", data[:20])
+    target = data[20:]
     step = len(host) // n
     differing = [k for k in range(n) if host[k * step:(k + 1) * step] != target[k * step:(k + 1) * step]]
     flags = set()
@@ -327,7 +332,11 @@ def schedule_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathl
             "bands_seen": sorted({struct.unpack("<i", host[k * step:k * step + 4])[0] for k in range(n)}),
             "flags_seen": sorted(flags),
             "gains_crc32": {"target": gains_crc, "host": gains_crc32(controller.gains)},
-            "schedule_crc32": {"target": schedule_crc, "host": scheduler.crc32()}}
+            "schedule_crc32": {"target": schedule_crc, "host": scheduler.crc32()},
+            # export-lander's, computed by the host's Python (zlib), not its C
+            "controller_crc32": {"target": controller_crc, "host": c_headers.controller_crc32(lander)},
+            "supervisor_crc32": {"target": supervisor_crc, "host": c_headers.supervisor_crc32(lander)},
+            "tripod_lifecycle_crc32": {"target": lifecycle_crc, "host": c_headers.tripod_lifecycle_crc32(lander)}}
 
 
 # ---------------------------------------------------------------------- the flight loop and its overruns
@@ -505,11 +514,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"the supervisor: {supervisor['ticks']} ticks, {supervisor['ticks_differing']} differ in a byte of the "
           f"lifecycle, the command or the state; lifecycles seen {supervisor['lifecycles_seen']}, faults "
           f"{supervisor['faults_seen']}")
-    crcs_agree = all(c["target"] == c["host"] for c in (schedule["gains_crc32"], schedule["schedule_crc32"]))
+    crc_names = ("gains_crc32", "schedule_crc32", "controller_crc32", "supervisor_crc32", "tripod_lifecycle_crc32")
+    crcs_agree = all(schedule[k]["target"] == schedule[k]["host"] for k in crc_names)
     print(f"the gain schedule: {schedule['ticks']} ticks, {schedule['ticks_differing']} differ in a byte of the band "
           f"or the state; bands seen {schedule['bands_seen']}, flags {schedule['flags_seen']}; the gains' and the "
-          f"schedule's CRC-32 on board " + ("equal the host's" if crcs_agree else "DIFFER from the host's")
-          + f" (0x{schedule['gains_crc32']['target']:08X}, 0x{schedule['schedule_crc32']['target']:08X})")
+          f"schedule's, the controller's, the supervisor's and the tripod lifecycle's CRC-32 on board "
+          + ("equal the host's" if crcs_agree else "DIFFER from the host's")
+          + " (" + ", ".join(f"0x{schedule[k]['target']:08X}" for k in crc_names) + ")")
     print(f"the tripod's lifecycle: {tripod['ticks']} ticks under both leg-fault policies, "
           f"{tripod['ticks_differing']} differ in a byte of the lifecycle, the commands or the state; "
           f"lifecycles seen {tripod['lifecycles_seen']}")

@@ -224,18 +224,26 @@ static int check_tripod_lifecycle(FILE *in, FILE *out, const lrt_controller *ctl
 }
 
 /* The gain schedule stepped through n ticks (the "LRTSCH1" file: after the controller, the
- * lrt_gain_schedule's bytes, then n records of the sensed normal force (double) and an
- * lrt_nav_estimate). Out first: the CRC-32s a flight build checks on board (lrt_gains_crc32 of the
- * controller's gains, lrt_schedule_crc32), then per tick the band returned, 0 (int32) and the
- * lrt_schedule_state's bytes. */
+ * lrt_gain_schedule's, the lrt_supervisor_config's and the lrt_tripod_lifecycle_config's bytes, then n
+ * records of the sensed normal force (double) and an lrt_nav_estimate). Out first: the CRC-32s a
+ * flight build checks on board (lrt_gains_crc32 of the controller's gains, lrt_schedule_crc32,
+ * lrt_controller_crc32, lrt_supervisor_config_crc32, lrt_tripod_lifecycle_config_crc32), then per
+ * tick the band returned, 0 (int32) and the lrt_schedule_state's bytes. */
 static int check_schedule(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t n)
 {
     lrt_gain_schedule sched;
     lrt_schedule_state st;
-    uint32_t crcs[2], i;
-    if (!read_exact(in, &sched, sizeof sched)) return fail("a short input");
+    lrt_supervisor_config sup;
+    lrt_tripod_lifecycle_config life;
+    uint32_t crcs[5], i;
+    if (!read_exact(in, &sched, sizeof sched) || !read_exact(in, &sup, sizeof sup) || !read_exact(in, &life, sizeof life)) {
+        return fail("a short input");
+    }
     crcs[0] = lrt_gains_crc32(&ctl->gains);
     crcs[1] = lrt_schedule_crc32(&sched);
+    crcs[2] = lrt_controller_crc32(ctl);
+    crcs[3] = lrt_supervisor_config_crc32(&sup);
+    crcs[4] = lrt_tripod_lifecycle_config_crc32(&life);
     if (fwrite(crcs, sizeof crcs, 1, out) != 1) return fail("cannot write the output");
     (void)memset(&st, 0, sizeof st);
     lrt_schedule_init(&sched, &st);

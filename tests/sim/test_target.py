@@ -96,6 +96,8 @@ def test_the_gain_schedule_and_the_crcs_a_flight_build_checks_are_the_hosts_on_t
     assert schedule["bands_seen"] == [0, 1, 2] and set(schedule["flags_seen"]) >= {0, 1, 2}
     assert schedule["gains_crc32"]["target"] == schedule["gains_crc32"]["host"]
     assert schedule["schedule_crc32"]["target"] == schedule["schedule_crc32"]["host"]
+    for key in ("controller_crc32", "supervisor_crc32", "tripod_lifecycle_crc32"):  # export-lander's, on board
+        assert schedule[key]["target"] == schedule[key]["host"], key
 
 
 def test_the_tripods_lifecycle_is_the_hosts_on_the_target_under_both_policies(report):
