@@ -28,7 +28,7 @@ ffibuilder = FFI()
 ffibuilder.cdef(_core_builder.cdef_from_headers(HEADERS))
 ffibuilder.set_source(
     "firmware_sim._plant",
-    '#include "lrt_plant.h"\n#include "lrt_sim.h"\n#include "lrt_tripod.h"\n#include "lrt_tripod_sim.h"\n',
+    "".join(f'#include "{h.name}"\n' for h in HEADERS),  # every header its cdef declares
     sources=[f"csrc/{name}" for name in _core_builder.SOURCES]
     + ["firmware_sim/csrc/lrt_plant.c", "firmware_sim/csrc/lrt_sim.c", "firmware_sim/csrc/lrt_tripod.c",
        "firmware_sim/csrc/lrt_tripod_sim.c"],

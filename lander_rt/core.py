@@ -8,6 +8,8 @@ q = [y_b, q1, q2] for the full model, [q1, q2] for the joints.
 """
 from __future__ import annotations
 
+import functools
+
 import enum
 from typing import NamedTuple, Sequence
 
@@ -552,3 +554,58 @@ def tripod_lifecycle_struct_values(settings: TripodLifecycleSettings) -> dict:
 def supervisor_struct_values(settings: SupervisorSettings) -> dict:
     """An lrt_supervisor_config initializer (for any cffi module built from the core's headers)."""
     return struct_values(SUPERVISOR_FIELDS, settings)
+
+
+# ---------------------------------------------------------------------- E2E Profile 1 (lrt_e2e.h)
+def e2e_crc8(data: bytes, start: int = 0xFF, first_call: bool = True) -> int:
+    """AUTOSAR Crc_CalculateCRC8 (SAE J1850) of data, chained from start unless first_call (lrt_e2e_crc8)."""
+    return lib.lrt_e2e_crc8(bytes(data), len(data), start, 1 if first_call else 0)
+
+
+def e2e_data_id_start(data_id: int) -> int:
+    """The CRC register after a data ID's two bytes (lrt_e2e_data_id_start)."""
+    return lib.lrt_e2e_data_id_start(data_id)
+
+
+def e2e_epoch_start(start: int, epoch: int) -> int:
+    """The register after a data ID's start and a lockstep tick's epoch (lrt_e2e_epoch_start)."""
+    return lib.lrt_e2e_epoch_start(start, epoch)
+
+
+def e2e_p01_crc(frame: bytes, start: int) -> int:
+    """The Profile 1 CRC of a frame (its byte 0 excluded) from a start (lrt_e2e_p01_crc); a frame
+    being built (a bytearray, a memoryview) is read as its bytes."""
+    if type(frame) is not bytes:
+        frame = bytes(frame)
+    return lib.lrt_e2e_p01_crc(frame, len(frame), start)
+
+
+class E2ECounterCheck:
+    """One frame kind's alive-counter check (lrt_e2e_counter_check): accept() gives the core's
+    verdict (lander_rt.protocol.rejection.Rejection's value)."""
+
+    def __init__(self, max_delta: int):
+        self._c = ffi.new("lrt_e2e_counter_check *")
+        if lib.lrt_e2e_counter_init(self._c, max_delta) != 0:
+            raise ValueError(f"max_delta must be in [1, {lib.LRT_E2E_COUNTER_MODULO - 1}], got {max_delta}")
+        self.accept_counter = functools.partial(lib.lrt_e2e_counter_accept, self._c)
+
+    @property
+    def max_delta(self) -> int:
+        return self._c.max_delta
+
+    @property
+    def last(self) -> int | None:
+        return None if self._c.last < 0 else self._c.last
+
+    @property
+    def lost(self) -> int:
+        return self._c.lost
+
+    @property
+    def resyncs(self) -> int:
+        return self._c.resyncs
+
+    def reset(self) -> None:
+        """Forget the last accepted counter (after a reset: the next frame is the reference)."""
+        lib.lrt_e2e_counter_reset(self._c)

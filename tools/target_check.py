@@ -339,6 +339,53 @@ def schedule_check(elf: pathlib.Path, lander, controller, n: int, workdir: pathl
             "tripod_lifecycle_crc32": {"target": lifecycle_crc, "host": c_headers.tripod_lifecycle_crc32(lander)}}
 
 
+# ---------------------------------------------------------------------- E2E Profile 1
+E2E_MAGIC = b"LRTE2E1\n"
+E2E_RECORD = np.dtype([("data_id", "<u2"), ("epoch", "<u2"), ("length", "u1"), ("restart", "u1"), ("max_delta", "u1"),
+                       ("pad", "u1"), ("frame", "u1", 8), ("counter", "<i4")])
+E2E_OUT = np.dtype([("crc", "u1"), ("pad", "u1", 3), ("verdict", "<i4"), ("last", "<i4"), ("lost", "<u4"),
+                    ("resyncs", "<u4")])
+
+
+def e2e_check(elf: pathlib.Path, controller, n: int, workdir: pathlib.Path, seed: int = 20261223) -> dict:
+    """lrt_e2e's Profile 1 CRC and alive-counter check on n frames, on the target and on the host: the
+    DBC's IDs and random ones, lockstep epochs, lengths 1 to 8, random bytes; counters mostly in
+    sequence, with repeats, jumps, 15 and ints outside, the check restarted now and then with another
+    max_delta: every CRC, verdict, reference and count compared."""
+    from lander_rt.core import ffi, lib
+    from lander_rt.protocol.codec import default_protocol
+
+    rng = np.random.default_rng(seed)
+    ids = sorted(default_protocol().by_id)
+    x = np.zeros(n, E2E_RECORD)
+    x["data_id"] = [int(rng.choice(ids)) if rng.random() < 0.8 else int(rng.integers(0, 1 << 16)) for _ in range(n)]
+    x["epoch"] = rng.integers(0, 1 << 16, n)
+    x["length"] = np.where(rng.random(n) < 0.8, 8, rng.integers(1, 9, n))
+    x["restart"] = rng.random(n) < 0.01
+    x["max_delta"] = rng.integers(1, 15, n)
+    x["frame"] = rng.integers(0, 256, (n, 8))
+    steps = rng.choice([1, 1, 1, 1, 0, 2, 5, 9], n)
+    counter = np.cumsum(steps) % 15
+    odd = rng.random(n)
+    x["counter"] = np.where(odd < 0.97, counter, np.where(odd < 0.985, 15, rng.choice([-1, 16, 1 << 30], n)))
+    data = run_check(elf, E2E_MAGIC, controller, n, x.tobytes(), workdir)
+    target = np.frombuffer(data, E2E_OUT, count=n)
+    host = np.zeros(n, E2E_OUT)
+    check = ffi.new("lrt_e2e_counter_check *")
+    lib.lrt_e2e_counter_init(check, 4)
+    for k, r in enumerate(x):
+        if r["restart"]:
+            lib.lrt_e2e_counter_init(check, int(r["max_delta"]))
+        frame = bytes(r["frame"])
+        start = lib.lrt_e2e_epoch_start(lib.lrt_e2e_data_id_start(int(r["data_id"])), int(r["epoch"]))
+        verdict = lib.lrt_e2e_counter_accept(check, int(r["counter"]))
+        host[k] = (lib.lrt_e2e_p01_crc(frame, int(r["length"]), start), (0, 0, 0), verdict, check.last, check.lost,
+                   check.resyncs)
+    differing = sum(host[k].tobytes() != target[k].tobytes() for k in range(n))
+    return {"frames": n, "frames_differing": differing,
+            "verdicts_seen": sorted({int(v) for v in host["verdict"]}), "resyncs": int(host["resyncs"].max())}
+
+
 # ---------------------------------------------------------------------- the flight loop and its overruns
 LOOP_MAGIC = b"LRTLOP1\n"
 LOOP_RECORD = np.dtype([("tau_hip", "<f8"), ("tau_knee", "<f8"), ("lifecycle", "<i4"), ("status", "<u4"),
@@ -481,6 +528,7 @@ def main(argv: list[str] | None = None) -> int:
             supervisor = supervisor_check(elf, controller, lander.supervisor, args.supervisor_ticks, pathlib.Path(tmp))
             schedule = schedule_check(elf, lander, controller, args.supervisor_ticks, pathlib.Path(tmp))
             tripod = tripod_lifecycle_check(elf, lander, controller, args.supervisor_ticks // 2, pathlib.Path(tmp))
+            e2e = e2e_check(elf, controller, args.supervisor_ticks, pathlib.Path(tmp))
             drop = sets["single leg, Case A short drop"][:args.loop_ticks]
             loop = loop_check(elf, controller, lander.supervisor, drop, TICK_COUNTS, {}, pathlib.Path(tmp))
             # 0.1 ms ticks (100 000 instructions), a stall on every 37th: 30 000 iterations of the busy loop
@@ -524,6 +572,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"the tripod's lifecycle: {tripod['ticks']} ticks under both leg-fault policies, "
           f"{tripod['ticks_differing']} differ in a byte of the lifecycle, the commands or the state; "
           f"lifecycles seen {tripod['lifecycles_seen']}")
+    print(f"E2E Profile 1: {e2e['frames']} frames, {e2e['frames_differing']} differ in the CRC, the counter's "
+          f"verdict, its reference or its counts; verdicts seen {e2e['verdicts_seen']}")
     work = loop["max_unstalled_work_counts"] * INSTRUCTIONS_PER_COUNT
     print(f"the flight loop: {loop['ticks']} ticks of {loop['period_instructions']} instructions (1 ms of SysTick), "
           f"the law and the supervisor each tick: {loop['overruns']} overruns; a tick's work at most "
@@ -540,10 +590,10 @@ def main(argv: list[str] | None = None) -> int:
         and overrun["lifecycle_or_status_differing"] == 0
     if args.json:
         write_atomically(args.json, json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule,
-                                                "tripod_lifecycle": tripod, "flight_loop": loop,
+                                                "tripod_lifecycle": tripod, "e2e": e2e, "flight_loop": loop,
                                                 "planted_overruns": overrun}, indent=2) + "\n")
     return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 and schedule["ticks_differing"] == 0 \
-        and tripod["ticks_differing"] == 0 and crcs_agree and loop_ok else 1
+        and tripod["ticks_differing"] == 0 and crcs_agree and loop_ok and e2e["frames_differing"] == 0 else 1
 
 
 if __name__ == "__main__":

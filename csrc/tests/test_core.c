@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "lrt_e2e.h"
 #include "lrt_gain_schedule.h"
 #include "lrt_gains.h"
 #include "lrt_impedance.h"
@@ -425,6 +426,34 @@ static void test_gain_schedule(void)
     }
 }
 
+/* E2E Profile 1: the CRC-8's catalogue check value, a frame that protects and checks, the alive
+ * counter's window, replay and resynchronisation (tests/unit/test_protocol.py checks the same C
+ * against the autosar-e2e package through Python). */
+static void test_e2e(void)
+{
+    const uint8_t check[9] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
+    uint8_t frame[8] = {0u, 3u, 0x12u, 0x34u, 0x56u, 0x78u, 0x9Au, 0xBCu};
+    lrt_e2e_counter_check c;
+    const uint8_t start = lrt_e2e_epoch_start(lrt_e2e_data_id_start(0x101u), 7u);
+    CHECK(lrt_e2e_crc8(check, 9u, 0xFFu, 1) == 0x4Bu);   /* SAE J1850 (AUTOSAR CRC8) check value */
+    frame[0] = lrt_e2e_p01_crc(frame, 8u, start);
+    CHECK(lrt_e2e_p01_crc(frame, 8u, start) == frame[0]);
+    frame[5] ^= 0x01u;
+    CHECK(lrt_e2e_p01_crc(frame, 8u, start) != frame[0]);   /* one bit flipped: caught */
+    CHECK(lrt_e2e_counter_init(&c, 0) == -1 && lrt_e2e_counter_init(&c, 15) == -1);
+    CHECK(lrt_e2e_counter_init(&c, 4) == 0);
+    CHECK(lrt_e2e_counter_accept(&c, 15) == LRT_E2E_COUNTER && c.last == -1);
+    CHECK(lrt_e2e_counter_accept(&c, 13) == LRT_E2E_ACCEPTED);
+    CHECK(lrt_e2e_counter_accept(&c, 13) == LRT_E2E_REPEATED);
+    CHECK(lrt_e2e_counter_accept(&c, 2) == LRT_E2E_ACCEPTED && c.lost == 3u);   /* 13 -> 2: a jump of 4 */
+    CHECK(lrt_e2e_counter_accept(&c, 9) == LRT_E2E_SEQUENCE && c.last == 2);   /* beyond: the reference stays */
+    CHECK(lrt_e2e_counter_accept(&c, 3) == LRT_E2E_ACCEPTED);                   /* the sender's next */
+    CHECK(lrt_e2e_counter_accept(&c, 11) == LRT_E2E_SEQUENCE);
+    CHECK(lrt_e2e_counter_accept(&c, 12) == LRT_E2E_ACCEPTED && c.resyncs == 1u);   /* follows the candidate */
+    lrt_e2e_counter_reset(&c);
+    CHECK(lrt_e2e_counter_accept(&c, 5) == LRT_E2E_ACCEPTED && c.last == 5);
+}
+
 int main(void)
 {
     test_gain_table_crc();
@@ -433,6 +462,7 @@ int main(void)
     test_supervisor();
     test_tripod_lifecycle();
     test_gain_schedule();
+    test_e2e();
     printf("gains %s: %d passed, %d failed\n", LRT_GAINS_SOURCE, passed, failed);
     return failed == 0 ? 0 : 1;
 }

@@ -9,11 +9,12 @@
  * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status and the
  * SysTick counts the call took (uint32): 104 bytes, no padding left to chance. "LRTSUP1\n" instead: the supervisor stepped
  * through a sequence (check_supervisor); "LRTSCH1\n" the gain schedule, "LRTTRI1\n" the tripod's lifecycle,
- * "LRTLOP1\n" the flight loop with its tick overruns (flight_loop). Exit status 0, or 1 with a line on stderr. */
+ * "LRTLOP1\n" the flight loop with its tick overruns (flight_loop), "LRTE2E1\n" E2E Profile 1 (check_e2e). Exit status 0, or 1 with a line on stderr. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
+#include "lrt_e2e.h"
 #include "lrt_gain_schedule.h"
 #include "lrt_impedance.h"
 #include "lrt_supervisor.h"
@@ -263,6 +264,42 @@ static int check_schedule(FILE *in, FILE *out, const lrt_controller *ctl, uint32
     return 0;
 }
 
+/* E2E Profile 1 on n frames (the "LRTE2E1" file: after the controller, n records of 20 bytes: the data
+ * ID and the epoch (uint16 each), the frame's length (uint8), 1 to start the counter check afresh with
+ * the next byte's max_delta (uint8 each), a byte 0, the frame's 8 bytes, the received counter (int32)).
+ * Per record out: the frame's Profile 1 CRC from its data ID's and epoch's start (uint8), three bytes
+ * 0, the counter check's verdict and its last counter (int32 each), its lost and resync counts
+ * (uint32 each). */
+static int check_e2e(FILE *in, FILE *out, uint32_t n)
+{
+    lrt_e2e_counter_check c;
+    uint32_t i;
+    (void)lrt_e2e_counter_init(&c, 4);
+    for (i = 0; i < n; ++i) {
+        uint8_t rec[20], head[4] = {0u, 0u, 0u, 0u};
+        uint16_t data_id, epoch;
+        int32_t counter, words[2];
+        uint32_t counts[2];
+        if (!read_exact(in, rec, sizeof rec)) return fail("a short input");
+        data_id = (uint16_t)(rec[0] | (uint16_t)(rec[1] << 8));
+        epoch = (uint16_t)(rec[2] | (uint16_t)(rec[3] << 8));
+        (void)memcpy(&counter, &rec[16], sizeof counter);
+        if (rec[5] != 0u) {
+            (void)lrt_e2e_counter_init(&c, (int32_t)rec[6]);
+        }
+        head[0] = lrt_e2e_p01_crc(&rec[8], rec[4], lrt_e2e_epoch_start(lrt_e2e_data_id_start(data_id), epoch));
+        words[0] = lrt_e2e_counter_accept(&c, counter);
+        words[1] = c.last;
+        counts[0] = c.lost;
+        counts[1] = c.resyncs;
+        if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(words, sizeof words, 1, out) != 1
+            || fwrite(counts, sizeof counts, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    return 0;
+}
+
 /* The flight loop's clock: SysTick's interrupt, once a period (startup.c's vector table). */
 void lrt_target_systick(void);
 static volatile uint32_t periods_begun;
@@ -373,12 +410,13 @@ int main(int argc, char **argv)
     static const char magic_schedule[8] = {'L', 'R', 'T', 'S', 'C', 'H', '1', '\n'};
     static const char magic_tripod[8] = {'L', 'R', 'T', 'T', 'R', 'I', '1', '\n'};
     static const char magic_loop[8] = {'L', 'R', 'T', 'L', 'O', 'P', '1', '\n'};
+    static const char magic_e2e[8] = {'L', 'R', 'T', 'E', '2', 'E', '1', '\n'};
     static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
     char magic[8];
     uint32_t size, n;
     lrt_controller ctl;
     FILE *in, *out;
-    int law, schedule, tripod, loop, code;
+    int law, schedule, tripod, loop, e2e, code;
     if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
     in = fopen(argv[1], "rb");
     if (in == NULL) return fail("cannot open the input");
@@ -389,7 +427,8 @@ int main(int argc, char **argv)
     schedule = memcmp(magic, magic_schedule, sizeof magic) == 0;
     tripod = memcmp(magic, magic_tripod, sizeof magic) == 0;
     loop = memcmp(magic, magic_loop, sizeof magic) == 0;
-    if (!law && !schedule && !tripod && !loop && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
+    e2e = memcmp(magic, magic_e2e, sizeof magic) == 0;
+    if (!law && !schedule && !tripod && !loop && !e2e && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
         return fail("not a core_check input");
     }
     if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
@@ -408,6 +447,8 @@ int main(int argc, char **argv)
         code = check_tripod_lifecycle(in, out, &ctl, n);
     } else if (loop) {
         code = flight_loop(in, out, &ctl, n);
+    } else if (e2e) {
+        code = check_e2e(in, out, n);
     } else {
         code = check_supervisor(in, out, &ctl, n);
     }

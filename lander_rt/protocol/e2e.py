@@ -1,4 +1,6 @@
-"""AUTOSAR E2E Profile 1: CRC-8 (SAE J1850, polynomial 0x1D) and the 4-bit alive counter.
+"""AUTOSAR E2E Profile 1: CRC-8 (SAE J1850, polynomial 0x1D) and the 4-bit alive counter,
+computed by the C core (csrc/lrt_e2e.c, through lander_rt.core): the node on the host and a flight
+computer follow one rule.
 
 Layout used by every control frame: byte 0 the CRC, the low nibble of byte 1 the
 counter (0..14), data ID = the frame's CAN ID, both of its bytes in the CRC
@@ -6,37 +8,20 @@ counter (0..14), data ID = the frame's CAN ID, both of its bytes in the CRC
 """
 from __future__ import annotations
 
+from lander_rt import core
 from lander_rt.protocol.rejection import Rejection
 
 COUNTER_MODULO = 15  # Profile 1 counters run 0..14; 15 is invalid
 
 
-def _crc8_table(poly: int = 0x1D) -> bytes:
-    table = bytearray(256)
-    for i in range(256):
-        c = i
-        for _ in range(8):
-            c = ((c << 1) ^ poly) & 0xFF if c & 0x80 else (c << 1) & 0xFF
-        table[i] = c
-    return bytes(table)
-
-
-CRC8_TABLE = _crc8_table()
-
-
 def crc8_sae_j1850(data: bytes, start: int = 0xFF, first_call: bool = True) -> int:
-    """AUTOSAR Crc_CalculateCRC8: initial value 0xFF, final XOR 0xFF, chainable."""
-    crc = 0xFF if first_call else start ^ 0xFF
-    t = CRC8_TABLE
-    for b in data:
-        crc = t[crc ^ b]
-    return crc ^ 0xFF
+    """AUTOSAR Crc_CalculateCRC8: initial value 0xFF, final XOR 0xFF, chainable (the core's lrt_e2e_crc8)."""
+    return core.e2e_crc8(data, start, first_call)
 
 
 def data_id_start(data_id: int) -> int:
     """The CRC register after the data ID's two bytes (constant per frame: precomputed)."""
-    crc = crc8_sae_j1850(bytes([data_id & 0xFF]), 0xFF, False)
-    return crc8_sae_j1850(bytes([(data_id >> 8) & 0xFF]), crc, False)
+    return core.e2e_data_id_start(data_id)
 
 
 EPOCH_MODULO = 1 << 16  # a lockstep tick's epoch: its high part, two bytes
@@ -50,34 +35,19 @@ def tick_epoch(tick: int) -> int:
 
 def epoch_start(start: int, epoch: int) -> int:
     """The CRC register after a data ID's start (``data_id_start``) and an epoch's two bytes."""
-    return crc8_sae_j1850(bytes((epoch & 0xFF, epoch >> 8)), start, False)
+    return core.e2e_epoch_start(start, epoch)
 
 
-# Two bytes per step: PAIR_TABLE[(r ^ b0) << 8 | b1] = T[T[r ^ b0] ^ b1] (64 KiB, built once).
-PAIR_TABLE = bytes(CRC8_TABLE[CRC8_TABLE[x] ^ b] for x in range(256) for b in range(256))
+# The Profile 1 CRC of a frame of any length (byte 0 excluded) from a data ID's precomputed start:
+# the core's lrt_e2e_p01_crc, the one rule a flight computer runs too.
+p01_crc = core.e2e_p01_crc
+p01_crc_any = core.e2e_p01_crc
 
 
-def p01_crc(data: bytes, start: int) -> int:
-    """Profile 1 CRC of an 8-byte frame (byte 0 excluded) from a data ID's precomputed start.
-
-    Bytes 1..7: three pair steps and one single step (the hot path of every frame)."""
-    t2 = PAIR_TABLE
-    crc = t2[((start ^ 0xFF ^ data[1]) << 8) | data[2]]
-    crc = t2[((crc ^ data[3]) << 8) | data[4]]
-    crc = t2[((crc ^ data[5]) << 8) | data[6]]
-    return CRC8_TABLE[crc ^ data[7]]
+_VERDICTS = {r.value: r for r in (Rejection.NONE, Rejection.REPEATED, Rejection.SEQUENCE, Rejection.COUNTER)}
 
 
-def p01_crc_any(data: bytes, start: int) -> int:
-    """Profile 1 CRC of a frame of any length (byte 0 excluded)."""
-    crc = start ^ 0xFF
-    t = CRC8_TABLE
-    for b in data[1:]:
-        crc = t[crc ^ b]
-    return crc
-
-
-class CounterCheck:
+class CounterCheck(core.E2ECounterCheck):
     """The receiving side of the alive counter in real time, one per frame kind.
 
     accept(counter) -> Rejection.NONE (accepted), COUNTER (not a Profile 1 counter: 15),
@@ -96,40 +66,13 @@ class CounterCheck:
     """
 
     def __init__(self, max_delta: int = 4):
-        if not 1 <= max_delta < COUNTER_MODULO:
-            raise ValueError(f"max_delta must be in [1, {COUNTER_MODULO - 1}], got {max_delta}")
-        self.max_delta = max_delta
-        self.last: int | None = None
-        self.lost = 0
-        self.resyncs = 0
-        self._candidate: int | None = None
+        super().__init__(max_delta)
+        self._accept = self.accept_counter
 
     def accept(self, counter: int) -> Rejection:
-        if not 0 <= counter < COUNTER_MODULO:
-            return Rejection.COUNTER
-        if self.last is None:
-            self.last = counter
-            return Rejection.NONE
-        delta = (counter - self.last) % COUNTER_MODULO
-        if delta == 0:
-            return Rejection.REPEATED
-        if delta <= self.max_delta:
-            self.lost += delta - 1
-            self.last = counter
-            self._candidate = None
-            return Rejection.NONE
-        if self._candidate is not None and (counter - self._candidate) % COUNTER_MODULO == 1:
-            self.last = counter
-            self._candidate = None
-            self.resyncs += 1
-            return Rejection.NONE
-        self._candidate = counter
-        return Rejection.SEQUENCE
-
-    def reset(self) -> None:
-        """Forget the last accepted counter (after a reset: the next frame is the reference)."""
-        self.last = None
-        self._candidate = None
+        if not -0x80000000 <= counter <= 0x7FFFFFFF:
+            counter = -1  # (any int: outside the core's int32, as outside 0..14: COUNTER)
+        return _VERDICTS[self._accept(counter)]
 
 
 def previous_counter(counter: int) -> int:

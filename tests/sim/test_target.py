@@ -127,6 +127,16 @@ def test_the_laws_painted_stack_is_what_the_compiler_reports(report):
                                                                                                   reported)
 
 
+def test_e2e_profile_1_is_the_hosts_on_the_target(report):
+    """lrt_e2e on 100 000 frames (the DBC's IDs and others, every length, lockstep epochs) and their
+    counters (in sequence, repeated, jumping, 15, far outside; the check restarted with other windows):
+    every CRC, verdict, reference, lost and resync count the same on the target as on the host."""
+    e2e = report["e2e"]
+    assert report["code"] == 0
+    assert e2e["frames"] == 100_000 and e2e["frames_differing"] == 0
+    assert e2e["verdicts_seen"] == [0, 4, 5, 8] and e2e["resyncs"] > 0
+
+
 def test_the_flight_loop_runs_its_ticks_in_time_on_the_target(report):
     """Issue 24, item 5: the image's flight loop (SysTick's interrupt every 1 ms, WFI in the slack)
     runs the law and the supervisor each tick for 2000 ticks of the Case A drop: no overrun, the work

@@ -340,3 +340,60 @@ def test_rejections_of_one_reason_name_each_frame():
         counts.count(frame, reason)
     assert counts.of_reason(Rejection.CONFLICTING) == {"FootForce:conflicting": 1, "HipState:conflicting": 1}
     assert counts.of_reason(Rejection.FOREIGN) == {"TorqueCommand:foreign": 1} and counts.of_reason(Rejection.LATE) == {}
+
+
+class ReferenceCounterCheck:
+    """The alive counter's rule as docs/can.md and lrt_e2e.h state it, in Python: the reference the
+    core's C (lrt_e2e_counter_accept, which the node runs) is checked against."""
+
+    def __init__(self, max_delta):
+        self.max_delta, self.last, self.candidate, self.lost, self.resyncs = max_delta, None, None, 0, 0
+
+    def accept(self, counter):
+        if not 0 <= counter < 15:
+            return Rejection.COUNTER
+        if self.last is None:
+            self.last = counter
+            return Rejection.NONE
+        delta = (counter - self.last) % 15
+        if delta == 0:
+            return Rejection.REPEATED
+        if delta <= self.max_delta:
+            self.lost += delta - 1
+            self.last, self.candidate = counter, None
+            return Rejection.NONE
+        if self.candidate is not None and (counter - self.candidate) % 15 == 1:
+            self.last, self.candidate = counter, None
+            self.resyncs += 1
+            return Rejection.NONE
+        self.candidate = counter
+        return Rejection.SEQUENCE
+
+
+def test_the_cores_counter_check_is_the_rule_on_ten_thousand_random_sequences():
+    """10^4 random sequences of 60 counters (valid, 15, and ints far outside), every max_delta,
+    resets between: every verdict, reference, lost and resync count the reference's."""
+    rng = random.Random(20261220)
+    for n in range(10_000):
+        max_delta = rng.randint(1, 14)
+        core, ref = e2e.CounterCheck(max_delta), ReferenceCounterCheck(max_delta)
+        for _ in range(60):
+            r = rng.random()
+            counter = rng.randint(0, 14) if r < 0.9 else (15 if r < 0.95 else rng.choice([-1, 16, 2**40, -2**40]))
+            if rng.random() < 0.01:
+                core.reset()
+                ref.last = ref.candidate = None
+            assert core.accept(counter) == ref.accept(counter), (n, counter)
+            assert (core.last, core.lost, core.resyncs) == (ref.last, ref.lost, ref.resyncs)
+
+
+def test_the_cores_crc_takes_a_frame_being_built_and_protects_every_bit():
+    start = e2e.epoch_start(e2e.data_id_start(0x123), 4242)
+    frame = bytearray(b"\x00\x05\x11\x22\x33\x44\x55\x66")
+    frame[0] = e2e.p01_crc(frame, start)
+    assert e2e.p01_crc(bytes(frame), start) == frame[0] == e2e.p01_crc(memoryview(frame), start)
+    for byte in range(1, 8):
+        for bit in range(8):
+            flipped = bytearray(frame)
+            flipped[byte] ^= 1 << bit
+            assert e2e.p01_crc(flipped, start) != frame[0]   # CRC-8 catches every single-bit error
