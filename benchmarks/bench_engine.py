@@ -97,6 +97,9 @@ def main() -> None:
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--fused", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.previous is not None and not (args.previous / "firmware_sim").is_dir():
+        ap.error(f"--previous {args.previous}: not an installation of the package (pip install --no-deps --target DIR "
+                 "<commit>: DIR/firmware_sim)")
     if args.child:
         child(args.landings, True if args.fused else None)
         return
