@@ -11,10 +11,10 @@
 
 SRC_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 BUILD ?= $(SRC_DIR)/build
-SOURCES := lrt_model.c lrt_impedance.c lrt_supervisor.c lrt_tripod_lifecycle.c lrt_gain_schedule.c lrt_e2e.c
+SOURCES := lrt_model.c lrt_impedance.c lrt_supervisor.c lrt_tripod_lifecycle.c lrt_gain_schedule.c lrt_e2e.c lrt_codec.c
 HEADERS := $(SRC_DIR)/lrt_model.h $(SRC_DIR)/lrt_impedance.h $(SRC_DIR)/lrt_supervisor.h \
            $(SRC_DIR)/lrt_tripod_lifecycle.h $(SRC_DIR)/lrt_gain_schedule.h $(SRC_DIR)/lrt_bounds.h \
-           $(SRC_DIR)/lrt_e2e.h
+           $(SRC_DIR)/lrt_e2e.h $(SRC_DIR)/lrt_codec.h
 
 # The core's own warning contract, on host and target alike.
 STRICT := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wstrict-prototypes \

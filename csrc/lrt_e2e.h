@@ -16,7 +16,7 @@
 #include <stdint.h>
 
 /* Profile 1 counters run 0..14; 15 is invalid. */
-#define LRT_E2E_COUNTER_MODULO 15
+enum { LRT_E2E_COUNTER_MODULO = 15 };
 
 /* lrt_e2e_counter_accept's verdicts (lander_rt.protocol.rejection.Rejection's values). */
 enum {

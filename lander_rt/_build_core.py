@@ -15,9 +15,9 @@ from cffi import FFI
 
 CSRC = pathlib.Path(__file__).resolve().parent.parent / "csrc"
 HEADERS = ("lrt_model.h", "lrt_impedance.h", "lrt_supervisor.h", "lrt_tripod_lifecycle.h", "lrt_gain_schedule.h",
-           "lrt_e2e.h")
+           "lrt_e2e.h", "lrt_codec.h")
 SOURCES = ("lrt_model.c", "lrt_impedance.c", "lrt_supervisor.c", "lrt_tripod_lifecycle.c", "lrt_gain_schedule.c",
-           "lrt_e2e.c")
+           "lrt_e2e.c", "lrt_codec.c")
 # The core's flags in every build of it: this module, the ground module that runs the same law in its
 # lockstep loop (firmware_sim/_build_plant.py), and the flight builds (csrc/Makefile), so that the node
 # and the simulations compute the same doubles. -fno-math-errno: sqrt as one instruction, without the

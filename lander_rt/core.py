@@ -9,6 +9,7 @@ q = [y_b, q1, q2] for the full model, [q1, q2] for the joints.
 from __future__ import annotations
 
 import functools
+import threading
 
 import enum
 from typing import NamedTuple, Sequence
@@ -559,17 +560,17 @@ def supervisor_struct_values(settings: SupervisorSettings) -> dict:
 # ---------------------------------------------------------------------- E2E Profile 1 (lrt_e2e.h)
 def e2e_crc8(data: bytes, start: int = 0xFF, first_call: bool = True) -> int:
     """AUTOSAR Crc_CalculateCRC8 (SAE J1850) of data, chained from start unless first_call (lrt_e2e_crc8)."""
-    return lib.lrt_e2e_crc8(bytes(data), len(data), start, 1 if first_call else 0)
+    return lib.lrt_e2e_crc8(bytes(data), len(data), start & 0xFF, 1 if first_call else 0)
 
 
 def e2e_data_id_start(data_id: int) -> int:
     """The CRC register after a data ID's two bytes (lrt_e2e_data_id_start)."""
-    return lib.lrt_e2e_data_id_start(data_id)
+    return lib.lrt_e2e_data_id_start(data_id & 0xFFFF)  # both bytes of the ID (E2E_P01_DATAID_BOTH)
 
 
 def e2e_epoch_start(start: int, epoch: int) -> int:
     """The register after a data ID's start and a lockstep tick's epoch (lrt_e2e_epoch_start)."""
-    return lib.lrt_e2e_epoch_start(start, epoch)
+    return lib.lrt_e2e_epoch_start(start & 0xFF, epoch & 0xFFFF)
 
 
 def e2e_p01_crc(frame: bytes, start: int) -> int:
@@ -586,7 +587,8 @@ class E2ECounterCheck:
 
     def __init__(self, max_delta: int):
         self._c = ffi.new("lrt_e2e_counter_check *")
-        if lib.lrt_e2e_counter_init(self._c, max_delta) != 0:
+        if not (isinstance(max_delta, int) and 1 <= max_delta < lib.LRT_E2E_COUNTER_MODULO) \
+                or lib.lrt_e2e_counter_init(self._c, max_delta) != 0:
             raise ValueError(f"max_delta must be in [1, {lib.LRT_E2E_COUNTER_MODULO - 1}], got {max_delta}")
         self.accept_counter = functools.partial(lib.lrt_e2e_counter_accept, self._c)
 
@@ -609,3 +611,46 @@ class E2ECounterCheck:
     def reset(self) -> None:
         """Forget the last accepted counter (after a reset: the next frame is the reference)."""
         lib.lrt_e2e_counter_reset(self._c)
+
+
+# ---------------------------------------------------------------------- frames (lrt_codec.h)
+CODEC_OK, CODEC_CRC, CODEC_RANGE = lib.LRT_CODEC_OK, lib.LRT_CODEC_CRC, lib.LRT_CODEC_RANGE
+
+
+class FrameCodec:
+    """One DBC message's frames <-> physical values in the C core (lrt_codec_encode / _decode).
+
+    ``signals``: (start bit, length, signed, scale, offset, minimum, maximum) of each signal after
+    the E2E header, in the DBC's order. encode() gives (LRT_CODEC_OK, frame bytes) or
+    (LRT_CODEC_RANGE, index of the first value outside its range); decode() gives (result, index or
+    counter, values). The scratch buffers are per thread (a node and a plant may share a codec)."""
+
+    def __init__(self, frame_id: int, length: int, signals: Sequence[tuple]):
+        if not 2 <= length <= 8 or len(signals) > lib.LRT_CODEC_MAX_SIGNALS:
+            raise ValueError(f"frame 0x{frame_id:X}: {length} bytes and {len(signals)} signals: the core codes "
+                             f"2..8 bytes and at most {lib.LRT_CODEC_MAX_SIGNALS} signals")
+        self._m = ffi.new("lrt_message *", {
+            "frame_id": frame_id, "length": length, "n_signals": len(signals),
+            "signal": [{"start": s[0], "length": s[1], "is_signed": int(bool(s[2])), "scale": s[3], "offset": s[4],
+                        "minimum": s[5], "maximum": s[6]} for s in signals]})
+        self.length, self.n = length, len(signals)
+        self._local = threading.local()
+
+    def _scratch(self):
+        s = getattr(self._local, "s", None)
+        if s is None:
+            s = self._local.s = (ffi.new("double[]", max(self.n, 1)), ffi.new("uint8_t[8]"), ffi.new("int32_t[2]"))
+        return s
+
+    def encode(self, values: Sequence[float], counter: int, crc_start: int) -> tuple[int, bytes | int]:
+        v, frame, out = self._scratch()
+        v[0:self.n] = values
+        result = lib.lrt_codec_encode(self._m, v, counter % 15, crc_start, frame, out)
+        return (result, bytes(ffi.buffer(frame, self.length))) if result == lib.LRT_CODEC_OK else (result, out[0])
+
+    def decode(self, data: bytes, crc_start: int) -> tuple[int, int, list[float]]:
+        v, _, out = self._scratch()
+        if type(data) is not bytes:
+            data = bytes(data)
+        result = lib.lrt_codec_decode(self._m, data, len(data), crc_start, v, out + 1, out)
+        return result, (out[1] if result == lib.LRT_CODEC_OK else out[0]), v[0:self.n]

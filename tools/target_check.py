@@ -386,6 +386,64 @@ def e2e_check(elf: pathlib.Path, controller, n: int, workdir: pathlib.Path, seed
             "verdicts_seen": sorted({int(v) for v in host["verdict"]}), "resyncs": int(host["resyncs"].max())}
 
 
+# ---------------------------------------------------------------------- the frame codec
+COD_MAGIC = b"LRTCOD1\n"
+COD_RECORD = np.dtype([("message", "u1"), ("decode", "u1"), ("length", "u1"), ("pad", "u1"), ("counter", "<i4"),
+                       ("start", "u1"), ("pad2", "u1", 3), ("frame", "u1", 8), ("values", "<f8", 8)])
+COD_OUT = np.dtype([("result", "<i4"), ("word", "<i4"), ("frame", "u1", 8), ("values", "<f8", 8)])
+
+
+def codec_check(elf: pathlib.Path, controller, n: int, workdir: pathlib.Path, seed: int = 20261224) -> dict:
+    """lrt_codec on n records, every message of the DBC, on the target and on the host (the node's own
+    codec, lander_rt.protocol.codec, which calls the same C): encodes of values inside the range, at
+    its ends, on rounding ties, just outside and NaN; decodes of random frames, most with a valid CRC,
+    some of another length. Every result, index, counter, frame byte and value bit compared."""
+    from lander_rt.core import ffi, lib
+    from lander_rt.protocol.codec import default_protocol
+
+    codecs = list(default_protocol().messages.values())
+    rng = np.random.default_rng(seed)
+    x = np.zeros(n, COD_RECORD)
+    for k in range(n):
+        i = int(rng.integers(0, len(codecs)))
+        m = codecs[i]
+        x["message"][k], x["decode"][k], x["counter"][k] = i, int(rng.random() < 0.5), int(rng.integers(-20, 100))
+        x["start"][k] = m._start(None if rng.random() < 0.5 else int(rng.integers(0, 1 << 16)))
+        x["length"][k] = m.length if rng.random() < 0.95 else int(rng.integers(1, 9))
+        frame = rng.integers(0, 256, 8).astype("u1")
+        if rng.random() < 0.8:
+            frame[0] = lib.lrt_e2e_p01_crc(bytes(frame[:m.length]), m.length, int(x["start"][k]))
+        x["frame"][k] = frame
+        for j, s in enumerate(m.signals):
+            r = rng.random()
+            v = float(rng.uniform(s.minimum, s.maximum)) if r < 0.6 else \
+                float(rng.choice([s.minimum, s.maximum])) if r < 0.75 else \
+                min(max((int(rng.integers(int(s.minimum / s.scale), int(s.maximum / s.scale))) + 0.5) * s.scale,
+                        s.minimum), s.maximum) if r < 0.9 else \
+                float(rng.choice([s.minimum - s.scale, s.maximum + s.scale])) if r < 0.97 else math.nan
+            x["values"][k, j] = v
+    table = b"".join(bytes(ffi.buffer(m._core._m)) for m in codecs)
+    payload = struct.pack("<II", ffi.sizeof("lrt_message"), len(codecs)) + table + x.tobytes()
+    target = np.frombuffer(run_check(elf, COD_MAGIC, controller, n, payload, workdir), COD_OUT, count=n)
+    host = np.zeros(n, COD_OUT)
+    values, decoded, frame, word = ffi.new("double[8]"), ffi.new("double[8]"), ffi.new("uint8_t[8]"), ffi.new("int32_t[2]")
+    for k, r in enumerate(x):
+        m = codecs[int(r["message"])]._core._m
+        ffi.memmove(frame, bytes(8), 8)
+        ffi.memmove(decoded, bytes(64), 64)
+        if r["decode"]:
+            result = lib.lrt_codec_decode(m, bytes(r["frame"]), int(r["length"]), int(r["start"]), decoded, word + 1, word)
+            w = word[1] if result == lib.LRT_CODEC_OK else word[0]
+        else:
+            values[0:8] = [float(v) for v in r["values"]]
+            result = lib.lrt_codec_encode(m, values, int(r["counter"]), int(r["start"]), frame, word)
+            w = word[0]
+        host[k] = (result, w, list(frame), list(decoded))
+    differing = sum(host[k].tobytes() != target[k].tobytes() for k in range(n))
+    return {"records": n, "records_differing": differing, "messages": len(codecs),
+            "results_seen": sorted({int(v) for v in host["result"]})}
+
+
 # ---------------------------------------------------------------------- the flight loop and its overruns
 LOOP_MAGIC = b"LRTLOP1\n"
 LOOP_RECORD = np.dtype([("tau_hip", "<f8"), ("tau_knee", "<f8"), ("lifecycle", "<i4"), ("status", "<u4"),
@@ -529,6 +587,7 @@ def main(argv: list[str] | None = None) -> int:
             schedule = schedule_check(elf, lander, controller, args.supervisor_ticks, pathlib.Path(tmp))
             tripod = tripod_lifecycle_check(elf, lander, controller, args.supervisor_ticks // 2, pathlib.Path(tmp))
             e2e = e2e_check(elf, controller, args.supervisor_ticks, pathlib.Path(tmp))
+            codec = codec_check(elf, controller, args.supervisor_ticks, pathlib.Path(tmp))
             drop = sets["single leg, Case A short drop"][:args.loop_ticks]
             loop = loop_check(elf, controller, lander.supervisor, drop, TICK_COUNTS, {}, pathlib.Path(tmp))
             # 0.1 ms ticks (100 000 instructions), a stall on every 37th: 30 000 iterations of the busy loop
@@ -574,6 +633,9 @@ def main(argv: list[str] | None = None) -> int:
           f"lifecycles seen {tripod['lifecycles_seen']}")
     print(f"E2E Profile 1: {e2e['frames']} frames, {e2e['frames_differing']} differ in the CRC, the counter's "
           f"verdict, its reference or its counts; verdicts seen {e2e['verdicts_seen']}")
+    print(f"the frame codec: {codec['records']} encodes and decodes over the DBC's {codec['messages']} messages, "
+          f"{codec['records_differing']} differ in the result, the index or counter, a frame byte or a value's bits; "
+          f"results seen {codec['results_seen']}")
     work = loop["max_unstalled_work_counts"] * INSTRUCTIONS_PER_COUNT
     print(f"the flight loop: {loop['ticks']} ticks of {loop['period_instructions']} instructions (1 ms of SysTick), "
           f"the law and the supervisor each tick: {loop['overruns']} overruns; a tick's work at most "
@@ -590,10 +652,11 @@ def main(argv: list[str] | None = None) -> int:
         and overrun["lifecycle_or_status_differing"] == 0
     if args.json:
         write_atomically(args.json, json.dumps({"law": report, "supervisor": supervisor, "schedule": schedule,
-                                                "tripod_lifecycle": tripod, "e2e": e2e, "flight_loop": loop,
+                                                "tripod_lifecycle": tripod, "e2e": e2e, "codec": codec, "flight_loop": loop,
                                                 "planted_overruns": overrun}, indent=2) + "\n")
     return 0 if unexplained == 0 and supervisor["ticks_differing"] == 0 and schedule["ticks_differing"] == 0 \
-        and tripod["ticks_differing"] == 0 and crcs_agree and loop_ok and e2e["frames_differing"] == 0 else 1
+        and tripod["ticks_differing"] == 0 and crcs_agree and loop_ok and e2e["frames_differing"] == 0 \
+        and codec["records_differing"] == 0 else 1
 
 
 if __name__ == "__main__":

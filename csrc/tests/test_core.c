@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "lrt_codec.h"
 #include "lrt_e2e.h"
 #include "lrt_gain_schedule.h"
 #include "lrt_gains.h"
@@ -454,6 +455,35 @@ static void test_e2e(void)
     CHECK(lrt_e2e_counter_accept(&c, 5) == LRT_E2E_ACCEPTED && c.last == 5);
 }
 
+/* The codec: a TorqueCommand-like frame (two 24-bit signed torques at 0.002 N m, a flag) round trip,
+ * its rounding half to even, its range and CRC refusals (tests/unit/test_protocol.py checks the same
+ * C against the DBC's rule on every message through Python). */
+static void test_codec(void)
+{
+    lrt_message m;
+    uint8_t frame[8];
+    double out[3];
+    int32_t bad, counter;
+    const uint8_t start = lrt_e2e_data_id_start(0x100u);
+    const double values[3] = {100.0015, -200.0035, 1.0};   /* between steps of 0.002 N m */
+    const double beyond[3] = {20000.0, 0.0, 0.0};
+    (void)memset(&m, 0, sizeof m);
+    m.frame_id = 0x100u;
+    m.length = 8;
+    m.n_signals = 3;
+    m.signal[0] = (lrt_signal){16, 24, 1, 0.002, 0.0, -16000.0, 16000.0};
+    m.signal[1] = (lrt_signal){40, 24, 1, 0.002, 0.0, -16000.0, 16000.0};
+    m.signal[2] = (lrt_signal){12, 1, 0, 1.0, 0.0, 0.0, 1.0};
+    CHECK(lrt_codec_encode(&m, values, 17, start, frame, &bad) == LRT_CODEC_OK && bad == -1);
+    CHECK((frame[1] & 0x0Fu) == 2u && (frame[1] & 0x10u) != 0u);   /* 17 mod 15; the flag at bit 12 */
+    CHECK(lrt_codec_decode(&m, frame, 8u, start, out, &counter, &bad) == LRT_CODEC_OK && counter == 2);
+    CHECK(out[0] == 50001.0 * 0.002 && out[1] == -100002.0 * 0.002 && out[2] == 1.0);   /* the nearest steps */
+    CHECK(lrt_codec_encode(&m, beyond, 0, start, frame, &bad) == LRT_CODEC_RANGE && bad == 0);
+    CHECK(lrt_codec_decode(&m, frame, 7u, start, out, &counter, &bad) == LRT_CODEC_LENGTH);
+    frame[3] ^= 0x40u;
+    CHECK(lrt_codec_decode(&m, frame, 8u, start, out, &counter, &bad) == LRT_CODEC_CRC);
+}
+
 int main(void)
 {
     test_gain_table_crc();
@@ -463,6 +493,7 @@ int main(void)
     test_tripod_lifecycle();
     test_gain_schedule();
     test_e2e();
+    test_codec();
     printf("gains %s: %d passed, %d failed\n", LRT_GAINS_SOURCE, passed, failed);
     return failed == 0 ? 0 : 1;
 }

@@ -9,11 +9,13 @@
  * c12: the target's libm's, for the host to tell libm from arithmetic), doubles, and status and the
  * SysTick counts the call took (uint32): 104 bytes, no padding left to chance. "LRTSUP1\n" instead: the supervisor stepped
  * through a sequence (check_supervisor); "LRTSCH1\n" the gain schedule, "LRTTRI1\n" the tripod's lifecycle,
- * "LRTLOP1\n" the flight loop with its tick overruns (flight_loop), "LRTE2E1\n" E2E Profile 1 (check_e2e). Exit status 0, or 1 with a line on stderr. */
+ * "LRTLOP1\n" the flight loop with its tick overruns (flight_loop), "LRTE2E1\n" E2E Profile 1 (check_e2e),
+ * "LRTCOD1\n" the frame codec (check_codec). Exit status 0, or 1 with a line on stderr. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
+#include "lrt_codec.h"
 #include "lrt_e2e.h"
 #include "lrt_gain_schedule.h"
 #include "lrt_impedance.h"
@@ -284,9 +286,8 @@ static int check_e2e(FILE *in, FILE *out, uint32_t n)
         data_id = (uint16_t)(rec[0] | (uint16_t)(rec[1] << 8));
         epoch = (uint16_t)(rec[2] | (uint16_t)(rec[3] << 8));
         (void)memcpy(&counter, &rec[16], sizeof counter);
-        if (rec[5] != 0u) {
-            (void)lrt_e2e_counter_init(&c, (int32_t)rec[6]);
-        }
+        if (rec[4] > 8u) return fail("a frame longer than 8 bytes");
+        if (rec[5] != 0u && lrt_e2e_counter_init(&c, (int32_t)rec[6]) != 0) return fail("a max_delta outside 1..14");
         head[0] = lrt_e2e_p01_crc(&rec[8], rec[4], lrt_e2e_epoch_start(lrt_e2e_data_id_start(data_id), epoch));
         words[0] = lrt_e2e_counter_accept(&c, counter);
         words[1] = c.last;
@@ -294,6 +295,51 @@ static int check_e2e(FILE *in, FILE *out, uint32_t n)
         counts[1] = c.resyncs;
         if (fwrite(head, sizeof head, 1, out) != 1 || fwrite(words, sizeof words, 1, out) != 1
             || fwrite(counts, sizeof counts, 1, out) != 1) {
+            return fail("cannot write the output");
+        }
+    }
+    return 0;
+}
+
+/* The codec on n records (the "LRTCOD1" file: after the controller, uint32 sizeof(lrt_message), uint32
+ * m, m lrt_message as the host's core holds them (the DBC's messages), then n records of 80 bytes:
+ * the message's index (uint8), 0 to encode or 1 to decode (uint8), the frame's length (uint8), a byte 0,
+ * the alive counter (int32), the CRC's start (uint8), three bytes 0, the frame's 8 bytes (to decode),
+ * 8 doubles (the values to encode)). Per record out: the result and the bad signal's index or the
+ * counter (int32 each), the frame's 8 bytes (encoded, zero if refused), 8 doubles (decoded, zero
+ * beyond those written). */
+#define CODEC_MESSAGES 32u
+
+static int check_codec(FILE *in, FILE *out, uint32_t n)
+{
+    lrt_message table[CODEC_MESSAGES];
+    uint32_t size, m, i;
+    if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof(lrt_message)) {
+        return fail("the message's size differs from the target's lrt_message");
+    }
+    if (!read_exact(in, &m, sizeof m) || m > CODEC_MESSAGES || !read_exact(in, table, m * sizeof(lrt_message))) {
+        return fail("a short input");
+    }
+    for (i = 0; i < n; ++i) {
+        uint8_t head[4], start[4], frame[8], encoded[8];
+        int32_t counter, words[2];
+        double values[8], decoded[8];
+        if (!read_exact(in, head, sizeof head) || !read_exact(in, &counter, sizeof counter)
+            || !read_exact(in, start, sizeof start) || !read_exact(in, frame, sizeof frame)
+            || !read_exact(in, values, sizeof values)) {
+            return fail("a short input");
+        }
+        if (head[0] >= m) return fail("a message index beyond the table");
+        (void)memset(encoded, 0, sizeof encoded);
+        (void)memset(decoded, 0, sizeof decoded);
+        if (head[1] == 0u) {
+            words[0] = lrt_codec_encode(&table[head[0]], values, counter, start[0], encoded, &words[1]);
+        } else {
+            words[0] = lrt_codec_decode(&table[head[0]], frame, head[2], start[0], decoded, &counter, &words[1]);
+            if (words[0] == LRT_CODEC_OK) words[1] = counter;
+        }
+        if (fwrite(words, sizeof words, 1, out) != 1 || fwrite(encoded, sizeof encoded, 1, out) != 1
+            || fwrite(decoded, sizeof decoded, 1, out) != 1) {
             return fail("cannot write the output");
         }
     }
@@ -313,14 +359,30 @@ void lrt_target_systick(void)
  * 0; it reloads on the next count): the periods begun and the counts into the current one, read
  * again if an interrupt came between them, or while the counter is at 0 (its interrupt may not have
  * been taken yet): +-1 count. */
-static uint32_t loop_time(uint32_t period)
+static uint32_t loop_time(uint32_t period, uint32_t *begun)
 {
-    uint32_t begun, counter;
+    uint32_t counter;
     do {
-        begun = periods_begun;
+        *begun = periods_begun;
         counter = SYST_CVR;
-    } while (counter == 0u || begun != periods_begun);
-    return begun * period + (period - counter);
+    } while (counter == 0u || *begun != periods_begun);
+    return *begun * period + (period - counter);
+}
+
+/* Asleep until a period after `begun` has begun. The check and the WFI run with interrupts masked
+ * (PRIMASK): an interrupt that comes between them stays pending and wakes the WFI at once, instead
+ * of being taken before it and leaving the loop asleep for a whole period. */
+static void sleep_until_after(uint32_t begun)
+{
+    for (;;) {
+        __asm volatile("cpsid i" ::: "memory");
+        if (periods_begun != begun) {
+            __asm volatile("cpsie i" ::: "memory");
+            return;
+        }
+        __asm volatile("wfi");
+        __asm volatile("cpsie i" ::: "memory");   /* the pending interrupt is taken here */
+    }
 }
 
 /* The flight loop (the "LRTLOP1" file: after the controller, the lrt_supervisor_config's bytes, the
@@ -358,12 +420,9 @@ static int flight_loop(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t 
         int32_t lifecycle;
         if (!read_exact(in, rec, sizeof rec) || !read_exact(in, stall, sizeof stall)) return fail("a short input");
         if (late == 0u) {
-            while (periods_begun == begun) {
-                __asm volatile("wfi");   /* the slack: asleep until the next period begins */
-            }
+            sleep_until_after(begun);   /* the slack: asleep until the next period begins */
         }
-        start = loop_time(period);
-        begun = periods_begun;
+        start = loop_time(period, &begun);
         law_inputs(rec, &state, &force);
         (void)lrt_impedance_torque(ctl, &state, &force, &result);
         (void)memset(&sin_, 0, sizeof sin_);
@@ -377,9 +436,8 @@ static int flight_loop(FILE *in, FILE *out, const lrt_controller *ctl, uint32_t 
         for (k = 0u; k < stall[0]; ++k) {
             __asm volatile("nop");
         }
-        end = loop_time(period);
-        now = periods_begun;
-        late = (now != begun) ? 1u : 0u;  /* the next period began during the work */
+        end = loop_time(period, &now);
+        late = (now != begun) ? 1u : 0u;  /* the next period began during the work (counted once, however many) */
         work = end - start;
         if (late != 0u) {
             ++overruns;
@@ -411,12 +469,13 @@ int main(int argc, char **argv)
     static const char magic_tripod[8] = {'L', 'R', 'T', 'T', 'R', 'I', '1', '\n'};
     static const char magic_loop[8] = {'L', 'R', 'T', 'L', 'O', 'P', '1', '\n'};
     static const char magic_e2e[8] = {'L', 'R', 'T', 'E', '2', 'E', '1', '\n'};
+    static const char magic_codec[8] = {'L', 'R', 'T', 'C', 'O', 'D', '1', '\n'};
     static const char magic_out[8] = {'L', 'R', 'T', 'O', 'U', 'T', '1', '\n'};
     char magic[8];
     uint32_t size, n;
     lrt_controller ctl;
     FILE *in, *out;
-    int law, schedule, tripod, loop, e2e, code;
+    int law, schedule, tripod, loop, e2e, codec, code;
     if (argc < 3) return fail("usage: core_check INPUT OUTPUT");
     in = fopen(argv[1], "rb");
     if (in == NULL) return fail("cannot open the input");
@@ -428,7 +487,8 @@ int main(int argc, char **argv)
     tripod = memcmp(magic, magic_tripod, sizeof magic) == 0;
     loop = memcmp(magic, magic_loop, sizeof magic) == 0;
     e2e = memcmp(magic, magic_e2e, sizeof magic) == 0;
-    if (!law && !schedule && !tripod && !loop && !e2e && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
+    codec = memcmp(magic, magic_codec, sizeof magic) == 0;
+    if (!law && !schedule && !tripod && !loop && !e2e && !codec && memcmp(magic, magic_supervisor, sizeof magic) != 0) {
         return fail("not a core_check input");
     }
     if (!read_exact(in, &size, sizeof size) || size != (uint32_t)sizeof ctl) {
@@ -449,6 +509,8 @@ int main(int argc, char **argv)
         code = flight_loop(in, out, &ctl, n);
     } else if (e2e) {
         code = check_e2e(in, out, n);
+    } else if (codec) {
+        code = check_codec(in, out, n);
     } else {
         code = check_supervisor(in, out, &ctl, n);
     }

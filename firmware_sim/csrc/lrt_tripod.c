@@ -1098,7 +1098,15 @@ void lrt_tripod_advance(const lrt_tripod_params *p, lrt_tripod_state *s, const d
             drag_anchors(p, s, x, here);
         }
     }
-    s->trig_age = fast ? s->trig_age + 1 : 0;
+    if (fast) {
+        ++s->trig_age;
+    } else {
+        /* the fused engine reads libm's at every evaluation; the state's are kept libm's of q too, so
+         * that the fast engine (or lrt_tripod_feet and the others under it) may take the state over */
+        int i;
+        for (i = 0; i < 3; ++i) s->trig[i] = leg_trig(s->q + 2 * i);
+        s->trig_age = 0;
+    }
 }
 
 void lrt_tripod_energy(const lrt_tripod_params *p, const lrt_tripod_state *s, double *kinetic,

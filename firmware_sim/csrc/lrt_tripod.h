@@ -120,7 +120,8 @@ typedef struct {
     lrt_tripod_leg_trig trig[3];     /* each leg's sines and cosines, set by lrt_tripod_init and carried
                                         by each advance of the fast engine (turned step by step, computed
                                         anew from libm every LRT_PLANT_TRIG_RESYNC_TICKS advances); the
-                                        fused engine reads libm's at every evaluation, these unused */
+                                        fused engine reads libm's at every evaluation and leaves these
+                                        libm's of q after each advance */
     int32_t trig_age;                /* advances since trig was computed from libm */
 } lrt_tripod_state;
 

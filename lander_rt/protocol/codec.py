@@ -1,8 +1,8 @@
 """Frames <-> physical values, precompiled from ``lander.dbc``.
 
-cantools reads the DBC once; each message becomes a ``MessageCodec`` whose hot path is
-plain integer arithmetic (one int.from_bytes, a shift and mask per signal) and the E2E
-Profile 1 CRC from a precomputed start. Encoding refuses values outside a signal's DBC
+cantools reads the DBC once; each message becomes a ``MessageCodec`` whose hot path is one
+call of the C core's codec (csrc/lrt_codec.c: the signals' bits, their range, and the E2E
+Profile 1 CRC from a precomputed start), the codec a flight computer runs too. Encoding refuses values outside a signal's DBC
 range; decoding rejects wrong length, wrong CRC and out-of-range values with
 ``FrameError``, whose ``reason`` (a :class:`Rejection`) the receiver counts.
 Pure functions of bytes: no bus here.
@@ -14,6 +14,7 @@ import pathlib
 from dataclasses import dataclass
 from typing import Sequence
 
+from lander_rt import core
 from lander_rt.protocol import e2e
 from lander_rt.protocol.rejection import Rejection
 
@@ -91,8 +92,9 @@ class MessageCodec:
         self._crc_start = e2e.data_id_start(self.data_id)
         self._epoch_cache: tuple[int | None, int] = (None, self._crc_start)  # the last lockstep epoch, its CRC start
         self._bounds = tuple((s.minimum, s.maximum) for s in self.signals)
-        self._fields = tuple((s.start, (1 << s.length) - 1, (1 << (s.length - 1)) if s.signed else 0,
-                              1 << s.length, s.scale, s.offset, s.minimum, s.maximum) for s in self.signals)
+        # The core's codec (lrt_codec.c): the node on the host and a flight computer code frames alike.
+        self._core = core.FrameCodec(self.frame_id, self.length, [
+            (s.start, s.length, s.signed, s.scale, s.offset, s.minimum, s.maximum) for s in self.signals])
 
     def _arity(self, values: Sequence[float]) -> None:
         if len(values) != len(self.signals):
@@ -116,15 +118,13 @@ class MessageCodec:
         ValueError for a value outside its DBC range or a wrong count."""
         if len(values) != len(self.signals):
             self._arity(values)
-        raw = (counter % e2e.COUNTER_MODULO) << 8
-        for (start, mask, _, _, scale, offset, lo, hi), v in zip(self._fields, values):
-            if not lo <= v <= hi:
-                raise self._out_of_range(values)
-            raw |= (round((v - offset) / scale) & mask) << start
-        body = raw.to_bytes(self.length, "little")
-        crc_start = self._start(epoch)
-        crc = e2e.p01_crc(body, crc_start) if self.length == 8 else e2e.p01_crc_any(body, crc_start)
-        return bytes((crc,)) + body[1:]
+        try:
+            result, frame = self._core.encode(values, counter, self._start(epoch))
+        except (OverflowError, TypeError):  # a value no double holds (an int beyond 1e308), or not a number
+            raise self._out_of_range(values) from None
+        if result != core.CODEC_OK:
+            raise self._out_of_range(values)
+        return frame
 
     def saturate(self, values: Sequence[float]) -> tuple[float, ...]:
         """Values clamped to their signals' DBC ranges (a sensor or an actuator command saturates).
@@ -149,19 +149,13 @@ class MessageCodec:
         if len(data) != self.length:
             raise FrameError(Rejection.LENGTH, f"{self.name}: {len(data)} bytes, expected {self.length}")
         crc_start = self._crc_start if epoch is None else self._start(epoch)
-        if (e2e.p01_crc(data, crc_start) if self.length == 8 else e2e.p01_crc_any(data, crc_start)) != data[0]:
+        result, at, values = self._core.decode(data, crc_start)
+        if result == core.CODEC_OK:
+            return at, tuple(values)
+        if result == core.CODEC_CRC:
             raise FrameError(Rejection.CRC, f"{self.name}: CRC mismatch")
-        raw = int.from_bytes(data, "little")
-        out = []
-        for start, mask, sign, span, scale, offset, lo, hi in self._fields:
-            v = (raw >> start) & mask
-            if v & sign:
-                v -= span
-            phys = v * scale + offset
-            if not lo <= phys <= hi:
-                raise FrameError(Rejection.RANGE, f"{self.name}: {phys!r} outside [{lo:g}, {hi:g}]")
-            out.append(phys)
-        return data[1] & 0x0F, tuple(out)
+        s = self.signals[at]
+        raise FrameError(Rejection.RANGE, f"{self.name}: {values[at]!r} outside [{s.minimum:g}, {s.maximum:g}]")
 
     def quantize(self, values: Sequence[float]) -> tuple[float, ...]:
         """What a receiver decodes for these values: the DBC's resolution applied."""

@@ -137,6 +137,16 @@ def test_e2e_profile_1_is_the_hosts_on_the_target(report):
     assert e2e["verdicts_seen"] == [0, 4, 5, 8] and e2e["resyncs"] > 0
 
 
+def test_the_frame_codec_is_the_hosts_on_the_target(report):
+    """lrt_codec on 100 000 encodes and decodes over every message of the DBC (values inside, at the
+    ends, on rounding ties, outside, NaN; frames with valid and wrong CRCs, of wrong lengths): every
+    result, index, counter, frame byte and value bit the same on the target as on the host."""
+    codec = report["codec"]
+    assert report["code"] == 0
+    assert codec["records"] == 100_000 and codec["records_differing"] == 0 and codec["messages"] == 12
+    assert codec["results_seen"] == [0, 1, 2, 3]
+
+
 def test_the_flight_loop_runs_its_ticks_in_time_on_the_target(report):
     """Issue 24, item 5: the image's flight loop (SysTick's interrupt every 1 ms, WFI in the slack)
     runs the law and the supervisor each tick for 2000 ticks of the Case A drop: no overrun, the work

@@ -55,12 +55,14 @@ def test_robustness_draws_agree_in_both_engines():
         assert_agree(sc.with_duration(min(sc.scenario.duration_s, 2.0)))
 
 
-def test_the_fast_engines_carried_sines_and_cosines_stay_libms():
+@pytest.mark.parametrize("fused", [False, True])
+def test_the_states_carried_sines_and_cosines_stay_libms(fused):
     """lrt_tripod_state.trig, carried from tick to tick by the fast engine: turned, they drift by ulps
-    from libm's of q and are computed anew every LRT_PLANT_TRIG_RESYNC_TICKS advances."""
+    from libm's of q and are computed anew every LRT_PLANT_TRIG_RESYNC_TICKS advances. The fused
+    engine leaves them libm's of q after every advance (so the fast one may take its state over)."""
     env = ts.load_envelope(CONFIGS / "sweeps" / "tripod_tilt_envelope.yaml")
     _, x, y = env.points()[97]
-    run = TripodRun(ts.point_scenario(env, x, y))
+    run = TripodRun(ts.point_scenario(env, x, y), fused_engine=fused)
     worst, ages = 0.0, set()
     while run.ticks < 3000:
         run.run(37)
@@ -71,8 +73,11 @@ def test_the_fast_engines_carried_sines_and_cosines_stay_libms():
             t = p.trig[i]
             exact = [math.sin(q1), math.cos(q1), math.sin(q1 + q2), math.cos(q1 + q2)]
             worst = max(worst, max(abs(a - b) for a, b in zip([t.s1, t.c1, t.s12, t.c12], exact)))
-    assert 0.0 < worst < 1e-13   # turned, not libm's, and close to them
-    assert max(ages) <= 100 and len(ages) > 50
+    if fused:
+        assert worst == 0.0 and ages == {0}
+    else:
+        assert 0.0 < worst < 1e-13   # turned, not libm's, and close to them
+        assert max(ages) <= 100 and len(ages) > 50
 
 
 def test_tripod_summaries_disagree_names_each_foots_key_beyond_its_tolerance():

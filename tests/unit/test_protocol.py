@@ -397,3 +397,88 @@ def test_the_cores_crc_takes_a_frame_being_built_and_protects_every_bit():
             flipped = bytearray(frame)
             flipped[byte] ^= 1 << bit
             assert e2e.p01_crc(flipped, start) != frame[0]   # CRC-8 catches every single-bit error
+
+
+def reference_encode(m, values, counter, crc_start):
+    """The DBC's rule in Python (the codec before it moved into the core): each value's raw integer by
+    round-half-even of (v - offset) / scale, masked into its bits; the counter in byte 1's low nibble."""
+    raw = (counter % 15) << 8
+    for s, v in zip(m.signals, values):
+        if not s.minimum <= v <= s.maximum:
+            return None
+        raw |= (round((v - s.offset) / s.scale) & ((1 << s.length) - 1)) << s.start
+    body = raw.to_bytes(m.length, "little")
+    return bytes((e2e.p01_crc(body, crc_start),)) + body[1:]
+
+
+def reference_decode(m, data, crc_start):
+    if e2e.p01_crc(data, crc_start) != data[0]:
+        return Rejection.CRC
+    raw = int.from_bytes(data, "little")
+    out = []
+    for s in m.signals:
+        v = (raw >> s.start) & ((1 << s.length) - 1)
+        if s.signed and v & (1 << (s.length - 1)):
+            v -= 1 << s.length
+        phys = v * s.scale + s.offset
+        if not s.minimum <= phys <= s.maximum:
+            return Rejection.RANGE
+        out.append(phys)
+    return data[1] & 0x0F, tuple(out)
+
+
+def test_the_cores_codec_is_the_dbcs_rule_on_every_message():
+    """The core's codec (lrt_codec.c, which the node runs) against the rule in Python, every message of
+    the DBC: 2000 value sets each (inside the range, at both ends, on rounding ties, just outside, NaN)
+    and 2000 random frames each (a valid CRC most of the time): the same bytes, the same values to the
+    bit, the same rejections."""
+    rng = random.Random(20261220)
+    for name, m in PROTOCOL.messages.items():
+        for n in range(2000):
+            values = []
+            for s in m.signals:
+                r = rng.random()
+                if r < 0.6:
+                    v = rng.uniform(s.minimum, s.maximum)
+                elif r < 0.75:
+                    v = rng.choice([s.minimum, s.maximum])
+                elif r < 0.9:
+                    k = rng.randint(int(s.minimum / s.scale), int(s.maximum / s.scale) - 1)
+                    v = min(max((k + 0.5) * s.scale, s.minimum), s.maximum)   # a rounding tie, near enough
+                elif r < 0.97:
+                    v = rng.choice([s.minimum - s.scale, s.maximum + s.scale])
+                else:
+                    v = float("nan")
+                values.append(v)
+            counter, epoch = rng.randint(0, 100), rng.choice([None, rng.randint(0, 65535)])
+            start = m._start(epoch)
+            want = reference_encode(m, values, counter, start)
+            if want is None:
+                with pytest.raises(ValueError, match="outside its DBC range"):
+                    m.encode(values, counter, epoch)
+            else:
+                assert m.encode(values, counter, epoch) == want, (name, values)
+        for n in range(2000):
+            data = bytearray(rng.getrandbits(8) for _ in range(m.length))
+            epoch = rng.choice([None, rng.randint(0, 65535)])
+            start = m._start(epoch)
+            if rng.random() < 0.8:
+                data[0] = e2e.p01_crc(bytes(data), start)
+            want = reference_decode(m, bytes(data), start)
+            if isinstance(want, Rejection):
+                with pytest.raises(FrameError) as err:
+                    m.decode(bytes(data), epoch)
+                assert err.value.reason == want, name
+            else:
+                got = m.decode(bytes(data), epoch)
+                assert got[0] == want[0] and [x.hex() for x in got[1]] == [x.hex() for x in want[1]], name
+
+
+def test_the_cores_e2e_takes_what_the_python_rule_took():
+    """Both bytes of a data ID (an ID beyond 16 bits masked, as before), a register kept to a byte,
+    and a window that is not a whole number from 1 to 14 refused in one ValueError."""
+    assert e2e.data_id_start(0x12345) == e2e.data_id_start(0x2345)
+    assert e2e.crc8_sae_j1850(b"ab", 300, True) == e2e.crc8_sae_j1850(b"ab")
+    for bad in (0, 15, -1, 4.0, 2**31):
+        with pytest.raises(ValueError, match="max_delta"):
+            e2e.CounterCheck(bad)
