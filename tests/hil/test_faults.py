@@ -256,8 +256,9 @@ def test_a_babbled_frame_with_the_next_ticks_key_after_the_answer_is_refused_as_
     node, plant, _ = lockstep(scenario(), plant_io=lambda io: made.setdefault("io", ForcesAhead(io)))
     same_run(clean, node, plant)
     # Each tick's first forged frame is refused as order; one forged again with a tick the node asked
-    # for once more (a loaded machine's timeout) may reach it after it answered that tick (refused as
-    # stale, not order).
+    # for once more (a loaded machine's timeout) may reach it after it took that tick's FootForce, and
+    # is refused as conflicting or repeated, not order (3 loaded runs: 300 order each, and 16, 2, 14
+    # forged again, refused so).
     order = node.report.rejected.of_reason(Rejection.ORDER).get("FootForce:order", 0)
     assert made["io"].first <= order <= made["io"].forged
     if made["io"].forged == made["io"].first:
